@@ -1,0 +1,28 @@
+"""The project's error hierarchy: one base, subclasses that also derive from the matching builtin."""
+
+from __future__ import annotations
+
+
+class PronkError(Exception):
+    """Base of every error pronk_ros raises on purpose."""
+
+
+class InvalidParameterError(PronkError, ValueError):
+    """A physical or controller parameter is out of its valid range."""
+
+
+class InvalidStateError(PronkError, ValueError):
+    """A state (apex, command) is non-finite or physically meaningless."""
+
+
+class InfeasibleTargetError(PronkError, ValueError):
+    """A target apex lies outside the physically meaningful range."""
+
+
+def require_finite(owner: str, **values: float) -> None:
+    """Raise InvalidStateError naming the first non-finite value."""
+    import math
+
+    for name, value in values.items():
+        if not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise InvalidStateError(f"{owner}.{name} must be a finite number, got {value!r}")

@@ -1,0 +1,144 @@
+"""Gait-level states, commands and stride results shared by every plant and controller (SI)."""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from pronk_ros.core.errors import InvalidStateError, require_finite
+
+
+@dataclass(frozen=True)
+class Apex:
+    """State at the apex Poincare section (vertical COM velocity zero).
+
+    Attributes
+    ----------
+    height : float
+        COM height z above the ground [m].
+    speed : float
+        Forward COM velocity y_dot [m/s].
+    pitch : float
+        Body pitch alpha, nose up positive [rad] (0 for the SLIP template).
+    pitch_rate : float
+        Body pitch rate alpha_dot [rad/s].
+    position : float
+        Horizontal COM position y [m].
+    time : float
+        Simulated time of the apex [s].
+    """
+
+    height: float
+    speed: float
+    pitch: float = 0.0
+    pitch_rate: float = 0.0
+    position: float = 0.0
+    time: float = 0.0
+
+    def __post_init__(self) -> None:
+        require_finite("Apex", height=self.height, speed=self.speed, pitch=self.pitch,
+                       pitch_rate=self.pitch_rate, position=self.position, time=self.time)
+        if self.height <= 0.0:
+            raise InvalidStateError(f"Apex.height must be > 0 m, got {self.height!r}")
+
+
+@dataclass(frozen=True)
+class Command:
+    """Gait-level control input u = (theta_td, r_td, r_lo) plus an optional SLIP-T hip torque.
+
+    Attributes
+    ----------
+    angle : float
+        Touchdown angle theta_td of the (virtual) leg from vertical, toe ahead of the COM [rad].
+    r_td : float
+        Leg length at touchdown [m] (spring rest length until bottom).
+    r_lo : float
+        Leg length at lift-off [m] (spring rest length after bottom).
+    torque : float
+        Constant hip torque during stance for the SLIP-T template, forward positive [N m].
+    """
+
+    angle: float
+    r_td: float
+    r_lo: float
+    torque: float = 0.0
+
+    def __post_init__(self) -> None:
+        require_finite("Command", angle=self.angle, r_td=self.r_td, r_lo=self.r_lo,
+                       torque=self.torque)
+        if not -0.5 * math.pi < self.angle < 0.5 * math.pi:
+            raise InvalidStateError(f"Command.angle must lie in (-pi/2, pi/2) rad, "
+                                    f"got {self.angle!r}")
+        if self.r_td <= 0.0 or self.r_lo <= 0.0:
+            raise InvalidStateError(f"Command leg lengths must be > 0 m, got r_td={self.r_td!r}, "
+                                    f"r_lo={self.r_lo!r}")
+
+
+class FailureKind(enum.Enum):
+    """Why a stride did not reach the next apex ("the robot falls")."""
+
+    NO_TOUCHDOWN = "no_touchdown"  # apex at or below the touchdown height
+    NO_BOTTOM = "no_bottom"  # stance never reached maximum compression
+    NO_LIFTOFF = "no_liftoff"  # the leg never re-extended to r_lo
+    GROUND_CONTACT = "ground_contact"  # COM (or body) too close to the ground
+    LEG_COLLAPSE = "leg_collapse"  # leg compressed below its physical minimum
+    NEGATIVE_LIFTOFF_VELOCITY = "negative_liftoff_velocity"  # z_dot <= 0 at lift-off
+    OVERDAMPED = "overdamped"  # approximate map: no oscillatory stance solution
+    FELL_OVER = "fell_over"  # Slimpod pitch beyond its limit
+    INTEGRATION = "integration"  # the integrator gave up (step size underflow)
+
+
+class Phase(enum.IntEnum):
+    """Gait phase codes used in trajectories and messages."""
+
+    FLIGHT = 0
+    COMPRESSION = 1
+    DECOMPRESSION = 2
+
+
+@dataclass(frozen=True)
+class GaitEvent:
+    """A discrete event of a stride: its kind, simulated time [s] and leg (None: virtual leg)."""
+
+    kind: str  # "touchdown" | "bottom" | "liftoff" | "apex" | "fall"
+    time: float
+    leg: int | None = None
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Dense samples of one stride, for plots and the continuous BodyState stream.
+
+    Arrays have shape (N,) or (N, legs); positions [m], angles [rad], velocities per second,
+    torques [N m]. For the SLIP template there is one (virtual) leg and the pitch is zero.
+    """
+
+    time: npt.NDArray[np.float64]
+    y: npt.NDArray[np.float64]
+    z: npt.NDArray[np.float64]
+    pitch: npt.NDArray[np.float64]
+    y_dot: npt.NDArray[np.float64]
+    z_dot: npt.NDArray[np.float64]
+    pitch_rate: npt.NDArray[np.float64]
+    phase: npt.NDArray[np.int8]
+    leg_length: npt.NDArray[np.float64]
+    hip_torque: npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class StrideResult:
+    """Outcome of one apex-to-apex stride: the next apex, or a typed failure, never NaN."""
+
+    next_apex: Apex | None
+    failure: FailureKind | None
+    events: tuple[GaitEvent, ...] = ()
+    trajectory: Trajectory | None = None
+    diagnostics: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.failure is None
