@@ -1,4 +1,4 @@
-"""The project's error hierarchy: one base, subclasses that also derive from the matching builtin."""
+"""The error hierarchy: one base, subclasses that also derive from the matching builtin."""
 
 from __future__ import annotations
 

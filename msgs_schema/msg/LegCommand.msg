@@ -1,0 +1,15 @@
+# Gait-level command u_n = (touchdown angle, touchdown length, lift-off length) answering apex n,
+# with the dead-beat solve's prediction of apex n+1 and its diagnostics.
+
+std_msgs/Header header      # stamp: simulated time of the apex this command answers
+uint32 stride               # index n of the ApexState this command answers
+float64 touchdown_angle     # theta_td: virtual leg angle from vertical at touchdown, toe ahead [rad]
+float64 touchdown_length    # r_td: virtual leg length at touchdown, rest length until bottom [m]
+float64 liftoff_length      # r_lo: virtual leg length at lift-off, rest length after bottom [m]
+float64 hip_torque          # constant stance hip torque of a SLIP-T template, forward + [N m]
+float64 predicted_height    # height of apex n+1 the approximate map predicts for this command [m]
+float64 predicted_speed     # forward speed of apex n+1 the map predicts [m/s]
+float64 map_stiffness       # template stiffness k_hat the map used for this solve [N/m]
+bool feasible               # true: dead-beat (the map reaches the target within the bounds)
+float64 residual            # relative residual |f_hat(X_n, u_n) - X*| / |X*| of the solve [-]
+float64 solve_time          # wall-clock time the solve took [s]

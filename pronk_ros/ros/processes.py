@@ -1,0 +1,123 @@
+"""Supervised child processes: start, collect output, stop with signal escalation.
+
+Used by the launcher and by the integration-test harness. Each child runs in its own session
+(process group), so stopping it also stops anything it spawned: Ctrl-C never leaves orphans.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import threading
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+#: The escalation ladder and how long each rung waits for the process to exit [s].
+ESCALATION: tuple[tuple[signal.Signals, float], ...] = (
+    (signal.SIGINT, 5.0),
+    (signal.SIGINT, 3.0),
+    (signal.SIGTERM, 3.0),
+    (signal.SIGKILL, 5.0),
+)
+
+
+@dataclass(frozen=True)
+class StopReport:
+    """How a supervised process ended."""
+
+    name: str
+    returncode: int | None
+    signals: tuple[str, ...]  # signals sent, in order (empty: it had exited on its own)
+
+    @property
+    def killed(self) -> bool:
+        return "SIGKILL" in self.signals
+
+    @property
+    def clean(self) -> bool:
+        """Exited with status 0 without needing SIGKILL."""
+        return self.returncode == 0 and not self.killed
+
+    def describe(self) -> str:
+        how = " -> ".join(self.signals) if self.signals else "exited by itself"
+        return f"{self.name}: returncode {self.returncode} ({how})"
+
+
+class ManagedProcess:
+    """A child process whose combined stdout/stderr is collected line by line."""
+
+    def __init__(self, name: str, argv: Sequence[str], env: Mapping[str, str], *,
+                 on_line: Callable[[str, str], None] | None = None) -> None:
+        self.name = name
+        self.argv = list(argv)
+        self._lines: list[str] = []
+        self._lock = threading.Lock()
+        self._on_line = on_line
+        self._signals: list[str] = []
+        self.popen = subprocess.Popen(
+            self.argv, env=dict(env), stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT, text=True, bufsize=1, start_new_session=True)
+        self._reader = threading.Thread(target=self._read, name=f"{name}-output", daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        assert self.popen.stdout is not None
+        for line in self.popen.stdout:
+            line = line.rstrip("\n")
+            with self._lock:
+                self._lines.append(line)
+            if self._on_line is not None:
+                self._on_line(self.name, line)
+
+    @property
+    def pid(self) -> int:
+        return self.popen.pid
+
+    @property
+    def output(self) -> str:
+        with self._lock:
+            return "\n".join(self._lines)
+
+    def running(self) -> bool:
+        return self.popen.poll() is None
+
+    def wait_for_output(self, text: str, timeout: float) -> bool:
+        """Wait until ``text`` appears in the output; False on timeout or exit without it."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if text in self.output:
+                return True
+            if not self.running() and not self._reader.is_alive():
+                return text in self.output
+            time.sleep(0.02)
+        return text in self.output
+
+    def send(self, sig: signal.Signals) -> None:
+        """Send a signal to the child's whole process group."""
+        if self.running():
+            self._signals.append(sig.name)
+            try:
+                os.killpg(self.popen.pid, sig)
+            except ProcessLookupError:
+                pass
+
+    def wait(self, timeout: float | None = None) -> int | None:
+        try:
+            return self.popen.wait(timeout)
+        except subprocess.TimeoutExpired:
+            return None
+
+    def stop(self, ladder: Sequence[tuple[signal.Signals, float]] = ESCALATION) -> StopReport:
+        """Stop with SIGINT -> SIGINT -> SIGTERM -> SIGKILL, each rung given time to work."""
+        for sig, patience in ladder:
+            if not self.running():
+                break
+            self.send(sig)
+            self.wait(patience)
+        self._reader.join(timeout=2.0)
+        return self.report()
+
+    def report(self) -> StopReport:
+        return StopReport(self.name, self.popen.poll(), tuple(self._signals))

@@ -1,0 +1,37 @@
+"""Session-wide test environment and the multi-process ROS harness fixture.
+
+Every test run reserves its own ROS_DOMAIN_ID and runs loopback-only, and every child process
+inherits both (tests/ros/test_environment.py checks it).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+
+import pytest
+
+from pronk_ros.ros.environment import ros_environment
+from tests.harness import ProcessHarness
+
+
+@pytest.fixture(scope="session", autouse=True)
+def ros_domain() -> Iterator[int]:
+    """Reserve a ROS_DOMAIN_ID for the session and make DDS loopback-only in-process."""
+    from domain_coordinator import domain_id
+
+    with domain_id() as reserved:
+        os.environ.update(ros_environment(domain_id=reserved))
+        yield reserved
+
+
+@pytest.fixture
+def ros_processes(ros_domain: int) -> Iterator[ProcessHarness]:
+    """Start real processes; at teardown stop them and fail on SIGKILL or non-zero exits."""
+    harness = ProcessHarness(ros_domain)
+    try:
+        yield harness
+    finally:
+        problems = harness.shutdown()
+        if problems:
+            pytest.fail("\n".join(problems))

@@ -1,0 +1,52 @@
+"""Multi-process ROS test harness: real nodes as separate OS processes over real DDS."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+from pronk_ros.ros.environment import ros_environment
+from pronk_ros.ros.processes import ManagedProcess, StopReport
+
+
+class ProcessHarness:
+    """Starts processes in the test's ROS domain and checks how each one ended."""
+
+    def __init__(self, domain_id: int) -> None:
+        self.domain_id = domain_id
+        self.processes: list[ManagedProcess] = []
+        self._may_die: set[str] = set()
+
+    def start_module(self, name: str, module: str, *args: str,
+                     env: dict[str, str] | None = None) -> ManagedProcess:
+        """Run ``python -m module args...`` as process ``name``."""
+        return self.start(name, [sys.executable, "-m", module, *args], env=env)
+
+    def start(self, name: str, argv: Sequence[str],
+              env: dict[str, str] | None = None) -> ManagedProcess:
+        child_env = ros_environment(domain_id=self.domain_id)
+        child_env.update(env or {})
+        process = ManagedProcess(name, argv, child_env)
+        self.processes.append(process)
+        return process
+
+    def allow_abnormal_exit(self, name: str) -> None:
+        """Don't fail the test for how ``name`` ends (a test killed it on purpose)."""
+        self._may_die.add(name)
+
+    def shutdown(self) -> list[str]:
+        """Stop every process (newest first); describe each one that did not end cleanly."""
+        problems = []
+        for process in reversed(self.processes):
+            report = process.stop()
+            if process.name not in self._may_die:
+                problems.extend(self.check(report, process.output))
+        return problems
+
+    @staticmethod
+    def check(report: StopReport, output: str) -> list[str]:
+        """Problems with how a process ended: it needed SIGKILL or exited non-zero."""
+        if report.clean:
+            return []
+        tail = "\n".join(output.splitlines()[-20:])
+        return [f"{report.describe()}\n--- last output of {report.name} ---\n{tail}"]
