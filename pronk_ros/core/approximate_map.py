@@ -1,0 +1,492 @@
+"""The approximate analytic stance map f_hat: apex -> next apex in closed form (physics.md C).
+
+The stance dynamics of the damped SLIP are made linear by dropping gravity from the angular
+equation, taking cos(psi) ~ c_g in the radial equation and expanding the centrifugal term and
+1/r^2 to first order about a centre radius r_c. Each stance phase (compression, decompression)
+is then a damped linear oscillator with a closed-form solution; only the lift-off time needs a
+1-D root. A gravity correction re-runs the stance with the angular momentum changed by the
+gravity torque estimated from the previous pass.
+
+Variants (physics.md C, "Variants"):
+
+* ``"v0"``: one pass, no gravity correction.
+* ``"v1"``: source-faithful, one gravity-corrected pass, r_c = rest length, c_g = 1.
+* ``"v3"``: improved (default), two corrected passes, r_c = each phase's mean radius and c_g =
+  its mean cos(psi), both from the previous pass.
+
+The map has its own (possibly miscalibrated) parameters: a `SlipParams` holding k_hat, b_hat,
+m_hat, and an output bias added to the predicted apex (the seed's +-5 % experiments). It depends
+on (k, b, m) only through k/m and b/m. Everything is SI.
+
+`ApproximateMap.next_apex` is the scalar hot path (floats in, a 3-tuple out); `predict_apex` and
+`ApproximateMap.predict` are the object API.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from pronk_ros.core.errors import InvalidParameterError, InvalidStateError, require_finite
+from pronk_ros.core.parameters import SlipParams
+from pronk_ros.core.states import Apex, Command, FailureKind
+
+Variant = Literal["v0", "v1", "v3"]
+
+#: Variant -> (gravity-correction passes, centre and gravity factor from the previous pass).
+VARIANTS: dict[str, tuple[int, bool]] = {"v0": (0, False), "v1": (1, False), "v3": (2, True)}
+
+#: Output of a return map's scalar entry point: next apex height [m], speed [m/s], and the
+#: failure (None for a completed stride; height and speed are NaN when it failed).
+MapOutput = tuple[float, float, FailureKind | None]
+
+#: Same failure guards as the plant (physics.md B.3).
+MIN_LEG_FRACTION = 0.2  # leg collapse below 0.2 l0
+MIN_COS_ANGLE = 0.05  # COM too close to the ground
+
+_HALF_PI = 0.5 * math.pi
+_NAN = math.nan
+
+
+class ReturnMap(Protocol):
+    """Any apex-to-apex predictor the dead-beat solver can invert (analytic map or plant)."""
+
+    def __call__(self, height: float, speed: float, angle: float, r_td: float,
+                 r_lo: float) -> MapOutput: ...
+
+
+@dataclass(frozen=True)
+class StancePhase:
+    """One closed-form stance phase of a pass, enough to re-evaluate it at any time.
+
+    Lengths [m], rates [m/s], angles [rad], time [s]; ``momentum`` is the specific angular
+    momentum p/m [m^2/s] the phase holds constant.
+    """
+
+    rest_length: float
+    momentum: float
+    centre: float
+    gravity_factor: float
+    start_radius: float
+    start_rate: float
+    start_angle: float
+    duration: float
+    end_radius: float
+    end_rate: float
+    end_angle: float
+    mean_radius: float
+
+
+@dataclass(frozen=True)
+class StancePass:
+    """Compression and decompression of one pass and the lift-off momentum p/m [m^2/s]."""
+
+    compression: StancePhase
+    decompression: StancePhase
+    liftoff_momentum: float
+
+
+@dataclass(frozen=True)
+class MapPrediction:
+    """The map's predicted next apex (bias included), or why the stride is predicted to fail.
+
+    ``passes`` holds every stance pass, the last one being the prediction.
+    """
+
+    next_apex: Apex | None
+    failure: FailureKind | None
+    passes: tuple[StancePass, ...] = ()
+
+    @property
+    def ok(self) -> bool:
+        return self.failure is None
+
+
+@dataclass(frozen=True)
+class StiffnessSensitivity:
+    """d f_hat / d k_hat: height [m per N/m] and speed [(m/s) per N/m]."""
+
+    height: float
+    speed: float
+
+
+@dataclass(frozen=True)
+class CommandSensitivity:
+    """d f_hat / d u, rows (height [m], speed [m/s]), columns (angle [1/rad], r_td, r_lo [1/m])."""
+
+    matrix: npt.NDArray[np.float64]
+
+
+def _sinc(h: float) -> float:
+    return math.sin(h) / h if abs(h) > 1e-8 else 1.0 - h * h / 6.0
+
+
+def _phase(r_s: float, rd_s: float, rho: float, pi_: float, r_c: float, c_g: float,
+           k_m: float, sigma: float, g: float) -> tuple[float, float, float, float, float] | None:
+    """(r_eq, omega0^2, omega_d, A, B) of r'' + 2 sigma r' + omega0^2 r = C; None if overdamped."""
+    pi_rc2 = pi_ * pi_ / (r_c * r_c * r_c)
+    w0sq = k_m + 3.0 * pi_rc2 / r_c
+    r_eq = (k_m * rho + 4.0 * pi_rc2 - g * c_g) / w0sq
+    wd2 = w0sq - sigma * sigma
+    if wd2 <= 0.0:
+        return None
+    wd = math.sqrt(wd2)
+    a = r_s - r_eq
+    return r_eq, w0sq, wd, a, (rd_s + sigma * a) / wd
+
+
+def _evaluate(t: float, r_eq: float, w0sq: float, wd: float, sigma: float, a: float, b: float,
+              rd_s: float) -> tuple[float, float, float]:
+    """r(t), r_dot(t) and I(t) = integral of r - r_eq over [0, t], for one phase."""
+    e = math.exp(-sigma * t)
+    c = math.cos(wd * t)
+    s = math.sin(wd * t)
+    return (r_eq + e * (a * c + b * s),
+            e * (rd_s * c - (w0sq * a + sigma * rd_s) / wd * s),
+            (a * (e * (wd * s - sigma * c) + sigma) + b * (wd - e * (sigma * s + wd * c))) / w0sq)
+
+
+def _angle(t: float, psi_s: float, pi_: float, r_c: float, r_eq: float, swept: float) -> float:
+    """psi(t) from psi_dot = pi (3 r_c - 2 r)/r_c^3 integrated in closed form."""
+    return psi_s + pi_ / (r_c * r_c) * ((3.0 - 2.0 * r_eq / r_c) * t - 2.0 / r_c * swept)
+
+
+def _liftoff(r_lo: float, period: float, guess: float, r_eq: float, w0sq: float, wd: float,
+             sigma: float, a: float, b: float) -> tuple[float, float, float]:
+    """(t_l, r_dot, I) at the first root of r(t) = r_lo in (0, pi/omega_d].
+
+    r(t) increases on the bracket (the phase starts at rest below r_eq), so the root is unique.
+    Newton safeguarded by bisection from ``guess`` (the previous pass's lift-off time, or the
+    undamped solution) needs two to four evaluations, fewer than Brent's method on the bracket.
+    """
+    lo, hi = 0.0, period
+    t = guess if 0.0 < guess < period else \
+        math.acos(max(-1.0, min(1.0, (r_lo - r_eq) / a))) / wd
+    ftol = 1e-15 * r_lo
+    for _ in range(100):
+        r, rd, swept = _evaluate(t, r_eq, w0sq, wd, sigma, a, b, 0.0)
+        f = r - r_lo
+        if abs(f) <= ftol or hi - lo <= 1e-15 * period:
+            break
+        if f < 0.0:
+            lo = t
+        else:
+            hi = t
+        step = t - f / rd if rd > 0.0 else lo - 1.0
+        t = step if lo < step < hi else 0.5 * (lo + hi)
+    return t, rd, swept
+
+
+def _stride(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: float, k_m: float,
+            sigma: float, g: float, l0: float, corrections: int, adaptive: bool,
+            trace: list[StancePass] | None) -> MapOutput:
+    """The closed-form stride of physics.md C, steps 0-5 (no bias)."""
+    z_td = r_td * math.cos(theta)
+    if z_a <= z_td:
+        return _NAN, _NAN, FailureKind.NO_TOUCHDOWN
+    if math.cos(theta) < MIN_COS_ANGLE:
+        return _NAN, _NAN, FailureKind.GROUND_CONTACT
+    # Step 0: touchdown.
+    zd0 = -math.sqrt(2.0 * g * (z_a - z_td))
+    psi0 = -theta
+    sin0 = math.sin(psi0)
+    cos0 = math.cos(psi0)
+    rd0 = yd_a * sin0 + zd0 * cos0
+    if rd0 >= 0.0:
+        return _NAN, _NAN, FailureKind.NO_BOTTOM
+    pi_td = r_td * (yd_a * cos0 - zd0 * sin0)
+    pi_c = pi_d = pi_lo = pi_td
+    rc_c, rc_d, cg_c, cg_d = r_td, r_lo, 1.0, 1.0
+    r_min = MIN_LEG_FRACTION * l0
+    t_l = 0.0
+    for n in range(corrections + 1):
+        # Step 2: compression, touchdown -> bottom (first zero of r_dot).
+        ph = _phase(r_td, rd0, r_td, pi_c, rc_c, cg_c, k_m, sigma, g)
+        if ph is None:
+            return _NAN, _NAN, FailureKind.OVERDAMPED
+        r_eq, w0sq, wd, a, b = ph
+        phi = math.atan2((w0sq * a + sigma * rd0) / wd, rd0)
+        t_b = ((_HALF_PI - phi) % math.pi) / wd
+        r_b, _, swept = _evaluate(t_b, r_eq, w0sq, wd, sigma, a, b, rd0)
+        psi_b = _angle(t_b, psi0, pi_c, rc_c, r_eq, swept)
+        mean_c = r_eq + swept / t_b
+        if r_b < r_min:
+            return _NAN, _NAN, FailureKind.LEG_COLLAPSE
+        if r_b >= r_lo:
+            return _NAN, _NAN, FailureKind.NO_LIFTOFF
+        if math.cos(psi_b) < MIN_COS_ANGLE:
+            return _NAN, _NAN, FailureKind.GROUND_CONTACT
+        # Step 3: decompression, bottom -> lift-off (r = r_lo).
+        ph = _phase(r_b, 0.0, r_lo, pi_d, rc_d, cg_d, k_m, sigma, g)
+        if ph is None:
+            return _NAN, _NAN, FailureKind.OVERDAMPED
+        r_eq_d, w0sq_d, wd_d, a_d, b_d = ph
+        period = math.pi / wd_d
+        if r_eq_d - math.exp(-sigma * period) * a_d < r_lo:
+            return _NAN, _NAN, FailureKind.NO_LIFTOFF
+        t_l, rd_lo, swept_d = _liftoff(r_lo, period, t_l, r_eq_d, w0sq_d, wd_d, sigma, a_d,
+                                       b_d)
+        psi_lo = _angle(t_l, psi_b, pi_d, rc_d, r_eq_d, swept_d)
+        mean_d = r_eq_d + swept_d / t_l
+        if trace is not None:
+            trace.append(StancePass(
+                StancePhase(r_td, pi_c, rc_c, cg_c, r_td, rd0, psi0, t_b, r_b, 0.0, psi_b,
+                            mean_c),
+                StancePhase(r_lo, pi_d, rc_d, cg_d, r_b, 0.0, psi_b, t_l, r_lo, rd_lo, psi_lo,
+                            mean_d),
+                pi_lo))
+        if n == corrections:
+            break
+        # Step 4: gravity correction from this pass, the integral of g r sin(psi) over a
+        # linear-in-time psi; the momentum change is split between the phases by duration.
+        t_s = t_b + t_l
+        mean_r = (t_b * mean_c + t_l * mean_d) / t_s
+        half = 0.5 * (psi_lo - psi0)
+        dpi = g * mean_r * t_s * math.sin(psi0 + half) * _sinc(half)
+        dpi_c = t_b / t_s * dpi
+        pi_c = pi_td + 0.5 * dpi_c
+        pi_d = pi_td + dpi_c + 0.5 * (dpi - dpi_c)
+        pi_lo = pi_td + dpi
+        if adaptive:
+            rc_c, rc_d = mean_c, mean_d
+            half = 0.5 * (psi_b - psi0)
+            cg_c = math.cos(psi0 + half) * _sinc(half)
+            half = 0.5 * (psi_lo - psi_b)
+            cg_d = math.cos(psi_b + half) * _sinc(half)
+    # Step 5: lift-off -> apex.
+    if math.cos(psi_lo) < MIN_COS_ANGLE:
+        return _NAN, _NAN, FailureKind.GROUND_CONTACT
+    r_psid = pi_lo / r_lo
+    s = math.sin(psi_lo)
+    c = math.cos(psi_lo)
+    zd_lo = rd_lo * c - r_psid * s
+    if zd_lo <= 0.0:
+        return _NAN, _NAN, FailureKind.NEGATIVE_LIFTOFF_VELOCITY
+    return r_lo * c + zd_lo * zd_lo / (2.0 * g), rd_lo * s + r_psid * c, None
+
+
+@dataclass(frozen=True)
+class ApproximateMap:
+    """f_hat(X, u; k_hat, b_hat, m_hat) with an output bias, for one variant.
+
+    Attributes
+    ----------
+    params : SlipParams
+        The map's own model parameters (k_hat, b_hat, m_hat, l0, g); not the plant's.
+    variant : {"v0", "v1", "v3"}
+        Closed-form variant (module docstring).
+    bias_height : float
+        Constant added to every predicted apex height [m].
+    bias_speed : float
+        Constant added to every predicted apex speed [m/s].
+
+    References
+    ----------
+    Er & Ankarali, "Adaptive control of underactuated planar pronking hexapod", eq. (f_hat);
+    Saranli et al. 2010, Nonlinear Dyn 62:729-742; physics.md section C.
+    """
+
+    params: SlipParams = field(default_factory=SlipParams)
+    variant: Variant = "v3"
+    bias_height: float = 0.0
+    bias_speed: float = 0.0
+    _k_m: float = field(init=False, repr=False, compare=False)
+    _sigma: float = field(init=False, repr=False, compare=False)
+    _corrections: int = field(init=False, repr=False, compare=False)
+    _adaptive: bool = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.variant not in VARIANTS:
+            raise InvalidParameterError(f"ApproximateMap.variant must be one of "
+                                        f"{sorted(VARIANTS)}, got {self.variant!r}")
+        try:
+            require_finite("ApproximateMap", bias_height=self.bias_height,
+                           bias_speed=self.bias_speed)
+        except InvalidStateError as exc:
+            raise InvalidParameterError(str(exc)) from None
+        corrections, adaptive = VARIANTS[self.variant]
+        object.__setattr__(self, "_k_m", self.params.stiffness / self.params.mass)
+        object.__setattr__(self, "_sigma", 0.5 * self.params.damping / self.params.mass)
+        object.__setattr__(self, "_corrections", corrections)
+        object.__setattr__(self, "_adaptive", adaptive)
+
+    def next_apex(self, height: float, speed: float, angle: float, r_td: float,
+                  r_lo: float) -> MapOutput:
+        """Scalar hot path: predicted (height [m], speed [m/s], failure) from plain floats.
+
+        Inputs are not validated (the object API does that); height and speed are NaN when the
+        stride is predicted to fail.
+        """
+        p = self.params
+        z, yd, failure = _stride(height, speed, angle, r_td, r_lo, self._k_m, self._sigma,
+                                 p.gravity, p.rest_length, self._corrections, self._adaptive,
+                                 None)
+        return z + self.bias_height, yd + self.bias_speed, failure
+
+    __call__ = next_apex
+
+    def predict(self, apex: Apex, command: Command) -> MapPrediction:
+        """The predicted next apex with every stance pass (see `predict_apex`)."""
+        if command.torque != 0.0:
+            raise InvalidStateError(f"the approximate map models the passive SLIP; "
+                                    f"Command.torque must be 0, got {command.torque!r}")
+        passes: list[StancePass] = []
+        p = self.params
+        z, yd, failure = _stride(apex.height, apex.speed, command.angle, command.r_td,
+                                 command.r_lo, self._k_m, self._sigma, p.gravity,
+                                 p.rest_length, self._corrections, self._adaptive, passes)
+        if failure is not None:
+            return MapPrediction(None, failure, tuple(passes))
+        next_apex = Apex(height=z + self.bias_height, speed=yd + self.bias_speed)
+        return MapPrediction(next_apex, None, tuple(passes))
+
+    def with_params(self, params: SlipParams) -> ApproximateMap:
+        """The same variant and bias with other model parameters (e.g. an adapted k_hat)."""
+        return ApproximateMap(params, self.variant, self.bias_height, self.bias_speed)
+
+    def with_output_bias(self, fraction: float, target: Apex) -> ApproximateMap:
+        """The same map whose output is offset by ``fraction`` of the target apex (e.g. -0.05)."""
+        return ApproximateMap(self.params, self.variant, fraction * target.height,
+                              fraction * target.speed)
+
+
+def predict_apex(apex: Apex, command: Command, params: SlipParams | None = None, *,
+                 variant: Variant = "v3") -> MapPrediction:
+    """Predict the next apex of the damped SLIP with the approximate analytic stance map.
+
+    Parameters
+    ----------
+    apex : Apex
+        Current apex; uses height z_a [m] and forward speed y_dot_a [m/s].
+    command : Command
+        u = (theta_td [rad], r_td [m], r_lo [m]); the torque must be zero.
+    params : SlipParams, optional
+        The map's model parameters (default: the nominal P6 template).
+    variant : {"v0", "v1", "v3"}
+        Closed-form variant; V3 is the project default.
+
+    Returns
+    -------
+    MapPrediction
+        Next apex (height [m], speed [m/s]) or the predicted FailureKind, plus the stance passes.
+
+    References
+    ----------
+    Er & Ankarali, eq. (f_hat); Saranli et al. 2010; physics.md section C, steps 0-5.
+    """
+    return ApproximateMap(params or SlipParams(), variant).predict(apex, command)
+
+
+def stance_phase_state(phase: StancePhase, t: float,
+                       params: SlipParams) -> tuple[float, float, float]:
+    """Closed-form (r [m], r_dot [m/s], psi [rad]) of a stance phase at time t [s] into it.
+
+    Parameters
+    ----------
+    phase : StancePhase
+        A phase from `MapPrediction.passes`.
+    t : float
+        Time since the start of the phase [s]; meaningful on [0, phase.duration].
+    params : SlipParams
+        The parameters of the map that produced the phase.
+
+    References
+    ----------
+    physics.md section C, step 1.
+    """
+    ph = _phase(phase.start_radius, phase.start_rate, phase.rest_length, phase.momentum,
+                phase.centre, phase.gravity_factor, params.stiffness / params.mass,
+                0.5 * params.damping / params.mass, params.gravity)
+    if ph is None:
+        raise InvalidParameterError("the phase is overdamped under these parameters")
+    r_eq, w0sq, wd, a, b = ph
+    sigma = 0.5 * params.damping / params.mass
+    r, rd, swept = _evaluate(t, r_eq, w0sq, wd, sigma, a, b, phase.start_rate)
+    return r, rd, _angle(t, phase.start_angle, phase.momentum, phase.centre, r_eq, swept)
+
+
+def command_sensitivity(return_map: ReturnMap, apex: Apex, command: Command, *,
+                        step: float = 1e-6) -> CommandSensitivity:
+    """d f_hat / d u by central differences (one-sided next to a failure boundary).
+
+    Parameters
+    ----------
+    return_map : ReturnMap
+        Any predictor, e.g. an `ApproximateMap`.
+    apex, command : Apex, Command
+        Where to differentiate; the map must predict a completed stride there.
+    step : float
+        Difference step: ``step`` rad for the angle and ``step * r`` [m] for each leg length.
+
+    Returns
+    -------
+    CommandSensitivity
+        2 x 3 Jacobian, rows (height, speed), columns (angle, r_td, r_lo).
+
+    References
+    ----------
+    physics.md sections E (solver) and F (sensitivities).
+    """
+    x = [apex.height, apex.speed, command.angle, command.r_td, command.r_lo]
+    z0, y0, f0 = return_map(*x)
+    if f0 is not None:
+        raise InvalidStateError(f"the map predicts a failed stride ({f0.value}) at {x!r}")
+    matrix = np.empty((2, 3))
+    for j, h in enumerate((step, step * command.r_td, step * command.r_lo)):
+        up = list(x)
+        down = list(x)
+        up[2 + j] += h
+        down[2 + j] -= h
+        zu, yu, fu = return_map(*up)
+        zd, yd, fd = return_map(*down)
+        if fu is None and fd is None:
+            matrix[:, j] = (zu - zd) / (2.0 * h), (yu - yd) / (2.0 * h)
+        elif fu is None:
+            matrix[:, j] = (zu - z0) / h, (yu - y0) / h
+        elif fd is None:
+            matrix[:, j] = (z0 - zd) / h, (y0 - yd) / h
+        else:
+            raise InvalidStateError(f"the map fails on both sides of {x!r} (input {j}, "
+                                    f"step {h!r})")
+    return CommandSensitivity(matrix)
+
+
+def stiffness_sensitivity(approximate_map: ApproximateMap, apex: Apex, command: Command, *,
+                          relative_step: float = 1e-4) -> StiffnessSensitivity:
+    """d f_hat / d k_hat by a central difference with step delta = relative_step * k_hat.
+
+    Parameters
+    ----------
+    approximate_map : ApproximateMap
+        The map (its params.stiffness is k_hat [N/m]).
+    apex, command : Apex, Command
+        Where to differentiate; the map must predict a completed stride at k_hat +- delta.
+    relative_step : float
+        delta / k_hat (physics.md F: 1e-4).
+
+    Returns
+    -------
+    StiffnessSensitivity
+        Height [m per N/m] and speed [(m/s) per N/m] sensitivities.
+
+    References
+    ----------
+    Er & Ankarali, adaptation law; physics.md section F (S_n = d f_hat / d k_hat).
+    """
+    k = approximate_map.params.stiffness
+    delta = relative_step * k
+    up = approximate_map.with_params(approximate_map.params.with_changes(stiffness=k + delta))
+    down = approximate_map.with_params(approximate_map.params.with_changes(stiffness=k - delta))
+    args = (apex.height, apex.speed, command.angle, command.r_td, command.r_lo)
+    zu, yu, fu = up(*args)
+    zd, yd, fd = down(*args)
+    if fu is not None or fd is not None:
+        failure = fu or fd
+        assert failure is not None
+        raise InvalidStateError(f"the map predicts a failed stride ({failure.value}) within "
+                                f"k_hat +- {delta:g} N/m")
+    return StiffnessSensitivity((zu - zd) / (2.0 * delta), (yu - yd) / (2.0 * delta))
