@@ -14,6 +14,7 @@ from pronk_ros.core.errors import PronkError
 
 #: Verb name -> module under pronk_ros.cli. Each module's docstring is the verb's help.
 VERBS: dict[str, str] = {
+    "stride": "stride",
     "bench": "bench",
 }
 

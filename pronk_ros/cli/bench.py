@@ -7,6 +7,7 @@ import importlib
 
 #: Benchmark name -> module under pronk_ros.bench; each has `main(argv: list[str]) -> int`.
 BENCHMARKS: dict[str, str] = {
+    "plants": "plants",
 }
 
 

@@ -1,0 +1,140 @@
+"""Integrate one apex-to-apex stride of a plant (SLIP or Slimpod) and print the next apex.
+
+All values are SI (m, m/s, rad, N m, N/m, N s/m, kg, m/s^2) on the nominal robot of the chosen
+stiffness reading, with optional overrides. A fall is a result, not an error: it is printed
+(exit code 0). Bad arguments give a one-line error and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import sys
+from collections.abc import Callable
+from typing import NoReturn
+
+from pronk_ros.core.errors import PronkError
+from pronk_ros.core.parameters import SlimpodParams, SlipParams, nominal_slimpod, nominal_slip
+from pronk_ros.core.states import Apex, Command, StrideResult
+
+PLANTS = ("slip", "slimpod")
+
+
+def finite_float(text: str) -> float:
+    """argparse type: a finite real number."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return value
+
+
+def add_stride_arguments(parser: argparse.ArgumentParser) -> None:
+    """The apex, command and robot arguments shared by the stride-level verbs."""
+    parser.add_argument("--plant", choices=PLANTS, default="slip",
+                        help="damped SLIP / SLIP-T template, or the Slimpod anchor "
+                             "(default slip)")
+    state = parser.add_argument_group("apex state and command")
+    state.add_argument("--height", type=finite_float, required=True, metavar="H",
+                       help="apex height z [m], > 0")
+    state.add_argument("--speed", type=finite_float, required=True, metavar="V",
+                       help="apex forward speed y_dot [m/s]")
+    state.add_argument("--angle", type=finite_float, required=True, metavar="THETA_RAD",
+                       help="touchdown angle theta_td from vertical, toe ahead positive [rad]")
+    state.add_argument("--r-td", type=finite_float, required=True, metavar="M",
+                       help="leg length at touchdown [m]")
+    state.add_argument("--r-lo", type=finite_float, required=True, metavar="M",
+                       help="leg length at lift-off [m]")
+    state.add_argument("--torque", type=finite_float, default=0.0, metavar="NM",
+                       help="constant SLIP-T stance hip torque, forward positive [N m] "
+                            "(default 0)")
+    robot = parser.add_argument_group(
+        "robot (nominal seed Table 1 robot unless overridden)",
+        "For --plant slip, stiffness and damping are the template (virtual) leg's k and b; "
+        "for --plant slimpod they are each planar leg's k_i and b_i.")
+    robot.add_argument("--reading", choices=("P6", "P3"), default="P6",
+                       help="stiffness reading of the nominal robot (default P6: k_i = "
+                            "4000 N/m per planar leg, template k = 12000 N/m)")
+    robot.add_argument("--stiffness", type=finite_float, metavar="K",
+                       help="leg stiffness [N/m]")
+    robot.add_argument("--damping", type=finite_float, metavar="B",
+                       help="leg damping [N s/m]")
+    robot.add_argument("--mass", type=finite_float, metavar="M", help="body mass [kg]")
+    robot.add_argument("--rest-length", type=finite_float, metavar="L",
+                       help="rest leg length l0 [m]")
+    robot.add_argument("--gravity", type=finite_float, metavar="G",
+                       help="gravitational acceleration [m/s^2]")
+
+
+def stride_inputs(args: argparse.Namespace) -> tuple[Apex, Command, SlipParams | SlimpodParams]:
+    """The validated apex, command and plant parameters; raises PronkError on bad values."""
+    apex = Apex(height=args.height, speed=args.speed)
+    command = Command(angle=args.angle, r_td=args.r_td, r_lo=args.r_lo, torque=args.torque)
+    common = {"mass": args.mass, "rest_length": args.rest_length, "gravity": args.gravity}
+    params: SlipParams | SlimpodParams
+    if args.plant == "slip":
+        changes = {**common, "stiffness": args.stiffness, "damping": args.damping}
+        params = nominal_slip(args.reading)
+    else:
+        changes = {**common, "leg_stiffness": args.stiffness, "leg_damping": args.damping}
+        params = nominal_slimpod(args.reading)
+    params = params.with_changes(**{k: v for k, v in changes.items() if v is not None})
+    return apex, command, params
+
+
+def plant_stride(plant: str) -> Callable[[Apex, Command, SlipParams | SlimpodParams],
+                                         StrideResult]:
+    """The `simulate_stride(apex, command, params)` of the named plant."""
+    name = f"pronk_ros.core.{plant}"
+    try:
+        module = importlib.import_module(name)
+    except ModuleNotFoundError as exc:
+        if exc.name != name:
+            raise
+        raise PronkError(f"the {plant} plant is not available ({name} is missing)") from None
+    return module.simulate_stride  # type: ignore[no-any-return]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    _one_line_errors(parser)
+    add_stride_arguments(parser)
+    parser.add_argument("--json", action="store_true",
+                        help='print one JSON object {"height", "speed", "pitch", '
+                             '"pitch_rate", "failure"}')
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        apex, command, params = stride_inputs(args)
+    except PronkError as exc:
+        print(f"pronk stride: error: {exc}", file=sys.stderr)
+        return 2
+    result = plant_stride(args.plant)(apex, command, params)
+    nxt = result.next_apex
+    if args.json:
+        fields = ("height", "speed", "pitch", "pitch_rate")
+        record = {name: None if nxt is None else getattr(nxt, name) for name in fields}
+        record["failure"] = None if result.failure is None else result.failure.value
+        print(json.dumps(record))
+        return 0
+    events = ", ".join(f"{event.kind} {event.time:.6f} s" for event in result.events)
+    if nxt is None:
+        assert result.failure is not None
+        print(f"failure: {result.failure.value}")
+    else:
+        print(f"next apex: height {nxt.height:.6f} m, speed {nxt.speed:.6f} m/s, "
+              f"pitch {nxt.pitch:.6f} rad, pitch rate {nxt.pitch_rate:.6f} rad/s, "
+              f"position {nxt.position:.6f} m")
+    print(f"events: {events}")
+    return 0
+
+
+def _one_line_errors(parser: argparse.ArgumentParser) -> None:
+    """Report usage errors in one line (no usage block), exit code 2."""
+    def error(message: str) -> NoReturn:
+        parser.exit(2, f"{parser.prog}: error: {message}\n")
+    parser.error = error  # type: ignore[method-assign]
