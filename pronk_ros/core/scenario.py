@@ -1,0 +1,201 @@
+"""Closed-loop scenarios: plant, miscalibrated map, target, adaptation, and plant changes.
+
+A scenario is what the in-process runner, the experiments and the ROS launcher all take; the
+paper's experiments are YAML files in ``pronk_ros/scenarios/`` loaded by `load_scenario`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+from pronk_ros.core.approximate_map import VARIANTS, ApproximateMap, Variant
+from pronk_ros.core.errors import InvalidParameterError
+from pronk_ros.core.parameters import (
+    LEGS_PER_PLANAR_LEG,
+    Reading,
+    SlimpodParams,
+    SlipParams,
+    nominal_slimpod,
+)
+from pronk_ros.core.states import Apex
+from pronk_ros.core.stiffness_adapter import AdapterSettings
+
+PlantKind = Literal["slimpod", "slip"]
+PLANTS: tuple[str, ...] = ("slimpod", "slip")
+CHANGEABLE: tuple[str, ...] = ("stiffness", "damping", "mass")
+
+
+@dataclass(frozen=True)
+class PlantChange:
+    """A change of a plant parameter by ``fraction`` (e.g. -0.3), ramped linearly between the
+    apexes ``start`` and ``end`` (a step when they are equal) and held afterwards."""
+
+    parameter: str
+    fraction: float
+    start: int
+    end: int
+
+    def __post_init__(self) -> None:
+        if self.parameter not in CHANGEABLE:
+            raise InvalidParameterError(f"PlantChange.parameter must be one of {CHANGEABLE}, "
+                                        f"got {self.parameter!r}")
+        if not (math.isfinite(self.fraction) and self.fraction > -0.9):
+            raise InvalidParameterError(f"PlantChange.fraction must be finite and > -0.9, "
+                                        f"got {self.fraction!r}")
+        if not 0 <= self.start <= self.end:
+            raise InvalidParameterError(f"PlantChange needs 0 <= start <= end, "
+                                        f"got {self.start}, {self.end}")
+
+    def factor(self, stride: int) -> float:
+        """Multiplier of the parameter during stride ``stride``."""
+        if stride < self.start:
+            return 1.0
+        if stride >= self.end:
+            return 1.0 + self.fraction
+        return 1.0 + self.fraction * (stride - self.start) / (self.end - self.start)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything that defines a closed-loop run (SI units, fractions as -0.2 for -20 %).
+
+    The plant is the nominal robot of ``reading``; the map starts from the plant's template
+    with the ``map_*_error`` miscalibrations and the output bias ``map_output_bias`` (a fraction
+    of the target apex added to every prediction).
+    """
+
+    name: str = "default"
+    description: str = ""
+    plant: PlantKind = "slimpod"
+    reading: Reading = "P6"
+    target_height: float = 0.195
+    target_speed: float = 1.6
+    initial_height: float | None = None
+    initial_speed: float | None = None
+    strides: int = 60
+    map_stiffness_error: float = 0.0
+    map_damping_error: float = 0.0
+    map_mass_error: float = 0.0
+    map_output_bias: float = 0.0
+    variant: Variant = "v3"
+    adaptive: bool = True
+    adapter: AdapterSettings = field(default_factory=AdapterSettings)
+    plant_changes: tuple[PlantChange, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.plant not in PLANTS:
+            raise InvalidParameterError(f"Scenario.plant must be one of {PLANTS}, "
+                                        f"got {self.plant!r}")
+        if self.reading not in LEGS_PER_PLANAR_LEG:
+            raise InvalidParameterError(f"Scenario.reading must be P6 or P3, "
+                                        f"got {self.reading!r}")
+        if self.variant not in VARIANTS:
+            raise InvalidParameterError(f"Scenario.variant must be one of {sorted(VARIANTS)}, "
+                                        f"got {self.variant!r}")
+        if not 1 <= self.strides <= 100_000:
+            raise InvalidParameterError(f"Scenario.strides must lie in [1, 100000], "
+                                        f"got {self.strides!r}")
+        for name in ("map_stiffness_error", "map_damping_error", "map_mass_error"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and -0.9 < value < 5.0):
+                raise InvalidParameterError(f"Scenario.{name} must lie in (-0.9, 5), "
+                                            f"got {value!r}")
+        if not (math.isfinite(self.map_output_bias) and abs(self.map_output_bias) < 0.5):
+            raise InvalidParameterError(f"Scenario.map_output_bias must lie in (-0.5, 0.5), "
+                                        f"got {self.map_output_bias!r}")
+        self.target  # noqa: B018  (validates the target apex)
+        self.initial  # noqa: B018
+
+    @property
+    def target(self) -> Apex:
+        return Apex(self.target_height, self.target_speed)
+
+    @property
+    def initial(self) -> Apex:
+        """Initial apex (the target unless given), at rest in pitch."""
+        height = self.target_height if self.initial_height is None else self.initial_height
+        speed = self.target_speed if self.initial_speed is None else self.initial_speed
+        return Apex(height, speed)
+
+    def slimpod_params(self, stride: int = 0) -> SlimpodParams:
+        """The Slimpod plant during stride ``stride`` (plant changes applied)."""
+        base = nominal_slimpod(self.reading)
+        factors = {name: 1.0 for name in CHANGEABLE}
+        for change in self.plant_changes:
+            factors[change.parameter] *= change.factor(stride)
+        return base.with_changes(leg_stiffness=base.leg_stiffness * factors["stiffness"],
+                                 leg_damping=base.leg_damping * factors["damping"],
+                                 mass=base.mass * factors["mass"],
+                                 inertia=base.inertia * factors["mass"])
+
+    def plant_params(self, stride: int = 0) -> SlimpodParams | SlipParams:
+        """The plant's true parameters during stride ``stride``."""
+        slimpod = self.slimpod_params(stride)
+        return slimpod if self.plant == "slimpod" else slimpod.template()
+
+    def map_params(self) -> SlipParams:
+        """The map's initial (miscalibrated) model: the nominal template with the errors."""
+        true = nominal_slimpod(self.reading).template()
+        return true.with_changes(stiffness=true.stiffness * (1.0 + self.map_stiffness_error),
+                                 damping=true.damping * (1.0 + self.map_damping_error),
+                                 mass=true.mass * (1.0 + self.map_mass_error))
+
+    def approximate_map(self) -> ApproximateMap:
+        """The controller's initial map, output bias included."""
+        return ApproximateMap(self.map_params(), self.variant).with_output_bias(
+            self.map_output_bias, self.target)
+
+    def with_changes(self, **changes: Any) -> Scenario:
+        return replace(self, **changes)
+
+
+SCENARIO_DIR = resources.files("pronk_ros") / "scenarios"
+
+
+def scenario_from_mapping(data: dict[str, Any]) -> Scenario:
+    """A scenario from a YAML-style mapping; unknown keys are an error naming them."""
+    known = {f.name for f in fields(Scenario)}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise InvalidParameterError(f"unknown scenario keys {unknown}; known: {sorted(known)}")
+    values = dict(data)
+    if "adapter" in values:
+        adapter = values["adapter"] or {}
+        if "band" in adapter:
+            adapter = {**adapter, "band": tuple(adapter["band"])}
+        values["adapter"] = AdapterSettings(**adapter)
+    if "plant_changes" in values:
+        values["plant_changes"] = tuple(PlantChange(**c) for c in values["plant_changes"] or ())
+    try:
+        return Scenario(**values)
+    except TypeError as exc:
+        raise InvalidParameterError(f"invalid scenario: {exc}") from None
+
+
+def scenario_names() -> list[str]:
+    """Names of the scenarios shipped with the package."""
+    return sorted(p.name.removesuffix(".yaml") for p in SCENARIO_DIR.iterdir()
+                  if p.name.endswith(".yaml"))
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """A shipped scenario by name, or a scenario YAML file by path."""
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml") and path.exists():
+        text = path.read_text()
+    elif str(name_or_path) in scenario_names():
+        text = (SCENARIO_DIR / f"{name_or_path}.yaml").read_text()
+    else:
+        raise InvalidParameterError(f"no scenario {str(name_or_path)!r}: not a YAML file and "
+                                    f"not one of {scenario_names()}")
+    data = yaml.safe_load(text)
+    if not isinstance(data, dict):
+        raise InvalidParameterError(f"scenario {str(name_or_path)!r} is not a YAML mapping")
+    data.setdefault("name", path.stem if path.suffix else str(name_or_path))
+    return scenario_from_mapping(data)

@@ -1,0 +1,151 @@
+"""Once-per-stride adaptation of the map stiffness k_hat from the apex prediction error.
+
+The prediction error e_n = X_{n+1} - X_hat_{n+1} (measured minus predicted apex, seed eq. (e))
+drives either
+
+* ``"mit"`` (default): the normalised sensitivity-gradient (MIT rule) update of physics.md F,
+  k_{n+1} = k_n + gamma S^T W e / (eps + S^T W S), S = d f_hat / d k_hat at (X_n, u_n, k_n),
+  W = diag(1/z*^2, 1/ydot*^2), stable for 0 < gamma < 2; or
+* ``"literal"``: the seed's rule read as an inner product, k_{n+1} = k_n - K_e X_n^T e.
+
+Either way the estimate is projected onto a band around its reference value, and an error that
+cannot be trusted (a failed stride, NaN, an absurd magnitude) is rejected with a reason and
+leaves the estimate unchanged.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+from pronk_ros.core.approximate_map import ApproximateMap, stiffness_sensitivity
+from pronk_ros.core.errors import InvalidParameterError, InvalidStateError
+from pronk_ros.core.states import Apex, Command
+
+AdaptationLaw = Literal["mit", "literal"]
+LAWS: tuple[str, ...] = ("mit", "literal")
+
+
+@dataclass(frozen=True)
+class AdapterSettings:
+    """Tuning of the stiffness adapter.
+
+    Attributes
+    ----------
+    law : {"mit", "literal"}
+        Update rule (module docstring).
+    gain : float
+        MIT-rule gain gamma [-], 0 < gamma < 2 for a stable loop.
+    literal_gain : float
+        K_e of the literal rule [N/m per m^2]; physics.md F: 0 < K_e < 2 / |X*^T S|
+        (about 4.4e4 at the nominal point), 1.1e4 matches gamma = 0.5 there.
+    epsilon : float
+        Regulariser of the MIT normalisation S^T W S [1/(N/m)^2].
+    band : tuple of float
+        Projection band of k_hat relative to the reference stiffness [-].
+    max_relative_error : float
+        Errors with |e_j| / X*_j above this are rejected as coming from a broken stride [-].
+    """
+
+    law: AdaptationLaw = "mit"
+    gain: float = 0.5
+    literal_gain: float = 1.1e4
+    epsilon: float = 1e-18
+    band: tuple[float, float] = (0.3, 3.0)
+    max_relative_error: float = 0.5
+
+    def __post_init__(self) -> None:
+        if self.law not in LAWS:
+            raise InvalidParameterError(f"AdapterSettings.law must be one of {LAWS}, "
+                                        f"got {self.law!r}")
+        for name in ("gain", "literal_gain", "epsilon", "max_relative_error"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise InvalidParameterError(f"AdapterSettings.{name} must be finite and >= 0, "
+                                            f"got {value!r}")
+        low, high = self.band
+        if not (0.0 < low < 1.0 < high and math.isfinite(high)):
+            raise InvalidParameterError(f"AdapterSettings.band must satisfy 0 < low < 1 < high, "
+                                        f"got {self.band!r}")
+
+
+@dataclass(frozen=True)
+class StiffnessUpdate:
+    """One adaptation step: the new estimate and what produced it (SI units).
+
+    ``error_height``/``error_speed`` are NaN when no measured apex existed (a failed stride).
+    """
+
+    stiffness: float
+    previous_stiffness: float
+    error_height: float
+    error_speed: float
+    accepted: bool
+    reason: str = ""
+
+
+def updated_stiffness(approximate_map: ApproximateMap, apex: Apex, command: Command,
+                      predicted: Apex, measured: Apex | None, target: Apex,
+                      reference_stiffness: float,
+                      settings: AdapterSettings = AdapterSettings()) -> StiffnessUpdate:
+    """The next map stiffness estimate k_hat_{n+1} from the prediction error of stride n.
+
+    Parameters
+    ----------
+    approximate_map : ApproximateMap
+        The map the controller used for stride n; its params.stiffness is k_hat_n [N/m].
+    apex : Apex
+        Measured apex X_n the command answered.
+    command : Command
+        Command u_n applied in stride n.
+    predicted : Apex
+        The map's prediction X_hat_{n+1} for (X_n, u_n, k_hat_n).
+    measured : Apex or None
+        Measured apex X_{n+1}; None when the stride failed.
+    target : Apex
+        Target apex X*, whose height [m] and speed [m/s] weight the error components.
+    reference_stiffness : float
+        Stiffness the projection band is relative to (the initial map value) [N/m].
+    settings : AdapterSettings
+        Law and gains.
+
+    Returns
+    -------
+    StiffnessUpdate
+        The new estimate, or the unchanged one with ``accepted=False`` and the reason.
+
+    References
+    ----------
+    Er & Ankarali, "Adaptive control of underactuated planar pronking hexapod", MIT rule and
+    update p_{n+1} = p_n - K_e X_n e; physics.md section F.
+    """
+    k = approximate_map.params.stiffness
+    if measured is None:
+        return StiffnessUpdate(k, k, math.nan, math.nan, False, "the stride failed")
+    e_z = measured.height - predicted.height
+    e_v = measured.speed - predicted.speed
+
+    def rejected(reason: str) -> StiffnessUpdate:
+        return StiffnessUpdate(k, k, e_z, e_v, False, reason)
+
+    if not (math.isfinite(e_z) and math.isfinite(e_v)):
+        return rejected("the prediction error is not finite")
+    worst = max(abs(e_z) / target.height, abs(e_v) / abs(target.speed))
+    if worst > settings.max_relative_error:
+        return rejected(f"the prediction error ({worst:.0%} of the target) exceeds "
+                        f"{settings.max_relative_error:.0%}")
+    if settings.law == "literal":
+        step = -settings.literal_gain * (apex.height * e_z + apex.speed * e_v)
+    else:
+        try:
+            s = stiffness_sensitivity(approximate_map, apex, command)
+        except InvalidStateError as exc:
+            return rejected(f"no sensitivity: {exc}")
+        w_z, w_v = 1.0 / target.height**2, 1.0 / target.speed**2
+        numerator = w_z * s.height * e_z + w_v * s.speed * e_v
+        denominator = settings.epsilon + w_z * s.height**2 + w_v * s.speed**2
+        step = settings.gain * numerator / denominator
+    low, high = settings.band
+    new_k = min(max(k + step, low * reference_stiffness), high * reference_stiffness)
+    return StiffnessUpdate(new_k, k, e_z, e_v, True)

@@ -1,0 +1,61 @@
+"""Scenarios: the shipped YAML files load, miscalibrations and plant changes apply."""
+
+from __future__ import annotations
+
+import pytest
+
+from pronk_ros.core.errors import InvalidParameterError
+from pronk_ros.core.parameters import nominal_slimpod
+from pronk_ros.core.scenario import PlantChange, load_scenario, scenario_names
+
+PAPER = ["nominal", "stiffness_low_20", "damping_low_10", "stiffness_high_20_damping_low_20",
+         "bias_minus_5", "bias_plus_5"]
+
+
+def test_every_paper_experiment_and_ours_ship_as_scenarios() -> None:
+    assert set(PAPER + ["stiffness_drift", "payload_step"]) <= set(scenario_names())
+    for name in scenario_names():
+        scenario = load_scenario(name)
+        assert scenario.name == name and scenario.description
+
+
+def test_map_miscalibration_and_bias() -> None:
+    scenario = load_scenario("stiffness_high_20_damping_low_20")
+    true = nominal_slimpod().template()
+    assert scenario.map_params().stiffness == pytest.approx(1.2 * true.stiffness)
+    assert scenario.map_params().damping == pytest.approx(0.8 * true.damping)
+    biased = load_scenario("bias_minus_5").approximate_map()
+    assert biased.bias_height == pytest.approx(-0.05 * 0.195)
+    assert biased.bias_speed == pytest.approx(-0.05 * 1.6)
+
+
+def test_stiffness_drift_ramps_then_holds() -> None:
+    scenario = load_scenario("stiffness_drift")
+    k0 = nominal_slimpod().leg_stiffness
+    assert scenario.slimpod_params(0).leg_stiffness == k0
+    assert scenario.slimpod_params(120).leg_stiffness == pytest.approx(0.85 * k0)
+    assert scenario.slimpod_params(230).leg_stiffness == pytest.approx(0.7 * k0)
+
+
+def test_payload_step_scales_mass_and_inertia_at_once() -> None:
+    scenario = load_scenario("payload_step")
+    before, after = scenario.slimpod_params(39), scenario.slimpod_params(40)
+    assert after.mass == pytest.approx(1.2 * before.mass)
+    assert after.inertia == pytest.approx(1.2 * before.inertia)
+    assert scenario.with_changes(plant="slip").plant_params(40).mass == pytest.approx(10.8)
+
+
+def test_scenario_file_by_path_and_errors(tmp_path) -> None:
+    path = tmp_path / "mine.yaml"
+    path.write_text("map_stiffness_error: -0.1\nadapter: {gain: 0.8}\nstrides: 5\n")
+    scenario = load_scenario(path)
+    assert scenario.name == "mine" and scenario.adapter.gain == 0.8
+    path.write_text("map_stiffnes_error: -0.1\n")
+    with pytest.raises(InvalidParameterError, match="map_stiffnes_error"):
+        load_scenario(path)
+    with pytest.raises(InvalidParameterError, match="no scenario"):
+        load_scenario("no_such_scenario")
+    with pytest.raises(InvalidParameterError, match="strides"):
+        load_scenario("nominal").with_changes(strides=0)
+    with pytest.raises(InvalidParameterError, match="parameter"):
+        PlantChange("length", 0.1, 0, 1)
