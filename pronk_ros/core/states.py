@@ -115,6 +115,7 @@ class Trajectory:
 
     Arrays have shape (N,) or (N, legs); positions [m], angles [rad], velocities per second,
     torques [N m]. For the SLIP template there is one (virtual) leg and the pitch is zero.
+    leg_angle, when given, is each leg's world angle from vertical, toe ahead of the hip positive.
     """
 
     time: npt.NDArray[np.float64]
@@ -127,6 +128,7 @@ class Trajectory:
     phase: npt.NDArray[np.int8]
     leg_length: npt.NDArray[np.float64]
     hip_torque: npt.NDArray[np.float64]
+    leg_angle: npt.NDArray[np.float64] | None = None
 
 
 @dataclass(frozen=True)
