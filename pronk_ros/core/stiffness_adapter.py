@@ -86,7 +86,7 @@ class StiffnessUpdate:
 
 
 def updated_stiffness(approximate_map: ApproximateMap, apex: Apex, command: Command,
-                      predicted: Apex, measured: Apex | None, target: Apex,
+                      predicted: Apex | None, measured: Apex | None, target: Apex,
                       reference_stiffness: float,
                       settings: AdapterSettings = AdapterSettings()) -> StiffnessUpdate:
     """The next map stiffness estimate k_hat_{n+1} from the prediction error of stride n.
@@ -99,8 +99,8 @@ def updated_stiffness(approximate_map: ApproximateMap, apex: Apex, command: Comm
         Measured apex X_n the command answered.
     command : Command
         Command u_n applied in stride n.
-    predicted : Apex
-        The map's prediction X_hat_{n+1} for (X_n, u_n, k_hat_n).
+    predicted : Apex or None
+        The map's prediction X_hat_{n+1} for (X_n, u_n, k_hat_n); None when it predicted none.
     measured : Apex or None
         Measured apex X_{n+1}; None when the stride failed.
     target : Apex
@@ -123,6 +123,8 @@ def updated_stiffness(approximate_map: ApproximateMap, apex: Apex, command: Comm
     k = approximate_map.params.stiffness
     if measured is None:
         return StiffnessUpdate(k, k, math.nan, math.nan, False, "the stride failed")
+    if predicted is None:
+        return StiffnessUpdate(k, k, math.nan, math.nan, False, "the map made no prediction")
     e_z = measured.height - predicted.height
     e_v = measured.speed - predicted.speed
 
