@@ -155,30 +155,48 @@ def _angle(t: float, psi_s: float, pi_: float, r_c: float, r_eq: float, swept: f
     return psi_s + pi_ / (r_c * r_c) * ((3.0 - 2.0 * r_eq / r_c) * t - 2.0 / r_c * swept)
 
 
-def _liftoff(r_lo: float, period: float, guess: float, r_eq: float, w0sq: float, wd: float,
-             sigma: float, a: float, b: float) -> tuple[float, float, float]:
-    """(t_l, r_dot, I) at the first root of r(t) = r_lo in (0, pi/omega_d].
+def _liftoff(r_lo: float, period: float, r_eq: float, w0sq: float, wd: float, sigma: float,
+             a: float, b: float) -> tuple[float, float, float]:
+    """(t_l, r_dot, I) at the root of r(t) = r_lo in (0, pi/omega_d].
 
-    r(t) increases on the bracket (the phase starts at rest below r_eq), so the root is unique.
-    Newton safeguarded by bisection from ``guess`` (the previous pass's lift-off time, or the
-    undamped solution) needs two to four evaluations, fewer than Brent's method on the bracket.
+    The phase starts at rest below r_eq, so r(t) rises monotonically to its first maximum at
+    pi/omega_d and the root is unique. The first guess solves the damped cosine with its decay
+    frozen; Halley's method (r_ddot comes free from the ODE), safeguarded by bisection,
+    converges from it in about two evaluations, fewer than Brent's method on the bracket.
+    The last step, below 1e-6 of the bracket, is applied to r_dot and I by Taylor expansion,
+    so the result is accurate and smooth in the inputs to rounding.
     """
+    # r - r_eq = -R exp(-sigma t) cos(omega_d t - beta), R > 0; two passes on the decay.
+    q = sigma / wd
+    beta = math.atan(q)
+    y = (r_lo - r_eq) / (-a * math.sqrt(1.0 + q * q))
+    t = (beta + math.pi - math.acos(max(-1.0, min(1.0, y)))) / wd
+    t = (beta + math.pi - math.acos(max(-1.0, min(1.0, y * math.exp(sigma * t))))) / wd
     lo, hi = 0.0, period
-    t = guess if 0.0 < guess < period else \
-        math.acos(max(-1.0, min(1.0, (r_lo - r_eq) / a))) / wd
-    ftol = 1e-15 * r_lo
-    for _ in range(100):
+    small = 1e-6 * period
+    for _ in range(200):
         r, rd, swept = _evaluate(t, r_eq, w0sq, wd, sigma, a, b, 0.0)
+        t_eval = t
         f = r - r_lo
-        if abs(f) <= ftol or hi - lo <= 1e-15 * period:
-            break
         if f < 0.0:
             lo = t
         else:
             hi = t
-        step = t - f / rd if rd > 0.0 else lo - 1.0
-        t = step if lo < step < hi else 0.5 * (lo + hi)
-    return t, rd, swept
+        if hi - lo <= 1e-15 * period:
+            return t, rd, swept
+        dev = r - r_eq
+        rdd = -2.0 * sigma * rd - w0sq * dev
+        if rd > 0.0:
+            step = -f / rd
+            step /= 1.0 + 0.5 * step * rdd / rd
+            if abs(step) <= small and lo <= t + step <= hi:
+                jerk = -2.0 * sigma * rdd - w0sq * rd
+                return (t + step, rd + (rdd + 0.5 * jerk * step) * step,
+                        swept + (dev + (0.5 * rd + rdd * step / 6.0) * step) * step)
+            t = t + step if lo < t + step < hi else 0.5 * (lo + hi)
+        else:
+            t = 0.5 * (lo + hi)
+    return t_eval, rd, swept
 
 
 def _stride(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: float, k_m: float,
@@ -202,7 +220,6 @@ def _stride(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: float, k_m
     pi_c = pi_d = pi_lo = pi_td
     rc_c, rc_d, cg_c, cg_d = r_td, r_lo, 1.0, 1.0
     r_min = MIN_LEG_FRACTION * l0
-    t_l = 0.0
     for n in range(corrections + 1):
         # Step 2: compression, touchdown -> bottom (first zero of r_dot).
         ph = _phase(r_td, rd0, r_td, pi_c, rc_c, cg_c, k_m, sigma, g)
@@ -228,8 +245,7 @@ def _stride(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: float, k_m
         period = math.pi / wd_d
         if r_eq_d - math.exp(-sigma * period) * a_d < r_lo:
             return _NAN, _NAN, FailureKind.NO_LIFTOFF
-        t_l, rd_lo, swept_d = _liftoff(r_lo, period, t_l, r_eq_d, w0sq_d, wd_d, sigma, a_d,
-                                       b_d)
+        t_l, rd_lo, swept_d = _liftoff(r_lo, period, r_eq_d, w0sq_d, wd_d, sigma, a_d, b_d)
         psi_lo = _angle(t_l, psi_b, pi_d, rc_d, r_eq_d, swept_d)
         mean_d = r_eq_d + swept_d / t_l
         if trace is not None:

@@ -1,0 +1,443 @@
+"""The gait-level dead-beat controller: the command u_n with f_hat(X_n, u_n) = X* (physics.md E).
+
+Two equations (next apex height and speed), three inputs (theta_td, r_td, r_lo). The default
+``"pinned"`` mode fixes r_lo = l0 and solves (theta_td, r_td) as a bounded least-squares problem;
+``"regularised"`` solves all three with min ||(f_hat - X*)/X*||^2 + mu ||u - u_ref||^2 (angles in
+rad, lengths in l0). Both use a projected Levenberg-Marquardt iteration written for two or three
+unknowns, with forward-difference Jacobians, warm-started from the previous stride's command
+(or from the best point of a coarse grid over the bounds). The solver inverts any `ReturnMap`:
+the approximate analytic map or the numerical plant itself (an "oracle" predictor).
+
+An unreachable target yields the bounded least-squares command flagged ``feasible=False`` with
+its residual; no command in the bounds completing a stride yields ``failure`` and an infinite
+residual. Invalid targets raise `InfeasibleTargetError`; bad bounds `InvalidParameterError`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+from pronk_ros.core.approximate_map import ReturnMap
+from pronk_ros.core.errors import InfeasibleTargetError, InvalidParameterError
+from pronk_ros.core.parameters import SlipParams
+from pronk_ros.core.states import Apex, Command, FailureKind
+
+Mode = Literal["pinned", "regularised"]
+MODES: tuple[str, ...] = ("pinned", "regularised")
+
+#: Coarse grid of cold starts over the bounds: angles x touchdown lengths.
+_GRID_ANGLES = 6
+_GRID_LENGTHS = 3
+
+
+@dataclass(frozen=True)
+class CommandBounds:
+    """Box bounds on u = (theta_td [rad], r_td [m], r_lo [m]) and the pinned r_lo = l0 [m].
+
+    Defaults are physics.md E for the nominal leg: theta in [2, 45] deg, r_td and r_lo in
+    [0.7, 1.0] l0 with l0 = 0.175 m. Use `for_leg` for another rest length.
+    """
+
+    angle_min: float = math.radians(2.0)
+    angle_max: float = math.radians(45.0)
+    r_td_min: float = 0.7 * 0.175
+    r_td_max: float = 0.175
+    r_lo_min: float = 0.7 * 0.175
+    r_lo_max: float = 0.175
+    rest_length: float = 0.175
+
+    def __post_init__(self) -> None:
+        values = (self.angle_min, self.angle_max, self.r_td_min, self.r_td_max, self.r_lo_min,
+                  self.r_lo_max, self.rest_length)
+        if not all(math.isfinite(v) for v in values):
+            raise InvalidParameterError(f"CommandBounds must be finite, got {self!r}")
+        if not 0.0 < self.angle_min <= self.angle_max < 0.5 * math.pi:
+            raise InvalidParameterError(f"CommandBounds angles must satisfy 0 < min <= max < "
+                                        f"pi/2 rad, got [{self.angle_min!r}, "
+                                        f"{self.angle_max!r}]")
+        for name, lo, hi in (("r_td", self.r_td_min, self.r_td_max),
+                             ("r_lo", self.r_lo_min, self.r_lo_max)):
+            if not 0.0 < lo <= hi:
+                raise InvalidParameterError(f"CommandBounds {name} must satisfy 0 < min <= max "
+                                            f"[m], got [{lo!r}, {hi!r}]")
+        if not self.r_lo_min <= self.rest_length <= self.r_lo_max:
+            raise InvalidParameterError(f"CommandBounds.rest_length {self.rest_length!r} m (the "
+                                        f"pinned r_lo) must lie in [{self.r_lo_min!r}, "
+                                        f"{self.r_lo_max!r}]")
+
+    @classmethod
+    def for_leg(cls, rest_length: float, *, angle_deg: tuple[float, float] = (2.0, 45.0),
+                r_td: tuple[float, float] = (0.7, 1.0),
+                r_lo: tuple[float, float] = (0.7, 1.0)) -> CommandBounds:
+        """Bounds with leg lengths given as fractions of the rest length l0 [m]."""
+        return cls(math.radians(angle_deg[0]), math.radians(angle_deg[1]),
+                   r_td[0] * rest_length, r_td[1] * rest_length, r_lo[0] * rest_length,
+                   r_lo[1] * rest_length, rest_length)
+
+    @property
+    def lowest_touchdown_height(self) -> float:
+        """The lowest hip height at which a bounded leg can touch down [m]."""
+        return self.r_td_min * math.cos(self.angle_max)
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Tolerances of the dead-beat solve.
+
+    Attributes
+    ----------
+    tolerance : float
+        Stop when the relative residual ||(f_hat - X*)/X*|| falls to this.
+    feasible_residual : float
+        The command is dead-beat (``feasible``) when its residual is at most this.
+    max_iterations : int
+        Levenberg-Marquardt iterations per start.
+    regularisation : float
+        mu of the regularised mode (u scaled to rad and l0).
+    step : float
+        Forward-difference step (rad, and fraction of l0).
+    """
+
+    tolerance: float = 1e-11
+    feasible_residual: float = 1e-8
+    max_iterations: int = 40
+    regularisation: float = 1e-8
+    step: float = 1e-7
+
+    def __post_init__(self) -> None:
+        for name in ("tolerance", "feasible_residual", "regularisation", "step"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise InvalidParameterError(f"SolverOptions.{name} must be finite and >= 0, "
+                                            f"got {value!r}")
+        if self.step <= 0.0 or self.max_iterations < 1:
+            raise InvalidParameterError(f"SolverOptions needs step > 0 and max_iterations >= 1, "
+                                        f"got {self.step!r}, {self.max_iterations!r}")
+
+
+@dataclass(frozen=True)
+class DeadbeatSolution:
+    """Result of a dead-beat solve.
+
+    Attributes
+    ----------
+    command : Command
+        The bounded command (the best one found when the target is unreachable).
+    predicted_apex : Apex or None
+        The map's next apex under ``command``; None when no bounded command completes a stride.
+    feasible : bool
+        True when the command is dead-beat: residual <= SolverOptions.feasible_residual.
+    residual : float
+        ||(f_hat(X_n, u) - X*)/X*||_2 (dimensionless); inf when ``failure`` is set.
+    iterations : int
+        Levenberg-Marquardt iterations over all starts.
+    evaluations : int
+        Return-map evaluations.
+    failure : FailureKind or None
+        Why the map predicts a failed stride for every command tried (None otherwise).
+    """
+
+    command: Command
+    predicted_apex: Apex | None
+    feasible: bool
+    residual: float
+    iterations: int
+    evaluations: int
+    failure: FailureKind | None = None
+
+
+class _Problem:
+    """Residuals of one dead-beat solve in scaled unknowns (theta [rad], lengths [l0])."""
+
+    def __init__(self, return_map: ReturnMap, apex: Apex, target: Apex, bounds: CommandBounds,
+                 mode: str, reference: Command | None, mu: float) -> None:
+        l0 = bounds.rest_length
+        self.f = return_map
+        self.z, self.yd = apex.height, apex.speed
+        self.zt, self.ydt = target.height, target.speed
+        self.l0 = l0
+        self.three = mode == "regularised"
+        self.lo = [bounds.angle_min, bounds.r_td_min / l0]
+        self.hi = [bounds.angle_max, bounds.r_td_max / l0]
+        if self.three:
+            self.lo.append(bounds.r_lo_min / l0)
+            self.hi.append(bounds.r_lo_max / l0)
+        self.root_mu = math.sqrt(mu)
+        self.ref = [] if reference is None else self.scaled(reference)
+        self.evaluations = 0
+        self.failure: FailureKind | None = None
+
+    def scaled(self, command: Command) -> list[float]:
+        x = [command.angle, command.r_td / self.l0, command.r_lo / self.l0]
+        x = x if self.three else x[:2]
+        return [min(max(v, lo), hi) for v, lo, hi in zip(x, self.lo, self.hi, strict=True)]
+
+    def command(self, x: list[float]) -> Command:
+        r_lo = x[2] * self.l0 if self.three else self.l0
+        return Command(angle=x[0], r_td=x[1] * self.l0, r_lo=r_lo)
+
+    def residuals(self, x: list[float]) -> list[float] | None:
+        """Relative apex errors (then the regularisation terms); None for a failed stride."""
+        self.evaluations += 1
+        r_lo = x[2] * self.l0 if self.three else self.l0
+        z, yd, failure = self.f(self.z, self.yd, x[0], x[1] * self.l0, r_lo)
+        if failure is not None:
+            self.failure = failure
+            return None
+        res = [(z - self.zt) / self.zt, (yd - self.ydt) / self.ydt]
+        if self.three:
+            m = self.root_mu
+            res.extend(m * (v - r) for v, r in zip(x, self.ref, strict=True))
+        return res
+
+    def grid_start(self) -> tuple[list[float], list[float]] | None:
+        """The lowest-cost completed stride on a coarse grid over the bounds."""
+        best: tuple[float, list[float], list[float]] | None = None
+        lo, hi = self.lo, self.hi
+        for i in range(_GRID_ANGLES):
+            angle = lo[0] + (hi[0] - lo[0]) * (i + 0.5) / _GRID_ANGLES
+            for j in range(_GRID_LENGTHS):
+                length = lo[1] + (hi[1] - lo[1]) * (j + 0.5) / _GRID_LENGTHS
+                x = [angle, length] + ([1.0] if self.three else [])
+                res = self.residuals(x)
+                if res is not None:
+                    cost = _sq(res)
+                    if best is None or cost < best[0]:
+                        best = (cost, x, res)
+        return None if best is None else (best[1], best[2])
+
+
+def _sq(v: list[float]) -> float:
+    return sum(a * a for a in v)
+
+
+def _solve_small(a: list[list[float]], b: list[float]) -> list[float] | None:
+    """Gaussian elimination with partial pivoting for a 1-3 unknown system."""
+    n = len(b)
+    m = [row[:] + [b[i]] for i, row in enumerate(a)]
+    for c in range(n):
+        p = max(range(c, n), key=lambda r: abs(m[r][c]))
+        if m[p][c] == 0.0:
+            return None
+        m[c], m[p] = m[p], m[c]
+        for r in range(c + 1, n):
+            f = m[r][c] / m[c][c]
+            for k in range(c, n + 1):
+                m[r][k] -= f * m[c][k]
+    x = [0.0] * n
+    for c in range(n - 1, -1, -1):
+        x[c] = (m[c][n] - sum(m[c][k] * x[k] for k in range(c + 1, n))) / m[c][c]
+    return x
+
+
+def _jacobian(problem: _Problem, x: list[float], res: list[float],
+              step: float) -> list[list[float]]:
+    """Forward-difference columns d res / d x_i, stepping away from the nearer bound."""
+    cols = []
+    for i in range(len(x)):
+        h = step if x[i] + step <= problem.hi[i] else -step
+        xp = list(x)
+        xp[i] += h
+        rp = problem.residuals(xp)
+        if rp is None:
+            h = -h
+            xp[i] = x[i] + h
+            rp = problem.residuals(xp)
+        cols.append([0.0] * len(res) if rp is None else
+                    [(a - b) / h for a, b in zip(rp, res, strict=True)])
+    return cols
+
+
+def _levenberg_marquardt(problem: _Problem, x: list[float], res: list[float],
+                         options: SolverOptions) -> tuple[list[float], list[float], int]:
+    """Projected LM with Marquardt scaling from a completed stride; returns (x, res, iters)."""
+    lo, hi = problem.lo, problem.hi
+    cost = _sq(res)
+    damping = 1e-4
+    tol2 = options.tolerance**2
+    iterations = 0
+    while iterations < options.max_iterations:
+        if not problem.three and cost <= tol2:
+            break
+        cols = _jacobian(problem, x, res, options.step)
+        n = len(x)
+        grad = [sum(c * r for c, r in zip(cols[i], res, strict=True)) for i in range(n)]
+        normal = [[sum(a * b for a, b in zip(cols[i], cols[j], strict=True)) for j in range(n)]
+                  for i in range(n)]
+        free = [i for i in range(n)
+                if not ((x[i] <= lo[i] and grad[i] > 0.0) or (x[i] >= hi[i] and grad[i] < 0.0))]
+        if not free or max(abs(grad[i]) for i in free) <= 1e-300:
+            break
+        iterations += 1
+        accepted = False
+        while damping < 1e12:
+            a = [[normal[i][j] + (damping * (normal[i][i] + 1e-12) if i == j else 0.0)
+                  for j in free] for i in free]
+            delta = _solve_small(a, [-grad[i] for i in free])
+            if delta is None:
+                damping *= 10.0
+                continue
+            trial = list(x)
+            for i, d in zip(free, delta, strict=True):
+                trial[i] = min(max(x[i] + d, lo[i]), hi[i])
+            if trial == x:
+                break
+            trial_res = problem.residuals(trial)
+            if trial_res is not None:
+                trial_cost = _sq(trial_res)
+                if trial_cost < cost:
+                    accepted = True
+                    damping = max(0.1 * damping, 1e-9)
+                    break
+            damping *= 10.0
+        if not accepted:
+            break
+        gain = cost - trial_cost
+        x, res, cost = trial, trial_res, trial_cost
+        if gain <= 1e-15 * cost:
+            break
+    return x, res, iterations
+
+
+def _refined(problem: _Problem, x: list[float], res: list[float] | None,
+             options: SolverOptions) -> tuple[list[float], list[float], int] | None:
+    """LM from x (res: its residuals, if known); None if x itself fails."""
+    if res is None:
+        res = problem.residuals(x)
+        if res is None:
+            return None
+    return _levenberg_marquardt(problem, x, res, options)
+
+
+def _norm(res: list[float]) -> float:
+    """The dead-beat residual: the norm of the relative apex errors only."""
+    return math.hypot(res[0], res[1])
+
+
+def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
+                     bounds: CommandBounds | None = None, mode: Mode = "pinned",
+                     initial: Command | None = None, reference: Command | None = None,
+                     options: SolverOptions | None = None) -> DeadbeatSolution:
+    """Solve f_hat(X_n, u) = X* for a bounded command u (the seed's dead-beat controller).
+
+    Parameters
+    ----------
+    apex : Apex
+        Measured apex X_n: height [m] and forward speed [m/s].
+    target : Apex
+        Desired next apex X*: height above the lowest bounded touchdown height [m], speed > 0
+        [m/s].
+    return_map : ReturnMap
+        The predictor to invert, e.g. ``ApproximateMap(params_hat)`` or the plant.
+    bounds : CommandBounds, optional
+        Input bounds and the pinned r_lo (default: physics.md E for l0 = 0.175 m).
+    mode : {"pinned", "regularised"}
+        Pin r_lo = l0 and solve (theta_td, r_td), or solve all three with regularisation.
+    initial : Command, optional
+        Warm start, normally the previous stride's command; otherwise the best point of a coarse
+        grid over the bounds. A warm start that does not converge falls back to the grid.
+    reference : Command, optional
+        u_ref of the regularised mode (default: the start).
+    options : SolverOptions, optional
+        Tolerances.
+
+    Returns
+    -------
+    DeadbeatSolution
+        Command, the map's predicted apex, whether it is dead-beat, the residual and counts.
+
+    Raises
+    ------
+    InfeasibleTargetError
+        Target speed <= 0 or target height at or below the lowest bounded touchdown height.
+    InvalidParameterError
+        Unknown mode.
+
+    References
+    ----------
+    Er & Ankarali, "Gait-Level Template-Based Control" (u = [theta, r_td, r_lo] with
+    f_hat(X_n, u_n, p_n) = X*); physics.md section E.
+    """
+    bounds = bounds or CommandBounds()
+    options = options or SolverOptions()
+    if mode not in MODES:
+        raise InvalidParameterError(f"mode must be one of {MODES}, got {mode!r}")
+    if target.speed <= 0.0:
+        raise InfeasibleTargetError(f"target speed must be > 0 m/s (forward pronking), "
+                                    f"got {target.speed!r}")
+    if target.height <= bounds.lowest_touchdown_height:
+        raise InfeasibleTargetError(f"target height {target.height!r} m is at or below the "
+                                    f"lowest touchdown height {bounds.lowest_touchdown_height:.4g}"
+                                    f" m: no stride could start from it")
+    if mode == "regularised" and reference is None and initial is None:
+        initial = deadbeat_command(apex, target, return_map, bounds=bounds,
+                                   options=options).command
+    problem = _Problem(return_map, apex, target, bounds, mode, reference or initial,
+                       options.regularisation)
+    best = None if initial is None else _refined(problem, problem.scaled(initial), None,
+                                                 options)
+    iterations = 0 if best is None else best[2]
+    if best is None or _norm(best[1]) > options.feasible_residual:
+        grid = problem.grid_start()
+        if grid is not None:
+            candidate = _refined(problem, grid[0], grid[1], options)
+            assert candidate is not None
+            iterations += candidate[2]
+            if best is None or _norm(candidate[1]) < _norm(best[1]):
+                best = candidate
+    if best is None:
+        fallback = initial or Command(bounds.angle_min, bounds.r_td_max, bounds.rest_length)
+        return DeadbeatSolution(fallback, None, False, math.inf, iterations,
+                                problem.evaluations, problem.failure)
+    x, res, _ = best
+    residual = _norm(res)
+    predicted = Apex(height=target.height * (1.0 + res[0]), speed=target.speed * (1.0 + res[1]))
+    return DeadbeatSolution(problem.command(x), predicted, residual <= options.feasible_residual,
+                            residual, iterations, problem.evaluations)
+
+
+class DeadbeatController:
+    """Stateful dead-beat controller: warm-starts each solve from the previous stride's command.
+
+    ``return_map`` and ``target`` are plain attributes; replace them between strides (e.g. the
+    stiffness adapter installs a map with the updated k_hat).
+    """
+
+    def __init__(self, return_map: ReturnMap, target: Apex, *,
+                 bounds: CommandBounds | None = None, mode: Mode = "pinned",
+                 options: SolverOptions | None = None) -> None:
+        self.return_map = return_map
+        self.target = target
+        self.bounds = bounds or CommandBounds()
+        self.mode: Mode = mode
+        self.options = options or SolverOptions()
+        self.last: DeadbeatSolution | None = None
+
+    def command(self, apex: Apex) -> DeadbeatSolution:
+        """The dead-beat solution for the measured apex; remembers it as the next warm start."""
+        previous = self.last.command if self.last is not None else None
+        solution = deadbeat_command(apex, self.target, self.return_map, bounds=self.bounds,
+                                    mode=self.mode, initial=previous, reference=previous,
+                                    options=self.options)
+        self.last = solution
+        return solution
+
+    def reset(self) -> None:
+        """Forget the warm start."""
+        self.last = None
+
+
+def plant_return_map(params: SlipParams) -> ReturnMap:
+    """The numerical SLIP stride as a `ReturnMap` (the "oracle" predictor, exact but slow)."""
+    from pronk_ros.core.slip import simulate_stride
+
+    def stride(height: float, speed: float, angle: float, r_td: float,
+               r_lo: float) -> tuple[float, float, FailureKind | None]:
+        result = simulate_stride(Apex(height, speed), Command(angle, r_td, r_lo), params)
+        if result.next_apex is None:
+            return math.nan, math.nan, result.failure
+        return result.next_apex.height, result.next_apex.speed, None
+
+    return stride
