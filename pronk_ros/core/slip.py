@@ -414,20 +414,18 @@ def _trajectory(apex: Apex, command: Command, params: SlipParams,
     stance = [rec[rec[:, 7] == phase] for phase in (Phase.COMPRESSION, Phase.DECOMPRESSION)]
     stance = [seg for seg in stance if len(seg) > 1]
     landed = out[_T_APEX] > 0.0
-    pieces = [_flight_samples(_grid(0.0, out[_T_TD], sample_period, last=not stance),
+    pieces = [_flight_samples(_grid(0.0, out[_T_TD], sample_period, last=not stance), 0.0,
                               apex.position, apex.height, apex.speed, 0.0, g, command.r_td)]
     for i, seg in enumerate(stance):
         last = i == len(stance) - 1 and not landed
         pieces.append(_stance_samples(_grid(seg[0, 0], seg[-1, 0], sample_period, last=last),
                                       seg, toe, command.torque))
     if landed:
-        t_lo, psi = out[_T_LO], out[_PSI_LO]
-        flight = _flight_samples(_grid(0.0, out[_T_APEX] - t_lo, sample_period, last=True),
-                                 toe + command.r_lo * math.sin(psi),
-                                 command.r_lo * math.cos(psi), out[_YD_LO], out[_ZD_LO], g,
-                                 command.r_lo)
-        flight[0] += t_lo
-        pieces.append(flight)
+        psi = out[_PSI_LO]
+        pieces.append(_flight_samples(_grid(out[_T_LO], out[_T_APEX], sample_period, last=True),
+                                      out[_T_LO], toe + command.r_lo * math.sin(psi),
+                                      command.r_lo * math.cos(psi), out[_YD_LO], out[_ZD_LO],
+                                      g, command.r_lo))
     columns = (np.concatenate(col) for col in zip(*pieces, strict=True))
     t, y, z, y_dot, z_dot, leg, torque, phase = columns
     return Trajectory(time=apex.time + t, y=y, z=z, pitch=np.zeros_like(t), y_dot=y_dot,
@@ -442,12 +440,13 @@ def _grid(start: float, stop: float, period: float, *, last: bool,
     return np.linspace(start, stop, n + 1)[: None if last else -1]
 
 
-def _flight_samples(t: npt.NDArray[np.float64], y0: float, z0: float, y_dot: float,
-                    z_dot0: float, g: float, leg: float) -> list[npt.NDArray[np.float64]]:
-    """Ballistic flight from (y0, z0) with velocity (y_dot, z_dot0), t from its start [s]."""
-    ones = np.ones_like(t)
-    return [t, y0 + y_dot * t, z0 + z_dot0 * t - 0.5 * g * t * t, y_dot * ones,
-            z_dot0 - g * t, leg * ones, 0.0 * ones, Phase.FLIGHT * ones]
+def _flight_samples(t: npt.NDArray[np.float64], t0: float, y0: float, z0: float,
+                    y_dot: float, z_dot0: float, g: float, leg: float,
+                    ) -> list[npt.NDArray[np.float64]]:
+    """Ballistic flight from (y0, z0) with velocity (y_dot, z_dot0) at time t0 [s]."""
+    dt, ones = t - t0, np.ones_like(t)
+    return [t, y0 + y_dot * dt, z0 + z_dot0 * dt - 0.5 * g * dt * dt, y_dot * ones,
+            z_dot0 - g * dt, leg * ones, 0.0 * ones, Phase.FLIGHT * ones]
 
 
 def _stance_samples(t: npt.NDArray[np.float64], seg: npt.NDArray[np.float64], toe: float,
