@@ -1,0 +1,1 @@
+"""rosbag2-convention MCAP bags: write, read, summarize and recover them without a ROS graph."""

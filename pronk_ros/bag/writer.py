@@ -1,0 +1,413 @@
+"""Write rosbag2-convention MCAP bags: a directory with `metadata.yaml` and `<name>_<i>.mcap`.
+
+Layout of each storage file (as rosbag2_storage_mcap writes it): header profile `ros2`; a
+`rosbag2` metadata record; chunks holding schemas, channels and messages, each chunk followed by
+its message indexes; at close a second `rosbag2` metadata record (readers use the last), then the
+summary (schemas, channels, statistics, chunk and metadata indexes) and the footer.
+
+Crash safety: a chunk is written (and the stream flushed to the OS) when it is full and at least
+every `flush_interval_s` by a background thread, so a SIGKILL loses at most the messages written
+in the last `flush_interval_s` (plus the time to compress one chunk). `pronk bag recover` rebuilds
+indexes, summary, footer and `metadata.yaml` from what reached the file.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+import threading
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from types import TracebackType
+from typing import BinaryIO
+
+from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
+
+from pronk_ros import __version__
+from pronk_ros.bag.errors import BagError, BagExistsError, UnknownTopicError
+from pronk_ros.bag.metadata import (
+    METADATA_RECORD_KEY,
+    METADATA_RECORD_NAME,
+    NO_MESSAGES_START_NS,
+    BagMetadata,
+    FileInformation,
+    TopicInformation,
+    TopicMetadata,
+    serialized_metadata,
+    write_metadata_file,
+)
+from pronk_ros.bag.qos import QosProfile, qos_profiles_yaml
+from pronk_ros.bag.schema import TYPE_NAME_PATTERN, MessageDefinition, message_definition
+
+#: rosbag2's default MCAP chunk size [bytes].
+DEFAULT_CHUNK_SIZE = 768 * 1024
+COMPRESSIONS: dict[str, CompressionType] = {
+    "none": CompressionType.NONE,
+    "zstd": CompressionType.ZSTD,
+    "lz4": CompressionType.LZ4,
+}
+LIBRARY = f"pronk_ros/{__version__}; {LIBRARY_IDENTIFIER}"
+TYPE_HASH_PATTERN = re.compile(r"(RIHS01_[0-9a-f]{64})?")
+
+# Bytes a message record adds to a chunk beyond its payload: opcode, length, channel id,
+# sequence, log time, publish time.
+_MESSAGE_OVERHEAD = 1 + 8 + 2 + 4 + 8 + 8
+_U64 = 2**64
+_U32_MASK = 2**32 - 1
+
+
+class StorageFileWriter:
+    """One MCAP storage file in the rosbag2 convention; chunk boundaries are chosen here.
+
+    `open_metadata` is embedded as the `rosbag2` record at open; `close(metadata)` embeds the
+    final one. Thread-unsafe: `BagWriter` serializes access.
+    """
+
+    def __init__(self, path: Path, *, open_metadata: BagMetadata, compression: str = "none",
+                 chunk_size: int = DEFAULT_CHUNK_SIZE) -> None:
+        if compression not in COMPRESSIONS:
+            raise BagError(f"compression must be one of {', '.join(COMPRESSIONS)}; "
+                           f"got {compression!r}")
+        if chunk_size <= 0:
+            raise BagError(f"chunk_size must be > 0 bytes; got {chunk_size}")
+        try:
+            self._stream: BinaryIO = open(path, "xb")  # closed in close()
+        except FileExistsError:
+            raise BagExistsError(f"{path} already exists") from None
+        self.path = path
+        self.chunk_size = chunk_size
+        # The mcap writer never closes a chunk by itself; `write` and `flush` decide.
+        self._mcap = Writer(self._stream, chunk_size=sys.maxsize,
+                            compression=COMPRESSIONS[compression])
+        self._mcap.start(profile="ros2", library=LIBRARY)
+        self._add_metadata_record(open_metadata)
+        self._schema_ids: dict[str, tuple[int, MessageDefinition]] = {}
+        self.message_count = 0
+        self.start_ns = 0
+        self.end_ns = 0
+        self.pending_messages = 0
+        self.pending_bytes = 0
+        self._stream.flush()
+        self.flushed_bytes = self._stream.tell()
+        self.closed = False
+
+    def _add_metadata_record(self, metadata: BagMetadata) -> None:
+        self._mcap.add_metadata(METADATA_RECORD_NAME,
+                                {METADATA_RECORD_KEY: serialized_metadata(metadata)})
+
+    def add_topic(self, topic: TopicMetadata, definition: MessageDefinition) -> int:
+        """Register the schema (once per type) and the channel; return the channel id."""
+        known = self._schema_ids.get(topic.type)
+        if known is None:
+            schema_id = self._mcap.register_schema(topic.type, definition.encoding,
+                                                   definition.text.encode("utf-8"))
+            self._schema_ids[topic.type] = (schema_id, definition)
+            self.pending_bytes += 25 + len(topic.type) + len(definition.encoding) + len(
+                definition.text)
+        elif known[1] != definition:
+            raise BagError(f"type {topic.type} is already in {self.path.name} with another "
+                           f"definition")
+        else:
+            schema_id = known[0]
+        metadata = {"offered_qos_profiles": qos_profiles_yaml(topic.offered_qos_profiles),
+                    "topic_type_hash": topic.type_description_hash}
+        channel_id = self._mcap.register_channel(topic.name, topic.serialization_format,
+                                                 schema_id, metadata)
+        self.pending_bytes += 25 + len(topic.name) + sum(len(k) + len(v) + 8
+                                                          for k, v in metadata.items())
+        return channel_id
+
+    def write(self, channel_id: int, data: bytes, log_time_ns: int, publish_time_ns: int,
+              sequence: int) -> None:
+        """Append one message to the open chunk; write the chunk once it reaches chunk_size."""
+        if not (0 <= log_time_ns < _U64 and 0 <= publish_time_ns < _U64):
+            raise BagError(f"message times must be in [0, 2**64) ns; got log {log_time_ns}, "
+                           f"publish {publish_time_ns}")
+        self._mcap.add_message(channel_id, log_time_ns, data, publish_time_ns, sequence)
+        if self.message_count == 0:
+            self.start_ns = self.end_ns = log_time_ns
+        elif log_time_ns < self.start_ns:
+            self.start_ns = log_time_ns
+        elif log_time_ns > self.end_ns:
+            self.end_ns = log_time_ns
+        self.message_count += 1
+        self.pending_messages += 1
+        self.pending_bytes += len(data) + _MESSAGE_OVERHEAD
+        if self.pending_bytes >= self.chunk_size:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write the open chunk (if it holds messages) and its indexes; flush to the OS."""
+        if self.pending_messages == 0:
+            return
+        self._mcap.flush()
+        self.flushed_bytes = self._stream.tell()
+        self.pending_messages = 0
+        self.pending_bytes = 0
+
+    @property
+    def size_estimate(self) -> int:
+        """Bytes on disk plus the open chunk's uncompressed bytes."""
+        return self.flushed_bytes + self.pending_bytes
+
+    def information(self) -> FileInformation:
+        """This file's entry in the bag metadata `files` list."""
+        if self.message_count == 0:
+            return FileInformation(self.path.name, NO_MESSAGES_START_NS, 0, 0)
+        return FileInformation(self.path.name, self.start_ns, self.end_ns - self.start_ns,
+                               self.message_count)
+
+    def close(self, metadata: BagMetadata) -> None:
+        """Write the last chunk, the final `rosbag2` record, the summary and the footer."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self.flush()
+            self._add_metadata_record(metadata)
+            self._mcap.finish()
+        finally:
+            self._stream.close()
+
+
+class _Topic:
+    """Per-topic state of a BagWriter (mutable, slots for a cheap `write`)."""
+
+    __slots__ = ("metadata", "definition", "channel_id", "sequence", "message_count")
+
+    def __init__(self, metadata: TopicMetadata, definition: MessageDefinition) -> None:
+        self.metadata = metadata
+        self.definition = definition
+        self.channel_id = 0
+        self.sequence = 0
+        self.message_count = 0
+
+
+class BagWriter:
+    """Record serialized CDR messages into a new rosbag2-convention bag directory.
+
+    Parameters
+    ----------
+    path
+        The bag directory `.../<name>/`; it must not exist or be empty. Storage files are
+        `<name>_0.mcap`, `<name>_1.mcap`, ...
+    compression
+        MCAP chunk compression: "none" (rosbag2's default), "zstd" or "lz4".
+    chunk_size
+        Uncompressed chunk size [bytes] at which a chunk is written.
+    flush_interval_s
+        A background thread writes the open chunk at least this often [s], which bounds what a
+        SIGKILL loses; None writes chunks only when full.
+    split_size_bytes, split_duration_s
+        Start a new storage file before a message would make the current one's data exceed this
+        size (the open chunk counted uncompressed) or when a message's receive time is more than
+        this after the file's first message (rosbag2's `max_bagfile_size`/`max_bagfile_duration`).
+    ros_distro, custom_data
+        Stored in the bag metadata.
+
+    `write` is safe to call from several threads. Call `close` from normal control flow (after
+    `spin` returns on SIGINT/SIGTERM), not from inside a signal handler.
+    """
+
+    def __init__(self, path: Path, *, compression: str = "none",
+                 chunk_size: int = DEFAULT_CHUNK_SIZE, flush_interval_s: float | None = 1.0,
+                 split_size_bytes: int | None = None, split_duration_s: float | None = None,
+                 ros_distro: str = "jazzy", custom_data: Mapping[str, str] | None = None) -> None:
+        if compression not in COMPRESSIONS:
+            raise BagError(f"compression must be one of {', '.join(COMPRESSIONS)}; "
+                           f"got {compression!r}")
+        for name, value in (("chunk_size", chunk_size), ("flush_interval_s", flush_interval_s),
+                            ("split_size_bytes", split_size_bytes),
+                            ("split_duration_s", split_duration_s)):
+            if value is not None and not value > 0:
+                raise BagError(f"{name} must be > 0; got {value!r}")
+        path = Path(path)
+        if path.exists() and (not path.is_dir() or any(path.iterdir())):
+            raise BagExistsError(f"{path} already exists and is not an empty directory")
+        path.mkdir(parents=True, exist_ok=True)
+        self.path = path
+        self.compression = compression
+        self.chunk_size = chunk_size
+        self.flush_interval_s = flush_interval_s
+        self.split_size_bytes = split_size_bytes
+        self._split_duration_ns = (None if split_duration_s is None
+                                   else round(split_duration_s * 1e9))
+        self._splitting = split_size_bytes is not None or split_duration_s is not None
+        self.ros_distro = ros_distro
+        self.custom_data = dict(custom_data or {})
+        self._topics: dict[str, _Topic] = {}
+        self._files: list[FileInformation] = []
+        self._lock = threading.Lock()
+        self._closed = False
+        self._failure: BaseException | None = None
+        self._file = self._open_file()
+        self._stop = threading.Event()
+        self._flusher: threading.Thread | None = None
+        if flush_interval_s is not None:
+            self._flusher = threading.Thread(target=self._flush_periodically, daemon=True,
+                                             name=f"BagWriter flush {path.name}")
+            self._flusher.start()
+
+    # -- public API -------------------------------------------------------------------------
+
+    def add_topic(self, name: str, type_name: str, offered_qos: Iterable[QosProfile],
+                  type_hash: str, *, definition: MessageDefinition | None = None) -> None:
+        """Add a topic: its publishers' QoS and `RIHS01_` type hash ("" if they disagree).
+
+        The schema is the installed definition of `type_name` unless `definition` is given.
+        Adding the same topic again with the same description does nothing.
+        """
+        if not name.startswith("/"):
+            raise BagError(f"topic name must be absolute (start with '/'); got {name!r}")
+        if not TYPE_NAME_PATTERN.fullmatch(type_name):
+            raise BagError(f"type name must look like pkg/msg/Type; got {type_name!r}")
+        if not TYPE_HASH_PATTERN.fullmatch(type_hash):
+            raise BagError(f"type hash must be RIHS01_ and 64 hex digits, or empty; "
+                           f"got {type_hash!r}")
+        if definition is None:
+            definition = message_definition(type_name)
+        topic = _Topic(TopicMetadata(name, type_name, "cdr", tuple(offered_qos), type_hash),
+                       definition)
+        with self._lock:
+            self._check_usable()
+            known = self._topics.get(name)
+            if known is not None:
+                if (known.metadata, known.definition) != (topic.metadata, definition):
+                    raise BagError(f"topic {name} was already added with another type, QoS, "
+                                   f"hash or definition")
+                return
+            topic.channel_id = self._file.add_topic(topic.metadata, definition)
+            self._topics[name] = topic
+
+    def write(self, topic: str, serialized_cdr: bytes, receive_time_ns: int,
+              publish_time_ns: int) -> None:
+        """Record one serialized message: log time = receive time, publish time = source time."""
+        with self._lock:
+            if self._closed or self._failure is not None:
+                self._check_usable()
+            try:
+                state = self._topics[topic]
+            except KeyError:
+                raise UnknownTopicError(f"topic {topic!r} was not added to the bag") from None
+            file = self._file
+            if self._splitting and file.message_count and self._split_due(
+                    file, len(serialized_cdr), receive_time_ns):
+                file = self._roll_over()
+            file.write(state.channel_id, serialized_cdr, receive_time_ns, publish_time_ns,
+                       state.sequence)
+            state.sequence = (state.sequence + 1) & _U32_MASK
+            state.message_count += 1
+
+    def flush(self) -> None:
+        """Write the open chunk now."""
+        with self._lock:
+            self._check_usable()
+            self._file.flush()
+
+    def close(self) -> None:
+        """Finish the last storage file and write `metadata.yaml`. Idempotent."""
+        if self._flusher is not None:
+            self._stop.set()
+            self._flusher.join()
+            self._flusher = None
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            self._close_file()
+            write_metadata_file(self.path, self._metadata(include_open_file=False))
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 traceback: TracebackType | None) -> None:
+        self.close()
+
+    @property
+    def message_count(self) -> int:
+        """Messages written so far (all files)."""
+        with self._lock:
+            return sum(f.message_count for f in self._files) + (
+                0 if self._file.closed else self._file.message_count)
+
+    @property
+    def flushed_message_count(self) -> int:
+        """Messages that have reached the storage files (what a SIGKILL now would keep)."""
+        with self._lock:
+            return sum(f.message_count for f in self._files) + (
+                0 if self._file.closed
+                else self._file.message_count - self._file.pending_messages)
+
+    @property
+    def file_paths(self) -> tuple[Path, ...]:
+        """Storage files created so far."""
+        with self._lock:
+            closed = [self.path / f.path for f in self._files]
+            return tuple(closed if self._file.closed else [*closed, self._file.path])
+
+    # -- internals --------------------------------------------------------------------------
+
+    def _check_usable(self) -> None:
+        if self._failure is not None:
+            raise BagError(f"bag writer failed earlier: {self._failure!r}") from self._failure
+        if self._closed:
+            raise BagError(f"bag {self.path} is closed")
+
+    def _split_due(self, file: StorageFileWriter, size: int, receive_time_ns: int) -> bool:
+        if (self.split_size_bytes is not None
+                and file.size_estimate + size + _MESSAGE_OVERHEAD > self.split_size_bytes):
+            return True
+        return (self._split_duration_ns is not None
+                and receive_time_ns - file.start_ns > self._split_duration_ns)
+
+    def _open_file(self) -> StorageFileWriter:
+        path = self.path / f"{self.path.name}_{len(self._files)}.mcap"
+        self._file = StorageFileWriter(
+            path, open_metadata=self._metadata(include_open_file=False, opening=path.name),
+            compression=self.compression, chunk_size=self.chunk_size)
+        for topic in self._topics.values():
+            topic.channel_id = self._file.add_topic(topic.metadata, topic.definition)
+        return self._file
+
+    def _close_file(self) -> None:
+        self._file.flush()
+        self._files.append(self._file.information())
+        self._file.close(self._metadata(include_open_file=False))
+
+    def _roll_over(self) -> StorageFileWriter:
+        self._close_file()
+        return self._open_file()
+
+    def _metadata(self, *, include_open_file: bool, opening: str | None = None) -> BagMetadata:
+        files = list(self._files)
+        if include_open_file:
+            files.append(self._file.information())
+        if opening is not None:
+            files.append(FileInformation(opening, NO_MESSAGES_START_NS, 0, 0))
+        counted = [f for f in files if f.message_count]
+        start = min((f.starting_time_ns for f in counted), default=NO_MESSAGES_START_NS)
+        end = max((f.starting_time_ns + f.duration_ns for f in counted), default=start)
+        return BagMetadata(
+            starting_time_ns=start,
+            duration_ns=end - start,
+            message_count=sum(f.message_count for f in files),
+            topics_with_message_count=tuple(
+                TopicInformation(t.metadata, t.message_count) for t in self._topics.values()),
+            relative_file_paths=tuple(f.path for f in files),
+            files=tuple(files),
+            custom_data=self.custom_data,
+            ros_distro=self.ros_distro,
+        )
+
+    def _flush_periodically(self) -> None:
+        assert self.flush_interval_s is not None
+        while not self._stop.wait(self.flush_interval_s):
+            with self._lock:
+                if self._closed or self._failure is not None:
+                    return
+                try:
+                    self._file.flush()
+                except Exception as exc:  # reported by the next write/close
+                    self._failure = exc
+                    return
