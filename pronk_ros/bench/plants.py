@@ -24,7 +24,7 @@ from pronk_ros.core import slip
 from pronk_ros.core.parameters import SlipParams, nominal_slimpod, nominal_slip
 from pronk_ros.core.states import Apex, Command
 
-L0 = 0.175
+L0 = nominal_slip().rest_length
 
 
 def cases() -> list[tuple[Apex, Command]]:
@@ -90,15 +90,17 @@ def baseline_stride(apex: Apex, command: Command, params: SlipParams, *, method:
     return Apex(height=z, speed=yd, position=apex.position + y, time=apex.time + t)
 
 
-def _per_stride(run: Callable[[], object], count: int, min_time: float) -> float:
-    """Best-of-three wall time per call [s], repeating `run` at least min_time per round."""
+def per_stride(strides: list[tuple[Apex, Command]],
+               stride: Callable[[Apex, Command], object], min_time: float) -> float:
+    """Best of three rounds of the wall time per stride [s]; each round cycles through the
+    strides for at least min_time seconds."""
     best = math.inf
     for _ in range(3):
         calls, start = 0, time.perf_counter()
         while True:
-            for _ in range(count):
-                run()
-            calls += count
+            for apex, command in strides:
+                stride(apex, command)
+            calls += len(strides)
             elapsed = time.perf_counter() - start
             if elapsed >= min_time:
                 break
@@ -108,21 +110,6 @@ def _per_stride(run: Callable[[], object], count: int, min_time: float) -> float
 
 def _relative_error(a: Apex, b: Apex) -> float:
     return max(abs(a.height - b.height) / abs(b.height), abs(a.speed - b.speed) / abs(b.speed))
-
-
-def _cycle(strides: list[tuple[Apex, Command]],
-           stride: Callable[[Apex, Command], object]) -> Callable[[], None]:
-    def run() -> None:
-        for apex, command in strides:
-            stride(apex, command)
-    return run
-
-
-def _slip_rate_line(strides: list[tuple[Apex, Command]], params: SlipParams,
-                    min_time: float) -> float:
-    per = _per_stride(_cycle(strides, lambda a, c: slip.simulate_stride(a, c, params)), 1,
-                      min_time) / len(strides)
-    return per
 
 
 def _without_numba(reading: str) -> str:
@@ -146,7 +133,8 @@ def main(argv: list[str]) -> int:
     params = nominal_slip(args.reading)
     strides = cases()
     if args.slip_only:
-        per = _slip_rate_line(strides, params, min(args.min_time, 0.2))
+        per = per_stride(strides, lambda a, c: slip.simulate_stride(a, c, params),
+                         min(args.min_time, 0.2))
         print(f"{1.0 / per:10.0f} strides/s  ({per * 1e6:9.1f} us/stride)")
         return 0
 
@@ -167,9 +155,9 @@ def main(argv: list[str]) -> int:
     print(f"    baseline RK45 rtol 1e-9 {err_base:.2e}")
     print(f"  apex agreement slip vs baseline: {agree:.2e}")
 
-    per_ours = _slip_rate_line(strides, params, args.min_time)
-    per_base = _per_stride(_cycle(strides, lambda a, c: baseline_stride(a, c, params)), 1,
-                           args.min_time) / len(strides)
+    per_ours = per_stride(strides, lambda a, c: slip.simulate_stride(a, c, params),
+                          args.min_time)
+    per_base = per_stride(strides, lambda a, c: baseline_stride(a, c, params), args.min_time)
     ratio = per_base / per_ours
     print(f"  slip (numba):  {1.0 / per_ours:10.0f} strides/s  ({per_ours * 1e6:9.1f} us/stride)")
     print(f"  baseline:      {1.0 / per_base:10.0f} strides/s  ({per_base * 1e6:9.1f} us/stride)")
@@ -184,8 +172,8 @@ def main(argv: list[str]) -> int:
         anchor = nominal_slimpod(args.reading)
         results = [slimpod.simulate_stride(a, c, anchor) for a, c in strides]
         failed = sum(not r.ok for r in results)
-        per = _per_stride(_cycle(strides, lambda a, c: slimpod.simulate_stride(a, c, anchor)),
-                          1, args.min_time) / len(strides)
+        per = per_stride(strides, lambda a, c: slimpod.simulate_stride(a, c, anchor),
+                         args.min_time)
         print(f"Slimpod stride, reading {args.reading}, same strides ({failed} of "
               f"{len(strides)} fail on the anchor):")
         print(f"  slimpod:       {1.0 / per:10.0f} strides/s  ({per * 1e6:9.1f} us/stride)")

@@ -53,12 +53,14 @@ _T_TD, _T_B, _T_LO, _T_APEX, _T_FAIL = 0, 1, 2, 3, 4
 _Y_TOE, _ZD_TD, _R_B, _PSI_B = 5, 6, 7, 8
 _PSI_LO, _RD_LO, _PSID_LO, _YD_LO, _ZD_LO = 9, 10, 11, 12, 13
 _Z_APEX, _YD_APEX, _Y_APEX = 14, 15, 16
-_DISSIPATED_B, _DISSIPATED = 17, 18
-_STEPS, _RECORDS = 19, 20
-_N_OUT = 21
+_DISSIPATED, _STEPS, _RECORDS = 17, 18, 19
+_N_OUT = 20
 
 # Stance state: r, psi, r_dot, psi_dot and the energy dissipated by the damper so far.
 _N_STATE = 5
+# Phase codes as plain ints for the compiled kernel.
+_COMPRESSION = int(Phase.COMPRESSION)
+_DECOMPRESSION = int(Phase.DECOMPRESSION)
 # Parameter vector of the stance right-hand side.
 _P_KM, _P_BM, _P_G, _P_TM, _P_RHO, _P_B = 0, 1, 2, 3, 4, 5
 # Columns of a trajectory record: t, r, psi, r_dot, psi_dot, r_ddot, psi_ddot, phase.
@@ -121,12 +123,12 @@ def _trial_step(y: npt.NDArray[np.float64], h: float, p: npt.NDArray[np.float64]
 @njit(**_JIT)
 def _event_value(y: npt.NDArray[np.float64], phase: int, r_lo: float) -> float:
     """Bottom: r_dot (crosses - to +); lift-off: r - r_lo (crosses upward)."""
-    return y[2] if phase == 1 else y[0] - r_lo
+    return y[2] if phase == _COMPRESSION else y[0] - r_lo
 
 
 @njit(**_JIT)
 def _event_rate(dy: npt.NDArray[np.float64], phase: int) -> float:
-    return dy[2] if phase == 1 else dy[0]
+    return dy[2] if phase == _COMPRESSION else dy[0]
 
 
 @njit(**_JIT)
@@ -162,7 +164,7 @@ def _locate_event(y: npt.NDArray[np.float64], h: float, p: npt.NDArray[np.float6
 def _record(rec: npt.NDArray[np.float64], out: npt.NDArray[np.float64], t: float,
             y: npt.NDArray[np.float64], dy: npt.NDArray[np.float64], phase: int) -> None:
     n = int(out[_RECORDS])
-    if n < rec.shape[0]:
+    if n < rec.shape[0]:  # numba does not check bounds
         rec[n, 0] = t
         rec[n, 1:5] = y[0:4]
         rec[n, 5] = dy[2]
@@ -177,7 +179,7 @@ def _stance_phase(y: npt.NDArray[np.float64], k: npt.NDArray[np.float64],
                   scale: npt.NDArray[np.float64], rtol: float, phase: int, r_lo: float,
                   r_min: float, t_limit: float, out: npt.NDArray[np.float64],
                   rec: npt.NDArray[np.float64], record: bool) -> int:
-    """Integrate one stance phase (1 compression, 2 decompression) up to its event.
+    """Integrate one stance phase (compression or decompression) up to its event.
 
     On entry y is the state, k[0] = f(y), state = (t, h); on a normal exit y is the event state
     and k[0] its derivative. Returns a kernel status code.
@@ -217,12 +219,12 @@ def _stance_phase(y: npt.NDArray[np.float64], k: npt.NDArray[np.float64],
         if hit:
             state[0], state[1] = t, h
             return _OK
-        if phase == 2 and y[2] <= 0.0:  # the leg stopped extending short of r_lo
+        if phase == _DECOMPRESSION and y[2] <= 0.0:  # stopped extending short of r_lo
             out[_T_FAIL] = t
             return _NO_LIFTOFF
         if t > t_end:
             out[_T_FAIL] = t
-            return _NO_BOTTOM if phase == 1 else _NO_LIFTOFF
+            return _NO_BOTTOM if phase == _COMPRESSION else _NO_LIFTOFF
         h *= min(grow, max(0.2, 0.9 * err ** -0.2)) if err > 0.0 else grow
         grow = 5.0
 
@@ -273,25 +275,24 @@ def _stride_kernel(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: flo
     state = np.empty(2)
     state[0], state[1] = t_td, 0.01 * t_spring
     if record:
-        _record(rec, out, t_td, y, kk[0], 1)
+        _record(rec, out, t_td, y, kk[0], _COMPRESSION)
     r_min = MIN_LEG_FRACTION * l0
-    status = _stance_phase(y, kk, p, state, scale, rtol, 1, r_lo, r_min, t_limit, out, rec,
-                           record)
+    status = _stance_phase(y, kk, p, state, scale, rtol, _COMPRESSION, r_lo, r_min, t_limit,
+                           out, rec, record)
     if status != _OK:
         return status
     out[_T_B] = state[0]
     out[_R_B] = y[0]
     out[_PSI_B] = y[1]
-    out[_DISSIPATED_B] = y[4]
     out[_T_FAIL] = state[0]
     if y[0] >= r_lo:  # already at or beyond the lift-off length: it cannot re-extend to it
         return _NO_LIFTOFF
     p[_P_RHO] = r_lo
     _stance_rhs(y, p, kk[0])
     if record:
-        _record(rec, out, state[0], y, kk[0], 2)
-    status = _stance_phase(y, kk, p, state, scale, rtol, 2, r_lo, r_min, t_limit, out, rec,
-                           record)
+        _record(rec, out, state[0], y, kk[0], _DECOMPRESSION)
+    status = _stance_phase(y, kk, p, state, scale, rtol, _DECOMPRESSION, r_lo, r_min, t_limit,
+                           out, rec, record)
     if status != _OK:
         return status
     r, psi, rd, psid = r_lo, y[1], y[2], y[3]
@@ -344,8 +345,12 @@ def simulate_stride(apex: Apex, command: Command, params: SlipParams, *,
         `failure` (no touchdown, no bottom, no lift-off, COM near the ground cos(psi) < 0.05,
         leg collapse r < 0.2 l0, z_dot <= 0 at lift-off), never NaN. `events` are the
         touchdown, bottom, lift-off and apex (or "fall") in absolute time. `diagnostics`
-        [SI]: flight and stance times, bottom leg length and compression, lift-off angle,
-        energy injected at bottom, torque work, energy dissipated, integrator steps.
+        (SI; the keys of the phases reached): touchdown_time, touchdown_z_dot,
+        compression_time, bottom_leg_length r_b, bottom_angle psi_b, bottom_compression
+        (l0 - r_b)/l0, energy_bottom_jump 1/2 k [(r_lo - r_b)^2 - (r_td - r_b)^2],
+        stance_time, liftoff_angle psi_lo, liftoff_r_dot, liftoff_psi_dot, liftoff_y_dot,
+        liftoff_z_dot, torque_work tau (psi_lo - psi_td), energy_injected (jump plus torque
+        work), energy_dissipated (integral of b r_dot^2), flight_time, steps (accepted).
 
     References
     ----------
@@ -389,6 +394,7 @@ def _diagnostics(command: Command, params: SlipParams, out: list[float]) -> dict
         r_b = out[_R_B]
         diagnostics.update(
             compression_time=out[_T_B] - out[_T_TD], bottom_leg_length=r_b,
+            bottom_angle=out[_PSI_B],
             bottom_compression=(params.rest_length - r_b) / params.rest_length,
             energy_bottom_jump=0.5 * params.stiffness * ((command.r_lo - r_b) ** 2
                                                         - (command.r_td - r_b) ** 2))
@@ -396,7 +402,8 @@ def _diagnostics(command: Command, params: SlipParams, out: list[float]) -> dict
         torque_work = command.torque * (out[_PSI_LO] + command.angle)
         diagnostics.update(
             stance_time=out[_T_LO] - out[_T_TD], liftoff_angle=out[_PSI_LO],
-            liftoff_z_dot=out[_ZD_LO], torque_work=torque_work,
+            liftoff_r_dot=out[_RD_LO], liftoff_psi_dot=out[_PSID_LO],
+            liftoff_y_dot=out[_YD_LO], liftoff_z_dot=out[_ZD_LO], torque_work=torque_work,
             energy_injected=diagnostics["energy_bottom_jump"] + torque_work,
             energy_dissipated=out[_DISSIPATED])
     if out[_T_APEX] > 0.0:
