@@ -33,6 +33,13 @@ def finite_float(text: str) -> float:
     return value
 
 
+def one_line_errors(parser: argparse.ArgumentParser) -> None:
+    """Report usage errors in one line (no usage block), exit code 2."""
+    def error(message: str) -> NoReturn:
+        parser.exit(2, f"{parser.prog}: error: {message}\n")
+    parser.error = error  # type: ignore[method-assign]
+
+
 def add_stride_arguments(parser: argparse.ArgumentParser) -> None:
     """The apex, command and robot arguments shared by the stride-level verbs."""
     parser.add_argument("--plant", choices=PLANTS, default="slip",
@@ -100,7 +107,7 @@ def plant_stride(plant: str) -> Callable[[Apex, Command, SlipParams | SlimpodPar
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    _one_line_errors(parser)
+    one_line_errors(parser)
     add_stride_arguments(parser)
     parser.add_argument("--json", action="store_true",
                         help='print one JSON object {"height", "speed", "pitch", '
@@ -132,9 +139,3 @@ def run(args: argparse.Namespace) -> int:
     print(f"events: {events}")
     return 0
 
-
-def _one_line_errors(parser: argparse.ArgumentParser) -> None:
-    """Report usage errors in one line (no usage block), exit code 2."""
-    def error(message: str) -> NoReturn:
-        parser.exit(2, f"{parser.prog}: error: {message}\n")
-    parser.error = error  # type: ignore[method-assign]

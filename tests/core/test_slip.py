@@ -266,8 +266,8 @@ def test_event_times_agree_with_a_fine_fixed_step_reference(
     assert result.next_apex is not None, result.failure
     times, ref_apex = reference_stride(apex, command, params)
     assert [e.kind for e in result.events] == ["touchdown", "bottom", "liftoff", "apex"]
-    for kind, time in event_times(result).items():
-        assert time == pytest.approx(times[kind], abs=1e-7), kind
+    for kind, time in event_times(result).items():  # asked: 1e-7 s; measured ~1e-13 s
+        assert time == pytest.approx(times[kind], abs=1e-10), kind
     assert result.next_apex.height == pytest.approx(ref_apex.height, rel=1e-9)
     assert result.next_apex.speed == pytest.approx(ref_apex.speed, rel=1e-9)
     assert result.next_apex.position == pytest.approx(ref_apex.position, rel=1e-9)
