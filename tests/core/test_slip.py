@@ -221,11 +221,8 @@ def test_two_robots_with_equal_dimensionless_parameters_give_the_same_stride(
 
 # --- the verified fixed points (physics.md E, D.1) -------------------------------------------
 
-def test_p6_fixed_point_with_energy_injection_at_bottom_is_periodic() -> None:
+def test_p6_fixed_point_gait_matches_the_table() -> None:
     result = simulate_stride(X_STAR, FIXED_P6, P6)
-    assert result.next_apex is not None, result.failure
-    assert result.next_apex.height == pytest.approx(X_STAR.height, rel=1e-3)
-    assert result.next_apex.speed == pytest.approx(X_STAR.speed, rel=1e-3)
     d = result.diagnostics  # the table's gait: 26 % compression, 83 ms, 23.7 deg, 6.3 J
     assert d["bottom_compression"] == pytest.approx(0.26, abs=0.005)
     assert d["stance_time"] == pytest.approx(0.083, abs=0.0005)
@@ -234,12 +231,28 @@ def test_p6_fixed_point_with_energy_injection_at_bottom_is_periodic() -> None:
     assert d["energy_dissipated"] == pytest.approx(d["energy_injected"], rel=2e-3)
 
 
-def test_slip_t_fixed_point_is_periodic() -> None:
-    result = simulate_stride(X_STAR, FIXED_SLIP_T, P6)
+@pytest.mark.parametrize("params, command", [
+    (P6, FIXED_P6),
+    (P6, Command(math.radians(18.51), L0, 1.068 * L0)),
+    (P6, FIXED_SLIP_T),
+    (P3, Command(math.radians(28.80), 0.9059 * L0, L0)),
+    (P3, Command(math.radians(26.70), L0, 1.083 * L0)),
+    (P3, Command(math.radians(33.58), L0, L0, torque=5.51)),
+], ids=["P6", "P6_r_lo", "P6_slip_t", "P3", "P3_r_lo", "P3_slip_t"])
+def test_every_verified_fixed_point_is_periodic(params: SlipParams, command: Command) -> None:
+    result = simulate_stride(X_STAR, command, params)
     assert result.next_apex is not None, result.failure
     assert result.next_apex.height == pytest.approx(X_STAR.height, rel=1e-3)
     assert result.next_apex.speed == pytest.approx(X_STAR.speed, rel=1e-3)
+    assert result.next_apex.speed == result.diagnostics["liftoff_y_dot"]
+
+
+def test_slip_t_gait_is_powered_by_the_hip_torque() -> None:
+    result = simulate_stride(X_STAR, FIXED_SLIP_T, P6)
+    assert result.next_apex is not None
     assert result.diagnostics["energy_bottom_jump"] == 0.0
+    assert result.diagnostics["torque_work"] == pytest.approx(
+        result.diagnostics["energy_dissipated"], rel=2e-3)
     # Torque sign: tau > 0 raises psi_dot, so less torque ends the stride slower.
     weaker = simulate_stride(X_STAR, Command(FIXED_SLIP_T.angle, L0, L0, torque=5.0), P6)
     assert weaker.next_apex is not None
