@@ -506,3 +506,106 @@ def stiffness_sensitivity(approximate_map: ApproximateMap, apex: Apex, command: 
         raise InvalidStateError(f"the map predicts a failed stride ({failure.value}) within "
                                 f"k_hat +- {delta:g} N/m")
     return StiffnessSensitivity((zu - zd) / (2.0 * delta), (yu - yd) / (2.0 * delta))
+
+
+#: Section H grid around the operating point: apex heights [m] and speeds [m/s] (5 x 5),
+#: touchdown angles 10-40 deg (16), and (r_td, r_lo) as fractions of l0.
+OPERATING_HEIGHTS = (0.185, 0.215)
+OPERATING_SPEEDS = (1.4, 1.8)
+ACCURACY_ANGLES_DEG = (10.0, 40.0, 16)
+ACCURACY_LEG_LENGTHS = ((1.0, 1.0), (0.95, 1.0), (0.9, 1.0))
+
+
+@dataclass(frozen=True)
+class AccuracyRow:
+    """Relative errors of one variant's predicted next apex against the plant on one subset.
+
+    ``count`` strides in the subset; ``map_failures`` of them the map predicts to fail (they
+    are left out of the error statistics). Errors are |predicted - plant| / plant.
+    """
+
+    variant: str
+    subset: str
+    count: int
+    map_failures: int
+    mean_height: float
+    max_height: float
+    mean_speed: float
+    max_speed: float
+
+
+def map_accuracy(params: SlipParams, *, variants: tuple[str, ...] = ("v0", "v1", "v3"),
+                 heights: tuple[float, float] = OPERATING_HEIGHTS,
+                 speeds: tuple[float, float] = OPERATING_SPEEDS, points: int = 5,
+                 angles_deg: tuple[float, float, int] = ACCURACY_ANGLES_DEG,
+                 leg_lengths: tuple[tuple[float, float], ...] = ACCURACY_LEG_LENGTHS,
+                 ) -> tuple[AccuracyRow, ...]:
+    """Accuracy of the approximate map against the numerical SLIP plant (physics.md H).
+
+    The grid is ``points`` x ``points`` apexes over ``heights`` x ``speeds``, touchdown angles
+    ``linspace(*angles_deg)`` and leg lengths (r_td, r_lo) as fractions of l0. Strides the plant
+    completes with 0.5 <= y_dot_next / y_dot <= 1.5 are "plausible"; of those, strides whose
+    height and speed change by less than 10 % are "near-periodic".
+
+    Parameters
+    ----------
+    params : SlipParams
+        Both the plant's and the map's parameters (a calibrated map).
+    variants : tuple of str
+        Map variants to evaluate.
+
+    Returns
+    -------
+    tuple of AccuracyRow
+        For each variant, a "near-periodic" and an "all plausible" row.
+
+    References
+    ----------
+    physics.md section H (grid, subsets and the verified error table).
+    """
+    from pronk_ros.core.slip import simulate_stride
+
+    l0 = params.rest_length
+    samples: list[tuple[float, float, float, float, float, float, float, bool]] = []
+    for z in np.linspace(*heights, points):
+        for yd in np.linspace(*speeds, points):
+            for angle in np.radians(np.linspace(*angles_deg)):
+                for r_td, r_lo in leg_lengths:
+                    apex = Apex(float(z), float(yd))
+                    command = Command(float(angle), r_td * l0, r_lo * l0)
+                    nxt = simulate_stride(apex, command, params).next_apex
+                    if nxt is None or not 0.5 <= nxt.speed / yd <= 1.5:
+                        continue
+                    periodic = abs(nxt.height / z - 1.0) < 0.1 and abs(nxt.speed / yd - 1.0) < 0.1
+                    samples.append((float(z), float(yd), command.angle, command.r_td,
+                                    command.r_lo, nxt.height, nxt.speed, periodic))
+    rows = []
+    for variant in variants:
+        fmap = ApproximateMap(params, variant)  # type: ignore[arg-type]
+        for subset in ("near-periodic", "all plausible"):
+            chosen = [s for s in samples if s[7] or subset == "all plausible"]
+            errors, failures = [], 0
+            for z, yd, angle, r_td, r_lo, z_next, yd_next, _ in chosen:
+                zp, ydp, failure = fmap(z, yd, angle, r_td, r_lo)
+                if failure is not None:
+                    failures += 1
+                    continue
+                errors.append((abs(zp / z_next - 1.0), abs(ydp / yd_next - 1.0)))
+            e = np.array(errors).reshape(-1, 2)
+            stats = (e.mean(axis=0), e.max(axis=0)) if len(e) else (np.zeros(2), np.zeros(2))
+            rows.append(AccuracyRow(variant, subset, len(chosen), failures,
+                                    float(stats[0][0]), float(stats[1][0]),
+                                    float(stats[0][1]), float(stats[1][1])))
+    return tuple(rows)
+
+
+def format_accuracy_table(rows: tuple[AccuracyRow, ...], title: str = "") -> str:
+    """The rows as a fixed-width text table (errors in percent)."""
+    lines = [title] if title else []
+    lines.append(f"{'variant':<8}{'subset':<15}{'N':>5}{'map fail':>9}{'mean e_z':>10}"
+                 f"{'max e_z':>9}{'mean e_yd':>11}{'max e_yd':>10}")
+    for r in rows:
+        lines.append(f"{r.variant:<8}{r.subset:<15}{r.count:>5}{r.map_failures:>9}"
+                     f"{100 * r.mean_height:>9.2f}%{100 * r.max_height:>8.2f}%"
+                     f"{100 * r.mean_speed:>10.2f}%{100 * r.max_speed:>9.2f}%")
+    return "\n".join(lines)

@@ -28,7 +28,7 @@ Mode = Literal["pinned", "regularised"]
 MODES: tuple[str, ...] = ("pinned", "regularised")
 
 #: Coarse grid of cold starts over the bounds: angles x touchdown lengths.
-_GRID_ANGLES = 6
+_GRID_ANGLES = 4
 _GRID_LENGTHS = 3
 
 
@@ -210,32 +210,45 @@ class _Problem:
 
 
 def _sq(v: list[float]) -> float:
-    return sum(a * a for a in v)
+    total = 0.0
+    for a in v:
+        total += a * a
+    return total
 
 
-def _solve_small(a: list[list[float]], b: list[float]) -> list[float] | None:
-    """Gaussian elimination with partial pivoting for a 1-3 unknown system."""
+def _cholesky_solve(a: list[list[float]], b: list[float]) -> list[float] | None:
+    """Solve a x = b for a small symmetric positive-definite a; None if it is not."""
     n = len(b)
-    m = [row[:] + [b[i]] for i, row in enumerate(a)]
-    for c in range(n):
-        p = max(range(c, n), key=lambda r: abs(m[r][c]))
-        if m[p][c] == 0.0:
-            return None
-        m[c], m[p] = m[p], m[c]
-        for r in range(c + 1, n):
-            f = m[r][c] / m[c][c]
-            for k in range(c, n + 1):
-                m[r][k] -= f * m[c][k]
-    x = [0.0] * n
-    for c in range(n - 1, -1, -1):
-        x[c] = (m[c][n] - sum(m[c][k] * x[k] for k in range(c + 1, n))) / m[c][c]
-    return x
+    low = [[0.0] * n for _ in range(n)]
+    for i in range(n):
+        for j in range(i + 1):
+            acc = a[i][j]
+            for k in range(j):
+                acc -= low[i][k] * low[j][k]
+            if i == j:
+                if acc <= 0.0:
+                    return None
+                low[i][i] = math.sqrt(acc)
+            else:
+                low[i][j] = acc / low[j][j]
+    y = [0.0] * n
+    for i in range(n):
+        acc = b[i]
+        for k in range(i):
+            acc -= low[i][k] * y[k]
+        y[i] = acc / low[i][i]
+    for i in range(n - 1, -1, -1):
+        acc = y[i]
+        for k in range(i + 1, n):
+            acc -= low[k][i] * y[k]
+        y[i] = acc / low[i][i]
+    return y
 
 
 def _jacobian(problem: _Problem, x: list[float], res: list[float],
               step: float) -> list[list[float]]:
-    """Forward-difference columns d res / d x_i, stepping away from the nearer bound."""
-    cols = []
+    """Forward-difference rows d res_k / d x (m x n), stepping away from the nearer bound."""
+    jac = [[0.0] * len(x) for _ in res]
     for i in range(len(x)):
         h = step if x[i] + step <= problem.hi[i] else -step
         xp = list(x)
@@ -245,59 +258,83 @@ def _jacobian(problem: _Problem, x: list[float], res: list[float],
             h = -h
             xp[i] = x[i] + h
             rp = problem.residuals(xp)
-        cols.append([0.0] * len(res) if rp is None else
-                    [(a - b) / h for a, b in zip(rp, res, strict=True)])
-    return cols
+        if rp is not None:
+            for k in range(len(res)):
+                jac[k][i] = (rp[k] - res[k]) / h
+    return jac
 
 
 def _levenberg_marquardt(problem: _Problem, x: list[float], res: list[float],
                          options: SolverOptions) -> tuple[list[float], list[float], int]:
-    """Projected LM with Marquardt scaling from a completed stride; returns (x, res, iters)."""
+    """Projected LM with Marquardt scaling from a completed stride; returns (x, res, iters).
+
+    The forward-difference Jacobian is carried along by Broyden rank-one updates and refreshed
+    only when a step fails or stalls, which roughly halves the map evaluations.
+    """
     lo, hi = problem.lo, problem.hi
+    n = len(x)
     cost = _sq(res)
     damping = 1e-4
     tol2 = options.tolerance**2
+    jac = _jacobian(problem, x, res, options.step)
+    fresh = True
     iterations = 0
     while iterations < options.max_iterations:
         if not problem.three and cost <= tol2:
             break
-        cols = _jacobian(problem, x, res, options.step)
-        n = len(x)
-        grad = [sum(c * r for c, r in zip(cols[i], res, strict=True)) for i in range(n)]
-        normal = [[sum(a * b for a, b in zip(cols[i], cols[j], strict=True)) for j in range(n)]
-                  for i in range(n)]
+        grad = [0.0] * n
+        normal = [[0.0] * n for _ in range(n)]
+        for row, r in zip(jac, res, strict=True):
+            for i in range(n):
+                grad[i] += row[i] * r
+                for j in range(i + 1):
+                    normal[i][j] += row[i] * row[j]
         free = [i for i in range(n)
                 if not ((x[i] <= lo[i] and grad[i] > 0.0) or (x[i] >= hi[i] and grad[i] < 0.0))]
-        if not free or max(abs(grad[i]) for i in free) <= 1e-300:
-            break
-        iterations += 1
-        accepted = False
-        while damping < 1e12:
-            a = [[normal[i][j] + (damping * (normal[i][i] + 1e-12) if i == j else 0.0)
-                  for j in free] for i in free]
-            delta = _solve_small(a, [-grad[i] for i in free])
-            if delta is None:
+        trial: list[float] | None = None
+        if free and max(abs(grad[i]) for i in free) > 1e-300:
+            iterations += 1
+            while damping < 1e12:
+                a = [[normal[i][j] if j < i else normal[j][i] for j in free] for i in free]
+                for k, i in enumerate(free):
+                    a[k][k] += damping * (normal[i][i] + 1e-12)
+                delta = _cholesky_solve(a, [-grad[i] for i in free])
+                if delta is not None:
+                    trial = list(x)
+                    for i, d in zip(free, delta, strict=True):
+                        trial[i] = min(max(x[i] + d, lo[i]), hi[i])
+                    trial_res = None if trial == x else problem.residuals(trial)
+                    if trial_res is not None and _sq(trial_res) < cost:
+                        damping = max(0.1 * damping, 1e-9)
+                        break
+                    trial = None
+                    if not fresh:
+                        break
                 damping *= 10.0
-                continue
-            trial = list(x)
-            for i, d in zip(free, delta, strict=True):
-                trial[i] = min(max(x[i] + d, lo[i]), hi[i])
-            if trial == x:
+        if trial is None:
+            if fresh:
                 break
-            trial_res = problem.residuals(trial)
-            if trial_res is not None:
-                trial_cost = _sq(trial_res)
-                if trial_cost < cost:
-                    accepted = True
-                    damping = max(0.1 * damping, 1e-9)
-                    break
-            damping *= 10.0
-        if not accepted:
-            break
-        gain = cost - trial_cost
+            jac = _jacobian(problem, x, res, options.step)
+            fresh = True
+            continue
+        trial_cost = _sq(trial_res)
+        step = [t - v for t, v in zip(trial, x, strict=True)]
+        step_sq = _sq(step)
+        for row, new, old in zip(jac, trial_res, res, strict=True):
+            miss = new - old
+            for i in range(n):
+                miss -= row[i] * step[i]
+            miss /= step_sq
+            for i in range(n):
+                row[i] += miss * step[i]
+        stalled = cost - trial_cost <= 1e-15 * cost
+        was_fresh, fresh = fresh, False
         x, res, cost = trial, trial_res, trial_cost
-        if gain <= 1e-15 * cost:
-            break
+        if stalled:
+            if was_fresh:
+                break
+            jac = _jacobian(problem, x, res, options.step)
+            fresh = True
     return x, res, iterations
 
 

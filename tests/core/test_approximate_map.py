@@ -10,10 +10,13 @@ from scipy.integrate import solve_ivp
 
 from pronk_ros.core.approximate_map import (
     VARIANTS,
+    AccuracyRow,
     ApproximateMap,
     StancePass,
     StancePhase,
     command_sensitivity,
+    format_accuracy_table,
+    map_accuracy,
     predict_apex,
     stance_phase_state,
     stiffness_sensitivity,
@@ -276,3 +279,45 @@ def test_command_sensitivity_matches_a_wider_difference() -> None:
 def test_sensitivity_at_a_failed_stride_raises_a_typed_error() -> None:
     with pytest.raises(InvalidStateError, match="no_touchdown"):
         command_sensitivity(ApproximateMap(P6), Apex(0.15, 1.6), Command(0.1, L0, L0))
+
+
+@pytest.fixture(scope="module")
+def accuracy() -> dict[str, dict[tuple[str, str], AccuracyRow]]:
+    tables = {}
+    for reading in ("P6", "P3"):
+        rows = map_accuracy(nominal_slip(reading))  # type: ignore[arg-type]
+        print("\n" + format_accuracy_table(rows, f"map vs plant, operating point, {reading}"))
+        tables[reading] = {(r.variant, r.subset): r for r in rows}
+    return tables
+
+
+@pytest.mark.parametrize(("reading", "bound"), [("P6", 0.01), ("P3", 0.025)])
+def test_v3_tracks_the_plant_near_the_operating_point(accuracy, reading: str,
+                                                      bound: float) -> None:
+    row = accuracy[reading][("v3", "near-periodic")]
+    assert row.count >= 50 and row.map_failures == 0
+    assert row.mean_height < bound and row.mean_speed < bound
+
+
+@pytest.mark.parametrize("reading", ["P6", "P3"])
+def test_without_gravity_correction_the_map_is_visibly_worse(accuracy, reading: str) -> None:
+    table = accuracy[reading]
+    v0, v3 = table[("v0", "near-periodic")], table[("v3", "near-periodic")]
+    assert v0.mean_height > 2.0 * v3.mean_height and v0.mean_speed > 2.0 * v3.mean_speed
+    # physics.md H: V0's worst speed error is 29-37 % on the plausible strides.
+    worst_v0 = table[("v0", "all plausible")].max_speed
+    assert worst_v0 > 0.25 > table[("v3", "all plausible")].max_speed
+
+
+def test_source_faithful_v1_sits_between_at_p6(accuracy) -> None:
+    table = accuracy["P6"]
+    v0, v1, v3 = (table[(v, "near-periodic")] for v in ("v0", "v1", "v3"))
+    assert v3.mean_speed < v1.mean_speed < v0.mean_speed
+    assert v3.mean_height < v1.mean_height < v0.mean_height
+
+
+def test_accuracy_table_formats_every_row(accuracy) -> None:
+    rows = tuple(accuracy["P6"].values())
+    text = format_accuracy_table(rows, "title")
+    assert text.splitlines()[0] == "title" and len(text.splitlines()) == len(rows) + 2
+    assert "v3      near-periodic" in text
