@@ -35,3 +35,22 @@ def ros_processes(ros_domain: int) -> Iterator[ProcessHarness]:
         problems = harness.shutdown()
         if problems:
             pytest.fail("\n".join(problems))
+
+
+@pytest.fixture
+def collector_factory(ros_domain: int) -> Iterator:
+    """Make TopicCollectors in the test's domain; all are closed at teardown."""
+    from tests.harness import TopicCollector
+
+    made: list[TopicCollector] = []
+
+    def make(topics: dict[str, type], qos=None) -> TopicCollector:
+        from pronk_ros.ros.topics import GAIT_QOS
+
+        collector = TopicCollector(topics, qos or GAIT_QOS)
+        made.append(collector)
+        return collector
+
+    yield make
+    for collector in made:
+        collector.close()

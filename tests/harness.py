@@ -50,3 +50,43 @@ class ProcessHarness:
             return []
         tail = "\n".join(output.splitlines()[-20:])
         return [f"{report.describe()}\n--- last output of {report.name} ---\n{tail}"]
+
+
+class TopicCollector:
+    """An in-process node that records every message of some topics, spun in a thread."""
+
+    def __init__(self, topics: dict[str, type], qos) -> None:
+        import threading
+
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.context = rclpy.Context()
+        rclpy.init(args=[], context=self.context)
+        self.node = rclpy.create_node("test_collector", context=self.context)
+        self.messages: dict[str, list] = {topic: [] for topic in topics}
+        for topic, message_type in topics.items():
+            self.node.create_subscription(message_type, topic, self.messages[topic].append, qos)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        try:
+            while self.context.ok():
+                self.executor.spin_once(timeout_sec=0.05)
+        except Exception:  # the context was shut down under us
+            pass
+
+    def wait_for(self, topic: str, count: int, timeout: float) -> bool:
+        import time
+
+        deadline = time.monotonic() + timeout
+        while len(self.messages[topic]) < count and time.monotonic() < deadline:
+            time.sleep(0.02)
+        return len(self.messages[topic]) >= count
+
+    def close(self) -> None:
+        self.context.try_shutdown()
+        self.thread.join(timeout=2.0)

@@ -16,6 +16,7 @@ from pronk_ros.core.errors import PronkError
 VERBS: dict[str, str] = {
     "stride": "stride",
     "bench": "bench",
+    "launch": "launch",
     "bag": "bag",
 }
 

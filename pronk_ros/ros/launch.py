@@ -1,0 +1,295 @@
+"""Launching the node suite: separate processes, own domain, supervised, summarised.
+
+Starts pronk_sim, pronk_controller and (unless disabled) pronk_adapter as separate processes
+with the scenario and parameter overrides, in a fresh ROS_DOMAIN_ID with loopback-only
+discovery, prefixes and colours their output, and watches the run through a monitor node.
+The launch ends when the simulator finishes or a node dies (unless it is to be respawned),
+stopping everything with SIGINT -> SIGTERM -> SIGKILL escalation; Ctrl-C does the same.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+
+from pronk_ros.core.closed_loop import weighted_error
+from pronk_ros.core.scenario import Scenario
+from pronk_ros.core.states import Apex
+from pronk_ros.ros.environment import ros_environment
+from pronk_ros.ros.processes import ManagedProcess, StopReport
+
+COLOURS = ("\033[36m", "\033[33m", "\033[35m", "\033[32m", "\033[34m")
+RESET = "\033[0m"
+POLL = 0.05  # s
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """A node process to launch: its name, module and ROS parameters."""
+
+    name: str
+    module: str
+    parameters: dict[str, object] = field(default_factory=dict)
+    respawn: bool = False
+
+    def argv(self) -> list[str]:
+        args = [sys.executable, "-m", self.module, "--ros-args"]
+        for key, value in self.parameters.items():
+            args += ["-p", f"{key}:={format_value(value)}"]
+        return args
+
+
+def format_value(value: object) -> str:
+    """A parameter value as --ros-args spells it (floats round-trip exactly)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+@dataclass
+class LaunchOptions:
+    """What to launch and how (the `pronk launch` arguments)."""
+
+    scenario: str = "stiffness_low_20"
+    adapter: bool = True
+    mode: str = "lockstep"
+    strides: int | None = None
+    rate_factor: float = 1.0
+    body_state_rate: float = 100.0
+    overrides: dict[str, dict[str, object]] = field(default_factory=dict)
+    respawn: tuple[str, ...] = ()
+    respawn_delay: float = 1.0
+    respawn_limit: int = 3
+    domain_id: int | None = None
+    colour: bool = True
+    extra_nodes: tuple[NodeSpec, ...] = ()
+    monitor_subscribers: int = 1
+
+
+def node_specs(options: LaunchOptions, scenario: Scenario) -> list[NodeSpec]:
+    """The suite's processes with their parameters (overrides win)."""
+    common = {"scenario": options.scenario}
+    listeners = 1 + int(options.adapter) + options.monitor_subscribers + len(options.extra_nodes)
+    sim = {**common, "mode": options.mode, "rate_factor": float(options.rate_factor),
+           "body_state_rate": float(options.body_state_rate), "subscribers": listeners}
+    if options.strides is not None:
+        sim["strides"] = options.strides
+    controller = {**common, "wait_for_estimate": options.adapter}
+    specs = [NodeSpec("pronk_sim", "pronk_ros.ros.sim_node", sim),
+             NodeSpec("pronk_controller", "pronk_ros.ros.controller_node", controller)]
+    if options.adapter:
+        specs.append(NodeSpec("pronk_adapter", "pronk_ros.ros.adapter_node",
+                              {**common, "enabled": True}))
+    specs += list(options.extra_nodes)
+    out = []
+    for spec in specs:
+        parameters = {**spec.parameters, **options.overrides.get(spec.name, {})}
+        out.append(NodeSpec(spec.name, spec.module, parameters,
+                            respawn=spec.name in options.respawn))
+    return out
+
+
+@dataclass
+class LaunchSummary:
+    """What the launch saw."""
+
+    strides: int = 0
+    final_apex: Apex | None = None
+    final_error: float | None = None
+    final_stiffness: float | None = None
+    falls: int = 0
+    misses: dict[str, int] = field(default_factory=dict)
+    reports: list[StopReport] = field(default_factory=list)
+    deaths: list[str] = field(default_factory=list)
+    respawns: int = 0
+    interrupted: bool = False
+    wall_time: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return not self.deaths and not self.interrupted and all(r.clean for r in self.reports)
+
+    def text(self, target: Apex) -> str:
+        lines = [f"strides:          {self.strides}"]
+        if self.final_apex is not None:
+            lines.append(f"final apex:       z = {self.final_apex.height:.4f} m, "
+                         f"ydot = {self.final_apex.speed:.4f} m/s (target {target.height} m, "
+                         f"{target.speed} m/s)")
+            e_z = (self.final_apex.height - target.height) / target.height
+            e_v = (self.final_apex.speed - target.speed) / target.speed
+            lines.append(f"final error:      e_z = {e_z:+.2%}, e_ydot = {e_v:+.2%}, "
+                         f"norm {self.final_error:.2%}")
+        if self.final_stiffness is not None:
+            lines.append(f"final k_hat:      {self.final_stiffness:.1f} N/m")
+        misses = ", ".join(f"{k} {v}" for k, v in sorted(self.misses.items())) or "none"
+        lines += [f"misses:           {misses}", f"falls:            {self.falls}",
+                  f"respawns:         {self.respawns}",
+                  f"wall time:        {self.wall_time:.1f} s"]
+        lines += [f"process:          {r.describe()}" for r in self.reports]
+        lines += [f"died:             {d}" for d in self.deaths]
+        return "\n".join(lines)
+
+
+class Monitor:
+    """An in-process node that watches apexes, estimates, falls and diagnostics."""
+
+    def __init__(self, summary: LaunchSummary, target: Apex) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from pronk_msgs.msg import ApexState, GaitEvent, StiffnessEstimate
+        from rclpy.executors import SingleThreadedExecutor
+
+        from pronk_ros.ros import topics
+
+        self.summary = summary
+        self.target = target
+        self.context = rclpy.Context()
+        rclpy.init(args=[], context=self.context)
+        self.node = rclpy.create_node("pronk_launch_monitor", context=self.context)
+        self.node.create_subscription(ApexState, topics.APEX, self.on_apex, topics.GAIT_QOS)
+        self.node.create_subscription(StiffnessEstimate, topics.STIFFNESS, self.on_estimate,
+                                      topics.GAIT_QOS)
+        self.node.create_subscription(GaitEvent, topics.GAIT_EVENT, self.on_event,
+                                      topics.GAIT_QOS)
+        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self.on_diagnostics,
+                                      topics.DIAGNOSTICS_QOS)
+        self._fall_kind = GaitEvent.FALL
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.spin, name="monitor", daemon=True)
+        self.thread.start()
+
+    def spin(self) -> None:
+        with contextlib.suppress(Exception):
+            while self.context.ok():
+                self.executor.spin_once(timeout_sec=0.1)
+
+    def on_apex(self, message) -> None:
+        apex = Apex(message.height, message.speed, message.pitch, message.pitch_rate)
+        self.summary.strides = max(self.summary.strides, message.stride)
+        self.summary.final_apex = apex
+        self.summary.final_error = weighted_error(apex, self.target)
+
+    def on_estimate(self, message) -> None:
+        self.summary.final_stiffness = message.stiffness
+
+    def on_event(self, message) -> None:
+        if message.kind == self._fall_kind:
+            self.summary.falls += 1
+
+    def on_diagnostics(self, message) -> None:
+        for status in message.status:
+            node = status.name.rsplit("/", 1)[-1]
+            for item in status.values:
+                if item.key.startswith("missed") or item.key.startswith("rejected"):
+                    self.summary.misses[f"{node}.{item.key}"] = int(item.value)
+
+    def close(self) -> None:
+        self.context.try_shutdown()
+        self.thread.join(timeout=2.0)
+
+
+def printer(colour: bool) -> Callable[[str, str], None]:
+    lock = threading.Lock()
+    colours: dict[str, str] = {}
+
+    def emit(name: str, line: str) -> None:
+        with lock:
+            if colour:
+                code = colours.setdefault(name, COLOURS[len(colours) % len(COLOURS)])
+                print(f"{code}[{name}]{RESET} {line}", flush=True)
+            else:
+                print(f"[{name}] {line}", flush=True)
+
+    return emit
+
+
+@contextlib.contextmanager
+def reserved_domain(domain_id: int | None) -> Iterator[int]:
+    if domain_id is not None:
+        yield domain_id
+        return
+    from domain_coordinator import domain_id as reserve
+
+    with reserve() as reserved:
+        yield reserved
+
+
+def launch(options: LaunchOptions, scenario: Scenario,
+           on_ready: Callable[[int], None] | None = None) -> LaunchSummary:
+    """Run the suite until the simulator finishes or a node dies; return what happened."""
+    summary = LaunchSummary()
+    emit = printer(options.colour and sys.stdout.isatty())
+    specs = node_specs(options, scenario)
+    started = time.monotonic()
+    interrupted = threading.Event()
+    previous = signal.signal(signal.SIGINT, lambda *_: interrupted.set())
+    previous_term = signal.signal(signal.SIGTERM, lambda *_: interrupted.set())
+    with reserved_domain(options.domain_id) as domain:
+        import os
+
+        os.environ.update(ros_environment(domain_id=domain))
+        env = ros_environment(domain_id=domain)
+        monitor = Monitor(summary, scenario.target)
+        running: dict[str, ManagedProcess] = {}
+        attempts: dict[str, int] = {}
+        try:
+            for spec in specs:
+                running[spec.name] = ManagedProcess(spec.name, spec.argv(), env, on_line=emit)
+            emit("launch", f"domain {domain}: started {', '.join(running)}")
+            if on_ready is not None:
+                on_ready(domain)
+            while not interrupted.is_set():
+                sim = running["pronk_sim"]
+                if not sim.running():
+                    break
+                for spec in specs:
+                    process = running[spec.name]
+                    if process.running() or spec.name == "pronk_sim":
+                        continue
+                    code = process.popen.returncode
+                    summary.deaths.append(f"{spec.name} exited with {code}")
+                    emit("launch", f"{spec.name} died (exit code {code})")
+                    if spec.respawn and attempts.get(spec.name, 0) < options.respawn_limit:
+                        attempts[spec.name] = attempts.get(spec.name, 0) + 1
+                        time.sleep(options.respawn_delay)
+                        summary.reports.append(process.report())
+                        running[spec.name] = ManagedProcess(spec.name, spec.argv(), env,
+                                                            on_line=emit)
+                        summary.respawns += 1
+                        emit("launch", f"respawned {spec.name} "
+                                       f"({attempts[spec.name]}/{options.respawn_limit})")
+                    else:
+                        interrupted.set()
+                        break
+                time.sleep(POLL)
+            summary.interrupted = interrupted.is_set() and not summary.deaths
+        finally:
+            for name in reversed(list(running)):
+                summary.reports.append(running[name].stop())
+            monitor.close()
+            signal.signal(signal.SIGINT, previous)
+            signal.signal(signal.SIGTERM, previous_term)
+    summary.wall_time = time.monotonic() - started
+    return summary
+
+
+def parse_overrides(items: Sequence[str]) -> dict[str, dict[str, object]]:
+    """``node:name:=value`` items (values as YAML scalars) by node name."""
+    import yaml
+
+    out: dict[str, dict[str, object]] = {}
+    for item in items:
+        head, sep, value = item.partition(":=")
+        node, colon, name = head.partition(":")
+        if not sep or not colon or not node or not name:
+            raise ValueError(f"parameter override {item!r} is not NODE:NAME:=VALUE")
+        out.setdefault(node, {})[name] = yaml.safe_load(value)
+    return out

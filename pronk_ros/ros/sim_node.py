@@ -1,0 +1,305 @@
+"""pronk_sim: owns the plant and its true (possibly changing) parameters.
+
+Publishes ApexState at every apex, GaitEvents, BodyState at ``body_state_rate`` and /clock;
+applies the LegCommand answering each apex. Two timing modes:
+
+* ``lockstep``: after each apex wait for its command (at most ``command_timeout`` of wall
+  time, then apply the previous command and count a miss); as fast as the machine allows.
+* ``realtime``: simulated time follows the wall clock times ``rate_factor`` and never waits.
+  The command must arrive before the flight needs it (when the COM falls through the rest leg
+  length l0, the highest possible touchdown); otherwise the previous command is applied and a
+  deadline miss is counted, as on a real robot.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+import sys
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from pronk_msgs.msg import ApexState, BodyState, GaitEvent, LegCommand
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from pronk_ros.core.approximate_map import ApproximateMap
+from pronk_ros.core.closed_loop import command_bounds, plant_stride
+from pronk_ros.core.deadbeat import deadbeat_command
+from pronk_ros.core.errors import PronkError
+from pronk_ros.core.sampling import BodySamples, ballistic_samples, resample, sample_times
+from pronk_ros.core.scenario import PLANTS
+from pronk_ros.core.states import Apex, Command, StrideResult
+from pronk_ros.ros import topics
+from pronk_ros.ros.conversions import FRAME_ID, apex_msg, command_from_msg, time_msg
+from pronk_ros.ros.diagnostics import NodeDiagnostics
+from pronk_ros.ros.node_parameters import Spec, declare_parameters, scenario_parameter
+from pronk_ros.ros.spin import spin_node
+
+TICK = 0.002  # s, wall clock
+DRAIN_TIMEOUT = 1.0  # s, wall clock: longest wait for the answer to the final apex
+EVENT_KINDS = {"touchdown": GaitEvent.TOUCHDOWN, "bottom": GaitEvent.BOTTOM,
+               "liftoff": GaitEvent.LIFTOFF, "apex": GaitEvent.APEX, "fall": GaitEvent.FALL}
+
+
+@dataclass
+class Outgoing:
+    """A message due at simulated time ``time`` (realtime mode plays them at wall pace)."""
+
+    time: float
+    publish: object  # a zero-argument callable
+
+
+class SimNode(Node):
+    """The simulator: plant in the loop, apex out, command in."""
+
+    def __init__(self) -> None:
+        super().__init__("pronk_sim")
+        self.scenario = scenario_parameter(self)
+        s = self.scenario
+        specs = [
+            Spec("plant", s.plant, "plant model", choices=PLANTS, read_only=True),
+            Spec("strides", s.strides, "strides to run before finishing [-]", 1, 100000),
+            Spec("initial_height", s.initial.height, "initial apex height [m]", 0.05, 1.0,
+                 read_only=True),
+            Spec("initial_speed", s.initial.speed, "initial apex forward speed [m/s]",
+                 0.05, 10.0, read_only=True),
+            Spec("mode", "lockstep", "timing mode", choices=("lockstep", "realtime"),
+                 read_only=True),
+            Spec("rate_factor", 1.0, "realtime: simulated seconds per wall second [-]",
+                 0.01, 100.0),
+            Spec("body_state_rate", 100.0, "BodyState sample rate in simulated time, 0 = off "
+                 "[Hz]", 0.0, 10000.0, read_only=True),
+            Spec("command_timeout", 2.0, "lockstep: longest wait for a command [s, wall]",
+                 0.001, 600.0),
+            Spec("startup_timeout", 30.0, "longest wait for the subscribers before starting "
+                 "[s, wall]", 0.0, 600.0, read_only=True),
+            Spec("subscribers", 1, "ApexState subscribers to wait for before starting [-]",
+                 0, 32, read_only=True),
+            Spec("on_fall", "stop", "after a fall: stop the run or reset to the initial apex",
+                 choices=("stop", "reset")),
+        ]
+        self.values = declare_parameters(self, specs, on_change=self.values_changed)
+        self.scenario = s = s.with_changes(plant=self.values["plant"],
+                                           strides=self.values["strides"],
+                                           initial_height=self.values["initial_height"],
+                                           initial_speed=self.values["initial_speed"])
+        self.diagnostics = NodeDiagnostics(self)
+        self.realtime = self.values["mode"] == "realtime"
+        self.body_rate = self.values["body_state_rate"]
+        self.gravity = s.map_params().gravity
+        self.rest_length = s.map_params().rest_length
+        self.apex = s.initial
+        self.stride = 0
+        self.falls = 0
+        self.last_command = self.built_in_command()
+        self.legs = np.full(3 if s.plant == "slimpod" else 1, self.rest_length)
+        self.received: dict[int, Command] = {}
+        self.state = "starting"
+        self.since = time.monotonic()
+        self.controller_seen = False
+        self.queue: list[Outgoing] = []
+        self.wall0 = 0.0
+        self.sim0 = 0.0
+        self.deadline = 0.0
+        self.finished: int | None = None
+        self.apex_pub = self.create_publisher(ApexState, topics.APEX, topics.GAIT_QOS)
+        self.event_pub = self.create_publisher(GaitEvent, topics.GAIT_EVENT, topics.GAIT_QOS)
+        self.body_pub = self.create_publisher(BodyState, topics.BODY_STATE, topics.STREAM_QOS)
+        self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
+        self.create_subscription(LegCommand, topics.LEG_COMMAND, self.on_command,
+                                 topics.GAIT_QOS)
+        self.create_timer(TICK, self.tick)
+        self.get_logger().info(f"{s.plant} plant, scenario {s.name}, {s.strides} strides, "
+                               f"{self.values['mode']} mode")
+
+    def values_changed(self, changes: dict) -> str | None:
+        self.values = {**self.values, **changes}
+        return None
+
+    def built_in_command(self) -> Command:
+        """The fallback before any command arrived: dead-beat on the true template."""
+        template = self.scenario.slimpod_params().template()
+        solution = deadbeat_command(self.scenario.initial, self.scenario.target,
+                                    ApproximateMap(template), bounds=command_bounds(self.scenario))
+        return solution.command
+
+    # -- inputs ---------------------------------------------------------------------------
+    def on_command(self, message: LegCommand) -> None:
+        try:
+            command = command_from_msg(message)
+        except PronkError as exc:
+            self.diagnostics.count("rejected_command",
+                                   f"rejected LegCommand {message.stride}: {exc}")
+            return
+        self.controller_seen = True
+        if self.state == "draining":
+            self.finished = 0
+            return
+        if message.stride != self.stride or self.state not in ("waiting", "flight"):
+            self.diagnostics.count("late_command")
+            return
+        self.received[message.stride] = command
+        if self.state == "waiting":
+            self.run_stride(command)
+
+    # -- the clock ------------------------------------------------------------------------
+    def tick(self) -> None:
+        now = time.monotonic()
+        if self.state == "starting":
+            ready = (self.count_subscribers(topics.APEX) >= self.values["subscribers"])
+            if ready or now - self.since > self.values["startup_timeout"]:
+                if not ready:
+                    self.diagnostics.count("missed_startup", "starting without all subscribers")
+                self.wall0, self.sim0 = now, self.apex.time
+                self.publish_apex()
+            return
+        if self.state == "waiting":
+            gone = self.controller_seen and self.count_publishers(topics.LEG_COMMAND) == 0
+            if gone or now - self.since > self.values["command_timeout"]:
+                self.diagnostics.count("missed_command", f"no command for apex {self.stride}: "
+                                       "applying the previous one")
+                self.run_stride(self.last_command)
+            return
+        if self.state in ("flight", "playing"):
+            self.play(self.sim_now(now))
+        elif self.state == "draining" and (now - self.since > DRAIN_TIMEOUT
+                                           or self.count_publishers(topics.LEG_COMMAND) == 0):
+            self.finished = 0
+
+    def sim_now(self, wall: float) -> float:
+        return self.sim0 + (wall - self.wall0) * self.values["rate_factor"]
+
+    def play(self, sim_time: float) -> None:
+        """Realtime: publish what is due; take the command decision at the deadline."""
+        self.clock_pub.publish(Clock(clock=time_msg(sim_time)))
+        if self.state == "flight" and sim_time >= self.deadline:
+            command = self.received.get(self.stride)
+            if command is None:
+                self.diagnostics.count("missed_deadline", f"no command for apex {self.stride} "
+                                       "by touchdown: applying the previous one")
+                command = self.last_command
+            self.run_stride(command)
+        while self.queue and self.queue[0].time <= sim_time:
+            self.queue.pop(0).publish()
+
+    # -- the plant ------------------------------------------------------------------------
+    def publish_apex(self) -> None:
+        self.apex_pub.publish(apex_msg(self.apex, self.stride))
+        self.since = time.monotonic()
+        if not self.realtime:
+            self.clock_pub.publish(Clock(clock=time_msg(self.apex.time)))
+            self.state = "waiting"
+            return
+        drop = max(self.apex.height - self.rest_length, 0.0)
+        self.deadline = self.apex.time + math.sqrt(2.0 * drop / self.gravity)
+        if self.body_rate > 0.0:
+            times = sample_times(self.apex.time, self.deadline, self.body_rate)
+            self.enqueue_samples(ballistic_samples(self.apex, self.gravity, times, self.legs))
+        self.state = "flight"
+
+    def run_stride(self, command: Command) -> None:
+        start = self.apex
+        result = plant_stride(self.scenario, start, command, self.stride,
+                              trajectory=self.body_rate > 0.0)
+        self.last_command = command
+        self.received.pop(self.stride, None)
+        after = self.deadline if self.realtime else start.time
+        end = result.next_apex.time if result.next_apex else result.events[-1].time
+        if result.trajectory is not None:
+            times = sample_times(after, end, self.body_rate)
+            self.enqueue_samples(resample(result.trajectory, result.events, times))
+            self.legs = np.asarray(result.trajectory.leg_length[-1], dtype=float).reshape(-1)
+        for event in result.events:
+            self.enqueue(event.time, self.event_publisher(event, result))
+        self.diagnostics.count("strides")
+        if result.next_apex is None:
+            self.enqueue(end, lambda: self.after_fall(result))
+        else:
+            self.enqueue(end, lambda: self.next_apex(result.next_apex))
+        self.state = "playing"
+        if not self.realtime:
+            self.flush()
+
+    def flush(self) -> None:
+        while self.queue and self.finished is None:
+            self.queue.pop(0).publish()
+
+    def next_apex(self, apex: Apex) -> None:
+        self.apex = apex
+        self.stride += 1
+        if self.stride >= self.scenario.strides:
+            self.apex_pub.publish(apex_msg(self.apex, self.stride))
+            self.finish()
+        else:
+            self.publish_apex()
+
+    def after_fall(self, result: StrideResult) -> None:
+        self.falls += 1
+        assert result.failure is not None
+        self.get_logger().error(f"fall in stride {self.stride}: {result.failure.value}")
+        if self.values["on_fall"] == "stop":
+            self.finish()
+            return
+        fall_time = result.events[-1].time
+        initial = self.scenario.initial
+        self.apex = Apex(initial.height, initial.speed, position=self.apex.position,
+                         time=fall_time)
+        self.stride += 1
+        if self.stride >= self.scenario.strides:
+            self.finish()
+        else:
+            self.publish_apex()
+
+    def finish(self) -> None:
+        """Stop once the final apex is known to be delivered (its answer came back)."""
+        self.state = "draining"
+        self.since = time.monotonic()
+
+    # -- messages -------------------------------------------------------------------------
+    def enqueue(self, sim_time: float, publish: object) -> None:
+        bisect.insort(self.queue, Outgoing(sim_time, publish), key=lambda item: item.time)
+
+    def event_publisher(self, event, result: StrideResult):
+        message = GaitEvent(kind=EVENT_KINDS[event.kind], stride=self.stride,
+                            leg=-1 if event.leg is None else event.leg,
+                            detail=result.failure.value if event.kind == "fall"
+                            and result.failure else "")
+        message.header.stamp = time_msg(event.time)
+        message.header.frame_id = FRAME_ID
+        return lambda: self.event_pub.publish(message)
+
+    def enqueue_samples(self, samples: BodySamples) -> None:
+        stride = self.stride
+        for i in range(len(samples)):
+            message = BodyState(stride=stride, y=samples.y[i], z=samples.z[i],
+                                pitch=samples.pitch[i], y_dot=samples.y_dot[i],
+                                z_dot=samples.z_dot[i], pitch_rate=samples.pitch_rate[i],
+                                phase=int(samples.phase[i]),
+                                leg_length=samples.leg_length[i].tolist(),
+                                hip_torque=samples.hip_torque[i].tolist(),
+                                leg_in_contact=samples.leg_in_contact[i].tolist())
+            stamp = time_msg(samples.time[i])
+            message.header.stamp = stamp
+            message.header.frame_id = FRAME_ID
+            self.enqueue(samples.time[i], self.sample_publisher(message, stamp))
+
+    def sample_publisher(self, message: BodyState, stamp):
+        def publish() -> None:
+            self.body_pub.publish(message)
+            if not self.realtime:
+                self.clock_pub.publish(Clock(clock=stamp))
+        return publish
+
+    def summary(self) -> str:
+        return (f"pronk_sim: {self.stride} strides, {self.falls} falls, "
+                f"{self.diagnostics.summary()}")
+
+
+def main(args: list[str] | None = None) -> int:
+    return spin_node(SimNode, "pronk_sim", args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,44 @@
+"""The life of a node process: loopback-only DDS, init, spin, clean shutdown, exit code."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+
+import rclpy
+from rclpy.exceptions import InvalidParameterValueException, ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from pronk_ros.core.errors import PronkError
+from pronk_ros.ros.environment import enforce_localhost
+
+
+def spin_node(factory: Callable[[], Node], name: str, args: list[str] | None = None) -> int:
+    """Build the node and spin it until Ctrl-C, SIGTERM or ``node.finished``; 0 on success.
+
+    A node ends its own run by setting its ``finished`` attribute to an exit code. Invalid
+    parameters exit with 1 and a one-line reason; ``node.summary()`` is logged at the end.
+    """
+    enforce_localhost()
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = factory()
+        while rclpy.ok() and getattr(node, "finished", None) is None:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        code = int(getattr(node, "finished", None) or 0)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (PronkError, InvalidParameterValueException, ParameterException) as exc:
+        print(f"{name}: error: {exc}", file=sys.stderr)
+        code = 1
+    finally:
+        if node is not None:
+            summary = getattr(node, "summary", None)
+            if summary is not None:
+                print(summary(), file=sys.stderr, flush=True)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,66 @@
+"""The three nodes over real DDS in separate processes reproduce the in-process closed loop."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from pronk_msgs.msg import ApexState, LegCommand, StiffnessEstimate
+
+from pronk_ros.core.closed_loop import run_closed_loop
+from pronk_ros.core.scenario import load_scenario
+from pronk_ros.ros import topics
+
+pytestmark = pytest.mark.ros
+TOPICS = {topics.APEX: ApexState, topics.LEG_COMMAND: LegCommand,
+          topics.STIFFNESS: StiffnessEstimate}
+
+
+def start_suite(ros_processes, plant: str, strides: int, *, listeners: int,
+                sim_args: tuple[str, ...] = (), adapter: bool = True) -> None:
+    common = ("--ros-args", "-p", "scenario:=stiffness_low_20")
+    ros_processes.start_module("controller", "pronk_ros.ros.controller_node", *common,
+                               "-p", f"wait_for_estimate:={'true' if adapter else 'false'}")
+    if adapter:
+        ros_processes.start_module("adapter", "pronk_ros.ros.adapter_node", *common)
+    ros_processes.start_module("sim", "pronk_ros.ros.sim_node", *common, "-p",
+                               f"plant:={plant}", "-p", f"strides:={strides}", "-p",
+                               f"subscribers:={listeners}", "-p", "body_state_rate:=0.0",
+                               *sim_args)
+
+
+@pytest.mark.parametrize("plant", ["slip", "slimpod"])
+def test_lockstep_nodes_equal_the_in_process_runner(plant, ros_processes,
+                                                    collector_factory) -> None:
+    strides = 25
+    scenario = load_scenario("stiffness_low_20").with_changes(plant=plant, strides=strides)
+    expected = run_closed_loop(scenario)
+    assert expected.failure is None, "the reference run must complete"
+    collector = collector_factory(TOPICS)
+    start_suite(ros_processes, plant, strides, listeners=3)
+    sim = ros_processes.processes[-1]
+    assert sim.wait(120) == 0, sim.output
+    assert collector.wait_for(topics.LEG_COMMAND, strides + 1, timeout=10)
+    apexes = {m.stride: m for m in collector.messages[topics.APEX]}
+    commands = {m.stride: m for m in collector.messages[topics.LEG_COMMAND]}
+    estimates = {m.stride: m for m in collector.messages[topics.STIFFNESS]}
+    assert sorted(apexes) == list(range(strides + 1))
+    for record in expected.records:
+        n = record.stride
+        apex, command = apexes[n], commands[n]
+        assert apex.height == pytest.approx(record.apex.height, abs=1e-9)
+        assert apex.speed == pytest.approx(record.apex.speed, abs=1e-9)
+        assert apex.pitch == pytest.approx(record.apex.pitch, abs=1e-9)
+        u = record.solution.command
+        assert command.touchdown_angle == pytest.approx(u.angle, abs=1e-9)
+        assert command.touchdown_length == pytest.approx(u.r_td, abs=1e-9)
+        assert command.liftoff_length == pytest.approx(u.r_lo, abs=1e-9)
+        assert command.map_stiffness == pytest.approx(record.stiffness, abs=1e-9)
+        assert command.predicted_height == pytest.approx(record.solution.predicted_apex.height,
+                                                         abs=1e-9)
+        if n > 0:
+            assert estimates[n].stiffness == pytest.approx(record.update.stiffness, abs=1e-9)
+            assert estimates[n].accepted == record.update.accepted
+    final = expected.apexes[-1]
+    assert apexes[strides].height == pytest.approx(final.height, abs=1e-9)
+    assert not math.isnan(commands[strides].predicted_height)
