@@ -52,6 +52,14 @@ TYPE_HASH_PATTERN = re.compile(r"(RIHS01_[0-9a-f]{64})?")
 # Bytes a message record adds to a chunk beyond its payload: opcode, length, channel id,
 # sequence, log time, publish time.
 _MESSAGE_OVERHEAD = 1 + 8 + 2 + 4 + 8 + 8
+# Bytes a message adds to its chunk's message index (log time, offset).
+_INDEX_ENTRY = 16
+# Upper bounds of what closing a file adds besides the repeated schemas and channels: data end,
+# statistics, metadata index, summary offsets, footer, magic; per chunk its chunk index; per
+# topic its entry in the closing rosbag2 record (plus its QoS YAML).
+_CLOSE_BASE, _CLOSE_PER_CHUNK, _CLOSE_PER_TOPIC = 512, 128, 320
+# A chunk record's fields besides its data, and a message index record's besides its entries.
+_CHUNK_FIELDS, _INDEX_FIELDS = 64, 15
 _U64 = 2**64
 _U32_MASK = 2**32 - 1
 
@@ -82,13 +90,17 @@ class StorageFileWriter:
         self._mcap.start(profile="ros2", library=LIBRARY)
         self._add_metadata_record(open_metadata)
         self._schema_ids: dict[str, tuple[int, MessageDefinition]] = {}
+        self._channel_ids: list[int] = []
         self.message_count = 0
         self.start_ns = 0
         self.end_ns = 0
         self.pending_messages = 0
-        self.pending_bytes = 0
+        self.pending_bytes = 0  # uncompressed bytes of the open chunk
+        self._pending_index_bytes = 0
         self._stream.flush()
         self.flushed_bytes = self._stream.tell()
+        # What close() will add; the closing rosbag2 record is at least the opening one.
+        self._close_reserve = _CLOSE_BASE + self.flushed_bytes
         self.closed = False
 
     def _add_metadata_record(self, metadata: BagMetadata) -> None:
@@ -102,8 +114,10 @@ class StorageFileWriter:
             schema_id = self._mcap.register_schema(topic.type, definition.encoding,
                                                    definition.text.encode("utf-8"))
             self._schema_ids[topic.type] = (schema_id, definition)
-            self.pending_bytes += 25 + len(topic.type) + len(definition.encoding) + len(
+            schema_bytes = 23 + len(topic.type) + len(definition.encoding) + len(
                 definition.text)
+            self.pending_bytes += schema_bytes
+            self._close_reserve += schema_bytes  # repeated in the summary
         elif known[1] != definition:
             raise BagError(f"type {topic.type} is already in {self.path.name} with another "
                            f"definition")
@@ -113,8 +127,12 @@ class StorageFileWriter:
                     "topic_type_hash": topic.type_description_hash}
         channel_id = self._mcap.register_channel(topic.name, topic.serialization_format,
                                                  schema_id, metadata)
-        self.pending_bytes += 25 + len(topic.name) + sum(len(k) + len(v) + 8
-                                                          for k, v in metadata.items())
+        self._channel_ids.append(channel_id)
+        channel_bytes = 25 + len(topic.name) + len(topic.serialization_format) + sum(
+            len(k) + len(v) + 8 for k, v in metadata.items())
+        self.pending_bytes += channel_bytes
+        self._close_reserve += channel_bytes + _CLOSE_PER_TOPIC + len(topic.name) + len(
+            topic.type) + len(metadata["offered_qos_profiles"])
         return channel_id
 
     def write(self, channel_id: int, data: bytes, log_time_ns: int, publish_time_ns: int,
@@ -133,6 +151,7 @@ class StorageFileWriter:
         self.message_count += 1
         self.pending_messages += 1
         self.pending_bytes += len(data) + _MESSAGE_OVERHEAD
+        self._pending_index_bytes += _INDEX_ENTRY
         if self.pending_bytes >= self.chunk_size:
             self.flush()
 
@@ -144,11 +163,18 @@ class StorageFileWriter:
         self.flushed_bytes = self._stream.tell()
         self.pending_messages = 0
         self.pending_bytes = 0
+        self._pending_index_bytes = 0
+        self._close_reserve += _CLOSE_PER_CHUNK + 10 * len(self._channel_ids)
 
     @property
     def size_estimate(self) -> int:
-        """Bytes on disk plus the open chunk's uncompressed bytes."""
-        return self.flushed_bytes + self.pending_bytes
+        """An upper bound of the file's size if closed now (the open chunk uncompressed)."""
+        open_chunk = 0
+        if self.pending_messages:
+            channels = len(self._channel_ids)
+            open_chunk = (self.pending_bytes + self._pending_index_bytes + _CHUNK_FIELDS
+                          + _INDEX_FIELDS * channels + _CLOSE_PER_CHUNK + 10 * channels)
+        return self.flushed_bytes + open_chunk + self._close_reserve
 
     def information(self) -> FileInformation:
         """This file's entry in the bag metadata `files` list."""
@@ -199,9 +225,10 @@ class BagWriter:
         A background thread writes the open chunk at least this often [s], which bounds what a
         SIGKILL loses; None writes chunks only when full.
     split_size_bytes, split_duration_s
-        Start a new storage file before a message would make the current one's data exceed this
-        size (the open chunk counted uncompressed) or when a message's receive time is more than
-        this after the file's first message (rosbag2's `max_bagfile_size`/`max_bagfile_duration`).
+        Start a new storage file before a message would make the current one exceed this size
+        once closed (the open chunk counted uncompressed, so compressed files end up smaller), or
+        when a message's receive time is more than this after the file's first message (rosbag2's
+        `max_bagfile_size` and `max_bagfile_duration`). A file holds at least one message.
     ros_distro, custom_data
         Stored in the bag metadata.
 
@@ -356,7 +383,8 @@ class BagWriter:
 
     def _split_due(self, file: StorageFileWriter, size: int, receive_time_ns: int) -> bool:
         if (self.split_size_bytes is not None
-                and file.size_estimate + size + _MESSAGE_OVERHEAD > self.split_size_bytes):
+                and file.size_estimate + size + _MESSAGE_OVERHEAD + _INDEX_ENTRY
+                > self.split_size_bytes):
             return True
         return (self._split_duration_ns is not None
                 and receive_time_ns - file.start_ns > self._split_duration_ns)

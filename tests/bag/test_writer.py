@@ -1,0 +1,259 @@
+"""BagWriter: bags read back completely and correctly by independent readers.
+
+Readers: rosbags' AnyReader on the directory (metadata.yaml, schemas, RIHS01 hash check),
+rosbags' MCAP storage on each bare file, and the mcap library with mcap-ros2-support's decoder.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import Counter
+from pathlib import Path
+
+import pytest
+import yaml
+from bag_samples import (
+    LATENCY_NS,
+    OFFERED_QOS,
+    STEP_NS,
+    TOPICS,
+    add_sample_topics,
+    check_decoded,
+    read_anyreader,
+    read_mcap_ros2,
+    read_rosbags_file,
+    receive_time,
+    sample_index,
+    write_sample_bag,
+    write_samples,
+)
+from mcap.reader import make_reader
+from rclpy.serialization import serialize_message
+from std_msgs.msg import Header
+
+from pronk_ros.bag.errors import BagError, BagExistsError, UnknownTopicError
+from pronk_ros.bag.metadata import (
+    NO_MESSAGES_START_NS,
+    parse_metadata_yaml,
+    parse_serialized_metadata,
+)
+from pronk_ros.bag.qos import QosProfile, parse_qos_profiles
+from pronk_ros.bag.schema import message_definition, type_hash
+from pronk_ros.bag.writer import BagWriter
+
+COUNT = 401  # not a multiple of the 4 topics: counts differ by topic
+
+
+def _expected_counts(count: int, start: int = 0) -> Counter[str]:
+    return Counter(sample_index_topic(i) for i in range(start, start + count))
+
+
+def sample_index_topic(i: int) -> str:
+    return list(TOPICS)[i % len(TOPICS)]
+
+
+def _check_all_readers(bag: Path, count: int) -> None:
+    """Every reader sees `count` samples, every field right, times monotonic."""
+    expected = _expected_counts(count)
+    # rosbags AnyReader on the directory.
+    seen = list(read_anyreader(bag))
+    assert Counter(d.topic for d in seen) == expected
+    times = [d.log_time_ns for d in seen]
+    assert times == sorted(times) == [receive_time(i) for i in range(count)]
+    for i, decoded in enumerate(seen):
+        check_decoded(i, decoded.message)
+    # rosbags and mcap-ros2 on each bare storage file.
+    metadata = parse_metadata_yaml((bag / "metadata.yaml").read_text())
+    per_topic_sequence: dict[str, int] = {}
+    total = Counter[str]()
+    for name in metadata.relative_file_paths:
+        counts, _ = read_rosbags_file(bag / name)
+        total.update(counts)
+        for decoded in read_mcap_ros2(bag / name):
+            # The sequence counts per topic across split files, from 0, without gaps.
+            sequence = per_topic_sequence.get(decoded.topic, 0)
+            assert decoded.sequence == sequence
+            per_topic_sequence[decoded.topic] = sequence + 1
+            i = sample_index(decoded.topic, sequence)
+            assert decoded.log_time_ns == receive_time(i)
+            assert decoded.publish_time_ns == receive_time(i) - LATENCY_NS
+            check_decoded(i, decoded.message)
+    assert total == expected
+    assert sum(per_topic_sequence.values()) == count
+
+
+@pytest.mark.parametrize("compression", ["none", "zstd", "lz4"])
+def test_independent_readers_read_everything(tmp_path: Path, compression: str) -> None:
+    bag = write_sample_bag(tmp_path / "run", COUNT, compression=compression, chunk_size=8192)
+    assert sorted(p.name for p in bag.iterdir()) == ["metadata.yaml", "run_0.mcap"]
+    _check_all_readers(bag, COUNT)
+    with (bag / "run_0.mcap").open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) > 1
+    expected = {"none": "", "zstd": "zstd", "lz4": "lz4"}[compression]
+    assert {c.compression for c in summary.chunk_indexes} == {expected}
+
+
+def test_mcap_records_follow_rosbag2(tmp_path: Path) -> None:
+    bag = write_sample_bag(tmp_path / "run", COUNT, compression="zstd")
+    with (bag / "run_0.mcap").open("rb") as stream:
+        reader = make_reader(stream)
+        assert reader.get_header().profile == "ros2"
+        summary = reader.get_summary()
+        assert summary is not None
+        schemas = {s.name: s for s in summary.schemas.values()}
+        assert sorted(schemas) == sorted(TOPICS.values())
+        for type_name, schema in schemas.items():
+            assert schema.encoding == "ros2msg"
+            assert schema.data.decode() == message_definition(type_name).text
+        for channel in summary.channels.values():
+            assert channel.message_encoding == "cdr"
+            assert set(channel.metadata) == {"offered_qos_profiles", "topic_type_hash"}
+            assert channel.metadata["topic_type_hash"] == type_hash(TOPICS[channel.topic])
+            assert parse_qos_profiles(channel.metadata["offered_qos_profiles"]) == \
+                OFFERED_QOS[channel.topic]
+        records = [m for m in reader.iter_metadata()]
+    # A rosbag2 record at open (empty) and at close (what metadata.yaml says).
+    assert [r.name for r in records] == ["rosbag2", "rosbag2"]
+    at_open = parse_serialized_metadata(records[0].metadata["serialized_metadata"])
+    at_close = parse_serialized_metadata(records[1].metadata["serialized_metadata"])
+    assert at_open.message_count == 0 and at_open.relative_file_paths == ("run_0.mcap",)
+    assert at_close == parse_metadata_yaml((bag / "metadata.yaml").read_text())
+
+
+def test_metadata_yaml_content(tmp_path: Path) -> None:
+    bag = write_sample_bag(tmp_path / "run", COUNT, custom_data={"robot": "slimpod"})
+    metadata = parse_metadata_yaml((bag / "metadata.yaml").read_text())
+    assert metadata.version == 9 and metadata.storage_identifier == "mcap"
+    assert metadata.ros_distro == "jazzy" and metadata.custom_data == {"robot": "slimpod"}
+    assert metadata.message_count == COUNT
+    assert metadata.starting_time_ns == receive_time(0)
+    assert metadata.duration_ns == (COUNT - 1) * STEP_NS
+    counts = {t.topic_metadata.name: t.message_count for t in metadata.topics_with_message_count}
+    assert counts == dict(_expected_counts(COUNT))
+    for info in metadata.topics_with_message_count:
+        topic = info.topic_metadata
+        assert topic.type == TOPICS[topic.name] and topic.serialization_format == "cdr"
+        assert topic.offered_qos_profiles == OFFERED_QOS[topic.name]
+        assert topic.type_description_hash == type_hash(topic.type)
+    assert [f.message_count for f in metadata.files] == [COUNT]
+    raw = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert raw["compression_format"] == "" and raw["compression_mode"] == ""
+
+
+@pytest.mark.parametrize("compression", ["none", "zstd"])
+def test_split_by_size(tmp_path: Path, compression: str) -> None:
+    split = 48 * 1024
+    bag = write_sample_bag(tmp_path / "run", 1500, compression=compression,
+                           chunk_size=16 * 1024, split_size_bytes=split)
+    metadata = parse_metadata_yaml((bag / "metadata.yaml").read_text())
+    names = [f"run_{i}.mcap" for i in range(len(metadata.files))]
+    assert len(names) >= 3 and list(metadata.relative_file_paths) == names
+    assert sorted(p.name for p in bag.glob("*.mcap")) == sorted(names)
+    assert sum(f.message_count for f in metadata.files) == 1500
+    sizes = [(bag / name).stat().st_size for name in names]
+    assert max(sizes) <= split
+    if compression == "none":  # the open chunk is estimated uncompressed: tight only here
+        assert min(sizes[:-1]) > 0.9 * split
+    starts = [f.starting_time_ns for f in metadata.files]
+    assert starts == sorted(starts)
+    _check_all_readers(bag, 1500)
+
+
+def test_split_by_duration(tmp_path: Path) -> None:
+    bag = write_sample_bag(tmp_path / "run", 1000, split_duration_s=0.25)
+    metadata = parse_metadata_yaml((bag / "metadata.yaml").read_text())
+    # 1 ms per message: a file spans at most 250 ms, so 1000 messages need 4 files.
+    assert [f.message_count for f in metadata.files] == [251, 251, 251, 247]
+    assert all(f.duration_ns <= 250 * STEP_NS for f in metadata.files)
+    _check_all_readers(bag, 1000)
+
+
+def test_empty_bag_is_valid(tmp_path: Path) -> None:
+    bag = write_sample_bag(tmp_path / "empty", 0)
+    metadata = parse_metadata_yaml((bag / "metadata.yaml").read_text())
+    assert metadata.message_count == 0 and metadata.starting_time_ns == NO_MESSAGES_START_NS
+    assert list(read_anyreader(bag)) == []
+    counts, messages = read_rosbags_file(bag / "empty_0.mcap")
+    assert messages == [] and set(counts.values()) <= {0}
+
+
+def test_time_flush_puts_messages_on_disk(tmp_path: Path) -> None:
+    writer = BagWriter(tmp_path / "run", flush_interval_s=0.02)
+    add_sample_topics(writer)
+    write_samples(writer, 10)
+    size_before = (tmp_path / "run" / "run_0.mcap").stat().st_size
+    deadline = time.monotonic() + 30.0
+    while writer.flushed_message_count < 10 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert writer.flushed_message_count == 10 == writer.message_count
+    assert (tmp_path / "run" / "run_0.mcap").stat().st_size > size_before
+    writer.close()
+
+
+def test_chunks_close_at_chunk_size_without_timer(tmp_path: Path) -> None:
+    writer = BagWriter(tmp_path / "run", flush_interval_s=None, chunk_size=16384)
+    add_sample_topics(writer)
+    write_samples(writer, 3)
+    assert writer.flushed_message_count == 0
+    write_samples(writer, 500, start=3)
+    assert 0 < writer.flushed_message_count < 503
+    writer.close()
+    assert writer.flushed_message_count == 503
+
+
+def test_concurrent_writers(tmp_path: Path) -> None:
+    writer = BagWriter(tmp_path / "run", chunk_size=4096, flush_interval_s=0.005)
+    payload = serialize_message(Header(frame_id="x"))
+    topics = [f"/t{k}" for k in range(4)]
+    for topic in topics:
+        writer.add_topic(topic, "std_msgs/msg/Header", [QosProfile()],
+                         type_hash("std_msgs/msg/Header"))
+
+    def run(topic: str) -> None:
+        for n in range(500):
+            writer.write(topic, payload, receive_time(n), receive_time(n))
+
+    threads = [threading.Thread(target=run, args=(t,)) for t in topics]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    writer.close()
+    with (tmp_path / "run" / "run_0.mcap").open("rb") as stream:
+        sequences: dict[str, list[int]] = {}
+        for _, channel, message in make_reader(stream).iter_messages(log_time_order=False):
+            sequences.setdefault(channel.topic, []).append(message.sequence)
+    assert {t: sorted(s) for t, s in sequences.items()} == {t: list(range(500)) for t in topics}
+
+
+def test_api_errors(tmp_path: Path) -> None:
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "x").write_text("")
+    with pytest.raises(BagExistsError):
+        BagWriter(tmp_path / "full")
+    with pytest.raises(BagError, match="compression"):
+        BagWriter(tmp_path / "a", compression="bz2")
+    writer = BagWriter(tmp_path / "run")
+    header_hash = type_hash("std_msgs/msg/Header")
+    with pytest.raises(BagError, match="absolute"):
+        writer.add_topic("header", "std_msgs/msg/Header", [], header_hash)
+    with pytest.raises(BagError, match="pkg/msg/Type"):
+        writer.add_topic("/h", "std_msgs/Header", [], header_hash)
+    with pytest.raises(BagError, match="RIHS01"):
+        writer.add_topic("/h", "std_msgs/msg/Header", [], "RIHS01_xyz")
+    writer.add_topic("/h", "std_msgs/msg/Header", [QosProfile()], header_hash)
+    writer.add_topic("/h", "std_msgs/msg/Header", [QosProfile()], header_hash)  # idempotent
+    with pytest.raises(BagError, match="already added"):
+        writer.add_topic("/h", "std_msgs/msg/Header", [], header_hash)
+    with pytest.raises(UnknownTopicError, match="/nope"):
+        writer.write("/nope", b"", 0, 0)
+    with pytest.raises(BagError, match="times"):
+        writer.write("/h", serialize_message(Header()), -1, 0)
+    writer.write("/h", serialize_message(Header()), 5, 4)
+    writer.close()
+    writer.close()
+    with pytest.raises(BagError, match="closed"):
+        writer.write("/h", b"", 6, 6)
+    assert writer.message_count == 1
