@@ -30,6 +30,8 @@ MODES: tuple[str, ...] = ("pinned", "regularised")
 #: Coarse grid of cold starts over the bounds: angles x touchdown lengths.
 _GRID_ANGLES = 4
 _GRID_LENGTHS = 3
+#: How many of the best grid points are refined before the target is declared unreachable.
+_GRID_REFINED = 4
 
 
 @dataclass(frozen=True)
@@ -174,6 +176,17 @@ class _Problem:
         x = x if self.three else x[:2]
         return [min(max(v, lo), hi) for v, lo, hi in zip(x, self.lo, self.hi, strict=True)]
 
+    def touches_down(self, x: list[float]) -> bool:
+        """The analytic feasibility condition z_a > r_td cos(theta), with a small margin."""
+        return x[1] * self.l0 * math.cos(x[0]) < self.z * (1.0 - 1e-9)
+
+    def projected(self, x: list[float]) -> list[float]:
+        """x clipped to the box, then r_td shortened (if the box allows) until it touches down."""
+        x = [min(max(v, lo), hi) for v, lo, hi in zip(x, self.lo, self.hi, strict=True)]
+        if not self.touches_down(x):
+            x[1] = max(self.lo[1], self.z * (1.0 - 2e-9) / (self.l0 * math.cos(x[0])))
+        return x
+
     def command(self, x: list[float]) -> Command:
         r_lo = x[2] * self.l0 if self.three else self.l0
         return Command(angle=x[0], r_td=x[1] * self.l0, r_lo=r_lo)
@@ -192,9 +205,9 @@ class _Problem:
             res.extend(m * (v - r) for v, r in zip(x, self.ref, strict=True))
         return res
 
-    def grid_start(self) -> tuple[list[float], list[float]] | None:
-        """The lowest-cost completed stride on a coarse grid over the bounds."""
-        best: tuple[float, list[float], list[float]] | None = None
+    def grid_starts(self) -> list[tuple[list[float], list[float]]]:
+        """Completed strides on a coarse grid over the bounds, lowest cost first."""
+        starts = []
         lo, hi = self.lo, self.hi
         for i in range(_GRID_ANGLES):
             angle = lo[0] + (hi[0] - lo[0]) * (i + 0.5) / _GRID_ANGLES
@@ -203,10 +216,9 @@ class _Problem:
                 x = [angle, length] + ([1.0] if self.three else [])
                 res = self.residuals(x)
                 if res is not None:
-                    cost = _sq(res)
-                    if best is None or cost < best[0]:
-                        best = (cost, x, res)
-        return None if best is None else (best[1], best[2])
+                    starts.append((_sq(res), x, res))
+        starts.sort(key=lambda start: start[0])
+        return [(x, res) for _, x, res in starts]
 
 
 def _sq(v: list[float]) -> float:
@@ -250,9 +262,10 @@ def _jacobian(problem: _Problem, x: list[float], res: list[float],
     """Forward-difference rows d res_k / d x (m x n), stepping away from the nearer bound."""
     jac = [[0.0] * len(x) for _ in res]
     for i in range(len(x)):
-        h = step if x[i] + step <= problem.hi[i] else -step
         xp = list(x)
-        xp[i] += h
+        xp[i] += step
+        h = step if xp[i] <= problem.hi[i] and problem.touches_down(xp) else -step
+        xp[i] = x[i] + h
         rp = problem.residuals(xp)
         if rp is None:
             h = -h
@@ -267,6 +280,9 @@ def _jacobian(problem: _Problem, x: list[float], res: list[float],
 def _levenberg_marquardt(problem: _Problem, x: list[float], res: list[float],
                          options: SolverOptions) -> tuple[list[float], list[float], int]:
     """Projected LM with Marquardt scaling from a completed stride; returns (x, res, iters).
+
+    Steps are projected onto the box and the touchdown condition, so a best effort that lies
+    on the edge of the strides that touch down is approached along that edge.
 
     The forward-difference Jacobian is carried along by Broyden rank-one updates and refreshed
     only when a step fails or stalls, which roughly halves the map evaluations.
@@ -302,7 +318,8 @@ def _levenberg_marquardt(problem: _Problem, x: list[float], res: list[float],
                 if delta is not None:
                     trial = list(x)
                     for i, d in zip(free, delta, strict=True):
-                        trial[i] = min(max(x[i] + d, lo[i]), hi[i])
+                        trial[i] += d
+                    trial = problem.projected(trial)
                     trial_res = None if trial == x else problem.residuals(trial)
                     if trial_res is not None and _sq(trial_res) < cost:
                         damping = max(0.1 * damping, 1e-9)
@@ -327,7 +344,7 @@ def _levenberg_marquardt(problem: _Problem, x: list[float], res: list[float],
             miss /= step_sq
             for i in range(n):
                 row[i] += miss * step[i]
-        stalled = cost - trial_cost <= 1e-15 * cost
+        stalled = cost - trial_cost <= 1e-6 * cost
         was_fresh, fresh = fresh, False
         x, res, cost = trial, trial_res, trial_cost
         if stalled:
@@ -417,13 +434,14 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
                                                  options)
     iterations = 0 if best is None else best[2]
     if best is None or _norm(best[1]) > options.feasible_residual:
-        grid = problem.grid_start()
-        if grid is not None:
-            candidate = _refined(problem, grid[0], grid[1], options)
-            assert candidate is not None
+        # The map can have separate basins: refine the best grid points until one converges.
+        for x, res in problem.grid_starts()[:_GRID_REFINED]:
+            candidate = _levenberg_marquardt(problem, x, res, options)
             iterations += candidate[2]
             if best is None or _norm(candidate[1]) < _norm(best[1]):
                 best = candidate
+            if _norm(best[1]) <= options.feasible_residual:
+                break
     if best is None:
         fallback = initial or Command(bounds.angle_min, bounds.r_td_max, bounds.rest_length)
         return DeadbeatSolution(fallback, None, False, math.inf, iterations,

@@ -153,7 +153,8 @@ def test_any_meaningful_target_gives_a_bounded_finite_answer(height: float,
     assert solution.feasible == (solution.residual <= 1e-8)
 
 
-@pytest.mark.parametrize("target", [Apex(0.195, 3.5), Apex(0.6, 1.6), Apex(0.195, 0.2)])
+@pytest.mark.parametrize("target", [Apex(0.195, 6.0), Apex(0.6, 1.6), Apex(0.195, 0.2),
+                                    Apex(0.16, 1.0)])
 def test_unreachable_target_returns_a_flagged_best_effort(target: Apex) -> None:
     fmap = ApproximateMap(P6)
     solution = deadbeat_command(X_STAR, target, fmap)
