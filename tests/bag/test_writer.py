@@ -257,3 +257,14 @@ def test_api_errors(tmp_path: Path) -> None:
     with pytest.raises(BagError, match="closed"):
         writer.write("/h", b"", 6, 6)
     assert writer.message_count == 1
+
+
+def test_anyreader_hash_check_is_live(tmp_path: Path) -> None:
+    # A well-formed but wrong hash must be caught: the readers' checks are not vacuous.
+    from rosbags.highlevel import AnyReaderError
+
+    with BagWriter(tmp_path / "run") as writer:
+        writer.add_topic("/pose", "geometry_msgs/msg/PoseStamped", [QosProfile()],
+                         type_hash("std_msgs/msg/Header"))
+    with pytest.raises(AnyReaderError, match="hash mismatch"):
+        list(read_anyreader(tmp_path / "run"))
