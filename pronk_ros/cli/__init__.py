@@ -15,6 +15,9 @@ from pronk_ros.core.errors import PronkError
 #: Verb name -> module under pronk_ros.cli. Each module's docstring is the verb's help.
 VERBS: dict[str, str] = {
     "stride": "stride",
+    "predict": "predict",
+    "deadbeat": "deadbeat",
+    "region": "region",
     "bench": "bench",
     "launch": "launch",
     "bag": "bag",

@@ -1,0 +1,101 @@
+"""Dead-beat command: the bounded u = (theta_td, r_td, r_lo) that the map says lands on a target.
+
+Solves f_hat(X_n, u) = X* for the measured apex X_n = (--height, --speed) and the target
+X* = (--target-height, --target-speed) with the approximate map of the nominal robot (seed
+Table 1, stiffness reading P6 unless --reading P3; --stiffness etc. override the model). Default
+mode pins r_lo = l0; --mode regularised frees it. An unreachable target is a result: the best
+bounded command, "feasible": false (exit 0). Bad arguments give a one-line error, exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from pronk_ros.cli.predict import add_map_arguments, approximate_map
+from pronk_ros.cli.stride import finite_float, one_line_errors
+from pronk_ros.core.deadbeat import MODES, CommandBounds, deadbeat_command
+from pronk_ros.core.errors import PronkError
+from pronk_ros.core.parameters import SlipParams, nominal_slip
+from pronk_ros.core.states import Apex
+
+
+def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
+    """The model robot: a stiffness reading of the nominal robot and SLIP overrides."""
+    robot = parser.add_argument_group("robot (nominal seed Table 1 robot unless overridden)")
+    robot.add_argument("--reading", choices=("P6", "P3"), default="P6",
+                       help="stiffness reading of the nominal robot (default P6: template "
+                            "k = 12000 N/m, b = 72 N s/m)")
+    robot.add_argument("--stiffness", type=finite_float, metavar="K",
+                       help="template leg stiffness [N/m]")
+    robot.add_argument("--damping", type=finite_float, metavar="B",
+                       help="template leg damping [N s/m]")
+    robot.add_argument("--mass", type=finite_float, metavar="M", help="body mass [kg]")
+    robot.add_argument("--rest-length", type=finite_float, metavar="L",
+                       help="rest leg length l0 [m]")
+    robot.add_argument("--gravity", type=finite_float, metavar="G",
+                       help="gravitational acceleration [m/s^2]")
+
+
+def robot_params(args: argparse.Namespace) -> SlipParams:
+    """The template of the parsed robot arguments; raises PronkError on bad values."""
+    changes = {"stiffness": args.stiffness, "damping": args.damping, "mass": args.mass,
+               "rest_length": args.rest_length, "gravity": args.gravity}
+    return nominal_slip(args.reading).with_changes(
+        **{k: v for k, v in changes.items() if v is not None})
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    one_line_errors(parser)
+    state = parser.add_argument_group("measured apex and target apex")
+    state.add_argument("--height", type=finite_float, required=True, metavar="H",
+                       help="measured apex height z_n [m], > 0")
+    state.add_argument("--speed", type=finite_float, required=True, metavar="V",
+                       help="measured apex forward speed [m/s]")
+    state.add_argument("--target-height", type=finite_float, required=True, metavar="H",
+                       help="target apex height z* [m]")
+    state.add_argument("--target-speed", type=finite_float, required=True, metavar="V",
+                       help="target apex forward speed [m/s], > 0")
+    add_robot_arguments(parser)
+    add_map_arguments(parser, overrides=False)
+    parser.add_argument("--mode", choices=MODES, default="pinned",
+                        help="pin r_lo = l0 (default) or solve all three inputs, regularised")
+    parser.add_argument("--json", action="store_true",
+                        help='print one JSON object {"angle", "r_td", "r_lo", "feasible", '
+                             '"residual", "predicted_height", "predicted_speed", "failure"}')
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        robot = robot_params(args)
+        fmap = approximate_map(args, robot)
+        apex = Apex(height=args.height, speed=args.speed)
+        target = Apex(height=args.target_height, speed=args.target_speed)
+        solution = deadbeat_command(apex, target, fmap, mode=args.mode,
+                                    bounds=CommandBounds.for_leg(robot.rest_length))
+    except PronkError as exc:
+        print(f"pronk deadbeat: error: {exc}", file=sys.stderr)
+        return 2
+    c, nxt = solution.command, solution.predicted_apex
+    if args.json:
+        print(json.dumps({
+            "angle": c.angle, "r_td": c.r_td, "r_lo": c.r_lo, "feasible": solution.feasible,
+            "residual": solution.residual if math.isfinite(solution.residual) else None,
+            "predicted_height": None if nxt is None else nxt.height,
+            "predicted_speed": None if nxt is None else nxt.speed,
+            "failure": None if solution.failure is None else solution.failure.value}))
+        return 0
+    l0 = robot.rest_length
+    print(f"command: angle {c.angle:.6f} rad ({math.degrees(c.angle):.3f} deg), "
+          f"r_td {c.r_td:.6f} m ({c.r_td / l0:.4f} l0), "
+          f"r_lo {c.r_lo:.6f} m ({c.r_lo / l0:.4f} l0)")
+    if nxt is None:
+        assert solution.failure is not None
+        print(f"no bounded command completes a stride ({solution.failure.value})")
+        return 0
+    verdict = "dead-beat" if solution.feasible else "NOT dead-beat: target unreachable in bounds"
+    print(f"predicted next apex ({args.variant}): height {nxt.height:.6f} m, speed "
+          f"{nxt.speed:.6f} m/s; residual {solution.residual:.3g} ({verdict})")
+    return 0
