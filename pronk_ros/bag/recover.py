@@ -189,14 +189,19 @@ class _Salvage:
         schema = self.schemas.get(channel.schema_id)
         if schema is None:
             return  # its schema was in a lost chunk: its messages are orphaned
-        topic = TopicMetadata(
-            name=channel.topic,
-            type=schema.name,
-            serialization_format=channel.message_encoding,
-            offered_qos_profiles=parse_qos_profiles(channel.metadata.get("offered_qos_profiles")),
-            type_description_hash=channel.metadata.get("topic_type_hash", ""),
-        )
-        definition = MessageDefinition(schema.encoding, schema.data.decode("utf-8"))
+        try:
+            topic = TopicMetadata(
+                name=channel.topic,
+                type=schema.name,
+                serialization_format=channel.message_encoding,
+                offered_qos_profiles=parse_qos_profiles(
+                    channel.metadata.get("offered_qos_profiles")),
+                type_description_hash=channel.metadata.get("topic_type_hash", ""),
+            )
+            definition = MessageDefinition(schema.encoding, schema.data.decode("utf-8"))
+        except ValueError:  # unreadable QoS YAML or schema text: its messages are orphaned
+            self.corrupt["channel"] = self.corrupt.get("channel", 0) + 1
+            return
         self.channels[channel.id] = self._writer().add_topic(topic, definition)
         self.topics[channel.id] = topic
 
@@ -277,10 +282,14 @@ class _Salvage:
             lost.append(f"{self.orphaned} message(s) without a channel dropped")
         return FileRecovery(
             self.source,
-            "partial" if self.messages_lost or self.orphaned else "recovered",
-            writer.message_count, self.chunks_kept, self.corrupt.get("chunk", 0),
-            self.discarded_bytes,
-            self.orphaned, self.gaps, "; ".join(lost))
+            status="partial" if self.messages_lost or self.orphaned else "recovered",
+            message_count=writer.message_count,
+            chunks_kept=self.chunks_kept,
+            chunks_lost=self.corrupt.get("chunk", 0),
+            discarded_bytes=self.discarded_bytes,
+            orphaned_messages=self.orphaned,
+            sequence_gaps=self.gaps,
+            note="; ".join(lost))
 
     def _scan(self, stream: BinaryIO, size: int) -> None:
         offset = len(MAGIC)

@@ -168,7 +168,7 @@ class StorageFileWriter:
 
     @property
     def size_estimate(self) -> int:
-        """An upper bound of the file's size if closed now (the open chunk uncompressed)."""
+        """The file's size if closed now, estimated high (the open chunk uncompressed)."""
         open_chunk = 0
         if self.pending_messages:
             channels = len(self._channel_ids)

@@ -1,8 +1,4 @@
-"""Record, inspect and repair rosbag2-convention MCAP bags (like `ros2 bag`).
-
-Sub-verbs are modules under pronk_ros.cli with `add_arguments(parser)` and `run(args)`; the
-first line of each module's docstring is its help.
-"""
+"""Inspect and repair rosbag2-convention MCAP bags (like `ros2 bag`)."""
 
 from __future__ import annotations
 
@@ -10,7 +6,8 @@ import argparse
 import importlib
 import sys
 
-#: Sub-verb name -> module under pronk_ros.cli.
+#: Sub-verb name -> module under pronk_ros.cli with `add_arguments(parser)` and `run(args)`;
+#: the first line of the module's docstring is the sub-verb's help.
 SUBVERBS: dict[str, str] = {
     "info": "bag_info",
     "recover": "bag_recover",
