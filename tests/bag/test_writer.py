@@ -268,3 +268,13 @@ def test_anyreader_hash_check_is_live(tmp_path: Path) -> None:
                          type_hash("std_msgs/msg/Header"))
     with pytest.raises(AnyReaderError, match="hash mismatch"):
         list(read_anyreader(tmp_path / "run"))
+
+
+def test_library_imports_no_rclpy() -> None:
+    # info/recover (and the writer) must run without ROS: rclpy is only the tests' message source.
+    import subprocess
+    import sys
+
+    code = ("import sys, pronk_ros.bag, pronk_ros.cli.bag_info, pronk_ros.cli.bag_recover; "
+            "sys.exit('rclpy' in sys.modules)")
+    assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
