@@ -6,6 +6,8 @@ rosbags' MCAP storage on each bare file, and the mcap library with mcap-ros2-sup
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import threading
 import time
 from collections import Counter
@@ -272,9 +274,6 @@ def test_anyreader_hash_check_is_live(tmp_path: Path) -> None:
 
 def test_library_imports_no_rclpy() -> None:
     # info/recover (and the writer) must run without ROS: rclpy is only the tests' message source.
-    import subprocess
-    import sys
-
     code = ("import sys, pronk_ros.bag, pronk_ros.cli.bag_info, pronk_ros.cli.bag_recover; "
             "sys.exit('rclpy' in sys.modules)")
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
