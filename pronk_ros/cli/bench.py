@@ -8,6 +8,7 @@ import importlib
 #: Benchmark name -> module under pronk_ros.bench; each has `main(argv: list[str]) -> int`.
 BENCHMARKS: dict[str, str] = {
     "plants": "plants",
+    "controller": "controller",
     "record": "record",
 }
 
