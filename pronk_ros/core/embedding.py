@@ -1,0 +1,296 @@
+"""Embedding of the SLIP template decision into the Slimpod anchor (physics.md D.3, D.4).
+
+Two low-level controllers realise a gait-level command (theta_td, r_td, r_lo [, tau]) on the
+three-legged rigid body:
+
+* the flight controller places every leg so that its toe meets the ground exactly when the COM
+  reaches the template touchdown height;
+* the stance controller asks for the damped-SLIP force about the virtual toe plus a pitch PD
+  moment, and picks the hip torques by a box-constrained, weighted, damped least-squares fit of
+  that wrench (an exact active-set solve, at most 27 tiny systems, cheap enough for every
+  right-hand-side evaluation).
+
+Placement default, by measurement (it departs from physics.md D.3's splayed proposal): a toe
+placed behind its hip meets the ground with the hip moving perpendicular to the leg (at the
+nominal fixed point r_dot = -0.003 m/s against -1.6 m/s for a toe ahead), so it lifts off
+within 0.2 ms. The splayed robot then stands on its two forward legs only, whose passive
+nose-up moment the hip torques must fight; it brakes itself to -0.58 m/s in one stride at
+30 N m. All toes ahead keeps the three legs loaded and their passive moments balanced. The
+price is that parallel legs give the torques a rank-2 wrench map (the tangential forces share
+one direction): the radial force is passive, and the pitch authority of opposed torques
+vanishes as the legs pass vertical.
+
+The numerical functions are numba-compiled so that the Slimpod's stance kernel can call them;
+they are plain-Python callable too.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+import numpy.typing as npt
+from numba import njit
+
+from pronk_ros.core.errors import InvalidParameterError
+from pronk_ros.core.parameters import SlimpodParams
+
+_JIT = {"cache": True, "error_model": "numpy", "nogil": True}
+
+
+class EmbeddingMode(IntEnum):
+    """How the stance wrench on the body is produced."""
+
+    LEAST_SQUARES = 0  # passive leg forces plus hip torques from the box-constrained fit
+    IDEAL = 1  # the COM force is exactly the template's G*, the pitch moment exactly M*
+    PASSIVE = 2  # passive leg forces only, zero hip torque
+
+
+@dataclass(frozen=True)
+class EmbeddingSettings:
+    """Stance embedding controller of physics.md D.4 (defaults chosen by measurement).
+
+    Attributes
+    ----------
+    mode : EmbeddingMode
+        Least-squares embedding (the deliverable), the ideal embedding (test oracle), or
+        passive legs (energy checks).
+    pitch_frequency_ratio : float
+        Natural frequency of the desired pitch dynamics over the template stance frequency
+        sqrt(k_v/m): K_alpha = I w^2, D_alpha = 2 zeta I w.
+    pitch_damping_ratio : float
+        Damping ratio zeta of the desired pitch dynamics.
+    weights : tuple of float
+        Priority weights (w_Fy, w_Fz, w_M) of the wrench residual, with forces in units of m g
+        and the moment in m g l0.
+    regularisation : float
+        Damping lambda on (tau / (m g l0))^2 of the least-squares fit.
+    toe_ahead : tuple of bool
+        Splay of the flight placement, front to rear: toe ahead of its hip (True) or behind.
+    """
+
+    mode: EmbeddingMode = EmbeddingMode.LEAST_SQUARES
+    pitch_frequency_ratio: float = 1.5
+    pitch_damping_ratio: float = 0.7
+    weights: tuple[float, float, float] = (3.0, 1.0, 3.0)
+    regularisation: float = 3e-3
+    toe_ahead: tuple[bool, bool, bool] = (True, True, True)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.mode, EmbeddingMode):
+            raise InvalidParameterError(f"EmbeddingSettings.mode must be an EmbeddingMode, "
+                                        f"got {self.mode!r}")
+        for name in ("pitch_frequency_ratio", "pitch_damping_ratio", "regularisation"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise InvalidParameterError(f"EmbeddingSettings.{name} must be finite and >= 0, "
+                                            f"got {value!r}")
+        weights = tuple(self.weights)
+        if len(weights) != 3 or not all(math.isfinite(w) and w >= 0.0 for w in weights):
+            raise InvalidParameterError(f"EmbeddingSettings.weights must be three finite numbers "
+                                        f">= 0, got {self.weights!r}")
+        if len(self.toe_ahead) != 3 or not all(isinstance(v, bool) for v in self.toe_ahead):
+            raise InvalidParameterError(f"EmbeddingSettings.toe_ahead must be three bools, "
+                                        f"got {self.toe_ahead!r}")
+        if self.regularisation == 0.0 and min(weights) == 0.0:
+            raise InvalidParameterError("EmbeddingSettings: a zero weight needs regularisation "
+                                        "> 0 to keep the least-squares problem well posed")
+
+    def pitch_gains(self, params: SlimpodParams) -> tuple[float, float]:
+        """(K_alpha [N m/rad], D_alpha [N m s/rad]) of M* = -K_alpha alpha - D_alpha alpha_dot."""
+        template = params.template()
+        omega = self.pitch_frequency_ratio * math.sqrt(template.stiffness / template.mass)
+        return (params.inertia * omega**2,
+                2.0 * self.pitch_damping_ratio * params.inertia * omega)
+
+
+@njit(**_JIT)
+def touchdown_leg_angle(z_td: float, pitch: float, hip_offset: float, rest_length: float,
+                        ahead: bool) -> float:
+    """World leg angle that puts a toe on the ground when the COM reaches the template height.
+
+    Parameters
+    ----------
+    z_td : float
+        Template touchdown height r_td cos(theta_td) of the COM [m].
+    pitch : float
+        Body pitch alpha at that instant [rad] (it evolves ballistically in flight).
+    hip_offset : float
+        Signed hip position d_i along the body axis [m].
+    rest_length : float
+        Leg rest length l0 [m].
+    ahead : bool
+        Splay sign: toe ahead of the hip (front and middle legs) or behind (rear).
+
+    Returns
+    -------
+    float
+        phi_i from vertical, toe ahead of the hip positive [rad], from
+        cos(phi_i) = (z_td + d_i sin(alpha)) / l0. A hip that is then higher than l0 gets a
+        vertical leg (it touches down later); a hip at or below the ground gets pi/2.
+
+    References
+    ----------
+    Er & Ankarali, section "Dynamics of Slimpod Model" (flight controller); physics.md D.3.
+    """
+    c = (z_td + hip_offset * math.sin(pitch)) / rest_length
+    phi = math.acos(min(1.0, max(0.0, c)))
+    return phi if ahead else -phi
+
+
+@njit(**_JIT)
+def _cholesky_solve(h: npt.NDArray[np.float64], rhs: npt.NDArray[np.float64],
+                    free: npt.NDArray[np.int64], n: int, x: npt.NDArray[np.float64],
+                    work: npt.NDArray[np.float64]) -> None:
+    """Solve H[free, free] x[free] = rhs[free] (SPD, n <= 3) in place of x[free]."""
+    # work[a, b] holds the Cholesky factor of the gathered block.
+    for a in range(n):
+        for b in range(a + 1):
+            acc = h[free[a], free[b]]
+            for c in range(b):
+                acc -= work[a, c] * work[b, c]
+            work[a, b] = math.sqrt(acc) if a == b else acc / work[b, b]
+    for a in range(n):
+        acc = rhs[free[a]]
+        for c in range(a):
+            acc -= work[a, c] * x[free[c]]
+        x[free[a]] = acc / work[a, a]
+    for a in range(n - 1, -1, -1):
+        acc = x[free[a]]
+        for c in range(a + 1, n):
+            acc -= work[c, a] * x[free[c]]
+        x[free[a]] = acc / work[a, a]
+
+
+def _active_set_table() -> npt.NDArray[np.int64]:
+    """Every status triple (0 free, +1 at the upper bound, -1 at the lower), fewest bounds
+    first."""
+    triples = [(a, b, c) for a in (0, 1, -1) for b in (0, 1, -1) for c in (0, 1, -1)]
+    triples.sort(key=lambda s: sum(v != 0 for v in s))
+    return np.array(triples, dtype=np.int64)
+
+
+_STATUS = _active_set_table()
+
+
+@njit(**_JIT)
+def _box_least_squares(a: npt.NDArray[np.float64], target: npt.NDArray[np.float64],
+                       weights: npt.NDArray[np.float64], regularisation: float, limit: float,
+                       active: npt.NDArray[np.bool_], x: npt.NDArray[np.float64],
+                       work: npt.NDArray[np.float64], free: npt.NDArray[np.int64]) -> bool:
+    """Exact minimiser of |W (A x - b)|^2 + lambda |x|^2 over |x_i| <= limit (A is 3 x 3).
+
+    Inactive columns are fixed at x_i = 0. Enumerates active sets, fewest bounds first, and
+    returns at the first that satisfies the KKT conditions (for this strictly convex problem it
+    is the unique minimiser). work (3, 8) and free (3,) are scratch, so that the stance
+    right-hand side allocates nothing. Returns whether any bound is active.
+    """
+    h = work[:, 0:3]
+    chol = work[:, 3:6]
+    g = work[:, 6]
+    rhs = work[:, 7]
+    n = a.shape[1]
+    n_active = 0
+    for i in range(n):
+        if active[i]:
+            n_active += 1
+    for i in range(n):
+        for j in range(i, n):
+            acc = 0.0
+            for r in range(3):
+                acc += a[r, i] * weights[r] * weights[r] * a[r, j]
+            h[i, j] = acc
+            h[j, i] = acc
+        h[i, i] += regularisation
+        acc = 0.0
+        for r in range(3):
+            acc += a[r, i] * weights[r] * weights[r] * target[r]
+        g[i] = acc
+    scale = 1e-12 * (1.0 + abs(g[0]) + abs(g[1]) + abs(g[2]))
+    for row in range(_STATUS.shape[0]):
+        status = _STATUS[row]
+        usable = True
+        for i in range(n):
+            if status[i] != 0 and not active[i]:
+                usable = False
+        if not usable:
+            continue
+        n_free = 0
+        for i in range(n):
+            if status[i] == 0 and active[i]:
+                free[n_free] = i
+                n_free += 1
+                x[i] = 0.0
+            else:
+                x[i] = status[i] * limit
+        for f in range(n_free):
+            i = free[f]
+            acc = g[i]
+            for j in range(n):
+                if not (status[j] == 0 and active[j]):
+                    acc -= h[i, j] * x[j]
+            rhs[i] = acc
+        _cholesky_solve(h, rhs, free, n_free, x, chol)
+        feasible = True
+        for f in range(n_free):
+            if abs(x[free[f]]) > limit * (1.0 + 1e-12):
+                feasible = False
+        if not feasible:
+            continue
+        for i in range(n):
+            if status[i] == 0:
+                continue
+            grad = -g[i]
+            for j in range(n):
+                grad += h[i, j] * x[j]
+            if status[i] * grad > scale:  # pushing further past the bound would not help
+                feasible = False
+        if feasible:
+            return n_free < n_active
+    # Unreachable in exact arithmetic; keep a feasible answer if rounding defeats every test.
+    for i in range(n):
+        x[i] = 0.0 if not active[i] else min(limit, max(-limit, x[i]))
+    return True
+
+
+def box_least_squares(matrix: npt.ArrayLike, target: npt.ArrayLike, weights: npt.ArrayLike,
+                      regularisation: float, limit: float,
+                      active: npt.ArrayLike | None = None) -> npt.NDArray[np.float64]:
+    """Box-constrained weighted damped least squares for three unknowns.
+
+    Parameters
+    ----------
+    matrix : array_like, shape (3, 3)
+        A: column i is the wrench (F_y, F_z, M) per unit of unknown i.
+    target : array_like, shape (3,)
+        Wrench b to match.
+    weights : array_like, shape (3,)
+        Row weights W (diagonal).
+    regularisation : float
+        lambda >= 0 on |x|^2 (strictly positive unless A has full column rank on the active
+        columns).
+    limit : float
+        Bound |x_i| <= limit, > 0.
+    active : array_like of bool, shape (3,), optional
+        Columns that may be non-zero (legs in contact); the others are fixed at 0.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        argmin_{|x_i| <= limit} |W (A x - b)|^2 + lambda |x|^2.
+
+    References
+    ----------
+    physics.md D.4 (prioritised, torque-limited embedding).
+    """
+    a = np.ascontiguousarray(matrix, dtype=np.float64)
+    if a.shape != (3, 3):
+        raise ValueError(f"matrix must have shape (3, 3), got {a.shape}")
+    mask = np.ones(3, dtype=np.bool_) if active is None else np.asarray(active, dtype=np.bool_)
+    x = np.zeros(3)
+    _box_least_squares(a, np.asarray(target, dtype=np.float64),
+                       np.asarray(weights, dtype=np.float64), float(regularisation),
+                       float(limit), mask, x, np.empty((3, 8)), np.empty(3, dtype=np.int64))
+    return x

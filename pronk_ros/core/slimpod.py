@@ -1,0 +1,762 @@
+"""The Slimpod anchor plant: one apex-to-apex stride of the planar three-legged body.
+
+A planar rigid body (y, z, alpha nose-up positive; mass m, pitch inertia I) carries three
+massless prismatic spring-damper legs with hip motors at offsets d_i along its axis. A stride
+runs from an apex through the flight controller's leg placement (embedding.py), the stance with
+per-leg touchdown and lift-off events under the embedding controller's hip torques, and the
+flight to the next apex (z_dot = 0), which carries pitch and pitch rate.
+
+Flight is ballistic and solved in closed form. Stance is integrated by fixed-step classical
+Runge-Kutta with every event located by an Illinois (safeguarded secant) iteration on the length
+of the last step; the whole stride is one numba-compiled kernel. The right-hand side contains
+the active-set least-squares solve, continuous but only piecewise smooth, so error control would
+buy little: with the default step the apex is accurate to ~1e-6 relative under the embedding
+(first order in the step, from the active-set kinks) and ~1e-9 in the ideal embedding (fourth
+order), and the stride map stays a deterministic, continuous function of the apex.
+
+Template stance (the virtual leg from the COM to the virtual toe) runs from the template
+touchdown (COM at r_td cos theta_td) through the virtual bottom (r_v_dot = 0, where the
+template rest length switches r_td -> r_lo) to the virtual lift-off (r_v = r_lo upward, or all
+legs off the ground). A leg that lifts off swings to its next placement (RHex-style
+recirculation) and does not touch down again within the stride; legs still on the ground after
+the virtual lift-off stay there, passive (zero hip torque: the template is airborne and has no
+wrench to track), until they lift off before the apex.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from numba import njit
+
+from pronk_ros.core.embedding import (
+    EmbeddingMode,
+    EmbeddingSettings,
+    _box_least_squares,
+    touchdown_leg_angle,
+)
+from pronk_ros.core.errors import InvalidParameterError
+from pronk_ros.core.parameters import SlimpodParams
+from pronk_ros.core.slip import MIN_LEG_FRACTION
+from pronk_ros.core.states import (
+    Apex,
+    Command,
+    FailureKind,
+    GaitEvent,
+    Phase,
+    StrideResult,
+    Trajectory,
+)
+
+_JIT = {"cache": True, "error_model": "numpy", "nogil": True}
+
+
+@dataclass(frozen=True)
+class SlimpodOptions:
+    """Failure limits, body outline and integration accuracy of the Slimpod plant.
+
+    Attributes
+    ----------
+    pitch_limit : float
+        |alpha| beyond which the robot has fallen over [rad].
+    body_length, body_height : float
+        Outline L x H of the body rectangle centred on the COM [m] (the default inertia's L, H);
+        a bottom corner or a hip at z <= 0 is a ground contact.
+    unilateral : bool
+        Lift a leg off when its radial force would pull (k (l0 - r) - b r_dot = 0) instead of
+        when it re-extends to l0.
+    step_fraction : float
+        Runge-Kutta step as a fraction of the fastest natural time scale of the stance.
+    """
+
+    pitch_limit: float = math.radians(60.0)
+    body_length: float = 0.5
+    body_height: float = 0.1
+    unilateral: bool = False
+    step_fraction: float = 0.05
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.pitch_limit < 0.5 * math.pi:
+            raise InvalidParameterError(f"SlimpodOptions.pitch_limit must lie in (0, pi/2) rad, "
+                                        f"got {self.pitch_limit!r}")
+        for name in ("body_length", "body_height"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise InvalidParameterError(f"SlimpodOptions.{name} must be finite and >= 0, "
+                                            f"got {value!r}")
+        if not 0.0 < self.step_fraction <= 0.2:
+            raise InvalidParameterError(f"SlimpodOptions.step_fraction must lie in (0, 0.2], "
+                                        f"got {self.step_fraction!r}")
+
+
+DEFAULT_EMBEDDING = EmbeddingSettings()
+DEFAULT_OPTIONS = SlimpodOptions()
+
+# Kernel status codes; index into _FAILURES.
+_OK = 0
+_NO_TOUCHDOWN = 1
+_NO_BOTTOM = 2
+_NO_LIFTOFF = 3
+_GROUND_CONTACT = 4
+_LEG_COLLAPSE = 5
+_NEGATIVE_LIFTOFF_VELOCITY = 6
+_FELL_OVER = 7
+_INTEGRATION = 8
+_FAILURES: tuple[FailureKind | None, ...] = (
+    None, FailureKind.NO_TOUCHDOWN, FailureKind.NO_BOTTOM, FailureKind.NO_LIFTOFF,
+    FailureKind.GROUND_CONTACT, FailureKind.LEG_COLLAPSE,
+    FailureKind.NEGATIVE_LIFTOFF_VELOCITY, FailureKind.FELL_OVER, FailureKind.INTEGRATION)
+
+# Parameter vector of the kernel.
+_M, _INERTIA, _G, _L0 = 0, 1, 2, 3
+_K, _B, _D = 4, 7, 10  # three entries each
+_TAU_MAX, _KV, _BV, _K_ALPHA, _D_ALPHA = 13, 14, 15, 16, 17
+_W = 18  # three entries
+_LAMBDA, _MODE, _UNILATERAL, _HALF_L, _HALF_H, _PITCH_LIMIT = 21, 22, 23, 24, 25, 26
+_STEP, _T_LIMIT, _THETA, _R_TD, _R_LO, _TAU_CMD = 27, 28, 29, 30, 31, 32
+_AHEAD = 33  # three entries
+_N_PAR = 36
+
+# Mode of the hybrid system: per-leg contact state, then the template phase (a Phase code).
+_WAITING, _CONTACT, _RETIRED = 0, 1, 2
+_TPHASE = 3
+_FLIGHT, _COMPRESSION, _DECOMPRESSION = (int(Phase.FLIGHT), int(Phase.COMPRESSION),
+                                         int(Phase.DECOMPRESSION))
+_LEAST_SQUARES, _IDEAL = int(EmbeddingMode.LEAST_SQUARES), int(EmbeddingMode.IDEAL)
+# Mode geometry: toe positions (3), world leg angles (3), virtual toe, template rest length.
+_TOE, _PHI, _CVY, _RHO = 0, 3, 6, 7
+# Body state: y, z, alpha, their rates, motor work and damper loss so far.
+_N_STATE = 8
+# Auxiliary outputs of the right-hand side.
+_AUX_SAT, _AUX_FERR, _AUX_MERR, _AUX_R, _AUX_RV, _AUX_RDV = 0, 1, 2, 3, 6, 7
+# Guards, event when a value goes from >= 0 to < 0: legs (3), bottom, virtual lift-off, apex.
+_G_BOTTOM, _G_LIFTOFF, _G_APEX = 3, 4, 5
+_N_GUARDS = 6
+# Event kinds.
+_EV_TOUCHDOWN, _EV_BOTTOM, _EV_LIFTOFF, _EV_APEX = 0, 1, 2, 3
+_EVENT_NAMES = ("touchdown", "bottom", "liftoff", "apex")
+_MAX_EVENTS = 16
+# Output vector.
+(_O_Z, _O_YD, _O_AL, _O_ALD, _O_Y, _O_T, _O_T_FAIL, _O_SAT_TIME, _O_STANCE_TIME, _O_TAU_MAX,
+ _O_FERR, _O_MERR, _O_W_MOTOR, _O_W_DAMP, _O_RHS, _O_RECORDS, _O_EVENTS, _O_AL_MIN,
+ _O_AL_MAX, _O_STEPS) = range(20)
+_N_OUT = 20
+# Trajectory record: t, y, z, alpha, y_dot, z_dot, alpha_dot, phase, r (3), tau (3), phi (3).
+_C_PHASE, _C_R, _C_TAU, _C_PHI = 7, 8, 11, 14
+_N_COLS = 17
+_FLIGHT_SAMPLES = 200
+_FLIGHT_CHECKS = 16
+_MAX_STANCE_STEPS = 20000
+
+
+@njit(**_JIT)
+def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
+         geo: npt.NDArray[np.float64], par: npt.NDArray[np.float64],
+         ds: npt.NDArray[np.float64], tau: npt.NDArray[np.float64],
+         aux: npt.NDArray[np.float64], sc: npt.NDArray[np.float64],
+         active: npt.NDArray[np.bool_], free: npt.NDArray[np.int64]) -> None:
+    """Body accelerations under the leg forces and the embedding controller's hip torques.
+
+    sc (3, 14) is scratch: the scaled wrench matrix, target, solver workspace, solution and
+    joint rates. tau receives the hip torques [N m], aux the diagnostics listed at _AUX_*.
+    """
+    y, z, al, yd, zd, ald = s[0], s[1], s[2], s[3], s[4], s[5]
+    m, g, l0 = par[_M], par[_G], par[_L0]
+    ca, sa = math.cos(al), math.sin(al)
+    tphase = legs[_TPHASE]
+    # Template (virtual leg) force and desired pitch moment, physics.md D.4.
+    vy = y - geo[_CVY]
+    rv = math.sqrt(vy * vy + z * z)
+    nvy, nvz = vy / rv, z / rv
+    rdv = nvy * yd + nvz * zd
+    gy = gz = 0.0
+    if tphase != _FLIGHT:
+        fv = par[_KV] * (geo[_RHO] - rv) - par[_BV] * rdv
+        ft = par[_TAU_CMD] / rv  # SLIP-T torque pushes along e_psi = (n_z, -n_y)
+        gy = fv * nvy + ft * nvz
+        gz = fv * nvz - ft * nvy
+    moment_star = -par[_K_ALPHA] * al - par[_D_ALPHA] * ald
+    aux[_AUX_RV] = rv
+    aux[_AUX_RDV] = rdv
+    mode = int(par[_MODE])
+    fy = fz = mm = power = loss = 0.0
+    saturated = False
+    mg = m * g
+    mgl = mg * l0
+    a = sc[:, 0:3]
+    n_contact = 0
+    for i in range(3):
+        tau[i] = 0.0
+        d = par[_D + i]
+        ey, ez = d * ca, d * sa  # hip relative to the COM
+        hy, hz = y + ey, z + ez
+        if legs[i] != _CONTACT:
+            active[i] = False
+            a[0, i] = a[1, i] = a[2, i] = 0.0
+            aux[_AUX_R + i] = l0
+            continue
+        ly, lz = hy - geo[_TOE + i], hz
+        r = math.sqrt(ly * ly + lz * lz)
+        aux[_AUX_R + i] = r
+        if mode == _IDEAL:
+            active[i] = False
+            continue
+        active[i] = True
+        n_contact += 1
+        ny, nz = ly / r, lz / r
+        hyd, hzd = yd - ez * ald, zd + ey * ald
+        rd = ny * hyd + nz * hzd
+        f = par[_K + i] * (l0 - r) - par[_B + i] * rd
+        if par[_UNILATERAL] != 0.0 and f < 0.0:
+            f = 0.0
+        fy += f * ny
+        fz += f * nz
+        mm += (ey * nz - ez * ny) * f
+        loss += par[_B + i] * rd * rd
+        ty, tz = -nz, ny
+        # Wrench per unit torque, scaled: forces in m g, moment in m g l0, torque in m g l0.
+        a[0, i] = ty / r * l0
+        a[1, i] = tz / r * l0
+        a[2, i] = (ey * tz - ez * ty) / r - 1.0
+        sc[i, 13] = (ty * hyd + tz * hzd) / r - ald  # joint rate: leg rotation minus body's
+    if mode == _IDEAL:
+        fy, fz, mm = gy, gz, moment_star
+    elif mode == _LEAST_SQUARES and n_contact > 0 and tphase != _FLIGHT:
+        target = sc[:, 3]
+        target[0] = (gy - fy) / mg
+        target[1] = (gz - fz) / mg
+        target[2] = (moment_star - mm) / mgl
+        x = sc[:, 12]
+        saturated = _box_least_squares(a, target, par[_W:_W + 3], par[_LAMBDA],
+                                       par[_TAU_MAX] / mgl, active, x, sc[:, 4:12], free)
+        for i in range(3):
+            if active[i]:
+                fy += mg * a[0, i] * x[i]
+                fz += mg * a[1, i] * x[i]
+                mm += mgl * a[2, i] * x[i]
+                tau[i] = mgl * x[i]
+                power += tau[i] * sc[i, 13]
+    aux[_AUX_SAT] = 1.0 if saturated else 0.0
+    aux[_AUX_FERR] = (fy - gy) ** 2 + (fz - gz) ** 2
+    aux[_AUX_MERR] = (mm - moment_star) ** 2
+    ds[0], ds[1], ds[2] = yd, zd, ald
+    ds[3] = fy / m
+    ds[4] = fz / m - g
+    ds[5] = mm / par[_INERTIA]
+    ds[6] = power
+    ds[7] = loss
+
+
+@njit(**_JIT)
+def _guards(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
+            geo: npt.NDArray[np.float64], par: npt.NDArray[np.float64],
+            out: npt.NDArray[np.float64]) -> None:
+    """Event functions; an event fires when one goes from >= 0 to < 0 (inactive ones are 1)."""
+    y, z, al, yd, zd, ald = s[0], s[1], s[2], s[3], s[4], s[5]
+    l0 = par[_L0]
+    ca, sa = math.cos(al), math.sin(al)
+    ideal = par[_MODE] == _IDEAL
+    for i in range(3):
+        out[i] = 1.0
+        if ideal:
+            continue
+        d = par[_D + i]
+        hy, hz = y + d * ca, z + d * sa
+        if legs[i] == _WAITING:
+            out[i] = hz - l0 * math.cos(geo[_PHI + i])  # toe height of the held leg
+        elif legs[i] == _CONTACT:
+            ly = hy - geo[_TOE + i]
+            r = math.sqrt(ly * ly + hz * hz)
+            if par[_UNILATERAL] != 0.0:
+                rd = (ly * (yd - d * sa * ald) + hz * (zd + d * ca * ald)) / r
+                out[i] = par[_K + i] * (l0 - r) - par[_B + i] * rd
+            else:
+                out[i] = l0 - r
+    tphase = legs[_TPHASE]
+    vy = y - geo[_CVY]
+    rv = math.sqrt(vy * vy + z * z)
+    out[_G_BOTTOM] = -(vy * yd + z * zd) / rv if tphase == _COMPRESSION else 1.0
+    out[_G_LIFTOFF] = par[_R_LO] - rv if tphase == _DECOMPRESSION else 1.0
+    out[_G_APEX] = zd if tphase == _FLIGHT else 1.0
+
+
+@njit(**_JIT)
+def _rk4(s: npt.NDArray[np.float64], h: float, k1: npt.NDArray[np.float64],
+         legs: npt.NDArray[np.int64], geo: npt.NDArray[np.float64],
+         par: npt.NDArray[np.float64], out: npt.NDArray[np.float64],
+         k: npt.NDArray[np.float64], tmp: npt.NDArray[np.float64],
+         tau: npt.NDArray[np.float64], aux: npt.NDArray[np.float64],
+         sc: npt.NDArray[np.float64], active: npt.NDArray[np.bool_],
+         free: npt.NDArray[np.int64], stats: npt.NDArray[np.float64]) -> None:
+    """One classical Runge-Kutta step of length h from s (k1 = f(s) given) into out."""
+    for stage in range(3):
+        c = 0.5 * h if stage < 2 else h
+        prev = k1 if stage == 0 else k[stage - 1]
+        for j in range(_N_STATE):
+            tmp[j] = s[j] + c * prev[j]
+        _rhs(tmp, legs, geo, par, k[stage], tau, aux, sc, active, free)
+    for j in range(_N_STATE):
+        out[j] = s[j] + h / 6.0 * (k1[j] + 2.0 * k[0, j] + 2.0 * k[1, j] + k[2, j])
+    stats[_O_RHS] += 3.0
+
+
+@njit(**_JIT)
+def _body_clearance(z: float, al: float, par: npt.NDArray[np.float64]) -> float:
+    """Height of the lowest bottom corner or hip above the ground [m]."""
+    ca, sa = math.cos(al), math.sin(al)
+    low = z - par[_HALF_H] * ca - par[_HALF_L] * abs(sa)
+    for i in range(3):
+        low = min(low, z + par[_D + i] * sa)
+    return low
+
+
+@njit(**_JIT)
+def _flight_failure(y0: float, z0: float, zd0: float, al0: float, ald: float, duration: float,
+                    par: npt.NDArray[np.float64]) -> float:
+    """First sampled time of a ballistic flight with the body down or over, else -1."""
+    for j in range(_FLIGHT_CHECKS + 1):
+        t = duration * j / _FLIGHT_CHECKS
+        al = al0 + ald * t
+        z = z0 + zd0 * t - 0.5 * par[_G] * t * t
+        if abs(al) > par[_PITCH_LIMIT] or _body_clearance(z, al, par) <= 0.0:
+            return t
+    return -1.0
+
+
+@njit(**_JIT)
+def _record_flight(rec: npt.NDArray[np.float64], out: npt.NDArray[np.float64], t0: float,
+                   y0: float, z0: float, al0: float, yd: float, zd0: float, ald: float,
+                   duration: float, geo: npt.NDArray[np.float64], l0: float,
+                   before_stance: bool, g: float) -> None:
+    """Closed-form samples of a ballistic flight; legs at rest length and their held angles.
+
+    The sample shared with the stance (its start or end) is left to the stance record.
+    """
+    n_seg = max(1, min(_FLIGHT_SAMPLES, int(math.ceil(duration / 1e-3))))
+    for j in range(0 if before_stance else 1, n_seg if before_stance else n_seg + 1):
+        n = int(out[_O_RECORDS])
+        if n >= rec.shape[0]:
+            return
+        t = duration * j / n_seg
+        row = rec[n]
+        row[0] = t0 + t
+        row[1] = y0 + yd * t
+        row[2] = z0 + zd0 * t - 0.5 * g * t * t
+        row[3] = al0 + ald * t
+        row[4] = yd
+        row[5] = zd0 - g * t
+        row[6] = ald
+        row[_C_PHASE] = 0.0
+        for i in range(3):
+            row[_C_R + i] = l0
+            row[_C_TAU + i] = 0.0
+            row[_C_PHI + i] = geo[_PHI + i]
+        out[_O_RECORDS] = n + 1
+
+
+@njit(**_JIT)
+def _record_stance(rec: npt.NDArray[np.float64], out: npt.NDArray[np.float64], t: float,
+                   s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
+                   geo: npt.NDArray[np.float64], par: npt.NDArray[np.float64],
+                   tau: npt.NDArray[np.float64], aux: npt.NDArray[np.float64]) -> None:
+    n = int(out[_O_RECORDS])
+    if n >= rec.shape[0]:
+        return
+    row = rec[n]
+    row[0] = t
+    row[1:7] = s[0:6]
+    tphase = legs[_TPHASE]
+    row[_C_PHASE] = float(tphase)
+    ca, sa = math.cos(s[2]), math.sin(s[2])
+    for i in range(3):
+        row[_C_R + i] = aux[_AUX_R + i]
+        row[_C_TAU + i] = tau[i]
+        if legs[i] == _CONTACT:
+            hy, hz = s[0] + par[_D + i] * ca, s[1] + par[_D + i] * sa
+            row[_C_PHI + i] = math.atan2(geo[_TOE + i] - hy, hz)
+        else:
+            row[_C_PHI + i] = geo[_PHI + i]
+    out[_O_RECORDS] = n + 1
+
+
+@njit(**_JIT)
+def _add_event(events: npt.NDArray[np.float64], out: npt.NDArray[np.float64], kind: int,
+               t: float, leg: int) -> None:
+    n = int(out[_O_EVENTS])
+    if n < events.shape[0]:
+        events[n, 0] = kind
+        events[n, 1] = t
+        events[n, 2] = leg
+        out[_O_EVENTS] = n + 1
+
+
+@njit(**_JIT)
+def _leg_touchdown(i: int, s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
+                   geo: npt.NDArray[np.float64], par: npt.NDArray[np.float64]) -> bool:
+    """Put leg i's toe down under its held angle; False if the hip is moving away (a graze)."""
+    d, phi, l0 = par[_D + i], geo[_PHI + i], par[_L0]
+    ca, sa = math.cos(s[2]), math.sin(s[2])
+    hyd, hzd = s[3] - d * sa * s[5], s[4] + d * ca * s[5]
+    geo[_TOE + i] = s[0] + d * ca + l0 * math.sin(phi)
+    if -math.sin(phi) * hyd + math.cos(phi) * hzd > 0.0:
+        legs[i] = _RETIRED
+        return False
+    legs[i] = _CONTACT
+    return True
+
+
+@njit(**_JIT)
+def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
+                   par: npt.NDArray[np.float64], out: npt.NDArray[np.float64],
+                   events: npt.NDArray[np.float64], rec: npt.NDArray[np.float64],
+                   record: bool) -> int:
+    """One stride from an apex at y = 0, t = 0; fills out, events, rec; returns a status."""
+    out[:] = 0.0
+    g, l0, h = par[_G], par[_L0], par[_STEP]
+    theta, r_td = par[_THETA], par[_R_TD]
+    ideal = par[_MODE] == _IDEAL
+    z_td = r_td * math.cos(theta)
+    out[_O_AL_MIN] = out[_O_AL_MAX] = al_a
+    if z_a <= z_td:
+        return _NO_TOUCHDOWN
+    # Flight to the template touchdown.
+    t = math.sqrt(2.0 * (z_a - z_td) / g)
+    s = np.zeros(_N_STATE)
+    s[0], s[1], s[2], s[3], s[4], s[5] = yd_a * t, z_td, al_a + ald_a * t, yd_a, -g * t, ald_a
+    geo = np.zeros(8)
+    legs = np.zeros(4, dtype=np.int64)
+    for i in range(3):
+        geo[_PHI + i] = touchdown_leg_angle(z_td, s[2], par[_D + i], l0,
+                                            par[_AHEAD + i] != 0.0)
+    if record:
+        _record_flight(rec, out, 0.0, 0.0, z_a, al_a, yd_a, 0.0, ald_a, t, geo, l0, True, g)
+    out[_O_AL_MIN] = min(al_a, s[2])
+    out[_O_AL_MAX] = max(al_a, s[2])
+    t_fail = _flight_failure(0.0, z_a, 0.0, al_a, ald_a, t, par)
+    if t_fail >= 0.0:
+        out[_O_T_FAIL] = t_fail
+        return _FELL_OVER if abs(al_a + ald_a * t_fail) > par[_PITCH_LIMIT] else _GROUND_CONTACT
+    out[_O_T_FAIL] = t
+    _add_event(events, out, _EV_TOUCHDOWN, t, -1)
+    geo[_CVY] = s[0] + r_td * math.sin(theta)
+    geo[_RHO] = r_td
+    legs[_TPHASE] = _COMPRESSION
+    for i in range(3):
+        hz = s[1] + par[_D + i] * math.sin(s[2])
+        if hz < l0 or ideal:
+            _add_event(events, out, _EV_TOUCHDOWN, t, i)
+            if not _leg_touchdown(i, s, legs, geo, par):
+                _add_event(events, out, _EV_LIFTOFF, t, i)
+            if ideal:
+                legs[i] = _CONTACT
+    # Stance.
+    k1 = np.empty(_N_STATE)
+    k = np.empty((3, _N_STATE))
+    tmp = np.empty(_N_STATE)
+    s_new = np.empty(_N_STATE)
+    s_try = np.empty(_N_STATE)
+    tau = np.zeros(3)
+    aux = np.zeros(8)
+    sc = np.zeros((3, 14))
+    active = np.zeros(3, dtype=np.bool_)
+    free = np.zeros(3, dtype=np.int64)
+    g_old = np.empty(_N_GUARDS)
+    g_full = np.empty(_N_GUARDS)
+    g_try = np.empty(_N_GUARDS)
+    t_stance0 = t
+    t_end = t + par[_T_LIMIT]
+    r_min = MIN_LEG_FRACTION * l0
+    while True:
+        _rhs(s, legs, geo, par, k1, tau, aux, sc, active, free)
+        out[_O_RHS] += 1.0
+        if record:
+            _record_stance(rec, out, t, s, legs, geo, par, tau, aux)
+        for i in range(3):
+            if legs[i] == _CONTACT and aux[_AUX_R + i] < r_min and not ideal:
+                out[_O_T_FAIL] = t
+                return _LEG_COLLAPSE
+        if abs(s[2]) > par[_PITCH_LIMIT]:
+            out[_O_T_FAIL] = t
+            return _FELL_OVER
+        if _body_clearance(s[1], s[2], par) <= 0.0:
+            out[_O_T_FAIL] = t
+            return _GROUND_CONTACT
+        # Stride over once the template is airborne and no leg is on the ground.
+        on_ground = False
+        waiting = False
+        for i in range(3):
+            on_ground = on_ground or legs[i] == _CONTACT
+            waiting = waiting or legs[i] == _WAITING
+        if legs[_TPHASE] != _FLIGHT and not ideal and not on_ground and not waiting:
+            if legs[_TPHASE] == _COMPRESSION:
+                out[_O_T_FAIL] = t
+                return _NO_BOTTOM
+            legs[_TPHASE] = _FLIGHT  # every leg is off before the virtual leg reached r_lo
+            _add_event(events, out, _EV_LIFTOFF, t, -1)
+            out[_O_STANCE_TIME] = t - t_stance0
+            if s[4] <= 0.0:
+                out[_O_T_FAIL] = t
+                return _NEGATIVE_LIFTOFF_VELOCITY
+        if legs[_TPHASE] == _FLIGHT and (ideal or not (on_ground or waiting)):
+            break
+        if t > t_end or out[_O_STEPS] >= _MAX_STANCE_STEPS:
+            out[_O_T_FAIL] = t
+            return _NO_LIFTOFF
+        if not np.all(np.isfinite(s)):
+            out[_O_T_FAIL] = t
+            return _INTEGRATION
+        # Diagnostics of the template stance, rectangle rule on the step-start values.
+        if legs[_TPHASE] != _FLIGHT:
+            out[_O_SAT_TIME] += h * aux[_AUX_SAT]
+            out[_O_FERR] += h * aux[_AUX_FERR]
+            out[_O_MERR] += h * aux[_AUX_MERR]
+            for i in range(3):
+                out[_O_TAU_MAX] = max(out[_O_TAU_MAX], abs(tau[i]))
+        _guards(s, legs, geo, par, g_old)
+        _rk4(s, h, k1, legs, geo, par, s_new, k, tmp, tau, aux, sc, active, free, out)
+        out[_O_STEPS] += 1.0
+        _guards(s_new, legs, geo, par, g_full)
+        # Earliest crossing: locate each crossing guard on the step length, keep the first.
+        step = h
+        first = -1
+        for j in range(_N_GUARDS):
+            if not (g_old[j] >= 0.0 and g_full[j] < 0.0):
+                continue
+            lo, hi, g_lo, g_hi = 0.0, step, g_old[j], g_full[j]
+            if first >= 0:
+                # Does guard j cross before the current earliest event? Only then refine it.
+                _rk4(s, step, k1, legs, geo, par, s_try, k, tmp, tau, aux, sc, active, free,
+                     out)
+                _guards(s_try, legs, geo, par, g_try)
+                g_hi = g_try[j]
+                if not g_hi < 0.0:
+                    continue
+            side = 0
+            for _ in range(60):
+                if hi - lo <= 1e-13 * h:
+                    break
+                mid = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
+                if not lo < mid < hi:
+                    mid = 0.5 * (lo + hi)
+                _rk4(s, mid, k1, legs, geo, par, s_try, k, tmp, tau, aux, sc, active, free,
+                     out)
+                _guards(s_try, legs, geo, par, g_try)
+                gm = g_try[j]
+                if gm < 0.0:
+                    hi, g_hi = mid, gm
+                    if side == -1:
+                        g_lo *= 0.5  # Illinois: keep the secant from stalling on one side
+                    side = -1
+                else:
+                    lo, g_lo = mid, gm
+                    if side == 1:
+                        g_hi *= 0.5
+                    side = 1
+            step = hi
+            first = j
+        if first >= 0:
+            _rk4(s, step, k1, legs, geo, par, s_new, k, tmp, tau, aux, sc, active, free, out)
+            _guards(s_new, legs, geo, par, g_full)
+        t += step
+        s[:] = s_new
+        out[_O_AL_MIN] = min(out[_O_AL_MIN], s[2])
+        out[_O_AL_MAX] = max(out[_O_AL_MAX], s[2])
+        if first < 0:
+            continue
+        # Apply every event that has fired at this instant (simultaneous legs by symmetry).
+        for j in range(_N_GUARDS):
+            if not (j == first or (g_old[j] > 0.0 and g_full[j] < 1e-12 * l0)):
+                continue
+            if j < 3:
+                if legs[j] == _WAITING:
+                    _add_event(events, out, _EV_TOUCHDOWN, t, j)
+                    if not _leg_touchdown(j, s, legs, geo, par):
+                        _add_event(events, out, _EV_LIFTOFF, t, j)
+                elif legs[j] == _CONTACT:
+                    legs[j] = _RETIRED
+                    _add_event(events, out, _EV_LIFTOFF, t, j)
+            elif j == _G_BOTTOM:
+                _add_event(events, out, _EV_BOTTOM, t, -1)
+                legs[_TPHASE] = _DECOMPRESSION
+                geo[_RHO] = par[_R_LO]
+                vy = s[0] - geo[_CVY]
+                if math.sqrt(vy * vy + s[1] * s[1]) >= par[_R_LO]:
+                    out[_O_T_FAIL] = t
+                    return _NO_LIFTOFF  # bottom at or beyond r_lo: it cannot re-extend to it
+            elif j == _G_LIFTOFF:
+                _add_event(events, out, _EV_LIFTOFF, t, -1)
+                legs[_TPHASE] = _FLIGHT
+                out[_O_STANCE_TIME] = t - t_stance0
+                for i in range(3):
+                    if legs[i] == _WAITING or ideal:
+                        legs[i] = _RETIRED
+                if s[4] <= 0.0:
+                    out[_O_T_FAIL] = t
+                    return _NEGATIVE_LIFTOFF_VELOCITY
+            else:
+                out[_O_T_FAIL] = t
+                return _NO_LIFTOFF  # the apex came with a leg still on the ground
+    # Flight to the next apex.
+    t_rise = s[4] / g
+    t_fail = _flight_failure(s[0], s[1], s[4], s[2], s[5], t_rise, par)
+    if t_fail >= 0.0:
+        out[_O_T_FAIL] = t + t_fail
+        fell = abs(s[2] + s[5] * t_fail) > par[_PITCH_LIMIT]
+        return _FELL_OVER if fell else _GROUND_CONTACT
+    if record:
+        _record_flight(rec, out, t, s[0], s[1], s[2], s[3], s[4], s[5], t_rise, geo, l0, False,
+                       g)
+    out[_O_Z] = s[1] + 0.5 * s[4] * t_rise
+    out[_O_YD] = s[3]
+    out[_O_AL] = s[2] + s[5] * t_rise
+    out[_O_ALD] = s[5]
+    out[_O_Y] = s[0] + s[3] * t_rise
+    out[_O_T] = t + t_rise
+    out[_O_W_MOTOR] = s[6]
+    out[_O_W_DAMP] = s[7]
+    out[_O_AL_MIN] = min(out[_O_AL_MIN], out[_O_AL])
+    out[_O_AL_MAX] = max(out[_O_AL_MAX], out[_O_AL])
+    _add_event(events, out, _EV_APEX, out[_O_T], -1)
+    return _OK
+
+
+def _parameters(command: Command, params: SlimpodParams, embedding: EmbeddingSettings,
+                options: SlimpodOptions) -> npt.NDArray[np.float64]:
+    """The kernel's parameter vector (layout _M ... _TAU_CMD)."""
+    template = params.template()
+    k_alpha, d_alpha = embedding.pitch_gains(params)
+    par = np.empty(_N_PAR)
+    par[_M], par[_INERTIA], par[_G], par[_L0] = (params.mass, params.inertia, params.gravity,
+                                                 params.rest_length)
+    par[_K:_K + 3] = params.leg_stiffness
+    par[_B:_B + 3] = params.leg_damping
+    par[_D:_D + 3] = params.hip_offsets
+    par[_TAU_MAX], par[_KV], par[_BV] = (params.torque_limit, template.stiffness,
+                                         template.damping)
+    par[_K_ALPHA], par[_D_ALPHA] = k_alpha, d_alpha
+    par[_W:_W + 3] = embedding.weights
+    par[_LAMBDA], par[_MODE] = embedding.regularisation, float(embedding.mode)
+    par[_UNILATERAL] = float(options.unilateral)
+    par[_HALF_L], par[_HALF_H] = 0.5 * options.body_length, 0.5 * options.body_height
+    par[_PITCH_LIMIT] = options.pitch_limit
+    # Fastest time scale: the template's bounce, the legs' pitch stiffness, the pitch PD.
+    d_max = max(abs(d) for d in params.hip_offsets)
+    omega = max(math.sqrt(template.stiffness / params.mass),
+                math.sqrt(template.stiffness * d_max**2 / params.inertia),
+                math.sqrt(k_alpha / params.inertia), d_alpha / params.inertia)
+    par[_STEP] = options.step_fraction / omega
+    bounce = math.pi * math.sqrt(params.mass / template.stiffness)
+    par[_T_LIMIT] = 20.0 * bounce
+    par[_THETA], par[_R_TD], par[_R_LO], par[_TAU_CMD] = (command.angle, command.r_td,
+                                                           command.r_lo, command.torque)
+    par[_AHEAD:_AHEAD + 3] = embedding.toe_ahead
+    return par
+
+
+_NO_RECORDS = np.empty((0, _N_COLS))
+
+
+def simulate_stride(apex: Apex, command: Command, params: SlimpodParams, *,
+                    trajectory: bool = False, embedding: EmbeddingSettings = DEFAULT_EMBEDDING,
+                    options: SlimpodOptions = DEFAULT_OPTIONS) -> StrideResult:
+    """Simulate one apex-to-apex stride of the Slimpod under the embedded template command.
+
+    Parameters
+    ----------
+    apex : Apex
+        Starting apex: height z [m], forward speed y_dot [m/s], pitch alpha (nose up positive)
+        [rad], pitch rate [rad/s], position y [m], time [s].
+    command : Command
+        The template's decision: touchdown angle theta_td [rad] (virtual toe ahead of the COM
+        positive), virtual leg length at touchdown r_td [m] (template rest length until the
+        virtual bottom), at lift-off r_lo [m] (rest length after it), SLIP-T hip torque tau
+        [N m] (tau > 0 pushes forward).
+    params : SlimpodParams
+        Body mass and inertia, leg stiffness, damping and rest length, hip offsets, hip torque
+        limit, gravity (SI).
+    trajectory : bool
+        Also return a `Trajectory` with 3 legs: every integrator step and event in stance,
+        1 ms closed-form samples in flight; leg_length [m], hip_torque [N m] (motor torque on
+        the leg, counter-clockwise positive) and leg_angle [rad] (world, from vertical, toe
+        ahead of the hip positive). Off by default, and then nothing is recorded.
+    embedding : EmbeddingSettings
+        Stance controller (least-squares embedding, ideal embedding, or passive legs).
+    options : SlimpodOptions
+        Pitch limit, body outline, contact model, integration step.
+
+    Returns
+    -------
+    StrideResult
+        `next_apex` (height, speed, pitch, pitch rate, position, time) or a typed `failure`
+        (no touchdown, no bottom, no lift-off, ground contact of a hip or body corner, leg
+        collapse below 0.2 l0, z_dot <= 0 at the virtual lift-off, fell over beyond the pitch
+        limit, integration), never NaN. `events`: template touchdown, bottom, lift-off and the
+        apex (leg None), per-leg touchdown and lift-off (leg 0 front, 1 middle, 2 rear), in
+        time order, or "fall" last. `diagnostics` (SI): torque_saturation (fraction of the
+        template stance with a hip torque at its limit), max_torque [N m], force_error_rms [N]
+        and moment_error_rms [N m] (achieved minus template wrench), motor_work and
+        damping_loss [J], stance_time [s], pitch_min and pitch_max [rad], rhs_evaluations.
+
+    References
+    ----------
+    Er & Ankarali, "Adaptive control of underactuated planar pronking hexapod", section
+    "Dynamics of Slimpod Model"; physics.md D.2 (body and leg forces), D.3 (flight
+    controller), D.4 (stance embedding), B.3 (events and guards).
+    """
+    par = _parameters(command, params, embedding, options)
+    out = np.empty(_N_OUT)
+    events = np.empty((_MAX_EVENTS, 3))
+    if trajectory:
+        rows = 2 * (_FLIGHT_SAMPLES + 1) + int(par[_T_LIMIT] / par[_STEP]) + 2 * _MAX_EVENTS + 8
+        rec = np.empty((min(rows, _MAX_STANCE_STEPS + 500), _N_COLS))
+    else:
+        rec = _NO_RECORDS
+    status = _stride_kernel(apex.height, apex.speed, apex.pitch, apex.pitch_rate, par, out,
+                            events, rec, trajectory)
+    if status == _OK and not np.all(np.isfinite(out)):
+        status = _INTEGRATION
+    failure = _FAILURES[status]
+    t0, y0 = apex.time, apex.position
+    values = out.tolist()
+    gait_events = [GaitEvent(_EVENT_NAMES[int(kind)], t0 + time, None if leg < 0 else int(leg))
+                   for kind, time, leg in events[: int(values[_O_EVENTS])].tolist()]
+    next_apex = None
+    if failure is None:
+        next_apex = Apex(height=values[_O_Z], speed=values[_O_YD], pitch=values[_O_AL],
+                         pitch_rate=values[_O_ALD], position=y0 + values[_O_Y],
+                         time=t0 + values[_O_T])
+    else:
+        gait_events.append(GaitEvent("fall", t0 + values[_O_T_FAIL]))
+    traj = None
+    if trajectory:
+        traj = _trajectory(rec[: int(values[_O_RECORDS])], t0, y0)
+    return StrideResult(next_apex=next_apex, failure=failure, events=tuple(gait_events),
+                        trajectory=traj, diagnostics=_diagnostics(values))
+
+
+def _diagnostics(out: list[float]) -> dict[str, float]:
+    stance = out[_O_STANCE_TIME]
+    if stance > 0.0:
+        saturation = out[_O_SAT_TIME] / stance
+        force_rms, moment_rms = math.sqrt(out[_O_FERR] / stance), math.sqrt(out[_O_MERR] / stance)
+    else:
+        saturation = force_rms = moment_rms = 0.0
+    return {"torque_saturation": saturation, "max_torque": out[_O_TAU_MAX],
+            "force_error_rms": force_rms, "moment_error_rms": moment_rms,
+            "motor_work": out[_O_W_MOTOR], "damping_loss": out[_O_W_DAMP],
+            "stance_time": stance, "pitch_min": out[_O_AL_MIN], "pitch_max": out[_O_AL_MAX],
+            "rhs_evaluations": out[_O_RHS]}
+
+
+def _trajectory(rec: npt.NDArray[np.float64], t0: float, y0: float) -> Trajectory:
+    phase = rec[:, _C_PHASE].astype(np.int8)
+    return Trajectory(time=t0 + rec[:, 0], y=y0 + rec[:, 1], z=rec[:, 2].copy(),
+                      pitch=rec[:, 3].copy(), y_dot=rec[:, 4].copy(), z_dot=rec[:, 5].copy(),
+                      pitch_rate=rec[:, 6].copy(), phase=phase,
+                      leg_length=rec[:, _C_R:_C_R + 3].copy(),
+                      hip_torque=rec[:, _C_TAU:_C_TAU + 3].copy(),
+                      leg_angle=rec[:, _C_PHI:_C_PHI + 3].copy())
+
