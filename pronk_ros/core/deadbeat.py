@@ -344,7 +344,8 @@ def _levenberg_marquardt(problem: _Problem, x: list[float], res: list[float],
             miss /= step_sq
             for i in range(n):
                 row[i] += miss * step[i]
-        stalled = cost - trial_cost <= 1e-6 * cost
+        # A best effort on a failure edge creeps; the regularised cost flattens only near u_ref.
+        stalled = cost - trial_cost <= (1e-15 if problem.three else 1e-6) * cost
         was_fresh, fresh = fresh, False
         x, res, cost = trial, trial_res, trial_cost
         if stalled:
@@ -425,14 +426,16 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
         raise InfeasibleTargetError(f"target height {target.height!r} m is at or below the "
                                     f"lowest touchdown height {bounds.lowest_touchdown_height:.4g}"
                                     f" m: no stride could start from it")
+    iterations = evaluations = 0
     if mode == "regularised" and reference is None and initial is None:
-        initial = deadbeat_command(apex, target, return_map, bounds=bounds,
-                                   options=options).command
+        pinned = deadbeat_command(apex, target, return_map, bounds=bounds, options=options)
+        initial, iterations, evaluations = pinned.command, pinned.iterations, pinned.evaluations
     problem = _Problem(return_map, apex, target, bounds, mode, reference or initial,
                        options.regularisation)
+    problem.evaluations = evaluations
     best = None if initial is None else _refined(problem, problem.scaled(initial), None,
                                                  options)
-    iterations = 0 if best is None else best[2]
+    iterations += 0 if best is None else best[2]
     if best is None or _norm(best[1]) > options.feasible_residual:
         # The map can have separate basins: refine the best grid points until one converges.
         for x, res in problem.grid_starts()[:_GRID_REFINED]:

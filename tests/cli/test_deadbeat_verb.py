@@ -1,4 +1,8 @@
-"""`pronk deadbeat`: the dead-beat command from the command line, JSON, overrides, errors."""
+"""`pronk deadbeat`: the dead-beat command from the command line, JSON, overrides, errors.
+
+Named ``test_deadbeat_verb`` because pytest's default import mode needs test basenames to be
+unique and tests/core/test_deadbeat.py exists.
+"""
 
 from __future__ import annotations
 
