@@ -1,10 +1,10 @@
 """Controllable region: the targets a bounded dead-beat command reaches, plotted to a PNG.
 
-For every target X* of a height x speed grid (default 0.12-0.40 m x 0.6-3.0 m/s, around the
-seed's Table 2 region), solve the dead-beat command from X_n = X* with the approximate map (or,
-with --oracle, the numerical SLIP plant) of the nominal robot, and plot the touchdown angle and
-r_td over the controllable targets. Prints how many targets, and how many of Table 2's, are
-controllable. Bad arguments give a one-line error and exit code 2.
+For every target X* of a height x speed grid (default 0.12-0.45 m x 0.5-4.5 m/s, the seed's
+Table 2 region and well beyond), solve the dead-beat command from X_n = X* with the approximate
+map (or, with --oracle, the numerical SLIP plant) of the nominal robot, and plot the touchdown
+angle and r_td over the controllable targets. Prints how many targets, and how many of Table
+2's, are controllable. Bad arguments give a one-line error and exit code 2.
 """
 
 from __future__ import annotations
@@ -40,12 +40,12 @@ def _grid(text: list[str]) -> np.ndarray:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     one_line_errors(parser)
-    parser.add_argument("--heights", nargs=3, default=["0.12", "0.40", "29"],
-                        metavar=("LO", "HI", "N"), help="target heights [m] (default 0.12 0.40 "
-                                                        "29)")
-    parser.add_argument("--speeds", nargs=3, default=["0.6", "3.0", "25"],
-                        metavar=("LO", "HI", "N"), help="target speeds [m/s] (default 0.6 3.0 "
-                                                        "25)")
+    parser.add_argument("--heights", nargs=3, default=["0.12", "0.45", "34"],
+                        metavar=("LO", "HI", "N"),
+                        help="target heights [m] (default 0.12 0.45 34)")
+    parser.add_argument("--speeds", nargs=3, default=["0.5", "4.5", "41"],
+                        metavar=("LO", "HI", "N"),
+                        help="target speeds [m/s] (default 0.5 4.5 41)")
     parser.add_argument("--output", "-o", type=Path, default=Path("controllable_region.png"),
                         help="PNG to write (default controllable_region.png)")
     parser.add_argument("--oracle", action="store_true",

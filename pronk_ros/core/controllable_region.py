@@ -125,7 +125,26 @@ def plot_controllable_region(region: ControllableRegion, path: str | Path, *,
                              rest_length: float, title: str = "") -> Path:
     """Write a PNG: touchdown angle and r_td / l0 over the controllable targets.
 
-    Uncontrollable targets are grey; the seed's Table 2 region is the dashed box.
+    Parameters
+    ----------
+    region : ControllableRegion
+        The computed region.
+    path : str or Path
+        PNG to write.
+    rest_length : float
+        l0 [m], the unit of the r_td panel.
+    title : str
+        Prefix of the figure title.
+
+    Returns
+    -------
+    Path
+        The written file. Uncontrollable targets are grey; the seed's Table 2 region is the
+        dashed box, X* the red star.
+
+    References
+    ----------
+    Er & Ankarali, Table 2 and Fig. "fixed_pts"; physics.md section E.
     """
     import matplotlib
 

@@ -488,7 +488,24 @@ class DeadbeatController:
 
 
 def plant_return_map(params: SlipParams) -> ReturnMap:
-    """The numerical SLIP stride as a `ReturnMap` (the "oracle" predictor, exact but slow)."""
+    """The numerical SLIP stride as a `ReturnMap`: the "oracle" predictor.
+
+    Parameters
+    ----------
+    params : SlipParams
+        The plant's parameters.
+
+    Returns
+    -------
+    ReturnMap
+        ``f(height [m], speed [m/s], angle [rad], r_td [m], r_lo [m]) -> (height, speed,
+        failure)``, exact to the plant's integration accuracy (~1e-10), about three times the
+        cost of the V3 map per call.
+
+    References
+    ----------
+    Uyanik, Saranli & Morgul, ICRA 2011 (the exact SLIP model as the predictor); physics.md B.
+    """
     from pronk_ros.core.slip import simulate_stride
 
     def stride(height: float, speed: float, angle: float, r_td: float,
