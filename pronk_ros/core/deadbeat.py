@@ -97,7 +97,9 @@ class SolverOptions:
     max_iterations : int
         Levenberg-Marquardt iterations per start.
     regularisation : float
-        mu of the regularised mode (u scaled to rad and l0).
+        mu of the regularised mode (u scaled to rad and l0); its optimum is then moved onto
+        f_hat = X* by minimum-norm Newton steps, so mu sets where on the solution family the
+        command lands, not how exactly it hits the target.
     step : float
         Forward-difference step (rad, and fraction of l0).
     """
@@ -105,7 +107,7 @@ class SolverOptions:
     tolerance: float = 1e-11
     feasible_residual: float = 1e-8
     max_iterations: int = 40
-    regularisation: float = 1e-8
+    regularisation: float = 1e-6
     step: float = 1e-7
 
     def __post_init__(self) -> None:
@@ -322,7 +324,7 @@ def _levenberg_marquardt(problem: _Problem, x: list[float], res: list[float],
                     trial = problem.projected(trial)
                     trial_res = None if trial == x else problem.residuals(trial)
                     if trial_res is not None and _sq(trial_res) < cost:
-                        damping = max(0.1 * damping, 1e-9)
+                        damping = max(0.1 * damping, 1e-15)
                         break
                     trial = None
                     if not fresh:
@@ -344,15 +346,44 @@ def _levenberg_marquardt(problem: _Problem, x: list[float], res: list[float],
             miss /= step_sq
             for i in range(n):
                 row[i] += miss * step[i]
-        # A best effort on a failure edge creeps; the regularised cost flattens only near u_ref.
-        stalled = cost - trial_cost <= (1e-15 if problem.three else 1e-6) * cost
+        # A best effort on a failure edge creeps; stop it sooner than the regularised descent,
+        # which the minimum-norm polish finishes.
+        stalled = cost - trial_cost <= (1e-10 if problem.three else 1e-6) * cost
         was_fresh, fresh = fresh, False
         x, res, cost = trial, trial_res, trial_cost
         if stalled:
-            if was_fresh:
+            if was_fresh or problem.three:
                 break
             jac = _jacobian(problem, x, res, options.step)
             fresh = True
+    if problem.three:
+        x, res, extra = _polished(problem, x, res, jac[:2], options)
+        iterations += extra
+    return x, res, iterations
+
+
+def _polished(problem: _Problem, x: list[float], res: list[float], jac: list[list[float]],
+              options: SolverOptions) -> tuple[list[float], list[float], int]:
+    """Minimum-norm Newton steps delta = J^T (J J^T)^-1 (-r) from x onto f_hat = X*.
+
+    The regularised optimum misses X* by O(mu); these steps close the gap while moving u as
+    little as possible. They keep the (2 x n) Jacobian ``jac`` of the apex errors from the LM
+    iteration (chord method): x moves by O(mu) only.
+    """
+    iterations = 0
+    while iterations < options.max_iterations and _norm(res) > options.tolerance:
+        gram = [[sum(a * b for a, b in zip(jac[i], jac[j], strict=True)) for j in range(2)]
+                for i in range(2)]
+        y = _cholesky_solve(gram, [-res[0], -res[1]])
+        if y is None:
+            break
+        iterations += 1
+        trial = problem.projected([v + y[0] * j0 + y[1] * j1
+                                   for v, j0, j1 in zip(x, jac[0], jac[1], strict=True)])
+        trial_res = problem.residuals(trial)
+        if trial_res is None or _norm(trial_res) >= _norm(res):
+            break
+        x, res = trial, trial_res
     return x, res, iterations
 
 
