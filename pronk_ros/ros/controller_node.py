@@ -56,6 +56,7 @@ class ControllerNode(Node):
         self.pending_since = 0.0
         self.adapter_seen = False
         self.adapter_present = False
+        self.adapter_responsive = True
         self.publisher = self.create_publisher(LegCommand, topics.LEG_COMMAND, topics.GAIT_QOS)
         self.create_subscription(ApexState, topics.APEX, self.on_apex, topics.GAIT_QOS)
         self.create_subscription(StiffnessEstimate, topics.STIFFNESS, self.on_estimate,
@@ -97,19 +98,21 @@ class ControllerNode(Node):
                                    f"rejected StiffnessEstimate {message.stride}: {exc}")
             return
         self.adapter_seen = True
+        self.adapter_responsive = True
         self.estimates[message.stride] = k
         for old in [s for s in self.estimates if s < message.stride - 8]:
             del self.estimates[old]
         self.try_solve()
 
     def waiting_for_adapter(self) -> bool:
-        """Lockstep waits while an adapter is expected: before it first appears and while its
-        publisher is in the graph, not after it vanished."""
+        """Lockstep waits while an adapter is expected: before it first appears and while it
+        answers; not after it vanished from the graph or let an estimate time out (a killed
+        process stays in the graph until its lease expires)."""
         if not self.values["wait_for_estimate"]:
             return False
         if self.count_publishers(topics.STIFFNESS) > 0:
             self.adapter_present = True
-            return True
+            return self.adapter_responsive
         if self.adapter_present:
             self.adapter_present = False
             self.diagnostics.count("adapter_lost", f"adapter gone: running on k_hat = "
@@ -134,7 +137,8 @@ class ControllerNode(Node):
             self.diagnostics.count("missed_estimate", f"no estimate for apex "
                                    f"{self.pending.stride} within "
                                    f"{self.values['estimate_timeout']} s: k_hat = "
-                                   f"{self.k_hat:.6g} N/m")
+                                   f"{self.k_hat:.6g} N/m; not waiting until it answers")
+            self.adapter_responsive = False
             self.solve(self.pending, self.k_hat)
 
     def solve(self, message: ApexState, k_hat: float) -> None:

@@ -82,6 +82,9 @@ def node_specs(options: LaunchOptions, scenario: Scenario) -> list[NodeSpec]:
     if options.strides is not None:
         sim["strides"] = options.strides
     controller = {**common, "wait_for_estimate": options.adapter}
+    if options.mode == "realtime":
+        # Never wait for an estimate past the command deadline (~60 ms of simulated flight).
+        controller["estimate_timeout"] = 0.02 / options.rate_factor
     specs = [NodeSpec("pronk_sim", "pronk_ros.ros.sim_node", sim),
              NodeSpec("pronk_controller", "pronk_ros.ros.controller_node", controller)]
     if options.adapter:
@@ -243,7 +246,8 @@ def launch(options: LaunchOptions, scenario: Scenario,
         try:
             for spec in specs:
                 running[spec.name] = ManagedProcess(spec.name, spec.argv(), env, on_line=emit)
-            emit("launch", f"domain {domain}: started {', '.join(running)}")
+            emit("launch", f"domain {domain}: started " + ", ".join(
+                f"{name} (pid {process.pid})" for name, process in running.items()))
             if on_ready is not None:
                 on_ready(domain)
             while not interrupted.is_set():
@@ -264,8 +268,8 @@ def launch(options: LaunchOptions, scenario: Scenario,
                         running[spec.name] = ManagedProcess(spec.name, spec.argv(), env,
                                                             on_line=emit)
                         summary.respawns += 1
-                        emit("launch", f"respawned {spec.name} "
-                                       f"({attempts[spec.name]}/{options.respawn_limit})")
+                        emit("launch", f"respawned {spec.name} (pid {running[spec.name].pid}, "
+                                       f"{attempts[spec.name]}/{options.respawn_limit})")
                     else:
                         interrupted.set()
                         break

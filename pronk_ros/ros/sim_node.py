@@ -39,6 +39,7 @@ from pronk_ros.ros.spin import spin_node
 
 TICK = 0.002  # s, wall clock
 DRAIN_TIMEOUT = 1.0  # s, wall clock: longest wait for the answer to the final apex
+OVERRUN_SLACK = 0.002  # s, wall clock: how far the simulator may lag before it slips its clock
 EVENT_KINDS = {"touchdown": GaitEvent.TOUCHDOWN, "bottom": GaitEvent.BOTTOM,
                "liftoff": GaitEvent.LIFTOFF, "apex": GaitEvent.APEX, "fall": GaitEvent.FALL}
 
@@ -94,6 +95,7 @@ class SimNode(Node):
         self.stride = 0
         self.falls = 0
         self.last_command = self.built_in_command()
+        plant_stride(s, self.apex, self.last_command, 0)  # compile/load the plant before timing
         self.legs = np.full(3 if s.plant == "slimpod" else 1, self.rest_length)
         self.received: dict[int, Command] = {}
         self.state = "starting"
@@ -192,6 +194,12 @@ class SimNode(Node):
             self.clock_pub.publish(Clock(clock=time_msg(self.apex.time)))
             self.state = "waiting"
             return
+        lag = self.sim_now(time.monotonic()) - self.apex.time
+        if lag > OVERRUN_SLACK * self.values["rate_factor"]:
+            # The simulator itself fell behind the wall clock (not the controller): slip the
+            # clock so the controller still gets its whole flight window, and count it.
+            self.diagnostics.count("sim_overrun")
+            self.wall0, self.sim0 = time.monotonic(), self.apex.time
         drop = max(self.apex.height - self.rest_length, 0.0)
         self.deadline = self.apex.time + math.sqrt(2.0 * drop / self.gravity)
         if self.body_rate > 0.0:

@@ -17,10 +17,12 @@ TOPICS = {topics.APEX: ApexState, topics.LEG_COMMAND: LegCommand,
 
 
 def start_suite(ros_processes, plant: str, strides: int, *, listeners: int,
-                sim_args: tuple[str, ...] = (), adapter: bool = True) -> None:
+                sim_args: tuple[str, ...] = (), adapter: bool = True,
+                controller_args: tuple[str, ...] = ()) -> None:
     common = ("--ros-args", "-p", "scenario:=stiffness_low_20")
     ros_processes.start_module("controller", "pronk_ros.ros.controller_node", *common,
-                               "-p", f"wait_for_estimate:={'true' if adapter else 'false'}")
+                               "-p", f"wait_for_estimate:={'true' if adapter else 'false'}",
+                               *controller_args)
     if adapter:
         ros_processes.start_module("adapter", "pronk_ros.ros.adapter_node", *common)
     ros_processes.start_module("sim", "pronk_ros.ros.sim_node", *common, "-p",

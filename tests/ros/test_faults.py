@@ -1,0 +1,153 @@
+"""Faults: malformed messages are rejected without loss; dead nodes are survived and reported."""
+
+from __future__ import annotations
+
+import math
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from pronk_msgs.msg import ApexState, LegCommand, StiffnessEstimate
+
+from pronk_ros.core.closed_loop import run_closed_loop
+from pronk_ros.core.scenario import load_scenario
+from pronk_ros.ros import topics
+from pronk_ros.ros.environment import ros_environment
+from pronk_ros.ros.graph import wait_for_subscribers
+from tests.ros.test_node_suite import start_suite
+
+pytestmark = pytest.mark.ros
+
+
+def counters(arrays: list[DiagnosticArray], node: str) -> dict[str, int]:
+    """The latest integer counters a node reported on /diagnostics."""
+    out: dict[str, int] = {}
+    for array in arrays:
+        for status in array.status:
+            if status.name.endswith(node):
+                out.update({v.key: int(v.value) for v in status.values if v.value.isdigit()})
+    return out
+
+
+def test_malformed_messages_are_rejected_counted_and_nothing_is_lost(
+        ros_processes, collector_factory) -> None:
+    strides = 12
+    collector = collector_factory({topics.APEX: ApexState, topics.LEG_COMMAND: LegCommand,
+                                   topics.STIFFNESS: StiffnessEstimate})
+    diagnostics = collector_factory({topics.DIAGNOSTICS: DiagnosticArray},
+                                    topics.DIAGNOSTICS_QOS)
+    common = ("--ros-args", "-p", "scenario:=stiffness_low_20")
+    ros_processes.start_module("controller", "pronk_ros.ros.controller_node", *common)
+    ros_processes.start_module("adapter", "pronk_ros.ros.adapter_node", *common)
+    node = collector.node
+    bad_apex = node.create_publisher(ApexState, topics.APEX, topics.GAIT_QOS)
+    bad_estimate = node.create_publisher(StiffnessEstimate, topics.STIFFNESS, topics.GAIT_QOS)
+    assert wait_for_subscribers(node, topics.APEX, 3, timeout=60)
+    assert wait_for_subscribers(node, topics.STIFFNESS, 2, timeout=60)
+    bad_apex.publish(ApexState(stride=0, height=math.nan, speed=1.6))
+    bad_estimate.publish(StiffnessEstimate(stride=1, stiffness=-5.0))
+    from rclpy.duration import Duration
+
+    assert bad_apex.wait_for_all_acked(Duration(seconds=10))
+    assert bad_estimate.wait_for_all_acked(Duration(seconds=10))
+    ros_processes.start_module("sim", "pronk_ros.ros.sim_node", *common, "-p", "plant:=slip",
+                               "-p", f"strides:={strides}", "-p", "subscribers:=4",
+                               "-p", "body_state_rate:=0.0")
+    assert ros_processes.processes[-1].wait(120) == 0
+    assert collector.wait_for(topics.LEG_COMMAND, strides + 1, timeout=10)
+    expected = run_closed_loop(load_scenario("stiffness_low_20").with_changes(
+        plant="slip", strides=strides))
+    commands = {m.stride: m for m in collector.messages[topics.LEG_COMMAND]}
+    for record in expected.records:
+        assert commands[record.stride].touchdown_angle == pytest.approx(
+            record.solution.command.angle, abs=1e-9)
+        assert commands[record.stride].map_stiffness == pytest.approx(record.stiffness,
+                                                                      abs=1e-9)
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        controller = counters(diagnostics.messages[topics.DIAGNOSTICS], "pronk_controller")
+        adapter = counters(diagnostics.messages[topics.DIAGNOSTICS], "pronk_adapter")
+        if controller.get("rejected_estimate") and adapter.get("rejected_apex"):
+            break
+        time.sleep(0.2)
+    assert controller.get("rejected_apex") == 1 and controller.get("rejected_estimate") == 1
+    assert adapter.get("rejected_apex") == 1
+    assert "rejected StiffnessEstimate 1" in ros_processes.processes[0].output
+
+
+def test_killed_adapter_is_survived_and_a_restarted_one_resumes(
+        ros_processes, collector_factory) -> None:
+    collector = collector_factory({topics.APEX: ApexState, topics.LEG_COMMAND: LegCommand,
+                                   topics.STIFFNESS: StiffnessEstimate})
+    start_suite(ros_processes, "slip", 2000, listeners=3,
+                sim_args=("-p", "mode:=realtime", "-p", "rate_factor:=3.0",
+                          "-p", "on_fall:=reset"),
+                controller_args=("-p", "estimate_timeout:=0.01"))
+    controller, adapter, sim = ros_processes.processes
+    assert collector.wait_for(topics.STIFFNESS, 20, timeout=60)
+    adapter.send(signal.SIGKILL)
+    ros_processes.allow_abnormal_exit("adapter")
+    killed_at = len(collector.messages[topics.APEX])
+    assert collector.wait_for(topics.APEX, killed_at + 40, timeout=60), "the run stalled"
+    assert (controller.wait_for_output("not waiting until it answers", timeout=10)
+            or "adapter gone" in controller.output), controller.output
+    silent_from = len(collector.messages[topics.STIFFNESS])
+    restarted = ros_processes.start_module("adapter2", "pronk_ros.ros.adapter_node",
+                                           "--ros-args", "-p", "scenario:=stiffness_low_20")
+    assert collector.wait_for(topics.STIFFNESS, silent_from + 20, timeout=60), restarted.output
+    resumed = collector.messages[topics.STIFFNESS][silent_from:]
+    assert min(m.stride for m in resumed) > killed_at
+    used = {m.stride: m.map_stiffness for m in collector.messages[topics.LEG_COMMAND]}
+    later = [m for m in resumed if m.stride in used]
+    # Realtime: an estimate that comes after its deadline is not used, most are.
+    taken = sum(used[m.stride] == m.stiffness for m in later)
+    assert later and taken >= len(later) // 2, (taken, len(later))
+    assert sim.running(), sim.output
+
+
+def test_killed_controller_makes_the_simulator_fall_back(ros_processes) -> None:
+    start_suite(ros_processes, "slip", 150, listeners=2, adapter=False,
+                sim_args=("-p", "mode:=realtime", "-p", "rate_factor:=8.0",
+                          "-p", "on_fall:=reset"))
+    controller, sim = ros_processes.processes
+    time.sleep(3.0)
+    controller.send(signal.SIGKILL)
+    ros_processes.allow_abnormal_exit("controller")
+    assert sim.wait(120) == 0, sim.output
+    assert "applying the previous one" in sim.output
+    misses = re.search(r"missed_deadline=(\d+)", sim.output)
+    assert misses and int(misses.group(1)) > 10, sim.output
+
+
+def test_launcher_reports_a_dead_node_and_stops_everything(ros_domain) -> None:
+    env = ros_environment(domain_id=ros_domain)
+    launcher = subprocess.Popen(
+        [sys.executable, "-m", "pronk_ros.cli", "launch", "--param", "pronk_sim:plant:=slip",
+         "--mode", "realtime", "--rate-factor", "4", "--strides", "2000", "--no-colour",
+         "--domain-id", str(ros_domain)],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = []
+    pid = None
+    assert launcher.stdout is not None
+    for line in launcher.stdout:
+        lines.append(line)
+        match = re.search(r"pronk_controller \(pid (\d+)\)", line)
+        if match:
+            pid = int(match.group(1))
+        if pid and "pronk_sim: " not in line and "plant, scenario" in line:
+            break
+    assert pid is not None, "".join(lines)
+    time.sleep(1.0)
+    import os
+
+    os.kill(pid, signal.SIGKILL)
+    rest, _ = launcher.communicate(timeout=60)
+    output = "".join(lines) + rest
+    assert launcher.returncode == 1, output
+    assert "pronk_controller died" in output
+    assert "died:             pronk_controller exited with -9" in output
+    assert re.search(r"process: +pronk_sim: returncode 0 \(SIGINT\)", output), output

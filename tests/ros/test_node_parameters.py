@@ -1,0 +1,64 @@
+"""Node parameters: invalid values are refused with a reason, live or at start-up."""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import pytest
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+
+pytestmark = pytest.mark.ros
+
+
+def call(collector, future, timeout: float = 20.0):
+    import time
+
+    deadline = time.monotonic() + timeout
+    while not future.done() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert future.done(), "the parameter service did not answer"
+    return future.result()
+
+
+@pytest.mark.parametrize(("node", "module", "name", "value", "reason"), [
+    ("pronk_controller", "pronk_ros.ros.controller_node", "target_height", -0.1, "out of range"),
+    ("pronk_controller", "pronk_ros.ros.controller_node", "map_stiffness", math.nan, "value: nan"),
+    ("pronk_controller", "pronk_ros.ros.controller_node", "map_stiffness", -100.0, "out of range"),
+    ("pronk_adapter", "pronk_ros.ros.adapter_node", "gain", 5.0, "out of range"),
+    ("pronk_adapter", "pronk_ros.ros.adapter_node", "law", "kalman", "one of"),
+])
+def test_out_of_range_values_are_refused_with_a_reason(node, module, name, value, reason,
+                                                       ros_processes, collector_factory):
+    ros_processes.start_module(node, module)
+    collector = collector_factory({})
+    client = AsyncParameterClient(collector.node, node)
+    assert client.wait_for_services(timeout_sec=60)
+    result = call(collector, client.set_parameters([Parameter(name, value=value)]))
+    assert not result.results[0].successful
+    assert reason in result.results[0].reason and name in result.results[0].reason
+    good = 0.2 if name == "target_height" else (0.9 if name == "gain" else None)
+    if good is not None:
+        ok = call(collector, client.set_parameters([Parameter(name, value=good)]))
+        assert ok.results[0].successful
+        got = call(collector, client.get_parameters([name]))
+        assert got.values[0].double_value == good
+
+
+def test_params_file_and_bad_overrides_at_start_up(tmp_path, ros_processes,
+                                                   collector_factory) -> None:
+    params = tmp_path / "controller.yaml"
+    params.write_text("pronk_controller:\n  ros__parameters:\n    target_speed: 1.4\n")
+    ros_processes.start_module("pronk_controller", "pronk_ros.ros.controller_node",
+                               "--ros-args", "--params-file", str(params))
+    collector = collector_factory({})
+    client = AsyncParameterClient(collector.node, "pronk_controller")
+    assert client.wait_for_services(timeout_sec=60)
+    got = call(collector, client.get_parameters(["target_speed"]))
+    assert got.values[0].double_value == 1.4
+    bad = ros_processes.start("bad", [sys.executable, "-m", "pronk_ros.ros.adapter_node",
+                                      "--ros-args", "-p", "gain:=9.0"])
+    ros_processes.allow_abnormal_exit("bad")
+    assert bad.wait(60) == 1
+    assert "gain" in bad.output and "Traceback" not in bad.output
