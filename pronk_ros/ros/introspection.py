@@ -310,6 +310,9 @@ def parse_yaml_values(text: str) -> Mapping[str, Any] | None:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         reason = " ".join(str(exc).split())
+        mark = getattr(exc, "problem_mark", None)
+        if getattr(exc, "problem", None) and mark is not None:
+            reason = f"{exc.problem} (line {mark.line + 1}, column {mark.column + 1})"
         raise MessageValueError(f"invalid YAML {text!r}: {reason}") from None
     if data is not None and not isinstance(data, Mapping):
         raise MessageValueError(f"values must be a YAML mapping such as '{{field: value}}', "

@@ -1,0 +1,81 @@
+"""Inspect, echo, measure and publish live ROS topics (like `ros2 topic`).
+
+Sub-verbs are modules under pronk_ros.cli with `add_arguments(parser)` and `run(args)`; the
+first line of each module's docstring is its help. They import rclpy only when they run, so
+other verbs start fast. Every node they create is loopback-only, in ROS_DOMAIN_ID.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+
+#: Sub-verb name -> module under pronk_ros.cli.
+SUBVERBS: dict[str, str] = {
+    "list": "topic_list",
+    "type": "topic_type",
+    "info": "topic_info",
+    "echo": "topic_echo",
+    "hz": "topic_hz",
+    "pub": "topic_pub",
+}
+
+#: Longest wait for a topic to appear in the graph [s, wall] (--spin-time's default).
+DISCOVERY_TIMEOUT = 3.0
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    subverbs = parser.add_subparsers(dest="subverb", metavar="SUBVERB", required=True)
+    for name, module_name in SUBVERBS.items():
+        module = importlib.import_module(f"pronk_ros.cli.{module_name}")
+        doc = (module.__doc__ or "").strip().splitlines()
+        sub = subverbs.add_parser(name, help=doc[0] if doc else None,
+                                  description=module.__doc__)
+        module.add_arguments(sub)
+        sub.set_defaults(_topic_run=module.run)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        return int(args._topic_run(args) or 0)
+    except BrokenPipeError:
+        # `pronk topic echo ... | head`: the reader left; end quietly, as a filter should.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+
+
+def add_spin_time_argument(parser: argparse.ArgumentParser, default: float = DISCOVERY_TIMEOUT,
+                           what: str = "longest wait for the topic to appear") -> None:
+    parser.add_argument("--spin-time", type=positive_float, default=default, metavar="S",
+                        help=f"{what} [s] (default {default:g})")
+
+
+def add_qos_arguments(parser: argparse.ArgumentParser, *, adapted: bool) -> None:
+    """The `--qos-*` flags of ros2 topic echo/pub."""
+    origin = "adapted to the publishers" if adapted else "reliable, volatile"
+    parser.add_argument("--qos-reliability", choices=("reliable", "best_effort",
+                                                      "system_default"),
+                        help=f"reliability (default: {origin})")
+    parser.add_argument("--qos-durability", choices=("volatile", "transient_local",
+                                                     "system_default"),
+                        help=f"durability (default: {origin})")
+    parser.add_argument("--qos-history", choices=("keep_last", "keep_all", "system_default"),
+                        default="keep_last", help="history (default keep_last)")
+    parser.add_argument("--qos-depth", type=positive_int, default=10, metavar="N",
+                        help="queue depth for keep_last (default 10)")
+
+
+def positive_float(text: str) -> float:
+    value = float(text)
+    if not value > 0.0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
+    return value

@@ -1,0 +1,132 @@
+"""The short-lived node of a `pronk topic` verb: own context, loopback-only, deadlines.
+
+The node uses its own rclpy context, so rclpy installs no signal handlers and Ctrl-C stays a
+KeyboardInterrupt the verb can turn into a clean end of a stream.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import time
+from collections.abc import Callable
+from types import TracebackType
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from pronk_ros.core.errors import PronkError
+from pronk_ros.ros.environment import enforce_localhost
+from pronk_ros.ros.introspection import message_class
+
+POLL_PERIOD = 0.05  # s: longest single wait of the executor, bounds the reaction to deadlines
+SETTLE_TIME = 0.25  # s: after a topic appears, time for the rest of its endpoints to show
+
+
+class TopicNotFoundError(PronkError, LookupError):
+    """The topic did not appear in the graph before the deadline."""
+
+
+class GraphTimeoutError(PronkError, TimeoutError):
+    """Nothing arrived (messages, subscribers) before the deadline."""
+
+
+class ToolNode:
+    """A hidden node and its executor for one CLI verb; use as a context manager."""
+
+    def __init__(self, verb: str) -> None:
+        enforce_localhost()
+        self.context = rclpy.Context()
+        rclpy.init(args=[], context=self.context)
+        self.node = rclpy.create_node(f"_pronk_topic_{verb}_{os.getpid()}",
+                                      context=self.context, enable_rosout=False,
+                                      start_parameter_services=False)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def __enter__(self) -> ToolNode:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
+                 traceback: TracebackType | None) -> None:
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+    # -- spinning -------------------------------------------------------------------------
+    def spin_until(self, done: Callable[[], bool], timeout: float | None) -> bool:
+        """Spin until ``done()`` (True) or ``timeout`` seconds pass (False); None: no deadline."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while not done():
+            remaining = POLL_PERIOD if deadline is None else deadline - time.monotonic()
+            if remaining <= 0.0:
+                return False
+            self.executor.spin_once(timeout_sec=min(POLL_PERIOD, remaining))
+        return True
+
+    def spin_for(self, seconds: float) -> None:
+        """Spin (serving callbacks and discovery) for ``seconds``."""
+        self.spin_until(lambda: False, seconds)
+
+    # -- the graph ------------------------------------------------------------------------
+    def resolve(self, topic: str) -> str:
+        """The fully qualified name of ``topic``; PronkError if it is not a valid name."""
+        try:
+            return self.node.resolve_topic_name(topic)
+        except RuntimeError as exc:
+            reason = re.sub(r", at /\S+$", "", str(exc)).removeprefix("failed to resolve name: ")
+            raise PronkError(f"invalid topic name {topic!r}: {reason}") from None
+
+    def topic_types(self) -> dict[str, list[str]]:
+        """Every topic in the graph with its type names."""
+        return dict(self.node.get_topic_names_and_types())
+
+    def wait_for_topic(self, topic: str, timeout: float) -> list[str]:
+        """The type names of ``topic`` once it appears; TopicNotFoundError at the deadline."""
+        found: list[str] = []
+
+        def appeared() -> bool:
+            found[:] = self.topic_types().get(topic, [])
+            return bool(found)
+
+        if not self.spin_until(appeared, timeout):
+            raise TopicNotFoundError(f"topic {topic!r} does not exist (not in the graph after "
+                                     f"{timeout:g} s)")
+        return found
+
+    def topic_class(self, topic: str, type_name: str | None, timeout: float) -> type:
+        """The message class of ``topic``: ``type_name`` if given, else the graph's one type."""
+        if type_name is not None:
+            return message_class(type_name)
+        names = self.wait_for_topic(topic, timeout)
+        if len(names) > 1:
+            raise PronkError(f"topic {topic!r} has several types ({', '.join(names)}); "
+                             "name the one to use")
+        return message_class(names[0])
+
+    def adapted_qos(self, topic: str, *, reliability: str | None = None,
+                    durability: str | None = None, history: str = "keep_last",
+                    depth: int = 10) -> QoSProfile:
+        """A subscription QoS every publisher of ``topic`` can serve, as ros2 topic echo picks.
+
+        Reliable only if every publisher is, transient-local only if every publisher is
+        (reliable, volatile without publishers); an explicit policy overrides the choice.
+        """
+        offered = [info.qos_profile for info in self.node.get_publishers_info_by_topic(topic)]
+        if reliability is None:
+            reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
+            reliability = "reliable" if reliable else "best_effort"
+        if durability is None:
+            latched = offered and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                                      for q in offered)
+            durability = "transient_local" if latched else "volatile"
+        return qos_profile(reliability, durability, history, depth)
+
+
+def qos_profile(reliability: str, durability: str, history: str = "keep_last",
+                depth: int = 10) -> QoSProfile:
+    """A QoSProfile from the policy names of the `--qos-*` flags."""
+    return QoSProfile(reliability=ReliabilityPolicy[reliability.upper()],
+                      durability=DurabilityPolicy[durability.upper()],
+                      history=HistoryPolicy[history.upper()], depth=depth)

@@ -1,0 +1,99 @@
+"""Measure a topic's message rate from DDS receive timestamps (like ros2 topic hz).
+
+Intervals come from each sample's ``received_timestamp`` (the middleware's reception time), not
+from when Python got to the callback, so executor latency and batching do not distort them.
+Prints a report every second over the last --window messages; --duration ends the run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass
+from itertools import pairwise
+
+from pronk_ros.cli.topic import add_spin_time_argument, positive_float, positive_int
+
+REPORT_PERIOD = 1.0  # s, wall
+QUEUE_DEPTH = 1000  # keep-last depth: bursts must not overwrite samples before they are taken
+
+
+@dataclass(frozen=True)
+class RateStatistics:
+    """Rate over a window of arrivals: mean rate [Hz]; interval min, max, std dev [s]."""
+
+    rate: float
+    min_interval: float
+    max_interval: float
+    std_interval: float
+    window: int  # messages in the window
+
+    def describe(self) -> str:
+        """The two lines of a ros2 topic hz report."""
+        return (f"average rate: {self.rate:.3f}\n"
+                f"\tmin: {self.min_interval:.3f}s max: {self.max_interval:.3f}s "
+                f"std dev: {self.std_interval:.5f}s window: {self.window}")
+
+
+def rate_statistics(stamps_ns: Sequence[int]) -> RateStatistics | None:
+    """Statistics of the intervals between arrival times [ns]; None below two arrivals."""
+    ordered = sorted(stamps_ns)
+    if len(ordered) < 2:
+        return None
+    intervals = [(b - a) * 1e-9 for a, b in pairwise(ordered)]
+    mean = (ordered[-1] - ordered[0]) * 1e-9 / len(intervals)
+    variance = sum((x - mean) ** 2 for x in intervals) / len(intervals)
+    return RateStatistics(rate=1.0 / mean if mean > 0.0 else math.inf,
+                          min_interval=min(intervals), max_interval=max(intervals),
+                          std_interval=math.sqrt(variance), window=len(ordered))
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("topic", help="topic name, e.g. /pronk/body_state")
+    parser.add_argument("-w", "--window", type=positive_int, default=10000, metavar="N",
+                        help="messages the statistics cover (default 10000)")
+    parser.add_argument("--duration", type=positive_float, metavar="S",
+                        help="stop after S seconds, print the final report (exit 1 if fewer "
+                             "than two messages arrived); default: until Ctrl-C")
+    add_spin_time_argument(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pronk_ros.cli.topic_graph import GraphTimeoutError, ToolNode
+
+    stamps: deque[int] = deque(maxlen=args.window)
+    with ToolNode("hz") as tool:
+        topic = tool.resolve(args.topic)
+        message_type = tool.topic_class(topic, None, args.spin_time)
+        qos = tool.adapted_qos(topic, depth=QUEUE_DEPTH)
+
+        def on_sample(_data: bytes, info: dict) -> None:
+            stamps.append(info["received_timestamp"])
+
+        tool.node.create_subscription(message_type, topic, on_sample, qos, raw=True)
+        start = time.monotonic()
+        end = math.inf if args.duration is None else start + args.duration
+        reports = 0
+        last = None
+        try:
+            while True:
+                reports += 1
+                report_at = min(start + reports * REPORT_PERIOD, end)
+                tool.spin_for(max(report_at - time.monotonic(), 0.0))
+                newest = stamps[-1] if stamps else None
+                statistics = rate_statistics(stamps)
+                if report_at >= end:
+                    break
+                print(statistics.describe() if newest != last and statistics
+                      else "no new messages", flush=True)
+                last = newest
+        except KeyboardInterrupt:
+            statistics = rate_statistics(stamps)
+    if statistics is None:
+        raise GraphTimeoutError(f"fewer than two messages on {topic} in "
+                                f"{time.monotonic() - start:.1f} s")
+    print(statistics.describe(), flush=True)
+    return 0

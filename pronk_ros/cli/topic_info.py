@@ -1,0 +1,37 @@
+"""Print a topic's type and publisher/subscriber counts (-v: every endpoint with its QoS)."""
+
+from __future__ import annotations
+
+import argparse
+
+from pronk_ros.cli.topic import add_spin_time_argument
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("topic", help="topic name, e.g. /pronk/apex")
+    parser.add_argument("-v", "--verbose", action="store_true",
+                        help="each endpoint: node, type, type hash, GID and QoS profile")
+    add_spin_time_argument(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pronk_ros.cli.topic_graph import SETTLE_TIME, ToolNode
+
+    with ToolNode("info") as tool:
+        topic = tool.resolve(args.topic)
+        names = tool.wait_for_topic(topic, args.spin_time)
+        tool.spin_for(SETTLE_TIME)
+        publishers = tool.node.get_publishers_info_by_topic(topic)
+        subscribers = tool.node.get_subscriptions_info_by_topic(topic)
+    # The layout of `ros2 topic info [-v]`; an endpoint's str() is rclpy's own rendering.
+    end = "\n\n" if args.verbose else "\n"
+    print(f"Type: {'; '.join(names)}", end=end)
+    print(f"Publisher count: {len(publishers)}", end=end)
+    if args.verbose:
+        for info in publishers:
+            print(info, end=end)
+    print(f"Subscription count: {len(subscribers)}", end=end)
+    if args.verbose:
+        for info in subscribers:
+            print(info, end=end)
+    return 0

@@ -1,0 +1,41 @@
+"""List the topics in the graph (-t: with their types)."""
+
+from __future__ import annotations
+
+import argparse
+
+from pronk_ros.cli.topic import add_spin_time_argument
+
+#: How long `list` watches the graph by default [s, wall].
+LIST_SPIN_TIME = 2.0  # a new participant is sometimes found only after ~1 s
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("-t", "--show-types", action="store_true",
+                        help="also show each topic's type")
+    parser.add_argument("-c", "--count-topics", action="store_true",
+                        help="only print the number of topics")
+    parser.add_argument("--include-hidden-topics", action="store_true",
+                        help="also list hidden topics (a name part starting with '_')")
+    add_spin_time_argument(parser, LIST_SPIN_TIME, "time to watch the graph for discovery")
+
+
+def run(args: argparse.Namespace) -> int:
+    from pronk_ros.cli.topic_graph import ToolNode
+
+    with ToolNode("list") as tool:
+        tool.spin_for(args.spin_time)
+        found = tool.topic_types()
+    names = sorted(name for name in found
+                   if args.include_hidden_topics or not is_hidden(name))
+    if args.count_topics:
+        print(len(names))
+        return 0
+    for name in names:
+        print(f"{name} [{', '.join(found[name])}]" if args.show_types else name)
+    return 0
+
+
+def is_hidden(topic: str) -> bool:
+    """True if a part of the name starts with '_' (hidden by ros2 topic list)."""
+    return any(part.startswith("_") for part in topic.split("/"))
