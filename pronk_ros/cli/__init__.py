@@ -21,6 +21,7 @@ VERBS: dict[str, str] = {
     "bench": "bench",
     "launch": "launch",
     "bag": "bag",
+    "topic": "topic",
 }
 
 
