@@ -330,13 +330,13 @@ def _flight_failure(y0: float, z0: float, zd0: float, al0: float, ald: float, du
 def _record_flight(rec: npt.NDArray[np.float64], out: npt.NDArray[np.float64], t0: float,
                    y0: float, z0: float, al0: float, yd: float, zd0: float, ald: float,
                    duration: float, geo: npt.NDArray[np.float64], l0: float,
-                   before_stance: bool, g: float) -> None:
+                   with_start: bool, with_end: bool, g: float) -> None:
     """Closed-form samples of a ballistic flight; legs at rest length and their held angles.
 
-    The sample shared with the stance (its start or end) is left to the stance record.
+    A sample shared with the stance (the flight's start or end) is left to the stance record.
     """
     n_seg = max(1, min(_FLIGHT_SAMPLES, int(math.ceil(duration / 1e-3))))
-    for j in range(0 if before_stance else 1, n_seg if before_stance else n_seg + 1):
+    for j in range(0 if with_start else 1, n_seg + 1 if with_end else n_seg):
         n = int(out[_O_RECORDS])
         if n >= rec.shape[0]:
             return
@@ -431,11 +431,12 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
     for i in range(3):
         geo[_PHI + i] = touchdown_leg_angle(z_td, s[2], par[_D + i], l0,
                                             par[_AHEAD + i] != 0.0)
-    if record:
-        _record_flight(rec, out, 0.0, 0.0, z_a, al_a, yd_a, 0.0, ald_a, t, geo, l0, True, g)
     out[_O_AL_MIN] = min(al_a, s[2])
     out[_O_AL_MAX] = max(al_a, s[2])
     t_fail = _flight_failure(0.0, z_a, 0.0, al_a, ald_a, t, par)
+    if record:
+        _record_flight(rec, out, 0.0, 0.0, z_a, al_a, yd_a, 0.0, ald_a,
+                       t if t_fail < 0.0 else t_fail, geo, l0, True, t_fail >= 0.0, g)
     if t_fail >= 0.0:
         out[_O_T_FAIL] = t_fail
         return _FELL_OVER if abs(al_a + ald_a * t_fail) > par[_PITCH_LIMIT] else _GROUND_CONTACT
@@ -508,11 +509,10 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
         if not np.all(np.isfinite(s)):
             out[_O_T_FAIL] = t
             return _INTEGRATION
-        # Diagnostics of the template stance, rectangle rule on the step-start values.
-        if legs[_TPHASE] != _FLIGHT:
-            out[_O_SAT_TIME] += h * aux[_AUX_SAT]
-            out[_O_FERR] += h * aux[_AUX_FERR]
-            out[_O_MERR] += h * aux[_AUX_MERR]
+        # Diagnostics of the template stance: rectangle rule on the step-start values.
+        in_stance = legs[_TPHASE] != _FLIGHT
+        sat0, ferr0, merr0 = aux[_AUX_SAT], aux[_AUX_FERR], aux[_AUX_MERR]
+        if in_stance:
             for i in range(3):
                 out[_O_TAU_MAX] = max(out[_O_TAU_MAX], abs(tau[i]))
         _guards(s, legs, geo, par, g_old)
@@ -562,11 +562,16 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
             _guards(s_new, legs, geo, par, g_full)
         t += step
         s[:] = s_new
+        if in_stance:
+            out[_O_SAT_TIME] += step * sat0
+            out[_O_FERR] += step * ferr0
+            out[_O_MERR] += step * merr0
         out[_O_AL_MIN] = min(out[_O_AL_MIN], s[2])
         out[_O_AL_MAX] = max(out[_O_AL_MAX], s[2])
         if first < 0:
             continue
         # Apply every event that has fired at this instant (simultaneous legs by symmetry).
+        status = _OK
         for j in range(_N_GUARDS):
             if not (j == first or (g_old[j] > 0.0 and g_full[j] < 1e-12 * l0)):
                 continue
@@ -584,8 +589,8 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
                 geo[_RHO] = par[_R_LO]
                 vy = s[0] - geo[_CVY]
                 if math.sqrt(vy * vy + s[1] * s[1]) >= par[_R_LO]:
-                    out[_O_T_FAIL] = t
-                    return _NO_LIFTOFF  # bottom at or beyond r_lo: it cannot re-extend to it
+                    status = _NO_LIFTOFF  # bottom at or beyond r_lo: it cannot re-extend to it
+                    break
             elif j == _G_LIFTOFF:
                 _add_event(events, out, _EV_LIFTOFF, t, -1)
                 legs[_TPHASE] = _FLIGHT
@@ -594,21 +599,27 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
                     if legs[i] == _WAITING or ideal:
                         legs[i] = _RETIRED
                 if s[4] <= 0.0:
-                    out[_O_T_FAIL] = t
-                    return _NEGATIVE_LIFTOFF_VELOCITY
+                    status = _NEGATIVE_LIFTOFF_VELOCITY
+                    break
             else:
-                out[_O_T_FAIL] = t
-                return _NO_LIFTOFF  # the apex came with a leg still on the ground
+                status = _NO_LIFTOFF  # the apex came with a leg still on the ground
+                break
+        if status != _OK:
+            out[_O_T_FAIL] = t
+            if record:
+                _rhs(s, legs, geo, par, k1, tau, aux, sc, active, free)
+                _record_stance(rec, out, t, s, legs, geo, par, tau, aux)
+            return status
     # Flight to the next apex.
     t_rise = s[4] / g
     t_fail = _flight_failure(s[0], s[1], s[4], s[2], s[5], t_rise, par)
+    if record:
+        _record_flight(rec, out, t, s[0], s[1], s[2], s[3], s[4], s[5],
+                       t_rise if t_fail < 0.0 else t_fail, geo, l0, False, True, g)
     if t_fail >= 0.0:
         out[_O_T_FAIL] = t + t_fail
         fell = abs(s[2] + s[5] * t_fail) > par[_PITCH_LIMIT]
         return _FELL_OVER if fell else _GROUND_CONTACT
-    if record:
-        _record_flight(rec, out, t, s[0], s[1], s[2], s[3], s[4], s[5], t_rise, geo, l0, False,
-                       g)
     out[_O_Z] = s[1] + 0.5 * s[4] * t_rise
     out[_O_YD] = s[3]
     out[_O_AL] = s[2] + s[5] * t_rise
@@ -731,7 +742,7 @@ def simulate_stride(apex: Apex, command: Command, params: SlimpodParams, *,
     else:
         gait_events.append(GaitEvent("fall", t0 + values[_O_T_FAIL]))
     traj = None
-    if trajectory:
+    if trajectory and values[_O_RECORDS] > 0:
         traj = _trajectory(rec[: int(values[_O_RECORDS])], t0, y0)
     return StrideResult(next_apex=next_apex, failure=failure, events=tuple(gait_events),
                         trajectory=traj, diagnostics=_diagnostics(values))

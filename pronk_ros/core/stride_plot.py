@@ -163,13 +163,14 @@ def _summary(ax: Axes, result: StrideResult) -> None:
     lines = []
     if result.next_apex is not None:
         a = result.next_apex
-        lines.append(f"next apex: z = {a.height:.4f} m, y_dot = {a.speed:.3f} m/s")
-        lines.append(f"pitch {math.degrees(a.pitch):.2f} deg, rate {a.pitch_rate:.3f} rad/s")
+        lines.append(f"next apex z  {a.height:.4f} m")
+        lines.append(f"next speed   {a.speed:.3f} m/s")
+        lines.append(f"next pitch   {math.degrees(a.pitch):.2f} deg, {a.pitch_rate:.3f} rad/s")
     else:
         lines.append(f"failure: {result.failure.value}")  # type: ignore[union-attr]
     for key in ("max_torque", "torque_saturation", "stance_time", "motor_work"):
         if key in result.diagnostics:
-            lines.append(f"{key}: {result.diagnostics[key]:.3g}")
+            lines.append(f"{key:<18} {result.diagnostics[key]:.3g}")
     ax.text(0.0, 1.0, "\n".join(lines), va="top", ha="left", fontsize=8, family="monospace",
             transform=ax.transAxes)
 

@@ -1,0 +1,109 @@
+"""Flight leg placement, template gains and the box-constrained least squares (embedding.py)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import lsq_linear
+
+from pronk_ros.core.embedding import (
+    EmbeddingMode,
+    EmbeddingSettings,
+    box_least_squares,
+    touchdown_leg_angle,
+)
+from pronk_ros.core.errors import InvalidParameterError
+from pronk_ros.core.parameters import nominal_slimpod
+
+
+def _objective(a: np.ndarray, b: np.ndarray, w: np.ndarray, lam: float, x: np.ndarray) -> float:
+    return float(np.sum((w * (a @ x - b)) ** 2) + lam * np.sum(x**2))
+
+
+def test_box_least_squares_matches_scipy_bounded_solver() -> None:
+    """Cross-check against scipy's BVLS on random problems, some columns inactive."""
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        a = rng.normal(size=(3, 3))
+        b = 3.0 * rng.normal(size=3)
+        w = rng.uniform(0.1, 3.0, size=3)
+        lam = 10.0 ** rng.uniform(-6.0, 0.0)
+        limit = rng.uniform(0.1, 2.0)
+        active = rng.random(3) < 0.8
+        x = box_least_squares(a, b, w, lam, limit, active)
+        assert np.all(x[~active] == 0.0)
+        assert np.all(np.abs(x) <= limit * (1.0 + 1e-12))
+        cols = np.flatnonzero(active)
+        if not cols.size:
+            continue
+        stacked = np.vstack([w[:, None] * a[:, cols], math.sqrt(lam) * np.eye(cols.size)])
+        rhs = np.concatenate([w * b, np.zeros(cols.size)])
+        ref = lsq_linear(stacked, rhs, bounds=(-limit, limit), method="bvls", tol=1e-14).x
+        got = _objective(a[:, cols], b, w, lam, x[cols])
+        best = _objective(a[:, cols], b, w, lam, ref)
+        assert got <= best + 1e-10 * (1.0 + best)
+        np.testing.assert_allclose(x[cols], ref, atol=1e-6)
+
+
+def test_box_least_squares_interior_solution_solves_normal_equations() -> None:
+    a = np.array([[1.0, 0.2, 0.0], [0.0, 1.0, 0.3], [0.1, 0.0, 1.0]])
+    b = np.array([0.3, -0.2, 0.1])
+    w = np.array([3.0, 1.0, 3.0])
+    lam = 1e-3
+    x = box_least_squares(a, b, w, lam, 10.0)
+    normal = a.T @ np.diag(w**2) @ a + lam * np.eye(3)
+    np.testing.assert_allclose(normal @ x, a.T @ np.diag(w**2) @ b, rtol=1e-12, atol=1e-14)
+
+
+def test_box_least_squares_saturates_at_the_bound() -> None:
+    x = box_least_squares(np.eye(3), [5.0, -5.0, 0.5], [1.0, 1.0, 1.0], 0.0, 1.0)
+    np.testing.assert_allclose(x, [1.0, -1.0, 0.5], rtol=1e-12)
+
+
+def test_box_least_squares_rejects_wrong_shape() -> None:
+    with pytest.raises(ValueError, match="shape"):
+        box_least_squares(np.eye(2), [0.0, 0.0], [1.0, 1.0], 1e-3, 1.0)
+
+
+@pytest.mark.parametrize("pitch", [0.0, 0.1, -0.2])
+@pytest.mark.parametrize("offset", [0.2, 0.0, -0.2])
+def test_leg_angle_puts_the_toe_on_the_ground_at_template_touchdown(pitch: float,
+                                                                    offset: float) -> None:
+    l0, z_td = 0.175, 0.13
+    for ahead in (True, False):
+        phi = touchdown_leg_angle(z_td, pitch, offset, l0, ahead)
+        hip_height = z_td + offset * math.sin(pitch)
+        assert hip_height - l0 * math.cos(phi) == pytest.approx(0.0, abs=1e-15)
+        assert (phi > 0.0) == ahead
+
+
+def test_leg_angle_of_an_unreachable_hip_is_vertical_and_of_a_buried_hip_horizontal() -> None:
+    assert touchdown_leg_angle(0.3, 0.0, 0.0, 0.175, True) == 0.0
+    assert touchdown_leg_angle(-0.01, 0.0, 0.0, 0.175, False) == pytest.approx(-math.pi / 2)
+
+
+def test_pitch_gains_follow_the_template_stance_frequency() -> None:
+    params = nominal_slimpod()
+    settings = EmbeddingSettings(pitch_frequency_ratio=2.0, pitch_damping_ratio=0.5)
+    omega = 2.0 * math.sqrt(12000.0 / 9.0)
+    k_alpha, d_alpha = settings.pitch_gains(params)
+    assert k_alpha == pytest.approx(params.inertia * omega**2, rel=1e-12)
+    assert d_alpha == pytest.approx(params.inertia * omega, rel=1e-12)
+
+
+@pytest.mark.parametrize("changes", [
+    {"weights": (1.0, 1.0)}, {"weights": (1.0, -1.0, 1.0)}, {"pitch_frequency_ratio": -1.0},
+    {"regularisation": math.nan}, {"toe_ahead": (True, True)}, {"mode": 3},
+    {"weights": (1.0, 0.0, 1.0), "regularisation": 0.0},
+])
+def test_settings_reject_invalid_values(changes: dict[str, object]) -> None:
+    with pytest.raises(InvalidParameterError):
+        EmbeddingSettings(**changes)  # type: ignore[arg-type]
+
+
+def test_default_settings_are_the_least_squares_embedding_with_all_toes_ahead() -> None:
+    settings = EmbeddingSettings()
+    assert settings.mode is EmbeddingMode.LEAST_SQUARES
+    assert settings.toe_ahead == (True, True, True)

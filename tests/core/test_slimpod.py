@@ -1,0 +1,331 @@
+"""The Slimpod anchor plant (slimpod.py): oracles, the embedding, events, failures, robustness."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.linalg import expm
+
+from pronk_ros.core import slip
+from pronk_ros.core.embedding import EmbeddingMode, EmbeddingSettings
+from pronk_ros.core.errors import InvalidParameterError
+from pronk_ros.core.parameters import SlimpodParams, nominal_slimpod, nominal_slip
+from pronk_ros.core.slimpod import SlimpodOptions, simulate_stride
+from pronk_ros.core.states import Apex, Command, FailureKind, Phase, StrideResult
+
+PARAMS = nominal_slimpod()
+L0 = PARAMS.rest_length
+X_STAR = Apex(height=0.195, speed=1.6)
+#: The P6 fixed-point commands of physics.md E: rest-length switch, and SLIP-T.
+U_SWITCH = Command(angle=math.radians(19.82), r_td=0.9219 * L0, r_lo=L0)
+U_TORQUE = Command(angle=math.radians(26.17), r_td=L0, r_lo=L0, torque=7.0)
+IDEAL = EmbeddingSettings(mode=EmbeddingMode.IDEAL)
+PASSIVE = EmbeddingSettings(mode=EmbeddingMode.PASSIVE)
+
+
+def _energy(apex: Apex, params: SlimpodParams = PARAMS) -> float:
+    return (0.5 * params.mass * apex.speed**2 + 0.5 * params.inertia * apex.pitch_rate**2
+            + params.mass * params.gravity * apex.height)
+
+
+def _times(result: StrideResult, kind: str, leg: int | None) -> list[float]:
+    return [e.time for e in result.events if e.kind == kind and e.leg == leg]
+
+
+def _ok(result: StrideResult) -> Apex:
+    assert result.failure is None, result.failure
+    assert result.next_apex is not None
+    return result.next_apex
+
+
+# --- Oracles ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("command", [U_SWITCH, U_TORQUE], ids=["switch", "slip_t"])
+def test_ideal_embedding_reproduces_the_slip_stride(command: Command) -> None:
+    template = _ok(slip.simulate_stride(X_STAR, command, nominal_slip()))
+    anchor = _ok(simulate_stride(X_STAR, command, PARAMS, embedding=IDEAL))
+    # The brief asks for 1 %; both integrate the same ODE, so they agree far more closely.
+    for name in ("height", "speed", "position", "time"):
+        assert getattr(anchor, name) == pytest.approx(getattr(template, name), rel=1e-6)
+    assert anchor.pitch == 0.0 and anchor.pitch_rate == 0.0
+
+
+def test_ideal_embedding_pitch_follows_the_pd_moment() -> None:
+    """Ballistic pitch in flight, I alpha'' = -K alpha - D alpha' in the template stance."""
+    apex = Apex(height=0.195, speed=1.6, pitch=0.05, pitch_rate=-0.3)
+    result = simulate_stride(apex, U_SWITCH, PARAMS, embedding=IDEAL)
+    nxt = _ok(result)
+    (t_td,), (t_lo,) = _times(result, "touchdown", None), _times(result, "liftoff", None)
+    k_alpha, d_alpha = IDEAL.pitch_gains(PARAMS)
+    system = np.array([[0.0, 1.0], [-k_alpha / PARAMS.inertia, -d_alpha / PARAMS.inertia]])
+    alpha, rate = expm(system * (t_lo - t_td)) @ [apex.pitch + apex.pitch_rate * t_td,
+                                                   apex.pitch_rate]
+    assert nxt.pitch_rate == pytest.approx(rate, rel=1e-6)
+    assert nxt.pitch == pytest.approx(alpha + rate * (nxt.time - t_lo), rel=1e-6)
+
+
+@pytest.mark.parametrize("apex", [X_STAR, Apex(height=0.2, speed=1.5, pitch=0.03,
+                                                pitch_rate=0.4)])
+@pytest.mark.parametrize("angle", [0.35, 0.45])
+def test_undamped_passive_stride_conserves_energy(apex: Apex, angle: float) -> None:
+    params = PARAMS.with_changes(leg_damping=0.0)
+    result = simulate_stride(apex, Command(angle, L0, L0), params, embedding=PASSIVE)
+    assert _energy(_ok(result), params) == pytest.approx(_energy(apex, params), rel=1e-8)
+    assert result.diagnostics["damping_loss"] == 0.0
+    assert result.diagnostics["motor_work"] == 0.0
+
+
+@pytest.mark.parametrize("command", [U_SWITCH, U_TORQUE], ids=["switch", "slip_t"])
+def test_energy_change_is_motor_work_minus_damping_loss(command: Command) -> None:
+    """Checks the torque's force, its reaction moment and the joint rate against each other."""
+    apex = Apex(height=0.2, speed=1.5, pitch=0.03, pitch_rate=0.4)
+    result = simulate_stride(apex, command, PARAMS)
+    d = result.diagnostics
+    assert d["motor_work"] != 0.0 and d["damping_loss"] > 0.0
+    change = _energy(_ok(result)) - _energy(apex)
+    assert change == pytest.approx(d["motor_work"] - d["damping_loss"], abs=1e-7 * _energy(apex))
+
+
+def test_stride_is_invariant_under_translation_in_time_and_position() -> None:
+    base = _ok(simulate_stride(X_STAR, U_SWITCH, PARAMS))
+    moved = _ok(simulate_stride(Apex(0.195, 1.6, position=3.0, time=7.0), U_SWITCH, PARAMS))
+    assert moved.position - 3.0 == pytest.approx(base.position, abs=1e-12)
+    assert moved.time - 7.0 == pytest.approx(base.time, abs=1e-12)
+    assert (moved.height, moved.speed, moved.pitch) == pytest.approx(
+        (base.height, base.speed, base.pitch), abs=1e-12)
+
+
+def test_halving_the_step_changes_the_apex_little() -> None:
+    coarse = _ok(simulate_stride(X_STAR, U_TORQUE, PARAMS))
+    fine = _ok(simulate_stride(X_STAR, U_TORQUE, PARAMS,
+                               options=SlimpodOptions(step_fraction=0.0125)))
+    assert coarse.height == pytest.approx(fine.height, rel=1e-5)
+    assert coarse.speed == pytest.approx(fine.speed, rel=1e-5)
+
+
+# --- The least-squares embedding ------------------------------------------------------------
+
+def test_slip_t_torque_is_shared_by_the_legs_as_a_counter_clockwise_sum() -> None:
+    """A forward template torque tau is sum(tau_i) = -tau (motor torque on the leg, CCW)."""
+    result = simulate_stride(X_STAR, U_TORQUE, PARAMS, trajectory=True)
+    traj = result.trajectory
+    assert traj is not None
+    first = np.flatnonzero(traj.phase == Phase.COMPRESSION)[0]
+    assert traj.hip_torque[first].sum() == pytest.approx(-U_TORQUE.torque, abs=0.1)
+
+
+def test_template_mismatch_of_one_stride_from_the_fixed_point() -> None:
+    """SLIP-T embeds closely; the rest-length switch cannot be emulated by hip torque (the
+    radial force of parallel legs is passive), so that stride lands about 11 % too high."""
+    torque = _ok(simulate_stride(X_STAR, U_TORQUE, PARAMS))
+    assert torque.height == pytest.approx(X_STAR.height, rel=0.01)
+    assert torque.speed == pytest.approx(X_STAR.speed, rel=0.03)
+    switch = _ok(simulate_stride(X_STAR, U_SWITCH, PARAMS))
+    assert 0.05 < switch.height / X_STAR.height - 1.0 < 0.15
+    assert -0.12 < switch.speed / X_STAR.speed - 1.0 < 0.0
+    for result in (torque, switch):
+        assert abs(result.pitch) < 0.01
+
+
+def test_toe_behind_its_hip_unloads_at_touchdown() -> None:
+    """Why all toes go ahead by default: the splayed rear leg lifts off at once."""
+    splayed = EmbeddingSettings(toe_ahead=(True, True, False))
+    result = simulate_stride(X_STAR, U_SWITCH, PARAMS, embedding=splayed)
+    (down,), (up,) = _times(result, "touchdown", 2), _times(result, "liftoff", 2)
+    assert up - down < 1e-3
+    assert _times(result, "liftoff", 0)[0] - down > 0.05
+
+
+def _linear_deadbeat(command: Callable[[np.ndarray], Command], u_star: np.ndarray,
+                     ) -> Callable[[Apex], Command]:
+    """Stride feedback u = u* + K (X - X*) with K = -B^-1 A from the SLIP plant's Jacobians.
+
+    The template's own return map is unstable under a fixed command (eigenvalue ~1.5 at X*),
+    so consecutive strides need some gait-level feedback; this one knows only the template.
+    """
+    x_star = np.array([X_STAR.height, X_STAR.speed])
+    template = nominal_slip()
+
+    def stride(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        apex = _ok(slip.simulate_stride(Apex(x[0], x[1]), command(u), template))
+        return np.array([apex.height, apex.speed])
+
+    h = 1e-6
+    a = np.column_stack([(stride(x_star + h * e, u_star) - stride(x_star - h * e, u_star))
+                         / (2 * h) for e in np.eye(2)])
+    b = np.column_stack([(stride(x_star, u_star + h * e) - stride(x_star, u_star - h * e))
+                         / (2 * h) for e in np.eye(2)])
+    gain = -np.linalg.solve(b, a)
+    return lambda apex: command(u_star + gain @ (np.array([apex.height, apex.speed]) - x_star))
+
+
+@pytest.mark.parametrize(("family", "pitch_bound", "height_error", "speed_error"), [
+    ("switch", 0.05, 0.20, 0.15), ("slip_t", 0.02, 0.01, 0.04)])
+def test_hundred_strides_near_the_fixed_point_command(family: str, pitch_bound: float,
+                                                      height_error: float,
+                                                      speed_error: float) -> None:
+    """The real embedding, 30 N m limits, 100 consecutive strides around the nominal command."""
+    if family == "switch":
+        controller = _linear_deadbeat(lambda u: Command(u[0], u[1], L0),
+                                      np.array([U_SWITCH.angle, U_SWITCH.r_td]))
+    else:
+        controller = _linear_deadbeat(lambda u: Command(u[0], L0, L0, u[1]),
+                                      np.array([U_TORQUE.angle, U_TORQUE.torque]))
+    apex, pitches, apexes = X_STAR, [], []
+    for _ in range(100):
+        result = simulate_stride(apex, controller(apex), PARAMS)
+        apex = _ok(result)
+        pitches += [result.diagnostics["pitch_min"], result.diagnostics["pitch_max"]]
+        apexes.append((apex.height, apex.speed))
+        assert result.diagnostics["max_torque"] <= PARAMS.torque_limit * (1.0 + 1e-12)
+    assert max(abs(p) for p in pitches) < pitch_bound
+    height, speed = np.mean(apexes[-20:], axis=0)
+    assert abs(height / X_STAR.height - 1.0) < height_error
+    assert abs(speed / X_STAR.speed - 1.0) < speed_error
+
+
+def test_unilateral_contact_lifts_legs_off_no_later() -> None:
+    geometric = simulate_stride(X_STAR, U_SWITCH, PARAMS)
+    unilateral = simulate_stride(X_STAR, U_SWITCH, PARAMS,
+                                 options=SlimpodOptions(unilateral=True))
+    _ok(unilateral)
+    for leg in range(3):
+        assert _times(unilateral, "liftoff", leg)[0] <= _times(geometric, "liftoff", leg)[0]
+
+
+# --- Events and trajectory ------------------------------------------------------------------
+
+@pytest.mark.parametrize("command", [U_SWITCH, U_TORQUE], ids=["switch", "slip_t"])
+def test_events_are_ordered_and_consistent(command: Command) -> None:
+    apex = Apex(height=0.2, speed=1.55, pitch=0.02, pitch_rate=-0.2, time=1.0)
+    result = simulate_stride(apex, command, PARAMS)
+    _ok(result)
+    times = [e.time for e in result.events]
+    assert times == sorted(times) and times[0] > apex.time
+    (td,), (bottom,), (lo,), (top,) = (_times(result, kind, None)
+                                       for kind in ("touchdown", "bottom", "liftoff", "apex"))
+    assert td < bottom < lo < top
+    assert result.events[-1].kind == "apex" and top == result.next_apex.time  # type: ignore
+    for leg in range(3):
+        downs, ups = _times(result, "touchdown", leg), _times(result, "liftoff", leg)
+        assert len(downs) == len(ups) == 1
+        assert td <= downs[0] < ups[0] < top
+    assert result.diagnostics["stance_time"] == pytest.approx(lo - td, abs=1e-12)
+
+
+def test_trajectory_agrees_with_events_and_contact_geometry() -> None:
+    result = simulate_stride(X_STAR, U_SWITCH, PARAMS, trajectory=True)
+    traj = result.trajectory
+    assert traj is not None and traj.leg_angle is not None
+    assert traj.leg_length.shape == traj.hip_torque.shape == traj.leg_angle.shape
+    assert traj.leg_length.shape == (len(traj.time), 3)
+    assert np.all(np.diff(traj.time) >= 0.0)
+    assert traj.time[0] == X_STAR.time and traj.time[-1] == pytest.approx(
+        result.next_apex.time)  # type: ignore[union-attr]
+    assert traj.z[-1] == pytest.approx(result.next_apex.height)  # type: ignore[union-attr]
+    assert abs(traj.z_dot[-1]) < 1e-9
+    changes = [int(p) for i, p in enumerate(traj.phase) if i == 0 or p != traj.phase[i - 1]]
+    assert changes == [Phase.FLIGHT, Phase.COMPRESSION, Phase.DECOMPRESSION, Phase.FLIGHT]
+    assert np.all(traj.leg_length <= L0 * (1.0 + 1e-9))
+    assert np.all(np.abs(traj.hip_torque) <= PARAMS.torque_limit * (1.0 + 1e-12))
+    for leg in range(3):
+        (down,), (up,) = _times(result, "touchdown", leg), _times(result, "liftoff", leg)
+        inside = (traj.time > down) & (traj.time < up)
+        hip_y = traj.y + PARAMS.hip_offsets[leg] * np.cos(traj.pitch)
+        hip_z = traj.z + PARAMS.hip_offsets[leg] * np.sin(traj.pitch)
+        toe_y = hip_y + traj.leg_length[:, leg] * np.sin(traj.leg_angle[:, leg])
+        toe_z = hip_z - traj.leg_length[:, leg] * np.cos(traj.leg_angle[:, leg])
+        assert np.ptp(toe_y[inside]) < 1e-12 and np.max(np.abs(toe_z[inside])) < 1e-12
+        assert np.all(traj.hip_torque[~inside & (traj.time < down), leg] == 0.0)
+
+
+def test_no_trajectory_unless_asked() -> None:
+    assert simulate_stride(X_STAR, U_SWITCH, PARAMS).trajectory is None
+
+
+# --- Failures --------------------------------------------------------------------------------
+
+@pytest.mark.parametrize(("apex", "command", "kind"), [
+    (Apex(0.1, 1.6), U_SWITCH, FailureKind.NO_TOUCHDOWN),
+    (Apex(0.16, 0.0), Command(0.2, 0.92 * L0, 0.6 * L0), FailureKind.NO_LIFTOFF),
+    (Apex(0.16, 0.0), Command(0.2, 0.92 * L0, L0), FailureKind.NEGATIVE_LIFTOFF_VELOCITY),
+    (Apex(0.18, 2.0), Command(-0.6, L0, L0), FailureKind.NO_BOTTOM),
+    (Apex(0.195, 1.6), Command(0.0, 0.35 * L0, 0.35 * L0), FailureKind.GROUND_CONTACT),
+    (Apex(0.195, 1.6, pitch_rate=8.0), U_SWITCH, FailureKind.GROUND_CONTACT),
+    (Apex(0.5, 1.6, pitch=0.9, pitch_rate=3.0), U_SWITCH, FailureKind.FELL_OVER),
+])
+def test_each_failure_is_typed(apex: Apex, command: Command, kind: FailureKind) -> None:
+    result = simulate_stride(apex, command, PARAMS, trajectory=True)
+    assert result.failure is kind
+    assert result.next_apex is None
+    assert result.events[-1].kind == "fall"
+    assert all(math.isfinite(v) for v in result.diagnostics.values())
+    if kind is FailureKind.NO_TOUCHDOWN:
+        assert result.trajectory is None
+    else:
+        assert result.trajectory is not None
+        assert result.trajectory.time[-1] == pytest.approx(result.events[-1].time, abs=1e-12)
+
+
+@pytest.mark.parametrize("changes", [{"pitch_limit": 0.0}, {"pitch_limit": 2.0},
+                                     {"body_length": -1.0}, {"step_fraction": 0.0},
+                                     {"step_fraction": 0.5}])
+def test_options_reject_invalid_values(changes: dict[str, float]) -> None:
+    with pytest.raises(InvalidParameterError):
+        SlimpodOptions(**changes)  # type: ignore[arg-type]
+
+
+finite = {"allow_nan": False, "allow_infinity": False}
+
+
+@settings(max_examples=60, deadline=None)
+@given(height=st.floats(0.03, 0.6, **finite), speed=st.floats(-1.0, 3.5, **finite),
+       pitch=st.floats(-1.2, 1.2, **finite), pitch_rate=st.floats(-10.0, 10.0, **finite),
+       angle=st.floats(-1.4, 1.4, **finite), r_td=st.floats(0.3, 1.2, **finite),
+       r_lo=st.floats(0.3, 1.3, **finite), torque=st.floats(-30.0, 30.0, **finite),
+       mode=st.sampled_from(list(EmbeddingMode)), record=st.booleans())
+def test_any_stride_gives_a_finite_apex_or_a_typed_failure(
+        height: float, speed: float, pitch: float, pitch_rate: float, angle: float,
+        r_td: float, r_lo: float, torque: float, mode: EmbeddingMode, record: bool) -> None:
+    apex = Apex(height, speed, pitch=pitch, pitch_rate=pitch_rate)
+    command = Command(angle, r_td * L0, r_lo * L0, torque)
+    result = simulate_stride(apex, command, PARAMS, trajectory=record,
+                             embedding=EmbeddingSettings(mode=mode))
+    assert (result.failure is None) == (result.next_apex is not None)
+    if result.next_apex is not None:
+        nxt = result.next_apex
+        assert nxt.height > 0.0 and nxt.time > apex.time
+        assert abs(nxt.pitch) <= SlimpodOptions().pitch_limit
+    else:
+        assert isinstance(result.failure, FailureKind)
+    assert all(math.isfinite(e.time) for e in result.events)
+    assert all(math.isfinite(v) for v in result.diagnostics.values())
+    if result.trajectory is not None:
+        traj = result.trajectory
+        for values in (traj.y, traj.z, traj.pitch, traj.leg_length, traj.hip_torque):
+            assert np.all(np.isfinite(values))
+
+
+@settings(max_examples=40, deadline=None)
+@given(height=st.floats(0.17, 0.26, **finite), speed=st.floats(1.2, 2.0, **finite),
+       pitch=st.floats(-0.1, 0.1, **finite), pitch_rate=st.floats(-1.0, 1.0, **finite),
+       angle=st.floats(0.25, 0.55, **finite), r_td=st.floats(0.85, 1.0, **finite),
+       r_lo=st.floats(0.95, 1.05, **finite), torque=st.floats(0.0, 10.0, **finite))
+def test_strides_near_the_operating_point_keep_the_energy_books(
+        height: float, speed: float, pitch: float, pitch_rate: float, angle: float,
+        r_td: float, r_lo: float, torque: float) -> None:
+    apex = Apex(height, speed, pitch=pitch, pitch_rate=pitch_rate)
+    result = simulate_stride(apex, Command(angle, r_td * L0, r_lo * L0, torque), PARAMS)
+    if result.next_apex is None:
+        assert result.failure in (FailureKind.NO_LIFTOFF, FailureKind.NEGATIVE_LIFTOFF_VELOCITY)
+        return
+    d = result.diagnostics
+    change = _energy(result.next_apex) - _energy(apex)
+    assert change == pytest.approx(d["motor_work"] - d["damping_loss"], abs=1e-6 * _energy(apex))
+    assert d["max_torque"] <= PARAMS.torque_limit * (1.0 + 1e-12)
+    assert 0.0 <= d["torque_saturation"] <= 1.0 + 1e-9
