@@ -14,8 +14,9 @@ Placement default, by measurement (it departs from physics.md D.3's splayed prop
 placed behind its hip meets the ground with the hip moving perpendicular to the leg (at the
 nominal fixed point r_dot = -0.003 m/s against -1.6 m/s for a toe ahead), so it lifts off
 within 0.2 ms. The splayed robot then stands on its two forward legs only, whose passive
-nose-up moment the hip torques must fight; it brakes itself to -0.58 m/s in one stride at
-30 N m. All toes ahead keeps the three legs loaded and their passive moments balanced. The
+nose-up moment the hip torques must fight: at 30 N m it reverses to -0.38 m/s in one stride
+and falls within three. All toes ahead keeps the three legs loaded and their passive moments
+balanced. The
 price is that parallel legs give the torques a rank-2 wrench map (the tangential forces share
 one direction): the radial force is passive, and the pitch authority of opposed torques
 vanishes as the legs pass vertical.

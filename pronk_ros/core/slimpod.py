@@ -131,7 +131,8 @@ _TOE, _PHI, _CVY, _RHO = 0, 3, 6, 7
 # Body state: y, z, alpha, their rates, motor work and damper loss so far.
 _N_STATE = 8
 # Auxiliary outputs of the right-hand side.
-_AUX_SAT, _AUX_FERR, _AUX_MERR, _AUX_R, _AUX_RV, _AUX_RDV = 0, 1, 2, 3, 6, 7
+_AUX_SAT, _AUX_FERR, _AUX_MERR, _AUX_R = 0, 1, 2, 3  # leg lengths: three entries
+_N_AUX = 6
 # Guards, event when a value goes from >= 0 to < 0: legs (3), bottom, virtual lift-off, apex.
 _G_BOTTOM, _G_LIFTOFF, _G_APEX = 3, 4, 5
 _N_GUARDS = 6
@@ -179,8 +180,6 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
         gy = fv * nvy + ft * nvz
         gz = fv * nvz - ft * nvy
     moment_star = -par[_K_ALPHA] * al - par[_D_ALPHA] * ald
-    aux[_AUX_RV] = rv
-    aux[_AUX_RDV] = rdv
     mode = int(par[_MODE])
     fy = fz = mm = power = loss = 0.0
     saturated = False
@@ -446,13 +445,13 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
     geo[_RHO] = r_td
     legs[_TPHASE] = _COMPRESSION
     for i in range(3):
-        hz = s[1] + par[_D + i] * math.sin(s[2])
-        if hz < l0 or ideal:
+        if ideal:  # the legs carry no force: placed only to be drawn
+            _leg_touchdown(i, s, legs, geo, par)
+            legs[i] = _CONTACT
+        elif s[1] + par[_D + i] * math.sin(s[2]) < l0:
             _add_event(events, out, _EV_TOUCHDOWN, t, i)
             if not _leg_touchdown(i, s, legs, geo, par):
                 _add_event(events, out, _EV_LIFTOFF, t, i)
-            if ideal:
-                legs[i] = _CONTACT
     # Stance.
     k1 = np.empty(_N_STATE)
     k = np.empty((3, _N_STATE))
@@ -460,7 +459,7 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
     s_new = np.empty(_N_STATE)
     s_try = np.empty(_N_STATE)
     tau = np.zeros(3)
-    aux = np.zeros(8)
+    aux = np.zeros(_N_AUX)
     sc = np.zeros((3, 14))
     active = np.zeros(3, dtype=np.bool_)
     free = np.zeros(3, dtype=np.int64)
@@ -692,7 +691,8 @@ def simulate_stride(apex: Apex, command: Command, params: SlimpodParams, *,
         Also return a `Trajectory` with 3 legs: every integrator step and event in stance,
         1 ms closed-form samples in flight; leg_length [m], hip_torque [N m] (motor torque on
         the leg, counter-clockwise positive) and leg_angle [rad] (world, from vertical, toe
-        ahead of the hip positive). Off by default, and then nothing is recorded.
+        ahead of the hip positive); in the ideal embedding the legs carry no force and are
+        drawn from their placed toes. Off by default, and then nothing is recorded.
     embedding : EmbeddingSettings
         Stance controller (least-squares embedding, ideal embedding, or passive legs).
     options : SlimpodOptions
@@ -705,11 +705,12 @@ def simulate_stride(apex: Apex, command: Command, params: SlimpodParams, *,
         (no touchdown, no bottom, no lift-off, ground contact of a hip or body corner, leg
         collapse below 0.2 l0, z_dot <= 0 at the virtual lift-off, fell over beyond the pitch
         limit, integration), never NaN. `events`: template touchdown, bottom, lift-off and the
-        apex (leg None), per-leg touchdown and lift-off (leg 0 front, 1 middle, 2 rear), in
-        time order, or "fall" last. `diagnostics` (SI): torque_saturation (fraction of the
-        template stance with a hip torque at its limit), max_torque [N m], force_error_rms [N]
-        and moment_error_rms [N m] (achieved minus template wrench), motor_work and
-        damping_loss [J], stance_time [s], pitch_min and pitch_max [rad], rhs_evaluations.
+        apex (leg None), per-leg touchdown and lift-off (leg 0 front, 1 middle, 2 rear; none in
+        the ideal embedding), in time order, or "fall" last. `diagnostics` (SI):
+        torque_saturation (fraction of the template stance with a hip torque at its limit),
+        max_torque [N m], force_error_rms [N] and moment_error_rms [N m] (achieved minus
+        template wrench), motor_work and damping_loss [J], stance_time [s], pitch_min and
+        pitch_max [rad] over the stride, rhs_evaluations.
 
     References
     ----------

@@ -329,3 +329,9 @@ def test_strides_near_the_operating_point_keep_the_energy_books(
     assert change == pytest.approx(d["motor_work"] - d["damping_loss"], abs=1e-6 * _energy(apex))
     assert d["max_torque"] <= PARAMS.torque_limit * (1.0 + 1e-12)
     assert 0.0 <= d["torque_saturation"] <= 1.0 + 1e-9
+
+
+def test_ideal_embedding_reports_only_virtual_leg_events() -> None:
+    result = simulate_stride(X_STAR, U_SWITCH, PARAMS, embedding=IDEAL)
+    assert [e.kind for e in result.events] == ["touchdown", "bottom", "liftoff", "apex"]
+    assert all(e.leg is None for e in result.events)
