@@ -2,11 +2,13 @@
 
 Every node runs as its own process in a fresh ROS_DOMAIN_ID with loopback-only discovery.
 Parameter overrides: --param NODE:NAME:=VALUE (e.g. pronk_adapter:gain:=0.8).
+Every topic is recorded by pronk_recorder into bags/<scenario>_<UTC time>/ unless --no-record.
 """
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from pronk_ros.core.errors import PronkError
 from pronk_ros.core.scenario import load_scenario, scenario_names
@@ -31,6 +33,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--respawn-limit", type=int, default=3)
     parser.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: a free one)")
     parser.add_argument("--no-colour", action="store_true", help="plain prefixed output")
+    parser.add_argument("--bag", metavar="NAME",
+                        help="bag directory (default bags/<scenario>_<UTC timestamp>)")
+    parser.add_argument("--no-record", action="store_true", help="do not record the run")
+    parser.add_argument("--compression", choices=("none", "zstd", "lz4"), default="none",
+                        help="MCAP chunk compression of the bag")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -41,13 +48,23 @@ def run(args: argparse.Namespace) -> int:
         overrides = parse_overrides(args.param)
     except ValueError as exc:
         raise PronkError(str(exc)) from None
+    bag, extra_nodes = None, ()
+    if not args.no_record:
+        from pronk_ros.ros.recorder_node import recorder_spec, timestamped_name
+
+        bag = Path(args.bag or Path("bags") / timestamped_name(scenario.name)).absolute()
+        extra_nodes = (recorder_spec(bag, adapter=not args.no_adapter,
+                                     compression=args.compression),)
     options = LaunchOptions(scenario=args.scenario, adapter=not args.no_adapter,
                             mode=args.mode, strides=args.strides, rate_factor=args.rate_factor,
                             body_state_rate=args.body_state_rate, overrides=overrides,
                             respawn=tuple(args.respawn), respawn_delay=args.respawn_delay,
                             respawn_limit=args.respawn_limit, domain_id=args.domain_id,
-                            colour=not args.no_colour)
+                            colour=not args.no_colour,
+                            extra_nodes=extra_nodes)
     summary = launch(options, scenario)
     print(f"\n=== pronk launch: {scenario.name} ({scenario.description}) ===")
     print(summary.text(scenario.target))
+    if bag is not None:
+        print(f"bag:              {bag}")
     return 0 if summary.ok else 1

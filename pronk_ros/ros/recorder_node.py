@@ -1,0 +1,428 @@
+"""pronk_recorder: record topics of the live ROS graph into a rosbag2-convention MCAP bag.
+
+What `ros2 bag record` does, on the project's own storage library (`pronk_ros.bag`):
+
+* Discovery: the graph is polled every ``DISCOVERY_PERIOD`` (wall clock); a selected topic is
+  subscribed as soon as it has a publisher, also when it appears late.
+* QoS: each subscription adapts to the publishers seen then: RELIABLE only if all of them are,
+  TRANSIENT_LOCAL only if all of them are (so latched topics such as /rosout deliver their
+  history), KEEP_LAST ``queue_depth`` to absorb lockstep bursts. The offered profiles are stored
+  with the topic, and the type hash only if all publishers agree.
+* Raw subscriptions: the serialized CDR is stored as received; log time = the receive time of
+  the DDS sample (with ``use_sim_time``, the node's clock, i.e. /clock), publish time = the
+  source timestamp.
+* Zero-loss start: with ``expected_topics``, ``gate_topic`` (default /pronk/apex) is subscribed
+  only once every other expected topic is subscribed and matched with all its publishers (or
+  after ``expected_timeout``). The simulator starts when it sees all its ApexState subscribers,
+  so by then every stream of the run is already being recorded.
+* Loss accounting: gaps in the publication sequence numbers of single-publisher topics and the
+  DDS sample-lost events are counted as ``missed_*`` diagnostics.
+* Shutdown: SIGINT and SIGTERM set a flag (rclpy's own handlers would shut the context down and
+  lose what is still queued); the node then keeps taking messages until the graph is quiet for
+  ``QUIET`` (at most ``MAX_DRAIN``), finalises the bag (last chunk, summary, footer,
+  metadata.yaml), prints what it recorded per topic and exits with 0.
+"""
+
+from __future__ import annotations
+
+import re
+import signal
+import sys
+import threading
+import time
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.exceptions import ParameterException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from pronk_ros.bag.qos import QosProfile
+from pronk_ros.bag.writer import COMPRESSIONS, TYPE_HASH_PATTERN, BagWriter
+from pronk_ros.core.errors import PronkError
+from pronk_ros.ros import topics
+from pronk_ros.ros.diagnostics import NodeDiagnostics
+from pronk_ros.ros.environment import enforce_localhost
+from pronk_ros.ros.introspection import message_class
+from pronk_ros.ros.launch import NodeSpec
+from pronk_ros.ros.node_parameters import Spec, declare_parameters
+
+NAME = "pronk_recorder"
+DISCOVERY_PERIOD = 0.1  # s, wall clock
+QUIET = 0.25  # s: at shutdown, stop once no message arrived for this long ...
+MAX_DRAIN = 2.0  # s: ... or after this long
+BATCH = 1000  # messages a callback takes from its queue before other topics get their turn
+ROSOUT = "/rosout"
+PARAMETER_EVENTS = "/parameter_events"
+_HIDDEN = re.compile(r"(^|/)_")
+
+
+class RecorderError(PronkError):
+    """Invalid recorder settings (topic selection, output)."""
+
+
+def timestamped_name(prefix: str, now: datetime | None = None) -> str:
+    """``<prefix>_YYYY_MM_DD-HH_MM_SS`` in UTC (rosbag2's default bag name is ``rosbag2_...``)."""
+    return f"{prefix}_{(now or datetime.now(UTC)):%Y_%m_%d-%H_%M_%S}"
+
+
+def absolute_topic(name: str) -> str:
+    """A topic name relative to the root namespace made absolute (``a/b`` -> ``/a/b``)."""
+    return name if name.startswith("/") else "/" + name
+
+
+@dataclass(frozen=True)
+class TopicSelection:
+    """Which topics to record, as `ros2 bag record` selects them.
+
+    Listed topics are always recorded; ``all`` and ``regex`` (searched anywhere in the name)
+    add others except hidden ones (a name token starting with ``_``) unless ``include_hidden``;
+    ``exclude`` (a regex) removes topics that ``all``/``regex`` selected.
+    """
+
+    all: bool = False
+    topics: tuple[str, ...] = ()
+    regex: str = ""
+    exclude: str = ""
+    include_hidden: bool = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "topics", tuple(absolute_topic(t) for t in self.topics))
+        for field in ("regex", "exclude"):
+            try:
+                re.compile(getattr(self, field))
+            except re.error as exc:
+                raise RecorderError(f"invalid {field} {getattr(self, field)!r}: {exc}") from None
+        if not (self.all or self.topics or self.regex):
+            raise RecorderError("nothing to record: select all topics, a topic list or a regex")
+
+    def selects(self, name: str) -> bool:
+        if name in self.topics:
+            return True
+        if not (self.all or (self.regex and re.search(self.regex, name))):
+            return False
+        if not self.include_hidden and _HIDDEN.search(name):
+            return False
+        return not (self.exclude and re.search(self.exclude, name))
+
+
+def subscription_qos(offered: Sequence[QosProfile], depth: int) -> QoSProfile:
+    """The QoS that matches every offering publisher without losing what they guarantee.
+
+    RELIABLE only if all publishers are reliable (a reliable reader cannot match a best-effort
+    writer), TRANSIENT_LOCAL only if all are (likewise), KEEP_LAST ``depth``.
+    """
+    if not offered:
+        raise ValueError("no publisher to adapt to")
+    reliable = all(p.reliability == "reliable" for p in offered)
+    latched = all(p.durability == "transient_local" for p in offered)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=(ReliabilityPolicy.RELIABLE if reliable
+                                   else ReliabilityPolicy.BEST_EFFORT),
+                      durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                                  else DurabilityPolicy.VOLATILE))
+
+
+def agreed_type_hash(hashes: Iterable[object]) -> str:
+    """The publishers' common ``RIHS01_`` type hash, or "" if they disagree or have none."""
+    distinct = {str(h) for h in hashes}
+    if len(distinct) != 1:
+        return ""
+    (only,) = distinct
+    return only if TYPE_HASH_PATTERN.fullmatch(only) else ""
+
+
+def suite_topics(adapter: bool) -> tuple[str, ...]:
+    """Every topic a launched node suite publishes (the adapter adds /pronk/stiffness)."""
+    own = (topics.APEX, topics.LEG_COMMAND, topics.GAIT_EVENT, topics.BODY_STATE, topics.CLOCK,
+           topics.DIAGNOSTICS, ROSOUT, PARAMETER_EVENTS)
+    return (*own, topics.STIFFNESS) if adapter else own
+
+
+def recorder_spec(output: Path, *, adapter: bool, compression: str = "none") -> NodeSpec:
+    """The recorder process of a launch: every topic, the suite's topics expected before start."""
+    return NodeSpec(NAME, "pronk_ros.ros.recorder_node",
+                    {"output": str(output), "all": True, "compression": compression,
+                     "expected_topics": list(suite_topics(adapter))})
+
+
+class Recording:
+    """One recorded topic: its subscription and what arrived (slots: touched per message)."""
+
+    __slots__ = ("name", "type_name", "subscription", "count", "last_sequence",
+                 "single_publisher", "gaps", "lost")
+
+    def __init__(self, name: str, type_name: str) -> None:
+        self.name = name
+        self.type_name = type_name
+        self.subscription: Any = None
+        self.count = 0
+        self.last_sequence: int | None = None
+        self.single_publisher = False
+        self.gaps = 0
+        self.lost = 0
+
+
+def _string_array(node: Node, name: str, description: str) -> list[str]:
+    """Declare a string-array parameter, empty unless set (a default [] would be bytes)."""
+    value = node.declare_parameter(name, Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+        name=name, description=description, read_only=True)).value
+    return list(value or [])
+
+
+class RecorderNode(Node):
+    """Discovers topics, subscribes raw with adapted QoS, writes every message to the bag."""
+
+    def __init__(self) -> None:
+        super().__init__(NAME)
+        specs = [
+            Spec("output", "", "bag directory (default rosbag2_<UTC time> here)",
+                 read_only=True),
+            Spec("all", False, "record every topic (hidden ones only with include_hidden)",
+                 read_only=True),
+            Spec("regex", "", "also record topics this regex finds in the name",
+                 read_only=True),
+            Spec("exclude", "", "do not record topics this regex finds (with all/regex)",
+                 read_only=True),
+            Spec("include_hidden", False, "all/regex also select hidden topics",
+                 read_only=True),
+            Spec("compression", "none", "MCAP chunk compression", choices=tuple(COMPRESSIONS),
+                 read_only=True),
+            Spec("flush_interval", 1.0, "write the open chunk at least this often: bounds "
+                 "what a SIGKILL loses [s, wall]", 0.01, 3600.0, read_only=True),
+            Spec("max_bag_size", 0, "start a new storage file before this size, 0 = never "
+                 "[bytes]", 0, 2**62, read_only=True),
+            Spec("max_bag_duration", 0.0, "start a new storage file after this much log time, "
+                 "0 = never [s]", 0.0, 1e9, read_only=True),
+            Spec("queue_depth", 1000, "KEEP_LAST depth of every subscription [messages]",
+                 1, 1_000_000, read_only=True),
+            Spec("gate_topic", topics.APEX, "with expected_topics: subscribed last, once all "
+                 "others are subscribed and matched", read_only=True),
+            Spec("expected_timeout", 30.0, "longest wait for the expected topics before "
+                 "subscribing to gate_topic anyway [s, wall]", 0.0, 3600.0, read_only=True),
+        ]
+        values = declare_parameters(self, specs)
+        listed = _string_array(self, "topics", "topics to record")
+        expected = _string_array(self, "expected_topics", "topics to have subscribed before "
+                                 "gate_topic (the simulator waits for its subscribers)")
+        self.selection = TopicSelection(all=values["all"], topics=tuple(listed),
+                                        regex=values["regex"], exclude=values["exclude"],
+                                        include_hidden=values["include_hidden"])
+        self.depth = values["queue_depth"]
+        self.gate_topic = absolute_topic(values["gate_topic"])
+        self.expected = {absolute_topic(t) for t in expected} - {self.gate_topic}
+        self.gate_open = not expected
+        self.expected_timeout = values["expected_timeout"]
+        self.sim_time = bool(self.get_parameter("use_sim_time").value)
+        output = values["output"] or timestamped_name("rosbag2")
+        self.path = Path(output).expanduser().absolute()
+        self.writer = BagWriter(
+            self.path, compression=values["compression"],
+            flush_interval_s=values["flush_interval"],
+            split_size_bytes=values["max_bag_size"] or None,
+            split_duration_s=values["max_bag_duration"] or None,
+            custom_data={"recorder": NAME})
+        self.diagnostics = NodeDiagnostics(self)
+        self.recordings: dict[str, Recording] = {}
+        self.skipped: set[str] = set()
+        self.started = time.monotonic()
+        self.closed = False
+        # Discovery runs on the wall clock: with use_sim_time, node time stands still until
+        # the first /clock message.
+        self.create_timer(DISCOVERY_PERIOD, self.discover,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(f"recording to {self.path} ({values['compression']})")
+        self.discover()
+
+    # -- discovery ------------------------------------------------------------------------
+    def discover(self) -> None:
+        for name, types in self.get_topic_names_and_types():
+            recording = self.recordings.get(name)
+            if recording is not None:
+                single = self.count_publishers(name) == 1
+                if not single:
+                    recording.last_sequence = None
+                recording.single_publisher = single
+                continue
+            if name in self.skipped or not self.selection.selects(name):
+                continue
+            if name == self.gate_topic and not self.gate_open:
+                continue
+            self.subscribe(name, types)
+        if not self.gate_open:
+            waited = time.monotonic() - self.started
+            if self.expected_ready() or waited > self.expected_timeout:
+                if waited > self.expected_timeout:
+                    missing = sorted(t for t in self.expected if t not in self.recordings)
+                    self.diagnostics.count("missed_expected", f"subscribing to "
+                                           f"{self.gate_topic} without all expected topics "
+                                           f"(missing or unmatched: {missing})")
+                self.gate_open = True
+                self.discover()
+
+    def expected_ready(self) -> bool:
+        """Every selected expected topic is subscribed and matched with all its publishers."""
+        for name in self.expected:
+            if not self.selection.selects(name) or name in self.skipped:
+                continue
+            recording = self.recordings.get(name)
+            if recording is None:
+                return False
+            if recording.subscription.get_publisher_count() < self.count_publishers(name):
+                return False
+        return True
+
+    def skip(self, name: str, reason: str) -> None:
+        self.skipped.add(name)
+        self.diagnostics.count("skipped_topics", f"not recording {name}: {reason}")
+
+    def subscribe(self, name: str, types: list[str]) -> None:
+        if len(types) != 1:
+            self.skip(name, f"it has several types {types}")
+            return
+        publishers = self.get_publishers_info_by_topic(name)
+        if not publishers:
+            return  # only subscribers so far: nothing to adapt to, look again later
+        type_name = types[0]
+        offered = [QosProfile.from_rclpy(p.qos_profile) for p in publishers]
+        try:
+            message_type = message_class(type_name)
+            self.writer.add_topic(name, type_name, offered,
+                                  agreed_type_hash(p.topic_type_hash for p in publishers))
+        except PronkError as exc:
+            self.skip(name, str(exc))
+            return
+        recording = Recording(name, type_name)
+        recording.single_publisher = len(publishers) == 1
+        qos = subscription_qos(offered, self.depth)
+        events = SubscriptionEventCallbacks(
+            message_lost=lambda status: self.on_lost(recording, status.total_count_change),
+            use_default_callbacks=True)
+        recording.subscription = self.create_subscription(
+            message_type, name, self.callback_for(recording, message_type), qos, raw=True,
+            event_callbacks=events)
+        self.recordings[name] = recording
+        self.get_logger().info(f"recording {name} ({type_name}; "
+                               f"{qos.reliability.name.lower()}, "
+                               f"{qos.durability.name.lower()}, {len(publishers)} publishers)")
+
+    # -- messages -------------------------------------------------------------------------
+    def callback_for(self, recording: Recording, message_type: type):
+        """The subscription callback: record the message, then what else is queued.
+
+        Taking the queue directly (up to BATCH messages) spares the executor's per-message
+        wait-set rebuild and task, which otherwise caps throughput far below a lockstep burst.
+        """
+        write = self.writer.write
+        name = recording.name
+        counts = self.diagnostics.counts
+        key = f"recorded {name}"
+        clock = self.get_clock()
+        sim_time = self.sim_time
+
+        def record(data: bytes, info: dict[str, Any]) -> None:
+            sequence = info["publication_sequence_number"]
+            last = recording.last_sequence
+            if last is not None and sequence > last + 1:
+                recording.gaps += sequence - last - 1
+                counts["missed_sequence_gap"] += sequence - last - 1
+            recording.last_sequence = sequence if recording.single_publisher else None
+            log_time = clock.now().nanoseconds if sim_time else info["received_timestamp"]
+            write(name, data, log_time, info["source_timestamp"])
+            recording.count += 1
+            counts[key] += 1
+
+        def on_message(data: bytes, info: dict[str, Any]) -> None:
+            record(data, info)
+            handle = recording.subscription.handle
+            with handle:
+                for _ in range(BATCH):
+                    taken = handle.take_message(message_type, True)
+                    if taken is None:
+                        return
+                    record(*taken)
+
+        return on_message
+
+    def on_lost(self, recording: Recording, change: int) -> None:
+        recording.lost += change
+        self.diagnostics.count("missed_dds_lost", f"DDS reports {change} lost messages on "
+                               f"{recording.name}")
+
+    @property
+    def message_count(self) -> int:
+        return sum(r.count for r in self.recordings.values())
+
+    def drain(self, executor: SingleThreadedExecutor) -> None:
+        """Take what is still arriving until QUIET passes without a message (MAX_DRAIN at most)."""
+        deadline = time.monotonic() + MAX_DRAIN
+        seen = self.message_count
+        while time.monotonic() < deadline:
+            quiet_end = min(time.monotonic() + QUIET, deadline)
+            while (left := quiet_end - time.monotonic()) > 0:
+                executor.spin_once(timeout_sec=left)
+            if self.message_count == seen:
+                return
+            seen = self.message_count
+
+    def close(self) -> None:
+        """Finalise the bag: last chunk, summary, footer, metadata.yaml."""
+        if not self.closed:
+            self.closed = True
+            self.writer.close()
+
+    def summary(self) -> str:
+        recordings = sorted(self.recordings.values(), key=lambda r: r.name)
+        gaps = sum(r.gaps for r in recordings)
+        lost = sum(r.lost for r in recordings)
+        lines = [f"{NAME}: {self.path}: {self.message_count} messages on {len(recordings)} "
+                 f"topics, sequence gaps {gaps}, DDS lost {lost}"]
+        lines += [f"{NAME}:   {r.name}: {r.count} ({r.type_name})" for r in recordings]
+        if self.skipped:
+            lines.append(f"{NAME}: skipped {', '.join(sorted(self.skipped))}")
+        return "\n".join(lines)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Record until SIGINT/SIGTERM; 0 after a clean finish, 1 on invalid settings."""
+    enforce_localhost()
+    stop = threading.Event()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    previous = {sig: signal.signal(sig, lambda *_: stop.set())
+                for sig in (signal.SIGINT, signal.SIGTERM)}
+    executor = SingleThreadedExecutor()
+    node: RecorderNode | None = None
+    code = 0
+    try:
+        node = RecorderNode()
+        executor.add_node(node)
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.1)
+        node.drain(executor)
+    except (PronkError, ParameterException) as exc:
+        print(f"{NAME}: error: {exc}", file=sys.stderr)
+        code = 1
+    finally:
+        if node is not None:
+            node.close()
+            print(node.summary(), file=sys.stderr, flush=True)
+            node.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
