@@ -22,8 +22,9 @@ SUBVERBS: dict[str, str] = {
     "pub": "topic_pub",
 }
 
-#: Longest wait for a topic to appear in the graph [s, wall] (--spin-time's default).
-DISCOVERY_TIMEOUT = 3.0
+#: Longest wait for a topic to appear in the graph [s, wall] (--spin-time's default). A new
+#: participant is usually discovered within 0.1 s, but on a loaded machine up to ~2.5 s.
+DISCOVERY_TIMEOUT = 5.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -54,7 +55,7 @@ def add_spin_time_argument(parser: argparse.ArgumentParser, default: float = DIS
 
 def add_qos_arguments(parser: argparse.ArgumentParser, *, adapted: bool) -> None:
     """The `--qos-*` flags of ros2 topic echo/pub."""
-    origin = "adapted to the publishers" if adapted else "reliable, volatile"
+    origin = "adapted to the publishers" if adapted else "reliable, transient_local"
     parser.add_argument("--qos-reliability", choices=("reliable", "best_effort",
                                                       "system_default"),
                         help=f"reliability (default: {origin})")

@@ -7,7 +7,7 @@ import argparse
 from pronk_ros.cli.topic import add_spin_time_argument
 
 #: How long `list` watches the graph by default [s, wall].
-LIST_SPIN_TIME = 2.0  # a new participant is sometimes found only after ~1 s
+LIST_SPIN_TIME = 3.0  # a new participant is sometimes found only after ~2.5 s
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -59,8 +59,10 @@ def run(args: argparse.Namespace) -> int:
 
     with ToolNode("pub") as tool:
         topic = tool.resolve(args.topic)
+        # Reliable and transient-local (ros2 topic pub's default) match every subscription.
         qos = qos_profile(args.qos_reliability or "reliable",
-                          args.qos_durability or "volatile", args.qos_history, args.qos_depth)
+                          args.qos_durability or "transient_local", args.qos_history,
+                          args.qos_depth)
         publisher = tool.node.create_publisher(message_type, topic, qos)
         if not tool.spin_until(lambda: publisher.get_subscription_count() >= wanted,
                                args.max_wait_time_secs):
