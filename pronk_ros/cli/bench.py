@@ -10,6 +10,7 @@ BENCHMARKS: dict[str, str] = {
     "plants": "plants",
     "controller": "controller",
     "record": "record",
+    "ros": "ros",
 }
 
 

@@ -8,6 +8,7 @@ from collections.abc import Callable
 import rclpy
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
 from pronk_ros.core.errors import PronkError
@@ -26,8 +27,10 @@ def spin_node(factory: Callable[[], Node], name: str, args: list[str] | None = N
     code = 0
     try:
         node = factory()
+        executor = EventsExecutor()
+        executor.add_node(node)
         while rclpy.ok() and getattr(node, "finished", None) is None:
-            rclpy.spin_once(node, timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.1)
         code = int(getattr(node, "finished", None) or 0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

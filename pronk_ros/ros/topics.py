@@ -12,10 +12,17 @@ BODY_STATE = "/pronk/body_state"  # pronk_msgs/BodyState at a fixed simulated ra
 CLOCK = "/clock"  # rosgraph_msgs/Clock from the simulator
 DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray from every node
 
-#: Gait-level traffic: nothing may be lost, bursts of a lockstep run must fit the queue.
+#: Gait-level traffic: nothing may be lost, bursts of a lockstep run must fit the queue, and a
+#: reader whose match completes late (discovery on a loaded machine can take a second) or that
+#: joins late (a restarted adapter, a recorder) still receives the recent strides.
 GAIT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Subscriptions of the controller and the adapter: transient local for a late match at
+#: start-up, a short history so a restarted node catches up in a few strides, not a thousand.
+RECENT_GAIT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Continuous state stream: reliable so recordings are complete.
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,

@@ -95,12 +95,18 @@ def test_killed_adapter_is_survived_and_a_restarted_one_resumes(
     assert collector.wait_for(topics.APEX, killed_at + 40, timeout=60), "the run stalled"
     assert (controller.wait_for_output("not waiting until it answers", timeout=10)
             or "adapter gone" in controller.output), controller.output
-    silent_from = len(collector.messages[topics.STIFFNESS])
+    restarted_at = len(collector.messages[topics.APEX])
     restarted = ros_processes.start_module("adapter2", "pronk_ros.ros.adapter_node",
                                            "--ros-args", "-p", "scenario:=stiffness_low_20")
-    assert collector.wait_for(topics.STIFFNESS, silent_from + 20, timeout=60), restarted.output
-    resumed = collector.messages[topics.STIFFNESS][silent_from:]
-    assert min(m.stride for m in resumed) > killed_at
+
+    def fresh() -> list:
+        return [m for m in collector.messages[topics.STIFFNESS] if m.stride > restarted_at]
+
+    deadline = time.monotonic() + 60
+    while len(fresh()) < 20 and time.monotonic() < deadline:
+        time.sleep(0.1)
+    resumed = fresh()
+    assert len(resumed) >= 20, restarted.output
     used = {m.stride: m.map_stiffness for m in collector.messages[topics.LEG_COMMAND]}
     later = [m for m in resumed if m.stride in used]
     # Realtime: an estimate that comes after its deadline is not used, most are.
