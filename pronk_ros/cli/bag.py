@@ -11,6 +11,8 @@ import sys
 SUBVERBS: dict[str, str] = {
     "info": "bag_info",
     "recover": "bag_recover",
+    "record": "bag_record",
+    "analyze": "bag_analyze",
 }
 
 

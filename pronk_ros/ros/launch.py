@@ -276,7 +276,10 @@ def launch(options: LaunchOptions, scenario: Scenario,
                 time.sleep(POLL)
             summary.interrupted = interrupted.is_set() and not summary.deaths
         finally:
-            for name in reversed(list(running)):
+            # The suite first, observers (the recorder) last, so they see the final messages.
+            observers = [spec.name for spec in options.extra_nodes]
+            order = [n for n in reversed(list(running)) if n not in observers] + observers
+            for name in order:
                 summary.reports.append(running[name].stop())
             monitor.close()
             signal.signal(signal.SIGINT, previous)

@@ -1,0 +1,58 @@
+"""Re-check a recorded run offline: recompute every adapter update and dead-beat solve.
+
+Needs no ROS graph. The map parameters come from the scenario the run was launched with
+(recorded in the bag's custom data, or --scenario). Exit 0 when the recording is
+self-consistent, 3 when it diverges (the first diverging stride is reported).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from pronk_ros.core.errors import PronkError
+from pronk_ros.core.scenario import load_scenario
+
+DIVERGED = 3
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("bag", type=Path, help="bag directory or .mcap file")
+    parser.add_argument("--scenario", help="scenario the run used (default: from the bag)")
+    parser.add_argument("--tolerance", type=float, default=1e-9,
+                        help="relative difference counted as a divergence")
+    parser.add_argument("--strides", action="store_true", help="print every stride's row")
+
+
+def run(args: argparse.Namespace) -> int:
+    from pronk_ros.bag.recorded_run import SCENARIO_KEY, read_recorded_run, reanalyse
+
+    recorded = read_recorded_run(args.bag)
+    name = args.scenario or recorded.custom_data.get(SCENARIO_KEY)
+    if name is None:
+        raise PronkError(f"{args.bag} does not say which scenario it ran; pass --scenario")
+    if not recorded.strides:
+        raise PronkError(f"{args.bag} holds no pronk_msgs/msg/ApexState messages")
+    report = reanalyse(recorded, load_scenario(name), tolerance=args.tolerance)
+    print(f"bag:        {args.bag}")
+    print(f"scenario:   {name}")
+    print(f"strides:    {len(recorded.strides)} apexes "
+          f"({recorded.strides[0].stride}..{recorded.strides[-1].stride})")
+    units = {"estimate": "N/m", "used_stiffness": "N/m", "angle": "rad", "r_td": "m",
+             "predicted_height": "m", "predicted_speed": "m/s"}
+    print("max |recorded - recomputed|:")
+    for field, unit in units.items():
+        print(f"  {field:<17} {report.max_abs(field):.3e} {unit}")
+    if args.strides:
+        print("stride " + " ".join(f"{f:>17}" for f in units))
+        for check in report.checks:
+            cells = (getattr(check, f) for f in units)
+            print(f"{check.stride:6d} " + " ".join(
+                f"{'-':>17}" if math.isnan(v) else f"{v:17.3e}" for v in cells))
+    first = report.first_divergence
+    if first is None:
+        print("consistent: every recorded update and command is reproduced")
+        return 0
+    print(f"diverges at stride {first}")
+    return DIVERGED
