@@ -110,6 +110,7 @@ class LaunchSummary:
     falls: int = 0
     misses: dict[str, int] = field(default_factory=dict)
     reports: list[StopReport] = field(default_factory=list)
+    replaced: list[StopReport] = field(default_factory=list)  # died, then respawned
     deaths: list[str] = field(default_factory=list)
     respawns: int = 0
     interrupted: bool = False
@@ -136,6 +137,7 @@ class LaunchSummary:
                   f"respawns:         {self.respawns}",
                   f"wall time:        {self.wall_time:.1f} s"]
         lines += [f"process:          {r.describe()}" for r in self.reports]
+        lines += [f"respawned after:  {r.describe()}" for r in self.replaced]
         lines += [f"died:             {d}" for d in self.deaths]
         return "\n".join(lines)
 
@@ -259,18 +261,18 @@ def launch(options: LaunchOptions, scenario: Scenario,
                     if process.running() or spec.name == "pronk_sim":
                         continue
                     code = process.popen.returncode
-                    summary.deaths.append(f"{spec.name} exited with {code}")
                     emit("launch", f"{spec.name} died (exit code {code})")
                     if spec.respawn and attempts.get(spec.name, 0) < options.respawn_limit:
                         attempts[spec.name] = attempts.get(spec.name, 0) + 1
                         time.sleep(options.respawn_delay)
-                        summary.reports.append(process.report())
+                        summary.replaced.append(process.report())
                         running[spec.name] = ManagedProcess(spec.name, spec.argv(), env,
                                                             on_line=emit)
                         summary.respawns += 1
                         emit("launch", f"respawned {spec.name} (pid {running[spec.name].pid}, "
                                        f"{attempts[spec.name]}/{options.respawn_limit})")
                     else:
+                        summary.deaths.append(f"{spec.name} exited with {code}")
                         interrupted.set()
                         break
                 time.sleep(POLL)

@@ -6,13 +6,17 @@ Used by the launcher and by the integration-test harness. Each child runs in its
 
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+
+_PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h)
 
 #: The escalation ladder and how long each rung waits for the process to exit [s].
 ESCALATION: tuple[tuple[signal.Signals, float], ...] = (
@@ -21,6 +25,13 @@ ESCALATION: tuple[tuple[signal.Signals, float], ...] = (
     (signal.SIGTERM, 3.0),
     (signal.SIGKILL, 5.0),
 )
+
+
+def _die_with_parent() -> None:
+    """In the child, before exec: get SIGTERM when the supervisor dies, even by SIGKILL."""
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
 @dataclass(frozen=True)
@@ -58,7 +69,8 @@ class ManagedProcess:
         self._signals: list[str] = []
         self.popen = subprocess.Popen(
             self.argv, env=dict(env), stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT, text=True, bufsize=1, start_new_session=True)
+            stderr=subprocess.STDOUT, text=True, bufsize=1, start_new_session=True,
+            preexec_fn=_die_with_parent)
         self._reader = threading.Thread(target=self._read, name=f"{name}-output", daemon=True)
         self._reader.start()
 

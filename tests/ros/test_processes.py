@@ -83,3 +83,22 @@ def test_stopping_reaches_grandchildren() -> None:
     while alive(grandchild) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not alive(grandchild), "grandchild survived its parent's stop"
+
+
+def test_children_die_when_their_supervisor_is_killed() -> None:
+    code = ("import sys, time\n"
+            "from pronk_ros.ros.environment import ros_environment\n"
+            "from pronk_ros.ros.processes import ManagedProcess\n"
+            "child = ManagedProcess('c', [sys.executable, '-c', 'import time; time.sleep(60)'],"
+            " ros_environment())\n"
+            "print('ready', child.pid, flush=True)\n"
+            "time.sleep(60)\n")
+    supervisor = start(code)
+    child = int(supervisor.output.split()[1])
+    assert alive(child)
+    supervisor.send(signal.SIGKILL)
+    supervisor.wait(10)
+    deadline = time.monotonic() + 10
+    while alive(child) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not alive(child), "a supervised child outlived its SIGKILLed supervisor"
