@@ -1,0 +1,294 @@
+"""The experiment suite: compute the named experiments per plant, write figures, JSON, report.
+
+Output layout under ``out``: ``<plant>/<experiment>.png`` and ``<plant>/<experiment>.json``
+for every experiment and plant, and ``report.md`` on top. Independent runs of a sweep are
+spread over an optional executor (a `concurrent.futures` pool); results come back in task
+order, so the output does not depend on the number of workers.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import Executor
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pronk_ros.analysis import figures
+from pronk_ros.analysis.series import COLUMNS, StrideSeries
+from pronk_ros.core.closed_loop import ClosedLoopRun
+from pronk_ros.core.errors import InvalidParameterError
+from pronk_ros.core.experiments import (
+    OUR_SCENARIOS,
+    PAPER_SCENARIOS,
+    DeviationSweep,
+    DriftTracking,
+    ExperimentSettings,
+    FixedPointGrid,
+    GainStiffnessGrid,
+    Mapper,
+    ScenarioComparison,
+    StepResponse,
+    deviation_sweeps,
+    drift_tracking,
+    fixed_point_grid,
+    gain_stiffness_grid,
+    scenario_comparisons,
+    step_response,
+)
+from pronk_ros.core.scenario import PLANTS, load_scenario
+
+#: Experiment name -> one-line description, in report order.
+EXPERIMENTS: dict[str, str] = {
+    "0": "Fig 0: calibrated map, adaptive vs non-adaptive",
+    "s-2": "Fig s-2: map stiffness 20 % below the plant",
+    "d-1": "Fig d-1: map damping 10 % below the plant",
+    "s2d-2": "Fig s2d-2: map stiffness +20 %, damping -20 %",
+    "bc": "Fig bc: map output offset by -5 % of X*",
+    "bc+": "Fig bc+: map output offset by +5 % of X*",
+    "dev": "Fig dev: steady-state errors vs % deviation of k, m, b in the map, non-adaptive",
+    "Addev": "Fig Addev: the dev sweeps with stiffness adaptation",
+    "fixed_pts": "Fig fixed_pts: adaptive fixed points (z, y_dot, pitch) over the Table 2 targets",
+    "eigval": "Fig eigval: |lambda|_max of the linearised closed loop over the Table 2 targets",
+    "eigval_stiffness": "Fig eigval_stiffness: |lambda|_max over true stiffness x adaptive gain",
+    "drift": "Ours: plant stiffness -30 % over 200 strides; lag of k_hat",
+    "payload": "Ours: +20 % body mass at stride 40",
+}
+SCENARIO_EXPERIMENTS: tuple[str, ...] = (*PAPER_SCENARIOS, *OUR_SCENARIOS)
+
+
+@dataclass(frozen=True)
+class PlantResults:
+    """Everything computed for one plant; absent experiments are empty or None."""
+
+    plant: str
+    comparisons: dict[str, ScenarioComparison] = field(default_factory=dict)
+    deviation: tuple[DeviationSweep, ...] = ()
+    adaptive_deviation: tuple[DeviationSweep, ...] = ()
+    grid: FixedPointGrid | None = None
+    gains: GainStiffnessGrid | None = None
+    drift: DriftTracking | None = None
+    payload: StepResponse | None = None
+    figures: dict[str, Path] = field(default_factory=dict)
+    files: dict[str, Path] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class SuiteResults:
+    """The suite's results per plant, where they were written and how long it took [s]."""
+
+    names: tuple[str, ...]
+    plants: dict[str, PlantResults]
+    settings: ExperimentSettings
+    quick: bool
+    out: Path
+    seconds: float
+    report: Path | None = None
+
+
+def experiment_names(names: Iterable[str]) -> tuple[str, ...]:
+    """The names in report order; an unknown name is an error listing the known ones."""
+    wanted = set(names)
+    unknown = sorted(wanted - set(EXPERIMENTS))
+    if unknown:
+        raise InvalidParameterError(f"unknown experiments {unknown}; known: "
+                                    f"{list(EXPERIMENTS)}")
+    return tuple(name for name in EXPERIMENTS if name in wanted)
+
+
+def pool_mapper(executor: Executor | None, description: str, progress: bool) -> Mapper:
+    """An order-preserving map over the executor (or in process), with an optional tqdm bar."""
+
+    def mapper(function: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
+        results = (map(function, items) if executor is None
+                   else executor.map(function, items))
+        if progress:
+            from tqdm import tqdm
+
+            results = tqdm(results, total=len(items), desc=description, unit="run",
+                           leave=False)
+        return list(results)
+
+    return mapper
+
+
+def run_suite(names: Iterable[str], out: str | Path, *, plants: Sequence[str] = PLANTS,
+              settings: ExperimentSettings | None = None, quick: bool = False,
+              executor: Executor | None = None, progress: bool = False,
+              report: bool = True, command: str = "") -> SuiteResults:
+    """Compute the named experiments on each plant, write PNG + JSON each, and the report.
+
+    Parameters
+    ----------
+    names : iterable of str
+        Experiment names (`EXPERIMENTS`).
+    out : str or Path
+        Output directory (created).
+    plants : sequence of {"slimpod", "slip"}
+        Plants to run every experiment on.
+    settings : ExperimentSettings, optional
+        Sizes (default: the full ones, or `ExperimentSettings.quick()` with ``quick``).
+    quick : bool
+        Reduced grids and strides.
+    executor : concurrent.futures.Executor, optional
+        Where the independent runs of each sweep go (None: in process).
+    progress : bool
+        Show tqdm bars on stderr.
+    report : bool
+        Also write ``report.md``.
+    command : str
+        The command line, quoted in the report.
+
+    Returns
+    -------
+    SuiteResults
+        The results, the files written and the wall time.
+    """
+    from pronk_ros.analysis.report import write_report
+
+    settings = settings or (ExperimentSettings.quick() if quick else ExperimentSettings())
+    selected = experiment_names(names)
+    unknown = sorted(set(plants) - set(PLANTS))
+    if unknown or not plants:
+        raise InvalidParameterError(f"plants must be some of {PLANTS}, got {list(plants)}")
+    root = Path(out)
+    root.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    results = {plant: _plant_results(plant, selected, settings, executor, progress)
+               for plant in plants}
+    jobs = [(plant, name, _figure_job(results[plant], name, root / plant / f"{name}.png"))
+            for plant in plants for name in selected]
+    for plant in plants:
+        (root / plant).mkdir(exist_ok=True)
+    paths = pool_mapper(executor, "figures", progress)(_draw, [job for _, _, job in jobs])
+    for plant in plants:
+        drawn = {name: path for (owner, name, _), path in zip(jobs, paths, strict=True)
+                 if owner == plant}
+        files = {name: _write_json(_payload(results[plant], name),
+                                   root / plant / f"{name}.json") for name in selected}
+        results[plant] = replace(results[plant], figures=drawn, files=files)
+    suite = SuiteResults(selected, results, settings, quick, root,
+                         time.perf_counter() - start)
+    if report:
+        suite = replace(suite, report=write_report(suite, command=command))
+    return suite
+
+
+def _plant_results(plant: str, names: tuple[str, ...], settings: ExperimentSettings,
+                   executor: Executor | None, progress: bool) -> PlantResults:
+    base = load_scenario("nominal").with_changes(plant=plant)
+
+    def mapper(what: str) -> Mapper:
+        return pool_mapper(executor, f"{plant} {what}", progress)
+
+    labels = [name for name in names if name in SCENARIO_EXPERIMENTS]
+    comparisons = {c.label: c for c in scenario_comparisons(
+        labels, plant, settings=settings, mapper=mapper("scenarios"))}
+    drift = drift_tracking(comparisons["drift"]) if "drift" in comparisons else None
+    payload = step_response(comparisons["payload"]) if "payload" in comparisons else None
+    deviation = (deviation_sweeps(base, adaptive=False, settings=settings, mapper=mapper("dev"))
+                 if "dev" in names else ())
+    adaptive_deviation = (deviation_sweeps(base, adaptive=True, settings=settings,
+                                           mapper=mapper("Addev"))
+                          if "Addev" in names else ())
+    grid = (fixed_point_grid(base, settings=settings, mapper=mapper("Table 2 grid"))
+            if {"fixed_pts", "eigval"} & set(names) else None)
+    gains = (gain_stiffness_grid(base, settings=settings, mapper=mapper("stiffness x gain"))
+             if "eigval_stiffness" in names else None)
+    return PlantResults(plant, comparisons, deviation, adaptive_deviation, grid, gains, drift,
+                        payload)
+
+
+#: A figure to draw: a function of `figures`, its arguments and keyword arguments.
+FigureJob = tuple[Callable[..., Path], tuple[Any, ...], dict[str, Any]]
+
+
+def _draw(job: FigureJob) -> Path:
+    function, args, kwargs = job
+    return function(*args, **kwargs)
+
+
+def _figure_job(results: PlantResults, name: str, path: Path) -> FigureJob:
+    title = {"title": f"{results.plant}: {EXPERIMENTS[name]}"}
+    if name in results.comparisons:
+        series = _series(results.comparisons[name])
+        if name == "drift" and results.drift is not None:
+            return figures.drift_figure, (results.drift, series, path), title
+        marks = ([(results.payload.step, "payload step")]
+                 if name == "payload" and results.payload is not None else [])
+        return figures.stride_response_figure, (series, path), {**title, "marks": marks}
+    if name == "dev":
+        return figures.deviation_figure, (results.deviation, path), title
+    if name == "Addev":
+        return (figures.deviation_figure, (results.adaptive_deviation, path),
+                {**title, "reference": results.deviation})
+    if name == "fixed_pts" and results.grid is not None:
+        return figures.fixed_point_figure, (results.grid, path), title
+    if name == "eigval" and results.grid is not None:
+        return figures.eigenvalue_figure, (results.grid, path), title
+    assert name == "eigval_stiffness" and results.gains is not None
+    return figures.gain_stiffness_figure, (results.gains, path), title
+
+
+def _series(comparison: ScenarioComparison) -> list[StrideSeries]:
+    return [StrideSeries.from_run(comparison.non_adaptive_run),
+            StrideSeries.from_run(comparison.adaptive_run)]
+
+
+def _payload(results: PlantResults, name: str) -> dict[str, Any]:
+    data: dict[str, Any] = {"experiment": name, "plant": results.plant,
+                            "description": EXPERIMENTS[name]}
+    if name in results.comparisons:
+        comparison = results.comparisons[name]
+        data["comparison"] = comparison
+        data["series"] = {s.label: {c: getattr(s, c) for c in COLUMNS}
+                          for s in _series(comparison)}
+        if name == "drift":
+            data["drift"] = results.drift
+        if name == "payload":
+            data["payload"] = results.payload
+    elif name == "dev":
+        data["sweeps"] = results.deviation
+    elif name == "Addev":
+        data["sweeps"] = results.adaptive_deviation
+    elif name in ("fixed_pts", "eigval"):
+        data["grid"] = results.grid
+    else:
+        data["grid"] = results.gains
+    return data
+
+
+def json_ready(value: Any) -> Any:
+    """A JSON-ready copy: dataclasses to dicts, arrays to lists, complex to [re, im] and
+    non-finite floats to None. Runs, and comparisons nested in other results, are left out
+    (the comparison is written on its own, the runs as series)."""
+    if hasattr(value, "__dataclass_fields__"):
+        return {name: json_ready(item) for name in value.__dataclass_fields__
+                if not name.startswith("_")
+                and not isinstance(item := getattr(value, name),
+                                   (ClosedLoopRun, ScenarioComparison))}
+    if isinstance(value, np.ndarray):
+        return json_ready(value.tolist())
+    if isinstance(value, (list, tuple)):
+        return [json_ready(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): json_ready(v) for k, v in value.items()}
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return json_ready(value.item())
+    if isinstance(value, complex):
+        return [value.real, value.imag]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def _write_json(data: dict[str, Any], path: Path) -> Path:
+    path.write_text(json.dumps(json_ready(data), indent=1, allow_nan=False) + "\n")
+    return path

@@ -1,0 +1,344 @@
+"""The closed-loop return map G and its numerical linearisation (physics.md F, "Stability").
+
+One stride of the closed loop maps the augmented apex state xi_n to xi_{n+1}: the dead-beat
+command is solved on the map with k_hat_n, the plant runs it from X_n, and the adapter turns the
+prediction error into k_hat_{n+1}. The state is
+
+* SLIP plant: xi = (z, y_dot, k_hat) adaptive, (z, y_dot) non-adaptive;
+* Slimpod plant: pitch alpha and pitch rate alpha_dot at apex appended.
+
+G is composed of the same functions `run_closed_loop` calls (`deadbeat_command`, `plant_stride`,
+`updated_stiffness`), so iterating G reproduces the runner's records exactly. A fixed point
+xi* = G(xi*) is found by iterating G and polishing by Newton on G(xi) - xi (which also finds
+fixed points the loop does not converge to), and the Jacobian dG/dxi(xi*) by central
+differences; the loop is locally exponentially stable when max |eig| < 1.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from pronk_ros.core.approximate_map import ApproximateMap
+from pronk_ros.core.closed_loop import command_bounds, map_with_stiffness, plant_stride
+from pronk_ros.core.deadbeat import CommandBounds, DeadbeatSolution, deadbeat_command
+from pronk_ros.core.errors import InvalidParameterError, InvalidStateError
+from pronk_ros.core.scenario import Scenario
+from pronk_ros.core.states import Apex, Command, StrideResult
+from pronk_ros.core.stiffness_adapter import StiffnessUpdate, updated_stiffness
+
+Vector = npt.NDArray[np.float64]
+
+#: Largest Newton step of the fixed-point polish, in units of each coordinate's scale.
+MAX_NEWTON_STEP = 0.05
+
+
+@dataclass(frozen=True)
+class ClosedLoopStep:
+    """One evaluation of G: the command, the plant's stride and the adaptation step."""
+
+    state: Vector
+    next_state: Vector
+    solution: DeadbeatSolution
+    result: StrideResult
+    update: StiffnessUpdate | None
+
+
+@dataclass(frozen=True)
+class ClosedLoopMap:
+    """The closed-loop return map G(xi) of a scenario (SI units; module docstring).
+
+    Attributes
+    ----------
+    scenario : Scenario
+        Plant, map miscalibration, target and adapter settings.
+    adaptive : bool
+        Whether k_hat is a state (adaptive loop) or held at the map's stiffness.
+    stride : int
+        The plant runs with its parameters of this stride (plant changes applied).
+    """
+
+    scenario: Scenario
+    adaptive: bool = True
+    stride: int = 0
+    _map: ApproximateMap = field(init=False, repr=False, compare=False)
+    _bounds: CommandBounds = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_map", self.scenario.approximate_map())
+        object.__setattr__(self, "_bounds", command_bounds(self.scenario))
+
+    @property
+    def coordinates(self) -> tuple[str, ...]:
+        """Names of the state coordinates, in order."""
+        names = ("height", "speed") + (("stiffness",) if self.adaptive else ())
+        return names + (("pitch", "pitch_rate") if self.scenario.plant == "slimpod" else ())
+
+    @property
+    def reference_stiffness(self) -> float:
+        """The map's initial stiffness k_hat_0 [N/m] (the adapter's band reference)."""
+        return self._map.params.stiffness
+
+    @property
+    def scales(self) -> Vector:
+        """Typical magnitude of each coordinate: z*, y_dot*, k_hat_0, 1 rad, 1 rad per T."""
+        template = self._map.params
+        per_time = math.sqrt(template.gravity / template.rest_length)
+        units = {"height": self.scenario.target_height, "speed": self.scenario.target_speed,
+                 "stiffness": self.reference_stiffness, "pitch": 1.0, "pitch_rate": per_time}
+        return np.array([units[name] for name in self.coordinates])
+
+    def state(self, apex: Apex, stiffness: float | None = None) -> Vector:
+        """xi for an apex and a map stiffness [N/m] (default k_hat_0)."""
+        k = self.reference_stiffness if stiffness is None else stiffness
+        values = {"height": apex.height, "speed": apex.speed, "stiffness": k,
+                  "pitch": apex.pitch, "pitch_rate": apex.pitch_rate}
+        return np.array([values[name] for name in self.coordinates])
+
+    def apex(self, state: Vector) -> Apex:
+        """The apex part of xi."""
+        values = dict(zip(self.coordinates, state.tolist(), strict=True))
+        return Apex(values["height"], values["speed"], values.get("pitch", 0.0),
+                    values.get("pitch_rate", 0.0))
+
+    def stiffness(self, state: Vector) -> float:
+        """k_hat of xi [N/m] (the fixed map stiffness of a non-adaptive loop)."""
+        if self.adaptive:
+            return float(state[self.coordinates.index("stiffness")])
+        return self.reference_stiffness
+
+    def step(self, state: Vector, warm: Command | None = None) -> ClosedLoopStep:
+        """Evaluate G once, warm-starting the dead-beat solve from ``warm``.
+
+        Raises
+        ------
+        InvalidStateError
+            The plant's stride fails from this state (the robot falls).
+        """
+        apex, k_hat = self.apex(state), self.stiffness(state)
+        scenario = self.scenario
+        current = map_with_stiffness(self._map, k_hat)
+        solution = deadbeat_command(apex, scenario.target, current, bounds=self._bounds,
+                                    initial=warm, reference=warm)
+        result = plant_stride(scenario, apex, solution.command, self.stride)
+        if result.next_apex is None:
+            assert result.failure is not None
+            raise InvalidStateError(f"the closed loop falls ({result.failure.value}) from "
+                                    f"{dict(zip(self.coordinates, state.tolist(), strict=True))}")
+        update = None
+        next_k = k_hat
+        if self.adaptive:
+            update = updated_stiffness(current, apex, solution.command, solution.predicted_apex,
+                                       result.next_apex, scenario.target,
+                                       self.reference_stiffness, scenario.adapter)
+            next_k = update.stiffness
+        return ClosedLoopStep(state, self.state(result.next_apex, next_k), solution, result,
+                              update)
+
+    def __call__(self, state: Vector, warm: Command | None = None) -> Vector:
+        return self.step(state, warm).next_state
+
+
+@dataclass(frozen=True)
+class FixedPoint:
+    """A fixed point xi* = G(xi*) of the closed loop.
+
+    Attributes
+    ----------
+    state : ndarray
+        xi* in the map's coordinates (SI).
+    coordinates : tuple of str
+        Names of the coordinates.
+    residual : float
+        max_i |G(xi*) - xi*|_i / scale_i [-].
+    iterations : int
+        Strides of plain iteration before the Newton polish.
+    attracting : bool
+        Plain iteration converged to it (no Newton step was needed to get within tolerance).
+    command : Command
+        The dead-beat command at xi*.
+    """
+
+    state: Vector
+    coordinates: tuple[str, ...]
+    residual: float
+    iterations: int
+    attracting: bool
+    command: Command
+
+    def value(self, name: str) -> float:
+        """One coordinate of xi* by name (SI)."""
+        return float(self.state[self.coordinates.index(name)])
+
+
+@dataclass(frozen=True)
+class Stability:
+    """The linearised closed loop at a fixed point.
+
+    Attributes
+    ----------
+    fixed_point : FixedPoint
+        xi*.
+    jacobian : ndarray, shape (n, n)
+        dG/dxi at xi* in scaled coordinates xi_i / scale_i (same eigenvalues as in SI).
+    eigenvalues : ndarray of complex, shape (n,)
+        Eigenvalues of the Jacobian, by decreasing magnitude.
+    """
+
+    fixed_point: FixedPoint
+    jacobian: Vector
+    eigenvalues: npt.NDArray[np.complex128]
+
+    @property
+    def spectral_radius(self) -> float:
+        """|lambda|_max [-]."""
+        return float(np.abs(self.eigenvalues).max())
+
+    @property
+    def stable(self) -> bool:
+        return self.spectral_radius < 1.0
+
+
+def closed_loop_fixed_point(loop: ClosedLoopMap, start: Vector | None = None, *,
+                            iterations: int = 400, tolerance: float = 1e-10,
+                            newton_steps: int = 8, relative_step: float = 1e-6,
+                            warm: Command | None = None) -> FixedPoint:
+    """Find xi* = G(xi*) by iterating G, then polishing with Newton on G(xi) - xi.
+
+    Parameters
+    ----------
+    loop : ClosedLoopMap
+        The closed-loop return map.
+    start : ndarray, optional
+        Initial xi (default: the scenario's initial apex with k_hat_0).
+    iterations : int
+        Maximum strides of plain iteration (at least 1); it stops early once a stride moves xi
+        by less than ``tolerance`` (scaled). With 1, only Newton steps follow, which keeps an
+        unstable fixed point.
+    tolerance : float
+        Scaled residual max_i |G(xi) - xi|_i / scale_i accepted as a fixed point.
+    newton_steps : int
+        Maximum Newton steps with the central-difference Jacobian (step ``relative_step``).
+    relative_step : float
+        Finite-difference step as a fraction of each coordinate's scale.
+    warm : Command, optional
+        Warm start of the first dead-beat solve.
+
+    Returns
+    -------
+    FixedPoint
+        The fixed point; ``attracting`` tells whether iteration alone reached it.
+
+    Raises
+    ------
+    InvalidStateError
+        The loop falls before a fixed point is found, or Newton does not reach ``tolerance``.
+
+    References
+    ----------
+    Er & Ankarali, "Stability Analysis" (fixed points of the Poincare map, Fig. "fixed_pts");
+    physics.md F, "Stability analysis", step 3.
+    """
+    if iterations < 1 or newton_steps < 0:
+        raise InvalidParameterError(f"need iterations >= 1 and newton_steps >= 0, got "
+                                    f"{iterations!r}, {newton_steps!r}")
+    scales = loop.scales
+    state = loop.state(loop.scenario.initial) if start is None else np.asarray(start, float)
+    step = loop.step(state, warm)
+    count = 1
+    while _scaled_residual(step, scales) > tolerance and count < iterations:
+        step = loop.step(step.next_state, step.solution.command)
+        count += 1
+    attracting = _scaled_residual(step, scales) <= tolerance
+    for _ in range(newton_steps):
+        if _scaled_residual(step, scales) <= tolerance:
+            break
+        jac = _scaled_jacobian(loop, step.state, step.solution.command, relative_step)
+        residual = (step.next_state - step.state) / scales
+        try:
+            delta = np.linalg.solve(jac - np.eye(len(scales)), -residual)
+        except np.linalg.LinAlgError:
+            break
+        # Newton is local: a step beyond a few % of the state's scale leaves the region where
+        # the linearisation means anything (and can reach absurd states), so cap it.
+        size = float(np.max(np.abs(delta)))
+        if not size > 0.0:
+            break
+        delta *= min(1.0, MAX_NEWTON_STEP / size)
+        step = loop.step(step.state + delta * scales, step.solution.command)
+    residual = _scaled_residual(step, scales)
+    if residual > tolerance:
+        raise InvalidStateError(f"no fixed point: the scaled residual |G(xi) - xi| stays at "
+                                f"{residual:.2e} > {tolerance:.0e} after {count} strides and "
+                                f"{newton_steps} Newton steps")
+    return FixedPoint(step.state, loop.coordinates, residual, count, attracting,
+                      step.solution.command)
+
+
+def closed_loop_stability(loop: ClosedLoopMap, fixed_point: FixedPoint | None = None, *,
+                          relative_step: float = 1e-6, tolerance: float = 1e-10) -> Stability:
+    """The eigenvalues of the numerically linearised closed-loop return map at its fixed point.
+
+    Parameters
+    ----------
+    loop : ClosedLoopMap
+        The closed-loop return map G.
+    fixed_point : FixedPoint, optional
+        Where to linearise (default: `closed_loop_fixed_point(loop)`). A fixed point of another
+        gain of the same loop is one here too (the MIT rule's rest point does not depend on
+        gamma); it is polished by Newton steps only, so an unstable one is kept.
+    relative_step : float
+        Central-difference step h as a fraction of each coordinate's scale (physics.md F: 1e-6).
+    tolerance : float
+        Scaled residual accepted as a fixed point (`closed_loop_fixed_point`).
+
+    Returns
+    -------
+    Stability
+        Jacobian (scaled coordinates), eigenvalues, |lambda|_max.
+
+    References
+    ----------
+    Er & Ankarali, "Stability Analysis", eq. (jacob) and Figs. "eigval", "eigval_stiffness";
+    physics.md F, "Stability analysis", steps 4-5.
+    """
+    if relative_step <= 0.0 or not math.isfinite(relative_step):
+        raise InvalidParameterError(f"relative_step must be finite and > 0, "
+                                    f"got {relative_step!r}")
+    if fixed_point is None:
+        fixed_point = closed_loop_fixed_point(loop, relative_step=relative_step,
+                                              tolerance=tolerance)
+    elif fixed_point.coordinates != loop.coordinates:
+        raise InvalidParameterError(f"the fixed point's coordinates {fixed_point.coordinates} "
+                                    f"are not the loop's {loop.coordinates}")
+    else:
+        fixed_point = closed_loop_fixed_point(loop, fixed_point.state, iterations=1,
+                                              tolerance=tolerance, relative_step=relative_step,
+                                              warm=fixed_point.command)
+    jac = _scaled_jacobian(loop, fixed_point.state, fixed_point.command, relative_step)
+    eigenvalues = np.linalg.eigvals(jac)
+    order = np.argsort(-np.abs(eigenvalues), kind="stable")
+    return Stability(fixed_point, jac, eigenvalues[order].astype(np.complex128))
+
+
+def _scaled_residual(step: ClosedLoopStep, scales: Vector) -> float:
+    return float(np.max(np.abs(step.next_state - step.state) / scales))
+
+
+def _scaled_jacobian(loop: ClosedLoopMap, state: Vector, warm: Command,
+                     relative_step: float) -> Vector:
+    """dG/dxi in coordinates xi / scale by central differences, every solve warm-started at
+    the same command so that the differences see no change of solver path."""
+    scales = loop.scales
+    n = len(scales)
+    jac = np.empty((n, n))
+    for i in range(n):
+        delta = np.zeros(n)
+        delta[i] = relative_step * scales[i]
+        up = loop(state + delta, warm)
+        down = loop(state - delta, warm)
+        jac[:, i] = (up - down) / (2.0 * relative_step * scales)
+    return jac
