@@ -22,6 +22,7 @@ VERBS: dict[str, str] = {
     "launch": "launch",
     "bag": "bag",
     "topic": "topic",
+    "experiments": "experiments",
 }
 
 
