@@ -2,7 +2,9 @@
 
 Intervals come from each sample's ``received_timestamp`` (the middleware's reception time), not
 from when Python got to the callback, so executor latency and batching do not distort them.
-Prints a report every second over the last --window messages; --duration ends the run.
+Samples published before the subscription matched are left out: a reliable writer delivers
+them in one burst at the match. Prints a report every second over the last --window messages;
+--duration ends the run.
 """
 
 from __future__ import annotations
@@ -51,6 +53,24 @@ def rate_statistics(stamps_ns: Sequence[int]) -> RateStatistics | None:
                           std_interval=math.sqrt(variance), window=len(ordered))
 
 
+class Arrivals:
+    """The receive times [ns] of the last ``window`` samples of a stream, backlog left out."""
+
+    def __init__(self, window: int) -> None:
+        self.stamps: deque[int] = deque(maxlen=window)
+        self.first_received: int | None = None
+
+    def add(self, received_ns: int, source_ns: int) -> None:
+        """Record one sample from its message info (``source_ns`` 0: unknown)."""
+        if self.first_received is None:
+            self.first_received = received_ns
+        # Published before the first delivery: part of the burst that completes the match.
+        # Publisher and subscriber share this host's clock (the graph is loopback-only).
+        if 0 < source_ns < self.first_received:
+            return
+        self.stamps.append(received_ns)
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("topic", help="topic name, e.g. /pronk/body_state")
     parser.add_argument("-w", "--window", type=positive_int, default=10000, metavar="N",
@@ -64,14 +84,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from pronk_ros.cli.topic_graph import GraphTimeoutError, ToolNode
 
-    stamps: deque[int] = deque(maxlen=args.window)
+    arrivals = Arrivals(args.window)
+    stamps = arrivals.stamps
     with ToolNode("hz") as tool:
         topic = tool.resolve(args.topic)
         message_type = tool.topic_class(topic, None, args.spin_time)
-        qos = tool.adapted_qos(topic, depth=QUEUE_DEPTH)
+        # Volatile even for latched publishers: their history would arrive as one burst at
+        # subscription and inflate the rate.
+        qos = tool.adapted_qos(topic, durability="volatile", depth=QUEUE_DEPTH)
 
         def on_sample(_data: bytes, info: dict) -> None:
-            stamps.append(info["received_timestamp"])
+            arrivals.add(info["received_timestamp"], info["source_timestamp"])
 
         tool.node.create_subscription(message_type, topic, on_sample, qos, raw=True)
         start = time.monotonic()

@@ -9,7 +9,7 @@ from pronk_msgs.msg import BodyState
 
 from pronk_ros.cli import build_parser, main
 from pronk_ros.cli.topic_echo import renderer
-from pronk_ros.cli.topic_hz import rate_statistics
+from pronk_ros.cli.topic_hz import Arrivals, rate_statistics
 from pronk_ros.cli.topic_list import is_hidden
 
 
@@ -84,6 +84,23 @@ def test_rate_statistics_of_a_bursty_stream_keep_the_mean_rate() -> None:
     assert stats.min_interval == pytest.approx(1e-6) and stats.max_interval == \
         pytest.approx(0.01 - 1e-6)
     assert stats.std_interval == pytest.approx(0.005, rel=0.01)
+
+
+def test_arrivals_leave_out_the_backlog_delivered_at_the_match() -> None:
+    """A 50 Hz stream whose subscription matched at 85 ms: four samples arrive in one burst."""
+    ms = 1_000_000
+    backlog = [(85 * ms + k * 1000, source * ms) for k, source in enumerate((14, 34, 54, 74))]
+    stream = [((94 + 20 * k) * ms + 200_000, (94 + 20 * k) * ms) for k in range(50)]
+    arrivals = Arrivals(window=1000)
+    for received, source in backlog + stream:
+        arrivals.add(received, source)
+    assert list(arrivals.stamps) == [received for received, _ in stream]
+    assert rate_statistics(arrivals.stamps).rate == pytest.approx(50.0, rel=1e-12)
+    assert rate_statistics([r for r, _ in backlog + stream]).rate > 52.0  # what it would read
+    unknown_source = Arrivals(window=2)
+    for received in (5, 6, 7):
+        unknown_source.add(received, 0)
+    assert list(unknown_source.stamps) == [6, 7]  # kept, and only the last `window`
 
 
 @pytest.mark.parametrize("stamps", [[], [123]])

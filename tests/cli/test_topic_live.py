@@ -106,3 +106,21 @@ def test_console_script_errors_are_one_line_without_traceback(ros_domain) -> Non
                               env=ros_environment(domain_id=ros_domain), timeout=60)
         assert done.returncode == 1 and done.stdout == ""
         one_error_line(done.stderr)
+
+
+def test_streams_end_cleanly_on_ctrl_c(ros_processes) -> None:
+    pronk = str(Path(sys.executable).with_name("pronk"))
+    pub = ros_processes.start("pub", [pronk, "topic", "pub", "/pronk/test_string",
+                                      "std_msgs/msg/String", "{data: 'a, b'}", "-r", "20"])
+    echo = ros_processes.start("echo", [pronk, "topic", "echo", "/pronk/test_string", "--csv",
+                                        "--spin-time", DEADLINE])
+    hz = ros_processes.start("hz", [pronk, "topic", "hz", "/pronk/test_string",
+                                    "--spin-time", DEADLINE])
+    assert echo.wait_for_output('"a, b"', timeout=30), echo.output
+    assert hz.wait_for_output("average rate:", timeout=30), hz.output
+    for process in (hz, echo, pub):
+        report = process.stop()
+        assert report.clean and report.signals == ("SIGINT",), (report.describe(),
+                                                                process.output)
+    assert hz.output.splitlines()[-2].startswith("average rate: ")  # the final report
+    assert "publishing #1: std_msgs.msg.String(data='a, b')" in pub.output
