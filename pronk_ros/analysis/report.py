@@ -201,8 +201,13 @@ def _adaptive_deviation_claims(results: PlantResults) -> list[Claim]:
         e_non = float(np.nanmean(np.hypot(other.error_height, other.error_speed)))
         wider &= n_ad >= n_non
         closer &= e_ad <= e_non
+        frozen = sweep.deviations[(sweep.accepted == 0) & (sweep.rejected > 0)]
+        note = (f" (the adapter rejected every update at "
+                f"{', '.join(f'{d:+.0%}' for d in frozen)}: prediction errors beyond its "
+                f"max_relative_error)" if frozen.size else "")
         parts.append(f"{sweep.parameter}: fixed points {n_non} -> {n_ad} of "
-                     f"{len(sweep.deviations)}, mean error {_norm(e_non)} -> {_norm(e_ad)}")
+                     f"{len(sweep.deviations)}, mean error {_norm(e_non)} -> {_norm(e_ad)}"
+                     f"{note}")
     if not parts:
         return []
     return [Claim("Addev", results.plant,

@@ -163,6 +163,9 @@ class RunSummary:
         k_hat of the last stride [N/m].
     true_stiffness : float
         The plant's template stiffness in the last stride [N/m].
+    accepted_updates, rejected_updates : int
+        Adaptation steps the adapter took, and those it refused (a prediction error it did
+        not trust); both 0 without adaptation.
     """
 
     adaptive: bool
@@ -179,6 +182,8 @@ class RunSummary:
     settling_stride: int | None
     final_stiffness: float
     true_stiffness: float
+    accepted_updates: int
+    rejected_updates: int
 
     @property
     def fell(self) -> bool:
@@ -213,6 +218,8 @@ def run_summary(run: ClosedLoopRun, *, window: int = 10, tolerance: float = 1e-4
     target = scenario.target
     last = run.records[-1]
     true_stiffness = scenario.slimpod_params(last.stride).template().stiffness
+    updates = [r.update.accepted for r in run.records if r.update is not None]
+    accepted, rejected = sum(updates), len(updates) - sum(updates)
     failure = None if run.failure is None else run.failure.value
     apexes = run.apexes
     z = np.array([a.height for a in apexes]) / target.height
@@ -222,7 +229,7 @@ def run_summary(run: ClosedLoopRun, *, window: int = 10, tolerance: float = 1e-4
         nan = math.nan
         return RunSummary(run.adaptive, len(run.records) - (failure is not None), failure,
                           nan, nan, nan, nan, nan, nan, nan, False, None, last.stiffness,
-                          true_stiffness)
+                          true_stiffness, accepted, rejected)
     tail = slice(len(apexes) - window, None)
     z_ss, v_ss, p_ss = float(z[tail].mean()), float(v[tail].mean()), float(pitch[tail].mean())
     spread = max(float(np.ptp(z[tail])), float(np.ptp(v[tail])), float(np.ptp(pitch[tail])))
@@ -233,7 +240,8 @@ def run_summary(run: ClosedLoopRun, *, window: int = 10, tolerance: float = 1e-4
     e_z, e_v = z_ss - 1.0, v_ss - 1.0
     return RunSummary(run.adaptive, len(run.records), None, z_ss * target.height,
                       v_ss * target.speed, p_ss, e_z, e_v, math.hypot(e_z, e_v), spread,
-                      spread < tolerance, settling, last.stiffness, true_stiffness)
+                      spread < tolerance, settling, last.stiffness, true_stiffness, accepted,
+                      rejected)
 
 
 def spectral_radius(scenario: Scenario, *, adaptive: bool, stride: int = 0) -> float:
@@ -338,7 +346,8 @@ def scenario_comparisons(labels: Sequence[str], plant: str = "slimpod", *,
 class DeviationSweep:
     """Steady-state errors against a map parameter's deviation (Figs. "dev", "Addev").
 
-    Arrays have one entry per deviation; errors are NaN where the run fell.
+    Arrays have one entry per deviation; errors are NaN where the run fell; ``accepted`` and
+    ``rejected`` count the adaptation steps the adapter took and refused.
     """
 
     parameter: str
@@ -351,6 +360,8 @@ class DeviationSweep:
     fixed_point: npt.NDArray[np.bool_]
     fell: npt.NDArray[np.bool_]
     final_stiffness: Array
+    accepted: npt.NDArray[np.int64]
+    rejected: npt.NDArray[np.int64]
 
 
 def _deviation_task(task: tuple[Scenario, str, float, bool, ExperimentSettings]) -> RunSummary:
@@ -404,7 +415,9 @@ def deviation_sweeps(base: Scenario, *, adaptive: bool,
             parameter, adaptive, base.plant, np.array(settings.deviations),
             np.array([r.error_height for r in rows]), np.array([r.error_speed for r in rows]),
             np.array([r.spread for r in rows]), np.array([r.fixed_point for r in rows]),
-            np.array([r.fell for r in rows]), np.array([r.final_stiffness for r in rows])))
+            np.array([r.fell for r in rows]), np.array([r.final_stiffness for r in rows]),
+            np.array([r.accepted_updates for r in rows], dtype=np.int64),
+            np.array([r.rejected_updates for r in rows], dtype=np.int64)))
     return tuple(sweeps)
 
 
