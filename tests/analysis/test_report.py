@@ -1,0 +1,101 @@
+"""The suite and its report (analysis/suite.py, analysis/report.py), on the fast SLIP plant."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pronk_ros.analysis.report import NOT_REPRODUCED, REPRODUCED, plant_claims
+from pronk_ros.analysis.suite import (
+    EXPERIMENTS,
+    SuiteResults,
+    experiment_names,
+    json_ready,
+    run_suite,
+)
+from pronk_ros.core.errors import InvalidParameterError
+from pronk_ros.core.experiments import ExperimentSettings
+
+
+@pytest.fixture(scope="module")
+def suite(tmp_path_factory: pytest.TempPathFactory) -> SuiteResults:
+    settings = ExperimentSettings(strides=40, endurance_strides=80, sweep_strides=40,
+                                  deviations=(-0.4, -0.2, 0.0, 0.2, 0.4), grid=(2, 2),
+                                  stiffnesses=(10000.0, 14000.0), gains=(0.5, 2.5))
+    return run_suite(EXPERIMENTS, tmp_path_factory.mktemp("results"), plants=("slip",),
+                     settings=settings, quick=True, command="pronk experiments all --quick")
+
+
+def test_every_experiment_writes_a_png_and_json(suite: SuiteResults) -> None:
+    results = suite.plants["slip"]
+    assert suite.names == tuple(EXPERIMENTS)
+    for name in EXPERIMENTS:
+        assert results.figures[name] == suite.out / "slip" / f"{name}.png"
+        assert results.figures[name].read_bytes()[:4] == b"\x89PNG"
+        data = json.loads(results.files[name].read_text())
+        assert data["experiment"] == name and data["plant"] == "slip"
+
+
+def test_scenario_json_holds_summaries_and_series(suite: SuiteResults) -> None:
+    data = json.loads((suite.out / "slip" / "s-2.json").read_text())
+    comparison = suite.plants["slip"].comparisons["s-2"]
+    assert data["comparison"]["adaptive"]["weighted_error"] == comparison.adaptive.weighted_error
+    assert data["comparison"]["scenario"]["map_stiffness_error"] == -0.2
+    heights = data["series"]["adaptive"]["height"]
+    assert heights == [a.height for a in comparison.adaptive_run.apexes]
+    assert data["series"]["adaptive"]["k_hat"][-1] is None  # the last apex has no stride
+
+
+def test_grid_json_keeps_missing_values_as_null(suite: SuiteResults) -> None:
+    data = json.loads((suite.out / "slip" / "eigval_stiffness.json").read_text())
+    assert data["grid"]["gains"] == [0.5, 2.5]
+    radius = np.array(data["grid"]["radius"], dtype=float)
+    assert radius.shape == (2, 2) and np.all(radius[:, 0] < 1.0) and np.all(radius[:, 1] > 1.0)
+
+
+def test_report_has_tables_verdicts_and_every_figure(suite: SuiteResults) -> None:
+    assert suite.report == suite.out / "report.md"
+    text = suite.report.read_text()
+    assert "`pronk experiments all --quick`" in text
+    for name in EXPERIMENTS:
+        assert f"](slip/{name}.png)" in text
+        assert f"](slip/{name}.json)" in text
+    for label in ("0", "s-2", "d-1", "s2d-2", "bc", "bc+", "drift", "payload"):
+        assert f"\n| {label} | slip | " in text
+    gaps = text.split("## What does not reproduce")[1].split("## Scenarios")[0]
+    # physics.md G: at SLIP level the s-2 fall and the quadratic damping effect do not show.
+    assert "**s-2, slip** -- non-adaptive: unstable, the robot eventually turns over" in gaps
+    assert "**dev, slip** -- b deviation: quadratic" in gaps
+    assert "## Stability band of the adaptive gain" in text
+
+
+def test_claim_verdicts_on_slip(suite: SuiteResults) -> None:
+    claims = {(c.experiment, c.statement): c
+              for c in plant_claims(suite.plants["slip"], suite.names)}
+    assert claims[("0", "adaptation lowers the error with a calibrated map")].verdict == REPRODUCED
+    fall = claims[("s-2", "non-adaptive: unstable, the robot eventually turns over")]
+    assert fall.verdict == NOT_REPRODUCED and "no fall in 80 strides" in fall.evidence
+    eigval = [c for (e, _), c in claims.items() if e == "eigval"]
+    assert len(eigval) == 1 and eigval[0].verdict == REPRODUCED
+    assert claims[("dev", "k and m deviations: monotone errors with opposite signs")
+                  ].verdict == REPRODUCED
+
+
+def test_names_are_checked_and_ordered() -> None:
+    assert experiment_names(["eigval", "0", "dev"]) == ("0", "dev", "eigval")
+    with pytest.raises(InvalidParameterError, match="unknown experiments"):
+        experiment_names(["0", "fig9"])
+    with pytest.raises(InvalidParameterError, match="plants"):
+        run_suite(["0"], Path("/nonexistent"), plants=("quadruped",))
+
+
+def test_json_ready_converts_numpy_complex_and_non_finite() -> None:
+    data = json_ready({"a": np.array([1.0, np.nan]), "b": complex(1.0, -2.0),
+                       "c": np.float64(math.inf), "d": (np.int64(3), np.bool_(True)),
+                       "e": Path("x/y")})
+    assert data == {"a": [1.0, None], "b": [1.0, -2.0], "c": None, "d": [3, True], "e": "x/y"}
+    json.dumps(data, allow_nan=False)

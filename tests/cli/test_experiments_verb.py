@@ -1,0 +1,62 @@
+"""`pronk experiments list | run | all`: output files, exit codes, worker independence."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from pronk_ros.analysis.suite import EXPERIMENTS
+from pronk_ros.cli import main
+
+
+def exit_code(argv: list[str]) -> int:
+    try:
+        return main(argv)
+    except SystemExit as exc:  # argparse usage errors
+        return int(exc.code or 0)
+
+
+def test_list_names_every_experiment(capsys: pytest.CaptureFixture[str]) -> None:
+    assert exit_code(["experiments", "list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in lines] == list(EXPERIMENTS)
+
+
+@pytest.mark.parametrize("argv", [["run", "fig9"], ["run", "0", "--workers", "0"],
+                                  ["run", "0", "--plant", "quadruped"], ["run"], ["nope"]])
+def test_bad_arguments_exit_2(argv: list[str], capsys: pytest.CaptureFixture[str],
+                              tmp_path: Path) -> None:
+    assert exit_code(["experiments", *argv, "--out", str(tmp_path)]
+                     if argv[:1] == ["run"] else ["experiments", *argv]) == 2
+    err = capsys.readouterr().err
+    assert "error" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "report.md").exists()
+
+
+def test_run_writes_figures_results_and_report(tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["experiments", "run", "s-2", "eigval_stiffness", "--plant", "slip", "--quick",
+            "--out", str(tmp_path), "--workers", "1", "--no-progress"]
+    assert exit_code(argv) == 0
+    out = capsys.readouterr().out
+    for name in ("s-2", "eigval_stiffness"):
+        assert (tmp_path / "slip" / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+        assert json.loads((tmp_path / "slip" / f"{name}.json").read_text())["experiment"] == name
+    assert not (tmp_path / "slimpod").exists()
+    report = (tmp_path / "report.md").read_text()
+    command = f"pronk experiments run s-2 eigval_stiffness --plant=slip --out {tmp_path} --quick"
+    assert f"`{command}`" in report
+    assert f"report: {tmp_path / 'report.md'}" in out
+    assert "2 experiments on slip in" in out and "(1 worker)" in out
+
+
+def test_results_do_not_depend_on_the_number_of_workers(tmp_path: Path) -> None:
+    files = {}
+    for workers in ("1", "2"):
+        out = tmp_path / workers
+        assert exit_code(["experiments", "run", "dev", "0", "--plant", "slimpod", "--quick",
+                          "--out", str(out), "--workers", workers, "--no-progress"]) == 0
+        files[workers] = [(out / "slimpod" / f"{n}.json").read_text() for n in ("dev", "0")]
+    assert files["1"] == files["2"]
