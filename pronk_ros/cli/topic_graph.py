@@ -22,6 +22,8 @@ from pronk_ros.ros.introspection import message_class
 
 POLL_PERIOD = 0.05  # s: longest single wait of the executor, bounds the reaction to deadlines
 SETTLE_TIME = 0.25  # s: after a topic appears, time for the rest of its endpoints to show
+#: rmw's node name for an endpoint whose node information has not been discovered yet.
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
 
 
 class TopicNotFoundError(PronkError, LookupError):
@@ -93,6 +95,22 @@ class ToolNode:
         if not self.spin_until(appeared, timeout):
             raise TopicNotFoundError(f"topic {topic!r} does not exist (not in the graph after "
                                      f"{timeout:g} s)")
+        return found
+
+    def endpoints(self, topic: str, timeout: float) -> tuple[list, list]:
+        """Publishers and subscriptions (TopicEndpointInfo) of ``topic``, nodes named.
+
+        A node's name arrives after its endpoints; wait for it until the deadline.
+        """
+        found: tuple[list, list] = ([], [])
+
+        def named() -> bool:
+            found[0][:] = self.node.get_publishers_info_by_topic(topic)
+            found[1][:] = self.node.get_subscriptions_info_by_topic(topic)
+            return all(info.node_name != UNKNOWN_NODE for info in (*found[0], *found[1]))
+
+        self.spin_for(SETTLE_TIME)
+        self.spin_until(named, timeout)
         return found
 
     def topic_class(self, topic: str, type_name: str | None, timeout: float) -> type:

@@ -15,14 +15,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pronk_ros.cli.topic_graph import SETTLE_TIME, ToolNode
+    from pronk_ros.cli.topic_graph import ToolNode
 
     with ToolNode("info") as tool:
         topic = tool.resolve(args.topic)
         names = tool.wait_for_topic(topic, args.spin_time)
-        tool.spin_for(SETTLE_TIME)
-        publishers = tool.node.get_publishers_info_by_topic(topic)
-        subscribers = tool.node.get_subscriptions_info_by_topic(topic)
+        publishers, subscribers = tool.endpoints(topic, args.spin_time)
     # The layout of `ros2 topic info [-v]`; an endpoint's str() is rclpy's own rendering.
     end = "\n\n" if args.verbose else "\n"
     print(f"Type: {'; '.join(names)}", end=end)

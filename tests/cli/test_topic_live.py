@@ -53,10 +53,12 @@ def test_hz_reads_the_body_state_rate_within_2_percent(ros_processes, capfd) -> 
     final = out.strip().splitlines()[-2:]
     measured = float(re.fullmatch(r"average rate: (\S+)", final[0]).group(1))
     window = int(re.search(r"window: (\d+)$", final[1]).group(1))
-    print(f"configured {rate} Hz, measured {measured} Hz over {window} messages")
-    assert window >= 100, out
-    assert measured == pytest.approx(rate, rel=0.02), out
     assert sim.wait(60) == 0, sim.output
+    # The sim's summary counts clock slips (sim_overrun): each makes the true rate lower.
+    summary = [line for line in sim.output.splitlines() if line.startswith("pronk_sim:")]
+    print(f"configured {rate} Hz, measured {measured} Hz over {window} messages; {summary}")
+    assert window >= 100, out
+    assert measured == pytest.approx(rate, rel=0.02), (out, summary)
 
 
 def test_pub_once_delivers_an_apex_with_the_given_fields(collector_factory, capfd) -> None:
