@@ -232,12 +232,23 @@ def _grid_claims(results: PlantResults, names: tuple[str, ...]) -> list[Claim]:
         stable = int((grid.radius < 1.0).sum())
         finite = grid.radius[np.isfinite(grid.radius)]
         span = (f"{finite.min():.3f}-{finite.max():.3f}" if finite.size else "none")
+        by_gain = ", ".join(f"{int((r < 1.0).sum())} at gamma = {g:g}"
+                            for g, r in zip(grid.gains, grid.radius_by_gain, strict=True))
+        missing = ~np.isfinite(grid.radius)
+        saturation = (f"; where none was found the hip torques are saturated for "
+                      f"{100 * grid.saturation[missing].min():.0f}-"
+                      f"{100 * grid.saturation[missing].max():.0f} % of the stance (elsewhere "
+                      f"{100 * grid.saturation[~missing].min():.0f}-"
+                      f"{100 * grid.saturation[~missing].max():.0f} %)"
+                      if missing.any() and (~missing).any() else "")
         claims.append(Claim("eigval", results.plant,
                             f"|lambda|_max < 1 at every fixed point (gamma = {grid.gain:g})",
                             _verdict(stable == total, stable > 0),
                             f"stable at {stable} of {total} targets; |lambda|_max {span}; "
-                            f"no fixed point at {total - finite.size}; non-adaptive stable at "
-                            f"{int((grid.radius_non_adaptive < 1.0).sum())} of {total}"))
+                            f"no fixed point at {total - finite.size}; stable targets by gain: "
+                            f"{by_gain}; non-adaptive stable at "
+                            f"{int((grid.radius_non_adaptive < 1.0).sum())} of {total}"
+                            f"{saturation}"))
     return claims
 
 

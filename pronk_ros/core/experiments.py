@@ -87,6 +87,8 @@ class ExperimentSettings:
         True template stiffnesses of Fig. "eigval_stiffness" [N/m] (plant and map matched).
     gains : tuple of float
         Adaptive gains gamma of Fig. "eigval_stiffness" [-].
+    grid_gains : tuple of float
+        Gains at which the Table 2 grid's |lambda|_max is also computed [-].
     gain : float
         The gain of everything else (the adapter's default).
     window, tolerance, band
@@ -101,6 +103,7 @@ class ExperimentSettings:
     stiffnesses: tuple[float, ...] = (8000.0, 10000.0, 12000.0, 14000.0, 16000.0, 18000.0,
                                       20000.0)
     gains: tuple[float, ...] = (0.1, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
+    grid_gains: tuple[float, ...] = (0.5, 1.5, 2.5)
     gain: float = 0.5
     window: int = 10
     tolerance: float = 1e-4
@@ -117,7 +120,7 @@ class ExperimentSettings:
                                         f"> window, a grid of >= 1 x 1 and some gains, got "
                                         f"{self.sweep_strides!r}, {self.endurance_strides!r}, "
                                         f"{self.grid!r}, {self.gains!r}")
-        if any(g <= 0.0 for g in self.gains) or self.gain <= 0.0:
+        if any(g <= 0.0 for g in (*self.gains, *self.grid_gains)) or self.gain <= 0.0:
             raise InvalidParameterError(f"adaptive gains must be > 0, got {self.gains!r}, "
                                         f"{self.gain!r}")
 
@@ -126,7 +129,8 @@ class ExperimentSettings:
         """Reduced sizes for tests and a fast look (about a tenth of the work)."""
         return cls(strides=40, endurance_strides=200, sweep_strides=60,
                    deviations=(-0.3, -0.15, 0.0, 0.15, 0.3), grid=(3, 3),
-                   stiffnesses=(8000.0, 12000.0, 20000.0), gains=(0.5, 1.5, 2.5, 3.5))
+                   stiffnesses=(8000.0, 12000.0, 20000.0), gains=(0.5, 1.5, 2.5, 3.5),
+                   grid_gains=(0.5, 2.5))
 
     def table2_targets(self) -> tuple[Array, Array]:
         """Target heights [m] and speeds [m/s] of the Table 2 grid."""
@@ -426,7 +430,11 @@ class FixedPointGrid:
     """Fixed points and |lambda|_max over a grid of targets (Figs. "fixed_pts", "eigval").
 
     Arrays have shape (heights, speeds) and hold the adaptive loop's fixed point (SI; pitch in
-    rad), NaN where none was found; ``radius_non_adaptive`` is the loop without adaptation.
+    rad) and |lambda|_max at ``gain``, NaN where no fixed point was found;
+    ``radius_by_gain[i]`` is |lambda|_max at ``gains[i]`` (the same fixed point: the MIT
+    rule's rest point does not depend on gamma); ``radius_non_adaptive`` is the loop without
+    adaptation; ``saturation`` is the fraction of stance with a hip torque at its limit over
+    the last ``window`` strides of an adaptive run from the target (0 on SLIP).
     """
 
     plant: str
@@ -441,23 +449,34 @@ class FixedPointGrid:
     attracting: npt.NDArray[np.bool_]
     radius_non_adaptive: Array
     attracting_non_adaptive: npt.NDArray[np.bool_]
+    gains: Array
+    radius_by_gain: Array
+    saturation: Array
 
 
-def _target_task(task: tuple[Scenario, float, float]) -> tuple[float, ...]:
-    base, height, speed = task
+def _target_task(task: tuple[Scenario, float, float, ExperimentSettings]
+                 ) -> tuple[float, ...]:
+    base, height, speed, settings = task
     scenario = base.with_changes(target_height=height, target_speed=speed)
     out: list[float] = []
+    point = None
     for adaptive in (True, False):
         try:
             stability = closed_loop_stability(ClosedLoopMap(scenario, adaptive))
         except PronkError:
             out += [math.nan] * (6 if adaptive else 2)
             continue
-        point = stability.fixed_point
         if adaptive:
+            point = stability.fixed_point
             out += [point.value("height"), point.value("speed"), _pitch(point),
                     point.value("stiffness")]
-        out += [stability.spectral_radius, float(point.attracting)]
+        out += [stability.spectral_radius, float(stability.fixed_point.attracting)]
+    out += [math.nan if point is None else _gain_radius(scenario, point, gain)
+            for gain in settings.grid_gains]
+    run = run_closed_loop(scenario.with_changes(strides=settings.sweep_strides))
+    tail = run.records[-settings.window:]
+    out.append(float(np.mean([r.result.diagnostics.get("torque_saturation", 0.0)
+                              for r in tail])))
     return tuple(out)
 
 
@@ -475,15 +494,16 @@ def fixed_point_grid(base: Scenario, *, settings: ExperimentSettings = Experimen
         Plant, map and adapter (its gain is replaced by ``settings.gain``); the target and
         the initial apex are each grid point.
     settings : ExperimentSettings
-        Grid size and gain.
+        Grid size, gains, and the strides and window of the saturation runs.
     mapper : callable
         ``map``-like and order preserving.
 
     Returns
     -------
     FixedPointGrid
-        Adaptive fixed points (z, ydot, alpha, k_hat), both loops' |lambda|_max, and whether
-        plain iteration converged to them.
+        Adaptive fixed points (z, ydot, alpha, k_hat), both loops' |lambda|_max (the adaptive
+        one also at ``settings.grid_gains``), whether plain iteration converged to them, and
+        the hip-torque saturation of an adaptive run from each target.
 
     References
     ----------
@@ -492,11 +512,13 @@ def fixed_point_grid(base: Scenario, *, settings: ExperimentSettings = Experimen
     base = base.with_changes(adapter=_with_gain(base.adapter, settings.gain),
                              initial_height=None, initial_speed=None)
     heights, speeds = settings.table2_targets()
-    tasks = [(base, float(z), float(v)) for z in heights for v in speeds]
+    tasks = [(base, float(z), float(v), settings) for z in heights for v in speeds]
     rows = np.array(list(mapper(_target_task, tasks))).reshape(len(heights), len(speeds), -1)
+    by_gain = np.moveaxis(rows[..., 8:8 + len(settings.grid_gains)], -1, 0)
     return FixedPointGrid(base.plant, settings.gain, heights, speeds, rows[..., 0],
                           rows[..., 1], rows[..., 2], rows[..., 3], rows[..., 4],
-                          rows[..., 5] == 1.0, rows[..., 6], rows[..., 7] == 1.0)
+                          rows[..., 5] == 1.0, rows[..., 6], rows[..., 7] == 1.0,
+                          np.array(settings.grid_gains), by_gain, rows[..., -1])
 
 
 def _with_gain(adapter: AdapterSettings, gain: float) -> AdapterSettings:

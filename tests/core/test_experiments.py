@@ -196,12 +196,16 @@ def test_table2_grid_is_stable_on_slip_but_not_everywhere_on_the_slimpod() -> No
     settings = ExperimentSettings(grid=(3, 3))
     slip = fixed_point_grid(NOMINAL.with_changes(plant="slip"), settings=settings)
     assert np.all(slip.radius < 0.6) and np.all(slip.radius > 0.45)
-    assert np.all(np.isfinite(slip.height))
+    assert np.all(np.isfinite(slip.height)) and np.all(slip.saturation == 0.0)
+    assert slip.radius_by_gain.shape == (3, 3, 3) and tuple(slip.gains) == (0.5, 1.5, 2.5)
+    np.testing.assert_allclose(slip.radius_by_gain[0], slip.radius, rtol=1e-9)
+    assert np.all(slip.radius_by_gain[2] > 1.0)  # gamma = 2.5 is beyond SLIP's band
     # Only two corners on the Slimpod (the rest is the slow full grid below).
     corners = ExperimentSettings(grid=(2, 1))
     grid = fixed_point_grid(NOMINAL, settings=corners)
     low, high = grid.radius[:, 0]
     assert low < 1.0 < high
+    assert np.all(grid.radius_by_gain[:, 1, 0] > 1.0)  # no gain in the band rescues it
     assert np.all(np.abs(grid.pitch) < 0.01)  # body pitch at apex stays below 0.6 deg
 
 
