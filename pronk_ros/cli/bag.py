@@ -11,6 +11,8 @@ import sys
 SUBVERBS: dict[str, str] = {
     "info": "bag_info",
     "recover": "bag_recover",
+    "play": "bag_play",
+    "export": "bag_export",
     "record": "bag_record",
     "analyze": "bag_analyze",
 }

@@ -1,0 +1,160 @@
+"""Publish a bag's messages on the live graph in recorded time (like ros2 bag play).
+
+Each topic is published with the QoS its recorded publishers offered; latched topics also get
+their last message from before --start-offset. Pause and resume with the space key (on a
+terminal) or the service /pronk_player/pause (std_srvs/srv/SetBool: true pauses, false
+resumes). Topics whose type is not installed are skipped with a warning. Exit 0 when done or
+stopped by Ctrl-C, 1 on a bag or option error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import select
+import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from pronk_ros.bag.player import (
+    DEFAULT_CLOCK_HZ,
+    DEFAULT_READ_AHEAD,
+    PlaybackOptions,
+    PlaybackPlan,
+    PlaybackResult,
+    parse_remap,
+)
+from pronk_ros.cli.topic import positive_float, positive_int
+
+if TYPE_CHECKING:
+    from pronk_ros.bag.player import Player
+
+PROG = "pronk bag play"
+
+
+def non_negative_float(text: str) -> float:
+    value = float(text)
+    if not value >= 0.0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    return value
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("bag", type=Path, help="bag directory (with metadata.yaml) or .mcap file")
+    parser.add_argument("-r", "--rate", type=positive_float, default=1.0,
+                        help="bag seconds per wall second (default 1)")
+    parser.add_argument("-l", "--loop", action="store_true", help="play again and again")
+    parser.add_argument("--start-offset", type=non_negative_float, default=0.0, metavar="S",
+                        help="start S seconds of bag time after the bag's start")
+    parser.add_argument("--playback-duration", type=positive_float, metavar="S",
+                        help="play at most S seconds of bag time")
+    parser.add_argument("--topics", nargs="+", default=[], metavar="T",
+                        help="play only these topics")
+    parser.add_argument("-x", "--exclude", "--exclude-regex", dest="exclude", default="",
+                        metavar="REGEX", help="do not play topics this regex finds in the name")
+    parser.add_argument("-m", "--remap", nargs="+", default=[], metavar="OLD:=NEW",
+                        help="publish topic OLD as NEW")
+    parser.add_argument("--clock", nargs="?", type=positive_float, const=DEFAULT_CLOCK_HZ,
+                        metavar="HZ", help="publish /clock from bag time at HZ (default "
+                        f"{DEFAULT_CLOCK_HZ:g}) for use_sim_time nodes; the recorded /clock "
+                        "is then not played")
+    parser.add_argument("-p", "--start-paused", action="store_true",
+                        help="start paused (resume with space or the pause service)")
+    parser.add_argument("--read-ahead", "--read-ahead-queue-size", dest="read_ahead",
+                        type=positive_int, default=DEFAULT_READ_AHEAD, metavar="N",
+                        help=f"messages read ahead of playback (default {DEFAULT_READ_AHEAD})")
+    parser.add_argument("-d", "--delay", type=non_negative_float, default=0.0, metavar="S",
+                        help="wait S wall seconds before playing (for discovery)")
+
+
+def playback_options(args: argparse.Namespace) -> PlaybackOptions:
+    """The core's options from the parsed command line."""
+    return PlaybackOptions(
+        rate=args.rate, loop=args.loop, start_offset_s=args.start_offset,
+        playback_duration_s=args.playback_duration, topics=tuple(args.topics),
+        exclude=args.exclude, remaps=tuple(parse_remap(r) for r in args.remap),
+        clock_hz=args.clock, start_paused=args.start_paused, read_ahead=args.read_ahead,
+        delay_s=args.delay)
+
+
+@contextmanager
+def keyboard_controls(player: Player) -> Iterator[None]:
+    """While stdin is a terminal: space toggles pause (cbreak mode, restored afterwards)."""
+    if not sys.stdin.isatty():
+        yield
+        return
+    import termios
+    import tty
+
+    fd = sys.stdin.fileno()
+    saved = termios.tcgetattr(fd)
+    stop = threading.Event()
+
+    def read_keys() -> None:
+        while not stop.is_set():
+            ready, _, _ = select.select([fd], [], [], 0.1)
+            if ready and os.read(fd, 1) == b" ":
+                player.toggle_pause()
+
+    tty.setcbreak(fd)
+    reader = threading.Thread(target=read_keys, name="pronk_player keys", daemon=True)
+    reader.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        reader.join(timeout=1.0)
+        termios.tcsetattr(fd, termios.TCSADRAIN, saved)
+
+
+def _seconds(ns: int) -> str:
+    seconds, nanoseconds = divmod(ns, 1_000_000_000)
+    return f"{seconds}.{nanoseconds:09d}"
+
+
+def _announce(plan: PlaybackPlan) -> None:
+    count = sum(t.message_count for t in plan.topics)
+    keys = ", space pauses" if sys.stdin.isatty() else ""
+    state = "paused" if plan.options.start_paused else "playing"
+    print(f"{PROG}: {state} {plan.bag}: {len(plan.topics)} topics, {count} messages, bag time "
+          f"{_seconds(plan.start_ns)} to {_seconds(plan.end_ns)} at rate "
+          f"{plan.options.rate:g}{keys}; pause service /pronk_player/pause", file=sys.stderr,
+          flush=True)
+
+
+def _on_pause(paused: bool, bag_ns: int) -> None:
+    print(f"{PROG}: {'paused' if paused else 'resumed'} at bag time {_seconds(bag_ns)}",
+          file=sys.stderr, flush=True)
+
+
+def result_text(result: PlaybackResult) -> str:
+    """The closing line: what was played, how long it took."""
+    catch_up = f" ({result.catch_up} latched from before the start)" if result.catch_up else ""
+    passes = f" in {result.loops} passes" if result.loops > 1 else ""
+    stopped = "; stopped" if result.stopped else ""
+    clock = f", {result.clock_messages} clock messages" if result.clock_messages else ""
+    return (f"{PROG}: played {result.messages} messages{catch_up} on "
+            f"{sum(1 for n in result.published.values() if n)} topics{passes}{clock} in "
+            f"{result.wall_s:.3f} s{stopped}")
+
+
+def run(args: argparse.Namespace) -> int:
+    options = playback_options(args)
+    from rclpy._rclpy_pybind11 import RCLError
+
+    from pronk_ros.ros.player_node import play_bag
+
+    def warn(text: str) -> None:
+        print(f"{PROG}: warning: {text}", file=sys.stderr, flush=True)
+
+    try:
+        result = play_bag(args.bag, options, warn=warn, controls=keyboard_controls,
+                          on_pause=_on_pause, on_start=_announce)
+    except RCLError as exc:  # e.g. an invalid ROS_DOMAIN_ID
+        print(f"{PROG}: error: ROS: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 1
+    print(result_text(result), flush=True)
+    return 0
