@@ -16,6 +16,7 @@ Lines keeps the nesting; non-finite floats are written as NaN/Infinity, as Pytho
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +36,8 @@ from pronk_ros.ros.introspection import (
 
 TIME_COLUMNS = ("log_time", "publish_time")
 _IDL_SEPARATOR = "=" * 80 + "\n"
+# rosbags' IDL grammar has no preprocessor; each included file is a section of its own anyway.
+_IDL_INCLUDE = re.compile(r"^#include[^\n]*$", re.MULTILINE)
 
 
 class ExportError(BagError, ValueError):
@@ -103,7 +106,7 @@ class SchemaDecoder:
                 for section in definition.text.split(_IDL_SEPARATOR):
                     idl = section.split("\n", 1)[1] if section.startswith("IDL: ") else section
                     if idl.strip():
-                        types.update(get_types_from_idl(idl))
+                        types.update(get_types_from_idl(_IDL_INCLUDE.sub("", idl)))
             else:
                 raise ExportError(f"cannot decode {type_name}: schema encoding "
                                   f"{definition.encoding!r} is neither ros2msg nor ros2idl")
