@@ -238,9 +238,9 @@ def run_summary(run: ClosedLoopRun, *, window: int = 10, tolerance: float = 1e-4
     z_ss, v_ss, p_ss = float(z[tail].mean()), float(v[tail].mean()), float(pitch[tail].mean())
     spread = max(float(np.ptp(z[tail])), float(np.ptp(v[tail])), float(np.ptp(pitch[tail])))
     outside = np.flatnonzero(np.maximum(np.abs(z - z_ss), np.abs(v - v_ss)) > band)
-    settling: int | None = int(outside[-1]) + 1 if outside.size else 0
-    if settling is not None and settling > len(apexes) - window:
-        settling = None  # still leaving the band within the window: it never settled
+    last_out = int(outside[-1]) + 1 if outside.size else 0
+    # Still leaving the band within the window: it never settled.
+    settling = None if last_out > len(apexes) - window else last_out
     e_z, e_v = z_ss - 1.0, v_ss - 1.0
     return RunSummary(run.adaptive, len(run.records), None, z_ss * target.height,
                       v_ss * target.speed, p_ss, e_z, e_v, math.hypot(e_z, e_v), spread,
