@@ -1,11 +1,18 @@
 #!/usr/bin/env bash
 # The main job: set up (idempotent), then a closed-loop pronking run with adaptation through the
 # ROS node suite (simulator, dead-beat controller, stiffness adapter, recorder as separate
-# processes), recorded to MCAP under bags/, with a summary and figures.
-# Extra arguments go to `pronk launch` (e.g. --scenario stiffness_drift, --no-adapter).
+# processes), recorded to MCAP in bags/<name>/, with a summary, an offline re-check of the
+# recording and figures in bags/<name>/figures/.
+# Extra arguments go to `pronk launch` (e.g. --no-adapter, --mode realtime, --strides 120).
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$ROOT/scripts/setup.sh"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 cd "$ROOT"
-exec .venv/bin/pronk launch --scenario stiffness_low_20 "$@"
+SCENARIO=${SCENARIO:-stiffness_low_20}
+BAG="bags/${SCENARIO}_$(date -u +%Y_%m_%d-%H_%M_%S)"
+.venv/bin/pronk launch --scenario "$SCENARIO" --bag "$BAG" "$@"
+echo
+.venv/bin/pronk bag info "$BAG"
+echo
+.venv/bin/pronk bag analyze "$BAG" --scenario "$SCENARIO" --figures "$BAG/figures"

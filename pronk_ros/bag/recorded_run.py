@@ -24,6 +24,8 @@ from pronk_ros.core.stiffness_adapter import updated_stiffness
 APEX_TYPE = "pronk_msgs/msg/ApexState"
 COMMAND_TYPE = "pronk_msgs/msg/LegCommand"
 ESTIMATE_TYPE = "pronk_msgs/msg/StiffnessEstimate"
+EVENT_TYPE = "pronk_msgs/msg/GaitEvent"
+GAIT_TYPES = (APEX_TYPE, COMMAND_TYPE, ESTIMATE_TYPE, EVENT_TYPE)
 #: Custom-data keys a launched recording carries about its run.
 SCENARIO_KEY = "pronk.scenario"
 
@@ -38,6 +40,8 @@ class RecordedStride:
     predicted: Apex | None
     map_stiffness: float | None
     estimate: float | None
+    feasible: bool = False
+    failure: str = ""  # the GaitEvent FALL detail of this stride
 
 
 @dataclass(frozen=True)
@@ -61,16 +65,18 @@ def read_recorded_run(path: Path) -> RecordedRun:
     """Decode a bag's ApexState, LegCommand and StiffnessEstimate messages by stride."""
     summary = read_bag_summary(Path(path))
     by_type = {t.metadata.type: t.metadata.name for t in summary.topics}
-    wanted = {by_type[t]: t for t in (APEX_TYPE, COMMAND_TYPE, ESTIMATE_TYPE) if t in by_type}
-    apexes, commands, estimates = {}, {}, {}
-    for message in read_messages(Path(path), topics=list(wanted)):
+    wanted = [by_type[t] for t in GAIT_TYPES if t in by_type]
+    apexes, commands, estimates, falls = {}, {}, {}, {}
+    for message in read_messages(Path(path), topics=wanted):
         decoded = _decode(message.type_name, message.data)
         if message.type_name == APEX_TYPE:
             apexes.setdefault(decoded.stride, decoded)
         elif message.type_name == COMMAND_TYPE:
             commands.setdefault(decoded.stride, decoded)
-        else:
+        elif message.type_name == ESTIMATE_TYPE:
             estimates.setdefault(decoded.stride, decoded)
+        elif decoded.kind == decoded.FALL:
+            falls.setdefault(decoded.stride, decoded.detail or "fall")
     rows = []
     for n in sorted(apexes):
         a, c, e = apexes[n], commands.get(n), estimates.get(n)
@@ -84,7 +90,8 @@ def read_recorded_run(path: Path) -> RecordedRun:
                 predicted = Apex(c.predicted_height, c.predicted_speed)
         rows.append(RecordedStride(n, apex, command, predicted,
                                    c.map_stiffness if c is not None else None,
-                                   e.stiffness if e is not None else None))
+                                   e.stiffness if e is not None else None,
+                                   bool(c is not None and c.feasible), falls.get(n, "")))
     return RecordedRun(Path(path), tuple(rows), dict(summary.metadata.custom_data))
 
 
@@ -163,3 +170,29 @@ def reanalyse(run: RecordedRun, scenario: Scenario, *, tolerance: float = 1e-9) 
         checks.append(StrideCheck(row.stride, d_estimate, d_used, d_angle, d_rtd, d_z, d_v))
         previous = row
     return ReplayReport(tuple(checks), tolerance)
+
+
+def recorded_series(run: RecordedRun, scenario: Scenario, label: str = "recorded"):
+    """The run as a `StrideSeries`, so the experiments' figures can be drawn from a bag."""
+    import numpy as np
+
+    from pronk_ros.analysis.series import StrideSeries
+    from pronk_ros.core.dimensionless import Scales
+
+    rows = run.strides
+    nan = math.nan
+
+    def column(values) -> np.ndarray:
+        return np.array([nan if v is None else v for v in values], dtype=np.float64)
+
+    return StrideSeries(
+        label, any(r.estimate is not None for r in rows), scenario.target,
+        Scales.of(scenario.slimpod_params().template()),
+        np.array([r.stride for r in rows], dtype=np.int64),
+        column(r.apex.height for r in rows), column(r.apex.speed for r in rows),
+        column(r.apex.pitch for r in rows), column(r.apex.pitch_rate for r in rows),
+        column(r.map_stiffness for r in rows),
+        column(r.predicted.height if r.predicted else None for r in rows),
+        column(r.predicted.speed if r.predicted else None for r in rows),
+        np.array([r.feasible for r in rows], dtype=bool), tuple(r.failure for r in rows),
+        column(scenario.slimpod_params(r.stride).template().stiffness for r in rows))

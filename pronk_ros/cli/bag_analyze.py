@@ -23,6 +23,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tolerance", type=float, default=1e-9,
                         help="relative difference counted as a divergence")
     parser.add_argument("--strides", action="store_true", help="print every stride's row")
+    parser.add_argument("--figures", type=Path, metavar="DIR",
+                        help="also draw the run's figures (PNG) and its series (CSV) into DIR")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -34,7 +36,8 @@ def run(args: argparse.Namespace) -> int:
         raise PronkError(f"{args.bag} does not say which scenario it ran; pass --scenario")
     if not recorded.strides:
         raise PronkError(f"{args.bag} holds no pronk_msgs/msg/ApexState messages")
-    report = reanalyse(recorded, load_scenario(name), tolerance=args.tolerance)
+    scenario = load_scenario(name)
+    report = reanalyse(recorded, scenario, tolerance=args.tolerance)
     print(f"bag:        {args.bag}")
     print(f"scenario:   {name}")
     print(f"strides:    {len(recorded.strides)} apexes "
@@ -50,6 +53,16 @@ def run(args: argparse.Namespace) -> int:
             cells = (getattr(check, f) for f in units)
             print(f"{check.stride:6d} " + " ".join(
                 f"{'-':>17}" if math.isnan(v) else f"{v:17.3e}" for v in cells))
+    if args.figures is not None:
+        from pronk_ros.analysis.figures import stride_response_figure
+        from pronk_ros.bag.recorded_run import recorded_series
+
+        args.figures.mkdir(parents=True, exist_ok=True)
+        series = recorded_series(recorded, scenario)
+        png = stride_response_figure([series], args.figures / "stride_response.png",
+                                     title=f"{scenario.name}: {scenario.description}")
+        csv = series.write_csv(args.figures / "strides.csv")
+        print(f"figures:    {png}\nseries:     {csv}")
     first = report.first_divergence
     if first is None:
         print("consistent: every recorded update and command is reproduced")
