@@ -23,7 +23,8 @@ SUBVERBS: dict[str, str] = {
 }
 
 #: Longest wait for a topic to appear in the graph [s, wall] (--spin-time's default). A new
-#: participant is usually discovered within 0.1 s, but on a loaded machine up to ~2.5 s.
+#: participant is usually discovered within 0.2 s, but may wait for the next FastDDS
+#: announcement (every 3 s).
 DISCOVERY_TIMEOUT = 5.0
 
 

@@ -7,7 +7,7 @@ import argparse
 from pronk_ros.cli.topic import add_spin_time_argument
 
 #: How long `list` watches the graph by default [s, wall].
-LIST_SPIN_TIME = 3.0  # a new participant is sometimes found only after ~2.5 s
+LIST_SPIN_TIME = 3.5  # a new participant may wait for the next 3 s announcement
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

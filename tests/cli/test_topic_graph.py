@@ -21,6 +21,9 @@ from tests.cli.topic_cli import DEADLINE, ONE_STRIDE, SIM, one_error_line, run_c
 from tests.harness import ProcessHarness, TopicCollector
 
 pytestmark = pytest.mark.ros
+#: list cannot poll for what it does not know: it watches the graph this long [s]. Discovery
+#: of a new participant can take one FastDDS announcement period (3 s) or more under load.
+LIST_TIME = "5"
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +48,7 @@ def waiting_sim(ros_domain: int) -> Iterator[ProcessHarness]:
 
 
 def test_list_shows_the_sim_topics_with_types(waiting_sim, capfd) -> None:
-    code, out, _ = run_cli(capfd, "list", "-t")
+    code, out, _ = run_cli(capfd, "list", "-t", "--spin-time", LIST_TIME)
     assert code == 0
     lines = out.splitlines()
     assert lines == sorted(lines)
@@ -54,19 +57,20 @@ def test_list_shows_the_sim_topics_with_types(waiting_sim, capfd) -> None:
                              (topics.CLOCK, "rosgraph_msgs/msg/Clock")]:
         assert f"{topic} [{type_name}]" in lines
     assert all(re.fullmatch(r"/\S+ \[\w+/msg/\w+\]", line) for line in lines), out
-    code, out, _ = run_cli(capfd, "list", "-c")
+    code, out, _ = run_cli(capfd, "list", "-c", "--spin-time", LIST_TIME)
     assert code == 0 and int(out) == len(lines)
 
 
 def test_type_and_info(waiting_sim, capfd) -> None:
-    assert run_cli(capfd, "type", topics.BODY_STATE) == (0, "pronk_msgs/msg/BodyState\n", "")
-    code, out, _ = run_cli(capfd, "info", topics.APEX)
+    assert run_cli(capfd, "type", topics.BODY_STATE, "--spin-time", DEADLINE) == (
+        0, "pronk_msgs/msg/BodyState\n", "")
+    code, out, _ = run_cli(capfd, "info", topics.APEX, "--spin-time", DEADLINE)
     assert code == 0
     assert out == "Type: pronk_msgs/msg/ApexState\nPublisher count: 1\nSubscription count: 0\n"
 
 
 def test_info_verbose_lists_the_sim_endpoint_with_hash_and_qos(waiting_sim, capfd) -> None:
-    code, out, _ = run_cli(capfd, "info", "-v", topics.APEX)
+    code, out, _ = run_cli(capfd, "info", "-v", topics.APEX, "--spin-time", DEADLINE)
     assert code == 0
     expected_hash = type_hash("pronk_msgs/msg/ApexState")
     assert re.fullmatch(r"RIHS01_[0-9a-f]{64}", expected_hash)
@@ -81,17 +85,20 @@ def test_info_verbose_lists_the_sim_endpoint_with_hash_and_qos(waiting_sim, capf
         assert line in endpoint.splitlines(), endpoint
     assert re.search(r"^  History \(Depth\): \S+", endpoint, re.MULTILINE)
     assert out.endswith("Subscription count: 0\n\n")
-    code, out, _ = run_cli(capfd, "info", "-v", topics.LEG_COMMAND)
+    code, out, _ = run_cli(capfd, "info", "-v", topics.LEG_COMMAND,
+                             "--spin-time", DEADLINE)
     assert code == 0 and "Publisher count: 0" in out and "Subscription count: 1" in out
     assert "Endpoint type: SUBSCRIPTION" in out and "Node name: pronk_sim" in out
 
 
 def test_echo_and_hz_time_out_on_a_silent_topic(waiting_sim, capfd) -> None:
-    code, out, err = run_cli(capfd, "echo", topics.BODY_STATE, "--once", "--timeout", "1")
+    code, out, err = run_cli(capfd, "echo", topics.BODY_STATE, "--once", "--timeout", "1",
+                             "--spin-time", DEADLINE)
     assert code == 1 and out == ""
     assert one_error_line(err) == (f"pronk topic: error: no message on {topics.BODY_STATE} "
                                    "within 1 s")
-    code, _, err = run_cli(capfd, "hz", topics.BODY_STATE, "--duration", "1")
+    code, _, err = run_cli(capfd, "hz", topics.BODY_STATE, "--duration", "1",
+                           "--spin-time", DEADLINE)
     assert code == 1
     assert "fewer than two messages on /pronk/body_state" in one_error_line(err)
 
