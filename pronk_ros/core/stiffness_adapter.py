@@ -45,7 +45,8 @@ class AdapterSettings:
     band : tuple of float
         Projection band of k_hat relative to the reference stiffness [-].
     max_relative_error : float
-        Errors with |e_j| / X*_j above this are rejected as coming from a broken stride [-].
+        Errors with |e_j| / X*_j above this are rejected as coming from a broken stride [-];
+        a tighter gate would also reject the honest errors of a map that is 35 % off.
     """
 
     law: AdaptationLaw = "mit"
@@ -53,7 +54,7 @@ class AdapterSettings:
     literal_gain: float = 1.1e4
     epsilon: float = 1e-18
     band: tuple[float, float] = (0.3, 3.0)
-    max_relative_error: float = 0.5
+    max_relative_error: float = 2.0
 
     def __post_init__(self) -> None:
         if self.law not in LAWS:

@@ -6,6 +6,7 @@ import sys
 from collections.abc import Callable
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
@@ -30,7 +31,12 @@ def spin_node(factory: Callable[[], Node], name: str, args: list[str] | None = N
         executor = EventsExecutor()
         executor.add_node(node)
         while rclpy.ok() and getattr(node, "finished", None) is None:
-            executor.spin_once(timeout_sec=0.1)
+            try:
+                executor.spin_once(timeout_sec=0.1)
+            except RCLError:
+                if rclpy.ok():
+                    raise
+                break  # SIGINT shut the context down under the executor: a normal stop
         code = int(getattr(node, "finished", None) or 0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -64,7 +64,7 @@ def test_estimate_is_projected_onto_the_band() -> None:
 
 @pytest.mark.parametrize(("measured", "reason"), [
     (None, "the stride failed"),
-    (Apex(0.5, 1.6), "exceeds"),
+    (Apex(0.9, 1.6), "exceeds"),
 ])
 def test_untrustworthy_errors_leave_the_estimate_unchanged(measured, reason: str) -> None:
     k = 0.8 * TRUE.stiffness
