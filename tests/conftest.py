@@ -54,3 +54,22 @@ def collector_factory(ros_domain: int) -> Iterator:
     yield make
     for collector in made:
         collector.close()
+
+
+RECORDED_SCENARIO = "stiffness_low_20"
+
+
+@pytest.fixture(scope="session")
+def recorded_run_bag(tmp_path_factory, ros_domain: int):
+    """A real recording: `pronk launch` of 15 SLIP strides of RECORDED_SCENARIO, with bag."""
+    import subprocess
+    import sys
+
+    bag = tmp_path_factory.mktemp("recorded") / "run"
+    result = subprocess.run(
+        [sys.executable, "-m", "pronk_ros.cli", "launch", "--scenario", RECORDED_SCENARIO,
+         "--param", "pronk_sim:plant:=slip", "--strides", "15", "--bag", str(bag),
+         "--no-colour", "--domain-id", str(ros_domain)],
+        env=ros_environment(domain_id=ros_domain), capture_output=True, text=True, timeout=180)
+    assert result.returncode == 0, result.stdout + result.stderr
+    return bag

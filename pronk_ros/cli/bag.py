@@ -15,6 +15,7 @@ SUBVERBS: dict[str, str] = {
     "export": "bag_export",
     "record": "bag_record",
     "analyze": "bag_analyze",
+    "rerun": "bag_rerun",
 }
 
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -15,21 +13,7 @@ from pronk_ros.bag.recorded_run import read_recorded_run, reanalyse
 from pronk_ros.bag.writer import BagWriter
 from pronk_ros.cli import main
 from pronk_ros.core.scenario import load_scenario
-from pronk_ros.ros.environment import ros_environment
-
-SCENARIO = "stiffness_low_20"
-
-
-@pytest.fixture(scope="module")
-def recorded_bag(tmp_path_factory, ros_domain) -> Path:
-    bag = tmp_path_factory.mktemp("run") / "run"
-    result = subprocess.run(
-        [sys.executable, "-m", "pronk_ros.cli", "launch", "--scenario", SCENARIO, "--param",
-         "pronk_sim:plant:=slip", "--strides", "15", "--bag", str(bag), "--no-colour",
-         "--domain-id", str(ros_domain)],
-        env=ros_environment(domain_id=ros_domain), capture_output=True, text=True, timeout=180)
-    assert result.returncode == 0, result.stdout + result.stderr
-    return bag
+from tests.conftest import RECORDED_SCENARIO as SCENARIO
 
 
 def tampered_copy(source: Path, target: Path, stride: int, delta: float) -> None:
@@ -51,8 +35,8 @@ def tampered_copy(source: Path, target: Path, stride: int, delta: float) -> None
 
 
 @pytest.mark.ros
-def test_unmodified_recording_is_reproduced_exactly(recorded_bag: Path) -> None:
-    run = read_recorded_run(recorded_bag)
+def test_unmodified_recording_is_reproduced_exactly(recorded_run_bag: Path) -> None:
+    run = read_recorded_run(recorded_run_bag)
     assert [s.stride for s in run.strides] == list(range(16))
     report = reanalyse(run, load_scenario(SCENARIO).with_changes(plant="slip"))
     assert report.first_divergence is None
@@ -62,16 +46,16 @@ def test_unmodified_recording_is_reproduced_exactly(recorded_bag: Path) -> None:
 
 
 @pytest.mark.ros
-def test_tampered_estimate_is_located(recorded_bag: Path, tmp_path: Path, capsys) -> None:
+def test_tampered_estimate_is_located(recorded_run_bag: Path, tmp_path: Path, capsys) -> None:
     copy = tmp_path / "tampered"
-    tampered_copy(recorded_bag, copy, stride=7, delta=150.0)
+    tampered_copy(recorded_run_bag, copy, stride=7, delta=150.0)
     report = reanalyse(read_recorded_run(copy), load_scenario(SCENARIO))
     assert report.first_divergence == 7
     assert report.checks[7].estimate == pytest.approx(150.0)
     assert report.checks[7].used_stiffness == pytest.approx(-150.0)
     assert main(["bag", "analyze", str(copy), "--scenario", SCENARIO]) == 3
     assert "diverges at stride 7" in capsys.readouterr().out
-    assert main(["bag", "analyze", str(recorded_bag), "--scenario", SCENARIO]) == 0
+    assert main(["bag", "analyze", str(recorded_run_bag), "--scenario", SCENARIO]) == 0
 
 
 def test_a_bag_without_the_scenario_needs_it_named(tmp_path: Path, capsys) -> None:

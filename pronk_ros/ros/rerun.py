@@ -1,0 +1,133 @@
+"""Re-run a controller against a recorded plant: the "replay to test a new controller" workflow.
+
+The recorded ApexStates of a bag are played, in lockstep, into a live pronk_controller and
+pronk_adapter started with other parameters (e.g. another gain); a pronk_recorder writes what
+they would have commanded into a new bag. Each apex is published as its recorded CDR bytes
+once the command answering the previous one has arrived, so the replay is deterministic: with
+the original parameters it reproduces the original commands exactly.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from pronk_ros.bag.reader import read_messages
+from pronk_ros.bag.recorded_run import APEX_TYPE, RecordedRun, read_recorded_run
+from pronk_ros.ros import topics
+from pronk_ros.ros.environment import ros_environment
+from pronk_ros.ros.launch import NodeSpec, reserved_domain
+from pronk_ros.ros.processes import ManagedProcess, StopReport
+
+REPLAYED = (topics.APEX, topics.LEG_COMMAND, topics.STIFFNESS)
+
+
+@dataclass(frozen=True)
+class CommandDifference:
+    """Largest |original - re-run| over the strides both bags answered."""
+
+    strides: int
+    angle: float  # rad
+    r_td: float  # m
+    map_stiffness: float  # N/m
+    first_differing: int | None
+
+    @property
+    def identical(self) -> bool:
+        return self.first_differing is None
+
+
+def compare_commands(original: RecordedRun, rerun: RecordedRun) -> CommandDifference:
+    """Stride-by-stride difference of the commands two recordings hold."""
+    theirs = {s.stride: s for s in rerun.strides if s.command is not None}
+    worst = {"angle": 0.0, "r_td": 0.0, "map_stiffness": 0.0}
+    first = None
+    compared = 0
+    for row in original.strides:
+        other = theirs.get(row.stride)
+        if row.command is None or other is None or other.command is None:
+            continue
+        compared += 1
+        deltas = {"angle": abs(row.command.angle - other.command.angle),
+                  "r_td": abs(row.command.r_td - other.command.r_td),
+                  "map_stiffness": abs((row.map_stiffness or math.nan)
+                                       - (other.map_stiffness or math.nan))}
+        for key, value in deltas.items():
+            worst[key] = max(worst[key], value)
+        if first is None and any(v != 0.0 for v in deltas.values()):
+            first = row.stride
+    return CommandDifference(compared, worst["angle"], worst["r_td"], worst["map_stiffness"],
+                             first)
+
+
+@dataclass
+class RerunResult:
+    """The new bag, how it compares with the original, and how the processes ended."""
+
+    output: Path
+    answered: int
+    difference: CommandDifference
+    reports: list[StopReport]
+
+
+def rerun(bag: Path, output: Path, scenario: str, overrides: dict[str, dict[str, object]],
+          *, adapter: bool = True, answer_timeout: float = 5.0,
+          domain_id: int | None = None) -> RerunResult:
+    """Play ``bag``'s apexes into a fresh controller/adapter pair and record their answers."""
+    import rclpy
+    from pronk_msgs.msg import ApexState, LegCommand
+    from rclpy.serialization import deserialize_message
+
+    from pronk_ros.ros.graph import wait_for_subscribers
+
+    original = read_recorded_run(bag)
+    apexes = [(deserialize_message(m.data, ApexState).stride, m.data)
+              for m in read_messages(bag, topics=[topics.APEX]) if m.type_name == APEX_TYPE]
+    common = {"scenario": scenario}
+    specs = [NodeSpec("pronk_controller", "pronk_ros.ros.controller_node",
+                      {**common, "wait_for_estimate": adapter})]
+    if adapter:
+        specs.append(NodeSpec("pronk_adapter", "pronk_ros.ros.adapter_node", dict(common)))
+    replayed = [t for t in REPLAYED if adapter or t != topics.STIFFNESS]
+    specs.append(NodeSpec("pronk_recorder", "pronk_ros.ros.recorder_node",
+                          {"output": str(output), "topics": replayed,
+                           "expected_topics": replayed}))
+    specs = [NodeSpec(s.name, s.module, {**s.parameters, **overrides.get(s.name, {})})
+             for s in specs]
+    answered: set[int] = set()
+    with reserved_domain(domain_id) as domain:
+        env = ros_environment(domain_id=domain)
+        os.environ.update(env)
+        processes = [ManagedProcess(s.name, s.argv(), env,
+                                    on_line=lambda n, line: print(f"[{n}] {line}",
+                                                                  file=sys.stderr))
+                     for s in specs]
+        context = rclpy.Context()
+        rclpy.init(args=[], context=context)
+        node = rclpy.create_node("pronk_rerun", context=context)
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        try:
+            publisher = node.create_publisher(ApexState, topics.APEX, topics.GAIT_QOS)
+            node.create_subscription(LegCommand, topics.LEG_COMMAND,
+                                     lambda m: answered.add(m.stride), topics.GAIT_QOS)
+            listeners = len(specs)
+            if not wait_for_subscribers(node, topics.APEX, listeners, timeout=60.0):
+                raise RuntimeError("the controller, adapter and recorder did not come up")
+            for stride, data in apexes:
+                publisher.publish(data)
+                deadline = time.monotonic() + answer_timeout
+                while stride not in answered and time.monotonic() < deadline:
+                    executor.spin_once(timeout_sec=0.01)
+            settle = time.monotonic() + 1.0
+            while time.monotonic() < settle:
+                executor.spin_once(timeout_sec=0.05)
+        finally:
+            reports = [p.stop() for p in processes]
+            context.try_shutdown()
+    difference = compare_commands(original, read_recorded_run(output))
+    return RerunResult(output, len(answered), difference, reports)
