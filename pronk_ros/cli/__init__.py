@@ -26,18 +26,24 @@ VERBS: dict[str, str] = {
 }
 
 
+def add_verbs(parser: argparse.ArgumentParser, verbs: dict[str, str], *, dest: str,
+              run_key: str) -> None:
+    """Sub-commands from modules under pronk_ros.cli (``add_arguments``, ``run``, docstring)."""
+    subparsers = parser.add_subparsers(dest=dest, metavar=dest.upper(), required=True)
+    for name, module_name in verbs.items():
+        module = importlib.import_module(f"pronk_ros.cli.{module_name}")
+        doc = (module.__doc__ or "").strip().splitlines()
+        sub = subparsers.add_parser(name, help=doc[0] if doc else None,
+                                    description=module.__doc__)
+        module.add_arguments(sub)
+        sub.set_defaults(**{run_key: module.run})
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pronk",
         description="Adaptive dead-beat control of the planar pronking hexapod (Slimpod).")
-    verbs = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
-    for name, module_name in VERBS.items():
-        module = importlib.import_module(f"pronk_ros.cli.{module_name}")
-        doc = (module.__doc__ or "").strip().splitlines()
-        sub = verbs.add_parser(name, help=doc[0] if doc else None,
-                               description=module.__doc__)
-        module.add_arguments(sub)
-        sub.set_defaults(_run=module.run)
+    add_verbs(parser, VERBS, dest="verb", run_key="_run")
     return parser
 
 

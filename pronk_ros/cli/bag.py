@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 
 #: Sub-verb name -> module under pronk_ros.cli with `add_arguments(parser)` and `run(args)`;
@@ -20,14 +19,9 @@ SUBVERBS: dict[str, str] = {
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    subverbs = parser.add_subparsers(dest="subverb", metavar="SUBVERB", required=True)
-    for name, module_name in SUBVERBS.items():
-        module = importlib.import_module(f"pronk_ros.cli.{module_name}")
-        doc = (module.__doc__ or "").strip().splitlines()
-        sub = subverbs.add_parser(name, help=doc[0] if doc else None,
-                                  description=module.__doc__)
-        module.add_arguments(sub)
-        sub.set_defaults(_bag_run=module.run)
+    from pronk_ros.cli import add_verbs
+
+    add_verbs(parser, SUBVERBS, dest="subverb", run_key="_bag_run")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -8,7 +8,6 @@ other verbs start fast. Every node they create is loopback-only, in ROS_DOMAIN_I
 from __future__ import annotations
 
 import argparse
-import importlib
 import os
 import sys
 
@@ -29,14 +28,9 @@ DISCOVERY_TIMEOUT = 5.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    subverbs = parser.add_subparsers(dest="subverb", metavar="SUBVERB", required=True)
-    for name, module_name in SUBVERBS.items():
-        module = importlib.import_module(f"pronk_ros.cli.{module_name}")
-        doc = (module.__doc__ or "").strip().splitlines()
-        sub = subverbs.add_parser(name, help=doc[0] if doc else None,
-                                  description=module.__doc__)
-        module.add_arguments(sub)
-        sub.set_defaults(_topic_run=module.run)
+    from pronk_ros.cli import add_verbs
+
+    add_verbs(parser, SUBVERBS, dest="subverb", run_key="_topic_run")
 
 
 def run(args: argparse.Namespace) -> int:
