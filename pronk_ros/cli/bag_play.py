@@ -110,6 +110,10 @@ def keyboard_controls(player: Player) -> Iterator[None]:
         termios.tcsetattr(fd, termios.TCSADRAIN, saved)
 
 
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 def _seconds(ns: int) -> str:
     seconds, nanoseconds = divmod(ns, 1_000_000_000)
     return f"{seconds}.{nanoseconds:09d}"
@@ -119,7 +123,8 @@ def _announce(plan: PlaybackPlan) -> None:
     count = sum(t.message_count for t in plan.topics)
     keys = ", space pauses" if sys.stdin.isatty() else ""
     state = "paused" if plan.options.start_paused else "playing"
-    print(f"{PROG}: {state} {plan.bag}: {len(plan.topics)} topics, {count} messages, bag time "
+    print(f"{PROG}: {state} {plan.bag}: {_count(len(plan.topics), 'topic')}, "
+          f"{_count(count, 'message')}, bag time "
           f"{_seconds(plan.start_ns)} to {_seconds(plan.end_ns)} at rate "
           f"{plan.options.rate:g}{keys}; pause service /pronk_player/pause", file=sys.stderr,
           flush=True)
@@ -135,10 +140,11 @@ def result_text(result: PlaybackResult) -> str:
     catch_up = f" ({result.catch_up} latched from before the start)" if result.catch_up else ""
     passes = f" in {result.loops} passes" if result.loops > 1 else ""
     stopped = "; stopped" if result.stopped else ""
-    clock = f", {result.clock_messages} clock messages" if result.clock_messages else ""
-    return (f"{PROG}: played {result.messages} messages{catch_up} on "
-            f"{sum(1 for n in result.published.values() if n)} topics{passes}{clock} in "
-            f"{result.wall_s:.3f} s{stopped}")
+    clock = (f", {_count(result.clock_messages, 'clock message')}" if result.clock_messages
+             else "")
+    topics = sum(1 for n in result.published.values() if n)
+    return (f"{PROG}: played {_count(result.messages, 'message')}{catch_up} on "
+            f"{_count(topics, 'topic')}{passes}{clock} in {result.wall_s:.3f} s{stopped}")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -170,9 +170,9 @@ def play_bag(bag: Path, options: PlaybackOptions, *,
                 for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         spinner.start()
-        if on_start is not None:
-            on_start(plan)
         with controls(node.player):
+            if on_start is not None:
+                on_start(plan)  # once the controls listen
             result = node.player.play()
         if not result.stopped:
             for output in node.unacknowledged(ACK_TIMEOUT):
