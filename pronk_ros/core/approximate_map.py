@@ -7,6 +7,27 @@ is then a damped linear oscillator with a closed-form solution; only the lift-of
 1-D root. A gravity correction re-runs the stance with the angular momentum changed by the
 gravity torque estimated from the previous pass.
 
+A constant SLIP-T hip torque tau (``Command.torque``, forward positive) enters the same way.
+The angular equation (physics.md B2) with the torque reads, per unit mass,
+
+    d(pi)/dt = g r sin(psi) + tau/m ,    pi = p/m = r^2 psi_dot ,
+
+so over a stance of duration t_s the momentum changes by
+
+    Delta pi = g r_bar t_s <sin psi> + (tau/m) t_s ,
+
+the first term being the gravity estimate of step 4 (linear-in-time psi, mean radius r_bar)
+and the second exact for a constant torque. Both grow linearly in time to first order, so
+Delta pi is split between compression and decompression in proportion to their durations
+(the torque part of the compression share is exactly (tau/m) t_b), and each phase of the next
+pass holds its mean momentum: pi_c = pi_td + Delta pi_c/2, pi_d = pi_td + Delta pi_c +
+Delta pi_d/2. Within a phase the radial and angular equations are then the constant-momentum
+ones of step 1, unchanged. At lift-off the torque impulse is taken over the stance of the pass
+being evaluated, pi_lo = pi_td + Delta pi_gravity + (tau/m) (t_b + t_l), with the gravity term
+from the previous pass (zero in the first). So every variant feels the torque: V0, which has
+no correction pass, only through its lift-off momentum; V1 and V3 also through the phases'
+mean momenta. With tau = 0 the map is unchanged bit for bit.
+
 Variants (physics.md C, "Variants"):
 
 * ``"v0"``: one pass, no gravity correction.
@@ -16,7 +37,7 @@ Variants (physics.md C, "Variants"):
 
 The map has its own (possibly miscalibrated) parameters: a `SlipParams` holding k_hat, b_hat,
 m_hat, and an output bias added to the predicted apex (the seed's +-5 % experiments). It depends
-on (k, b, m) only through k/m and b/m. Everything is SI.
+on (k, b, m, tau) only through k/m, b/m and tau/m. Everything is SI.
 
 `ApproximateMap.next_apex` is the scalar hot path (floats in, a 3-tuple out); `predict_apex` and
 `ApproximateMap.predict` are the object API.
@@ -53,10 +74,15 @@ _NAN = math.nan
 
 
 class ReturnMap(Protocol):
-    """Any apex-to-apex predictor the dead-beat solver can invert (analytic map or plant)."""
+    """Any apex-to-apex predictor the dead-beat solver can invert (analytic map or plant).
 
-    def __call__(self, height: float, speed: float, angle: float, r_td: float,
-                 r_lo: float) -> MapOutput: ...
+    Arguments are SI: apex height and speed, then the command (angle, r_td, r_lo, torque).
+    Callers pass ``torque`` only for commands that have one (the SLIP-T input set), so a
+    predictor of the passive SLIP may omit the argument.
+    """
+
+    def __call__(self, height: float, speed: float, angle: float, r_td: float, r_lo: float,
+                 torque: float = 0.0) -> MapOutput: ...
 
 
 @dataclass(frozen=True)
@@ -199,10 +225,10 @@ def _liftoff(r_lo: float, period: float, r_eq: float, w0sq: float, wd: float, si
     return t_eval, rd, swept
 
 
-def _stride(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: float, k_m: float,
-            sigma: float, g: float, l0: float, corrections: int, adaptive: bool,
+def _stride(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: float, tau_m: float,
+            k_m: float, sigma: float, g: float, l0: float, corrections: int, adaptive: bool,
             trace: list[StancePass] | None) -> MapOutput:
-    """The closed-form stride of physics.md C, steps 0-5 (no bias)."""
+    """The closed-form stride of physics.md C, steps 0-5 (no bias), with hip torque tau_m."""
     z_td = r_td * math.cos(theta)
     if z_a <= z_td:
         return _NAN, _NAN, FailureKind.NO_TOUCHDOWN
@@ -217,7 +243,8 @@ def _stride(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: float, k_m
     if rd0 >= 0.0:
         return _NAN, _NAN, FailureKind.NO_BOTTOM
     pi_td = r_td * (yd_a * cos0 - zd0 * sin0)
-    pi_c = pi_d = pi_lo = pi_td
+    pi_c = pi_d = pi_td
+    pi_gravity = 0.0  # gravity's momentum change estimated from the previous pass
     rc_c, rc_d, cg_c, cg_d = r_td, r_lo, 1.0, 1.0
     r_min = MIN_LEG_FRACTION * l0
     for n in range(corrections + 1):
@@ -248,6 +275,9 @@ def _stride(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: float, k_m
         t_l, rd_lo, swept_d = _liftoff(r_lo, period, r_eq_d, w0sq_d, wd_d, sigma, a_d, b_d)
         psi_lo = _angle(t_l, psi_b, pi_d, rc_d, r_eq_d, swept_d)
         mean_d = r_eq_d + swept_d / t_l
+        t_s = t_b + t_l
+        # The torque impulse is exact over this pass's stance; gravity's needs a psi(t) model.
+        pi_lo = pi_td + pi_gravity + tau_m * t_s
         if trace is not None:
             trace.append(StancePass(
                 StancePhase(r_td, pi_c, rc_c, cg_c, r_td, rd0, psi0, t_b, r_b, 0.0, psi_b,
@@ -258,15 +288,15 @@ def _stride(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: float, k_m
         if n == corrections:
             break
         # Step 4: gravity correction from this pass, the integral of g r sin(psi) over a
-        # linear-in-time psi; the momentum change is split between the phases by duration.
-        t_s = t_b + t_l
+        # linear-in-time psi, plus the torque impulse; the momentum change is split between
+        # the phases by duration and each phase holds its mean.
         mean_r = (t_b * mean_c + t_l * mean_d) / t_s
         half = 0.5 * (psi_lo - psi0)
-        dpi = g * mean_r * t_s * math.sin(psi0 + half) * _sinc(half)
+        pi_gravity = g * mean_r * t_s * math.sin(psi0 + half) * _sinc(half)
+        dpi = pi_gravity + tau_m * t_s
         dpi_c = t_b / t_s * dpi
         pi_c = pi_td + 0.5 * dpi_c
         pi_d = pi_td + dpi_c + 0.5 * (dpi - dpi_c)
-        pi_lo = pi_td + dpi
         if adaptive:
             rc_c, rc_d = mean_c, mean_d
             half = 0.5 * (psi_b - psi0)
@@ -330,31 +360,30 @@ class ApproximateMap:
         object.__setattr__(self, "_corrections", corrections)
         object.__setattr__(self, "_adaptive", adaptive)
 
-    def next_apex(self, height: float, speed: float, angle: float, r_td: float,
-                  r_lo: float) -> MapOutput:
+    def next_apex(self, height: float, speed: float, angle: float, r_td: float, r_lo: float,
+                  torque: float = 0.0) -> MapOutput:
         """Scalar hot path: predicted (height [m], speed [m/s], failure) from plain floats.
 
-        Inputs are not validated (the object API does that); height and speed are NaN when the
-        stride is predicted to fail.
+        ``torque`` is the constant SLIP-T stance hip torque [N m]. Inputs are not validated
+        (the object API does that); height and speed are NaN when the stride is predicted to
+        fail.
         """
         p = self.params
-        z, yd, failure = _stride(height, speed, angle, r_td, r_lo, self._k_m, self._sigma,
-                                 p.gravity, p.rest_length, self._corrections, self._adaptive,
-                                 None)
+        z, yd, failure = _stride(height, speed, angle, r_td, r_lo, torque / p.mass, self._k_m,
+                                 self._sigma, p.gravity, p.rest_length, self._corrections,
+                                 self._adaptive, None)
         return z + self.bias_height, yd + self.bias_speed, failure
 
     __call__ = next_apex
 
     def predict(self, apex: Apex, command: Command) -> MapPrediction:
         """The predicted next apex with every stance pass (see `predict_apex`)."""
-        if command.torque != 0.0:
-            raise InvalidStateError(f"the approximate map models the passive SLIP; "
-                                    f"Command.torque must be 0, got {command.torque!r}")
         passes: list[StancePass] = []
         p = self.params
         z, yd, failure = _stride(apex.height, apex.speed, command.angle, command.r_td,
-                                 command.r_lo, self._k_m, self._sigma, p.gravity,
-                                 p.rest_length, self._corrections, self._adaptive, passes)
+                                 command.r_lo, command.torque / p.mass, self._k_m, self._sigma,
+                                 p.gravity, p.rest_length, self._corrections, self._adaptive,
+                                 passes)
         if failure is not None:
             return MapPrediction(None, failure, tuple(passes))
         next_apex = Apex(height=z + self.bias_height, speed=yd + self.bias_speed)
@@ -372,14 +401,15 @@ class ApproximateMap:
 
 def predict_apex(apex: Apex, command: Command, params: SlipParams | None = None, *,
                  variant: Variant = "v3") -> MapPrediction:
-    """Predict the next apex of the damped SLIP with the approximate analytic stance map.
+    """Predict the next apex of the damped SLIP (or SLIP-T) with the approximate stance map.
 
     Parameters
     ----------
     apex : Apex
         Current apex; uses height z_a [m] and forward speed y_dot_a [m/s].
     command : Command
-        u = (theta_td [rad], r_td [m], r_lo [m]); the torque must be zero.
+        u = (theta_td [rad], r_td [m], r_lo [m]) and the constant stance hip torque [N m]
+        (zero for the passive SLIP).
     params : SlipParams, optional
         The map's model parameters (default: the nominal P6 template).
     variant : {"v0", "v1", "v3"}
@@ -392,7 +422,8 @@ def predict_apex(apex: Apex, command: Command, params: SlipParams | None = None,
 
     References
     ----------
-    Er & Ankarali, eq. (f_hat); Saranli et al. 2010; physics.md section C, steps 0-5.
+    Er & Ankarali, eq. (f_hat); Saranli et al. 2010; physics.md sections C (steps 0-5) and
+    D.1 (SLIP-T, eq. B2 with tau).
     """
     return ApproximateMap(params or SlipParams(), variant).predict(apex, command)
 
@@ -434,7 +465,8 @@ def command_sensitivity(return_map: ReturnMap, apex: Apex, command: Command, *,
     return_map : ReturnMap
         Any predictor, e.g. an `ApproximateMap`.
     apex, command : Apex, Command
-        Where to differentiate; the map must predict a completed stride there.
+        Where to differentiate; the map must predict a completed stride there. A hip torque
+        is held at its value (and passed to the map only when it is nonzero).
     step : float
         Difference step: ``step`` rad for the angle and ``step * r`` [m] for each leg length.
 
@@ -448,6 +480,8 @@ def command_sensitivity(return_map: ReturnMap, apex: Apex, command: Command, *,
     physics.md sections E (solver) and F (sensitivities).
     """
     x = [apex.height, apex.speed, command.angle, command.r_td, command.r_lo]
+    if command.torque != 0.0:
+        x.append(command.torque)
     z0, y0, f0 = return_map(*x)
     if f0 is not None:
         raise InvalidStateError(f"the map predicts a failed stride ({f0.value}) at {x!r}")
@@ -480,7 +514,8 @@ def stiffness_sensitivity(approximate_map: ApproximateMap, apex: Apex, command: 
     approximate_map : ApproximateMap
         The map (its params.stiffness is k_hat [N/m]).
     apex, command : Apex, Command
-        Where to differentiate; the map must predict a completed stride at k_hat +- delta.
+        Where to differentiate (hip torque included); the map must predict a completed stride
+        at k_hat +- delta.
     relative_step : float
         delta / k_hat (physics.md F: 1e-4).
 
@@ -497,7 +532,7 @@ def stiffness_sensitivity(approximate_map: ApproximateMap, apex: Apex, command: 
     delta = relative_step * k
     up = approximate_map.with_params(approximate_map.params.with_changes(stiffness=k + delta))
     down = approximate_map.with_params(approximate_map.params.with_changes(stiffness=k - delta))
-    args = (apex.height, apex.speed, command.angle, command.r_td, command.r_lo)
+    args = (apex.height, apex.speed, command.angle, command.r_td, command.r_lo, command.torque)
     zu, yu, fu = up(*args)
     zd, yd, fd = down(*args)
     if fu is not None or fd is not None:
@@ -514,6 +549,9 @@ OPERATING_HEIGHTS = (0.185, 0.215)
 OPERATING_SPEEDS = (1.4, 1.8)
 ACCURACY_ANGLES_DEG = (10.0, 40.0, 16)
 ACCURACY_LEG_LENGTHS = ((1.0, 1.0), (0.95, 1.0), (0.9, 1.0))
+#: SLIP-T grid around its operating point (physics.md D.1: tau = 7.00 N m at X*, P6): hip
+#: torques [N m] with r_td = r_lo = l0.
+ACCURACY_TORQUES = (2.0, 4.5, 7.0, 9.5, 12.0)
 
 
 @dataclass(frozen=True)
@@ -539,11 +577,12 @@ def map_accuracy(params: SlipParams, *, variants: tuple[str, ...] = ("v0", "v1",
                  speeds: tuple[float, float] = OPERATING_SPEEDS, points: int = 5,
                  angles_deg: tuple[float, float, int] = ACCURACY_ANGLES_DEG,
                  leg_lengths: tuple[tuple[float, float], ...] = ACCURACY_LEG_LENGTHS,
-                 ) -> tuple[AccuracyRow, ...]:
+                 torques: tuple[float, ...] = (0.0,)) -> tuple[AccuracyRow, ...]:
     """Accuracy of the approximate map against the numerical SLIP plant (physics.md H).
 
     The grid is ``points`` x ``points`` apexes over ``heights`` x ``speeds``, touchdown angles
-    ``linspace(*angles_deg)`` and leg lengths (r_td, r_lo) as fractions of l0. Strides the plant
+    ``linspace(*angles_deg)``, leg lengths (r_td, r_lo) as fractions of l0 and constant stance
+    hip torques ``torques`` [N m] (the SLIP-T plant for nonzero ones). Strides the plant
     completes with 0.5 <= y_dot_next / y_dot <= 1.5 are "plausible"; of those, strides whose
     height and speed change by less than 10 % are "near-periodic".
 
@@ -566,31 +605,33 @@ def map_accuracy(params: SlipParams, *, variants: tuple[str, ...] = ("v0", "v1",
     from pronk_ros.core.slip import simulate_stride
 
     l0 = params.rest_length
-    samples: list[tuple[float, float, float, float, float, float, float, bool]] = []
+    samples: list[tuple[Apex, Command, Apex, bool]] = []
     for z in np.linspace(*heights, points):
         for yd in np.linspace(*speeds, points):
+            apex = Apex(float(z), float(yd))
             for angle in np.radians(np.linspace(*angles_deg)):
                 for r_td, r_lo in leg_lengths:
-                    apex = Apex(float(z), float(yd))
-                    command = Command(float(angle), r_td * l0, r_lo * l0)
-                    nxt = simulate_stride(apex, command, params).next_apex
-                    if nxt is None or not 0.5 <= nxt.speed / yd <= 1.5:
-                        continue
-                    periodic = abs(nxt.height / z - 1.0) < 0.1 and abs(nxt.speed / yd - 1.0) < 0.1
-                    samples.append((float(z), float(yd), command.angle, command.r_td,
-                                    command.r_lo, nxt.height, nxt.speed, periodic))
+                    for torque in torques:
+                        command = Command(float(angle), r_td * l0, r_lo * l0, float(torque))
+                        nxt = simulate_stride(apex, command, params).next_apex
+                        if nxt is None or not 0.5 <= nxt.speed / yd <= 1.5:
+                            continue
+                        periodic = (abs(nxt.height / z - 1.0) < 0.1
+                                    and abs(nxt.speed / yd - 1.0) < 0.1)
+                        samples.append((apex, command, nxt, periodic))
     rows = []
     for variant in variants:
         fmap = ApproximateMap(params, variant)  # type: ignore[arg-type]
         for subset in ("near-periodic", "all plausible"):
-            chosen = [s for s in samples if s[7] or subset == "all plausible"]
+            chosen = [s for s in samples if s[3] or subset == "all plausible"]
             errors, failures = [], 0
-            for z, yd, angle, r_td, r_lo, z_next, yd_next, _ in chosen:
-                zp, ydp, failure = fmap(z, yd, angle, r_td, r_lo)
+            for apex, command, nxt, _ in chosen:
+                zp, ydp, failure = fmap(apex.height, apex.speed, command.angle, command.r_td,
+                                        command.r_lo, command.torque)
                 if failure is not None:
                     failures += 1
                     continue
-                errors.append((abs(zp / z_next - 1.0), abs(ydp / yd_next - 1.0)))
+                errors.append((abs(zp / nxt.height - 1.0), abs(ydp / nxt.speed - 1.0)))
             e = np.array(errors).reshape(-1, 2)
             stats = (e.mean(axis=0), e.max(axis=0)) if len(e) else (np.zeros(2), np.zeros(2))
             rows.append(AccuracyRow(variant, subset, len(chosen), failures,

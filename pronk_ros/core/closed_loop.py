@@ -85,8 +85,9 @@ def map_with_stiffness(approximate_map: ApproximateMap, stiffness: float) -> App
 
 
 def command_bounds(scenario: Scenario) -> CommandBounds:
-    """Bounds of physics.md E for the scenario's leg."""
-    return CommandBounds.for_leg(scenario.map_params().rest_length)
+    """Bounds of physics.md E for the scenario's leg and input set (radial or hip torque)."""
+    return CommandBounds.for_leg(scenario.map_params().rest_length,
+                                 input_set=scenario.input_set)
 
 
 def plant_stride(scenario: Scenario, apex: Apex, command: Command, stride: int, *,

@@ -1,12 +1,21 @@
 """The gait-level dead-beat controller: the command u_n with f_hat(X_n, u_n) = X* (physics.md E).
 
-Two equations (next apex height and speed), three inputs (theta_td, r_td, r_lo). The default
-``"pinned"`` mode fixes r_lo = l0 and solves (theta_td, r_td) as a bounded least-squares problem;
-``"regularised"`` solves all three with min ||(f_hat - X*)/X*||^2 + mu ||u - u_ref||^2 (angles in
-rad, lengths in l0). Both use a projected Levenberg-Marquardt iteration written for two or three
-unknowns, with forward-difference Jacobians, warm-started from the previous stride's command
-(or from the best point of a coarse grid over the bounds). The solver inverts any `ReturnMap`:
-the approximate analytic map or the numerical plant itself (an "oracle" predictor).
+Two equations (next apex height and speed). The `CommandBounds` say which inputs the robot has:
+
+* input set ``"radial"`` (the seed's): three inputs (theta_td, r_td, r_lo), no hip torque. The
+  default ``"pinned"`` mode fixes r_lo = l0 and solves (theta_td, r_td) as a bounded
+  least-squares problem; ``"regularised"`` solves all three with
+  min ||(f_hat - X*)/X*||^2 + mu ||u - u_ref||^2 (angles in rad, lengths in l0).
+* input set ``"torque"`` (SLIP-T, physics.md D.1 and D.4): two inputs, theta_td and a constant
+  stance hip torque tau, with the leg lengths pinned at r_td = r_lo = l0; the ``"pinned"`` mode
+  solves (theta_td, tau) (tau scaled by the half-width of its bounds). No rest-length switch
+  is asked of the anchor, whose hip torques cannot make the radial force it needs.
+
+The input set lives in the bounds so that every caller handed a scenario's bounds solves the
+scenario's problem. Each solve is a projected Levenberg-Marquardt iteration written for two or
+three unknowns, with forward-difference Jacobians, warm-started from the previous stride's
+command (or from the best point of a coarse grid over the bounds). The solver inverts any
+`ReturnMap`: the approximate analytic map or the numerical plant itself (an "oracle" predictor).
 
 An unreachable target yields the bounded least-squares command flagged ``feasible=False`` with
 its residual; no command in the bounds completing a stride yields ``failure`` and an infinite
@@ -26,8 +35,10 @@ from pronk_ros.core.states import Apex, Command, FailureKind
 
 Mode = Literal["pinned", "regularised"]
 MODES: tuple[str, ...] = ("pinned", "regularised")
+InputSet = Literal["radial", "torque"]
+INPUT_SETS: tuple[str, ...] = ("radial", "torque")
 
-#: Coarse grid of cold starts over the bounds: angles x touchdown lengths.
+#: Coarse grid of cold starts over the bounds: angles x touchdown lengths (or torques).
 _GRID_ANGLES = 4
 _GRID_LENGTHS = 3
 #: How many of the best grid points are refined before the target is declared unreachable.
@@ -36,10 +47,13 @@ _GRID_REFINED = 4
 
 @dataclass(frozen=True)
 class CommandBounds:
-    """Box bounds on u = (theta_td [rad], r_td [m], r_lo [m]) and the pinned r_lo = l0 [m].
+    """The gait-level input set and its box bounds (module docstring).
 
-    Defaults are physics.md E for the nominal leg: theta in [2, 45] deg, r_td and r_lo in
-    [0.7, 1.0] l0 with l0 = 0.175 m. Use `for_leg` for another rest length.
+    Bounds on u = (theta_td [rad], r_td [m], r_lo [m]) for the ``"radial"`` input set, with
+    the pinned r_lo = l0 [m]; on (theta_td, tau [N m]) for the ``"torque"`` set, with the pinned
+    r_td = r_lo = l0. Defaults are physics.md E for the nominal leg: theta in [2, 45] deg, r_td
+    and r_lo in [0.7, 1.0] l0 with l0 = 0.175 m, and tau in [-20, 20] N m (the template torque,
+    shared by the anchor's hips). Use `for_leg` for another rest length.
     """
 
     angle_min: float = math.radians(2.0)
@@ -49,10 +63,16 @@ class CommandBounds:
     r_lo_min: float = 0.7 * 0.175
     r_lo_max: float = 0.175
     rest_length: float = 0.175
+    torque_min: float = -20.0
+    torque_max: float = 20.0
+    input_set: InputSet = "radial"
 
     def __post_init__(self) -> None:
+        if self.input_set not in INPUT_SETS:
+            raise InvalidParameterError(f"CommandBounds.input_set must be one of {INPUT_SETS}, "
+                                        f"got {self.input_set!r}")
         values = (self.angle_min, self.angle_max, self.r_td_min, self.r_td_max, self.r_lo_min,
-                  self.r_lo_max, self.rest_length)
+                  self.r_lo_max, self.rest_length, self.torque_min, self.torque_max)
         if not all(math.isfinite(v) for v in values):
             raise InvalidParameterError(f"CommandBounds must be finite, got {self!r}")
         if not 0.0 < self.angle_min <= self.angle_max < 0.5 * math.pi:
@@ -68,20 +88,30 @@ class CommandBounds:
             raise InvalidParameterError(f"CommandBounds.rest_length {self.rest_length!r} m (the "
                                         f"pinned r_lo) must lie in [{self.r_lo_min!r}, "
                                         f"{self.r_lo_max!r}]")
+        if not self.torque_min < self.torque_max:
+            raise InvalidParameterError(f"CommandBounds torque must satisfy min < max [N m], "
+                                        f"got [{self.torque_min!r}, {self.torque_max!r}]")
 
     @classmethod
     def for_leg(cls, rest_length: float, *, angle_deg: tuple[float, float] = (2.0, 45.0),
-                r_td: tuple[float, float] = (0.7, 1.0),
-                r_lo: tuple[float, float] = (0.7, 1.0)) -> CommandBounds:
-        """Bounds with leg lengths given as fractions of the rest length l0 [m]."""
+                r_td: tuple[float, float] = (0.7, 1.0), r_lo: tuple[float, float] = (0.7, 1.0),
+                torque: tuple[float, float] = (-20.0, 20.0),
+                input_set: InputSet = "radial") -> CommandBounds:
+        """Bounds with leg lengths given as fractions of the rest length l0 [m], torque [N m]."""
         return cls(math.radians(angle_deg[0]), math.radians(angle_deg[1]),
                    r_td[0] * rest_length, r_td[1] * rest_length, r_lo[0] * rest_length,
-                   r_lo[1] * rest_length, rest_length)
+                   r_lo[1] * rest_length, rest_length, torque[0], torque[1], input_set)
+
+    @property
+    def torque_inputs(self) -> bool:
+        """Whether the inputs are (theta_td, tau) with the leg lengths pinned at l0."""
+        return self.input_set == "torque"
 
     @property
     def lowest_touchdown_height(self) -> float:
         """The lowest hip height at which a bounded leg can touch down [m]."""
-        return self.r_td_min * math.cos(self.angle_max)
+        shortest = self.rest_length if self.torque_inputs else self.r_td_min
+        return shortest * math.cos(self.angle_max)
 
 
 @dataclass(frozen=True)
@@ -153,7 +183,8 @@ class DeadbeatSolution:
 
 
 class _Problem:
-    """Residuals of one dead-beat solve in scaled unknowns (theta [rad], lengths [l0])."""
+    """Residuals of one dead-beat solve in scaled unknowns: theta [rad], then r_td and r_lo
+    [l0] (radial input set) or tau [half-width of its bounds] (torque input set)."""
 
     def __init__(self, return_map: ReturnMap, apex: Apex, target: Apex, bounds: CommandBounds,
                  mode: str, reference: Command | None, mu: float) -> None:
@@ -163,8 +194,14 @@ class _Problem:
         self.zt, self.ydt = target.height, target.speed
         self.l0 = l0
         self.three = mode == "regularised"
-        self.lo = [bounds.angle_min, bounds.r_td_min / l0]
-        self.hi = [bounds.angle_max, bounds.r_td_max / l0]
+        self.torque = bounds.torque_inputs
+        self.torque_scale = 0.5 * (bounds.torque_max - bounds.torque_min)
+        if self.torque:
+            self.lo = [bounds.angle_min, bounds.torque_min / self.torque_scale]
+            self.hi = [bounds.angle_max, bounds.torque_max / self.torque_scale]
+        else:
+            self.lo = [bounds.angle_min, bounds.r_td_min / l0]
+            self.hi = [bounds.angle_max, bounds.r_td_max / l0]
         if self.three:
             self.lo.append(bounds.r_lo_min / l0)
             self.hi.append(bounds.r_lo_max / l0)
@@ -174,30 +211,47 @@ class _Problem:
         self.failure: FailureKind | None = None
 
     def scaled(self, command: Command) -> list[float]:
-        x = [command.angle, command.r_td / self.l0, command.r_lo / self.l0]
-        x = x if self.three else x[:2]
+        if self.torque:
+            x = [command.angle, command.torque / self.torque_scale]
+        else:
+            x = [command.angle, command.r_td / self.l0, command.r_lo / self.l0]
+            x = x if self.three else x[:2]
         return [min(max(v, lo), hi) for v, lo, hi in zip(x, self.lo, self.hi, strict=True)]
+
+    def touch_down_length(self, x: list[float]) -> float:
+        """r_td [l0] of the scaled unknowns."""
+        return 1.0 if self.torque else x[1]
 
     def touches_down(self, x: list[float]) -> bool:
         """The analytic feasibility condition z_a > r_td cos(theta), with a small margin."""
-        return x[1] * self.l0 * math.cos(x[0]) < self.z * (1.0 - 1e-9)
+        return self.touch_down_length(x) * self.l0 * math.cos(x[0]) < self.z * (1.0 - 1e-9)
 
     def projected(self, x: list[float]) -> list[float]:
-        """x clipped to the box, then r_td shortened (if the box allows) until it touches down."""
+        """x clipped to the box, then r_td shortened (if the box allows) until it touches down;
+        with the leg length pinned (torque inputs), the touchdown angle steepened instead."""
         x = [min(max(v, lo), hi) for v, lo, hi in zip(x, self.lo, self.hi, strict=True)]
         if not self.touches_down(x):
-            x[1] = max(self.lo[1], self.z * (1.0 - 2e-9) / (self.l0 * math.cos(x[0])))
+            if self.torque:
+                x[0] = min(self.hi[0], math.acos(min(1.0, self.z * (1.0 - 2e-9) / self.l0)))
+            else:
+                x[1] = max(self.lo[1], self.z * (1.0 - 2e-9) / (self.l0 * math.cos(x[0])))
         return x
 
     def command(self, x: list[float]) -> Command:
+        if self.torque:
+            return Command(x[0], self.l0, self.l0, x[1] * self.torque_scale)
         r_lo = x[2] * self.l0 if self.three else self.l0
         return Command(angle=x[0], r_td=x[1] * self.l0, r_lo=r_lo)
 
     def residuals(self, x: list[float]) -> list[float] | None:
         """Relative apex errors (then the regularisation terms); None for a failed stride."""
         self.evaluations += 1
-        r_lo = x[2] * self.l0 if self.three else self.l0
-        z, yd, failure = self.f(self.z, self.yd, x[0], x[1] * self.l0, r_lo)
+        if self.torque:
+            z, yd, failure = self.f(self.z, self.yd, x[0], self.l0, self.l0,
+                                    x[1] * self.torque_scale)
+        else:
+            r_lo = x[2] * self.l0 if self.three else self.l0
+            z, yd, failure = self.f(self.z, self.yd, x[0], x[1] * self.l0, r_lo)
         if failure is not None:
             self.failure = failure
             return None
@@ -418,9 +472,11 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
     return_map : ReturnMap
         The predictor to invert, e.g. ``ApproximateMap(params_hat)`` or the plant.
     bounds : CommandBounds, optional
-        Input bounds and the pinned r_lo (default: physics.md E for l0 = 0.175 m).
+        The input set, its bounds and the pinned leg length (default: the radial inputs of
+        physics.md E for l0 = 0.175 m).
     mode : {"pinned", "regularised"}
-        Pin r_lo = l0 and solve (theta_td, r_td), or solve all three with regularisation.
+        Radial inputs: pin r_lo = l0 and solve (theta_td, r_td), or solve all three with
+        regularisation. Torque inputs: "pinned" (r_td = r_lo = l0, solve (theta_td, tau)).
     initial : Command, optional
         Warm start, normally the previous stride's command; otherwise the best point of a coarse
         grid over the bounds. A warm start that does not converge falls back to the grid.
@@ -439,17 +495,21 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
     InfeasibleTargetError
         Target speed <= 0 or target height at or below the lowest bounded touchdown height.
     InvalidParameterError
-        Unknown mode.
+        Unknown mode, or the regularised mode with the torque input set (two inputs for two
+        equations: nothing to regularise).
 
     References
     ----------
     Er & Ankarali, "Gait-Level Template-Based Control" (u = [theta, r_td, r_lo] with
-    f_hat(X_n, u_n, p_n) = X*); physics.md section E.
+    f_hat(X_n, u_n, p_n) = X*); physics.md sections E and D.1 (SLIP-T inputs).
     """
     bounds = bounds or CommandBounds()
     options = options or SolverOptions()
     if mode not in MODES:
         raise InvalidParameterError(f"mode must be one of {MODES}, got {mode!r}")
+    if mode == "regularised" and bounds.torque_inputs:
+        raise InvalidParameterError("the torque input set solves (theta_td, tau) exactly; "
+                                    "use mode 'pinned'")
     if target.speed <= 0.0:
         raise InfeasibleTargetError(f"target speed must be > 0 m/s (forward pronking), "
                                     f"got {target.speed!r}")
@@ -477,7 +537,8 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
             if _norm(best[1]) <= options.feasible_residual:
                 break
     if best is None:
-        fallback = initial or Command(bounds.angle_min, bounds.r_td_max, bounds.rest_length)
+        fallback = initial or problem.command(
+            problem.scaled(Command(bounds.angle_min, bounds.r_td_max, bounds.rest_length)))
         return DeadbeatSolution(fallback, None, False, math.inf, iterations,
                                 problem.evaluations, problem.failure)
     x, res, _ = best
@@ -529,9 +590,10 @@ def plant_return_map(params: SlipParams) -> ReturnMap:
     Returns
     -------
     ReturnMap
-        ``f(height [m], speed [m/s], angle [rad], r_td [m], r_lo [m]) -> (height, speed,
-        failure)``, exact to the plant's integration accuracy (~1e-10), about three times the
-        cost of the V3 map per call.
+        ``f(height [m], speed [m/s], angle [rad], r_td [m], r_lo [m], torque [N m] = 0) ->
+        (height, speed, failure)`` (a nonzero torque runs the SLIP-T plant), exact to the
+        plant's integration accuracy (~1e-10), about three times the cost of the V3 map per
+        call.
 
     References
     ----------
@@ -539,9 +601,10 @@ def plant_return_map(params: SlipParams) -> ReturnMap:
     """
     from pronk_ros.core.slip import simulate_stride
 
-    def stride(height: float, speed: float, angle: float, r_td: float,
-               r_lo: float) -> tuple[float, float, FailureKind | None]:
-        result = simulate_stride(Apex(height, speed), Command(angle, r_td, r_lo), params)
+    def stride(height: float, speed: float, angle: float, r_td: float, r_lo: float,
+               torque: float = 0.0) -> tuple[float, float, FailureKind | None]:
+        result = simulate_stride(Apex(height, speed), Command(angle, r_td, r_lo, torque),
+                                 params)
         if result.next_apex is None:
             return math.nan, math.nan, result.failure
         return result.next_apex.height, result.next_apex.speed, None

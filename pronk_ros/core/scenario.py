@@ -15,6 +15,7 @@ from typing import Any, Literal
 import yaml
 
 from pronk_ros.core.approximate_map import VARIANTS, ApproximateMap, Variant
+from pronk_ros.core.deadbeat import INPUT_SETS, InputSet
 from pronk_ros.core.errors import InvalidParameterError
 from pronk_ros.core.parameters import (
     LEGS_PER_PLANAR_LEG,
@@ -67,7 +68,9 @@ class Scenario:
 
     The plant is the nominal robot of ``reading``; the map starts from the plant's template
     with the ``map_*_error`` miscalibrations and the output bias ``map_output_bias`` (a fraction
-    of the target apex added to every prediction).
+    of the target apex added to every prediction). ``input_set`` chooses the gait-level inputs
+    the controller solves: "radial" (theta_td, r_td with r_lo = l0) or "torque" (theta_td and a
+    constant stance hip torque, r_td = r_lo = l0; physics.md D.1, D.4).
     """
 
     name: str = "default"
@@ -84,6 +87,7 @@ class Scenario:
     map_mass_error: float = 0.0
     map_output_bias: float = 0.0
     variant: Variant = "v3"
+    input_set: InputSet = "radial"
     adaptive: bool = True
     adapter: AdapterSettings = field(default_factory=AdapterSettings)
     plant_changes: tuple[PlantChange, ...] = ()
@@ -98,6 +102,9 @@ class Scenario:
         if self.variant not in VARIANTS:
             raise InvalidParameterError(f"Scenario.variant must be one of {sorted(VARIANTS)}, "
                                         f"got {self.variant!r}")
+        if self.input_set not in INPUT_SETS:
+            raise InvalidParameterError(f"Scenario.input_set must be one of {INPUT_SETS}, "
+                                        f"got {self.input_set!r}")
         if not 1 <= self.strides <= 100_000:
             raise InvalidParameterError(f"Scenario.strides must lie in [1, 100000], "
                                         f"got {self.strides!r}")

@@ -245,13 +245,11 @@ def test_leg_collapse_is_reported() -> None:
     assert out.failure is FailureKind.LEG_COLLAPSE
 
 
-def test_invalid_map_configuration_and_torque_are_rejected() -> None:
+def test_invalid_map_configuration_is_rejected() -> None:
     with pytest.raises(InvalidParameterError, match="variant"):
         ApproximateMap(P6, "v2")  # type: ignore[arg-type]
     with pytest.raises(InvalidParameterError, match="bias_height"):
         ApproximateMap(P6, bias_height=math.nan)
-    with pytest.raises(InvalidStateError, match="torque"):
-        ApproximateMap(P6).predict(X_STAR, Command(0.3, L0, L0, torque=1.0))
 
 
 def test_stiffness_sensitivity_matches_the_verified_value_and_a_fine_difference() -> None:
