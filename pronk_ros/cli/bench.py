@@ -11,6 +11,7 @@ BENCHMARKS: dict[str, str] = {
     "controller": "controller",
     "record": "record",
     "ros": "ros",
+    "play": "play",
 }
 
 
