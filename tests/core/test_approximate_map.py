@@ -9,6 +9,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from pronk_ros.core.approximate_map import (
+    ACCURACY_TORQUES,
     VARIANTS,
     AccuracyRow,
     ApproximateMap,
@@ -32,6 +33,9 @@ X_STAR = Apex(height=0.195, speed=1.6)
 #: The plant's fixed-point commands at X* (physics.md E, r_lo > r_td rows).
 FIXED_P6 = Command(angle=math.radians(19.82), r_td=0.9219 * L0, r_lo=L0)
 FIXED_P3 = Command(angle=math.radians(28.80), r_td=0.9059 * L0, r_lo=L0)
+#: The SLIP-T plant's fixed-point commands at X* (physics.md D.1, E).
+TORQUE_P6 = Command(angle=math.radians(26.17), r_td=L0, r_lo=L0, torque=7.0)
+TORQUE_P3 = Command(angle=math.radians(33.58), r_td=L0, r_lo=L0, torque=5.51)
 
 CASES = [
     (P6, X_STAR, FIXED_P6),
@@ -40,7 +44,11 @@ CASES = [
     (P6, Apex(0.186, 1.78), Command(math.radians(38.0), 0.9 * L0, L0)),
     (P3, Apex(0.25, 1.9), Command(math.radians(30.0), L0, 0.97 * L0)),
     (SlipParams(damping=0.0), X_STAR, Command(math.radians(20.0), L0, L0)),
+    (P6, X_STAR, TORQUE_P6),
+    (P3, X_STAR, TORQUE_P3),
+    (P6, Apex(0.2, 1.5), Command(math.radians(20.0), 0.95 * L0, L0, torque=-4.0)),
 ]
+TORQUE_CASES = [i for i, (_, _, command) in enumerate(CASES) if command.torque != 0.0]
 
 
 def _phase_ode(phase: StancePhase, params: SlipParams, *, compression: bool):
@@ -118,15 +126,21 @@ def _touchdown_pass_inputs(apex: Apex, command: Command, params: SlipParams):
     return psi, rd, pi_td
 
 
-def _corrected(previous: StancePass, psi0: float, pi_td: float, g: float):
-    """Step 4 restated from physics.md C: the momenta of the next pass."""
+def _duration(stance: StancePass) -> float:
+    return stance.compression.duration + stance.decompression.duration
+
+
+def _corrected(previous: StancePass, psi0: float, pi_td: float, g: float, tau_m: float = 0.0):
+    """Step 4 restated from physics.md C, with the torque impulse of the module docstring:
+    the phase momenta of the next pass and gravity's share of its lift-off momentum change."""
     c, d = previous.compression, previous.decompression
-    t_s = c.duration + d.duration
+    t_s = _duration(previous)
     mean_r = (c.duration * c.mean_radius + d.duration * d.mean_radius) / t_s
-    dp = g * mean_r * t_s * (math.cos(psi0) - math.cos(d.end_angle)) / (d.end_angle - psi0)
+    gravity = g * mean_r * t_s * (math.cos(psi0) - math.cos(d.end_angle)) / (d.end_angle - psi0)
+    dp = gravity + tau_m * t_s
     dp_c = c.duration / t_s * dp
     dp_d = d.duration / t_s * dp
-    return pi_td + dp_c / 2.0, pi_td + dp_c + dp_d / 2.0, pi_td + dp
+    return pi_td + dp_c / 2.0, pi_td + dp_c + dp_d / 2.0, gravity
 
 
 def _mean_cos(a: float, b: float) -> float:
@@ -134,20 +148,25 @@ def _mean_cos(a: float, b: float) -> float:
 
 
 @pytest.mark.parametrize("variant", sorted(VARIANTS))
-def test_passes_follow_the_recipe_of_each_variant(variant: str) -> None:
-    params, apex, command = CASES[0]
+@pytest.mark.parametrize("case", [0, *TORQUE_CASES])
+def test_passes_follow_the_recipe_of_each_variant(variant: str, case: int) -> None:
+    params, apex, command = CASES[case]
+    tau_m = command.torque / params.mass
     prediction = predict_apex(apex, command, params, variant=variant)  # type: ignore[arg-type]
     psi0, rd0, pi_td = _touchdown_pass_inputs(apex, command, params)
     first = prediction.passes[0]
+    # The first pass holds p_td; its lift-off momentum has the torque impulse of its stance.
+    assert first.liftoff_momentum == pytest.approx(pi_td + tau_m * _duration(first), rel=1e-13)
     assert first.compression.start_angle == pytest.approx(psi0, abs=1e-15)
     assert first.compression.start_rate == pytest.approx(rd0, rel=1e-14)
     for phase, rho in ((first.compression, command.r_td), (first.decompression, command.r_lo)):
         assert phase.momentum == pytest.approx(pi_td, rel=1e-14)
         assert (phase.centre, phase.gravity_factor, phase.rest_length) == (rho, 1.0, rho)
     for previous, current in zip(prediction.passes, prediction.passes[1:], strict=False):
-        pi_c, pi_d, pi_lo = _corrected(previous, psi0, pi_td, params.gravity)
+        pi_c, pi_d, gravity = _corrected(previous, psi0, pi_td, params.gravity, tau_m)
         assert current.compression.momentum == pytest.approx(pi_c, rel=1e-12)
         assert current.decompression.momentum == pytest.approx(pi_d, rel=1e-12)
+        pi_lo = pi_td + gravity + tau_m * _duration(current)
         assert current.liftoff_momentum == pytest.approx(pi_lo, rel=1e-12)
         pc, pd = previous.compression, previous.decompression
         if variant == "v3":
@@ -200,22 +219,65 @@ def test_scalar_entry_point_matches_object_api_and_applies_bias() -> None:
     assert yd == pytest.approx(plain.speed - 0.05 * X_STAR.speed, abs=1e-15)
 
 
-def test_map_depends_on_stiffness_and_mass_only_through_their_ratio() -> None:
-    a = ApproximateMap(P6)(0.2, 1.55, 0.35, 0.16, L0)
+@pytest.mark.parametrize("torque", [0.0, 6.0])
+def test_map_depends_on_stiffness_and_mass_only_through_their_ratio(torque: float) -> None:
+    a = ApproximateMap(P6)(0.2, 1.55, 0.35, 0.16, L0, torque)
     b = ApproximateMap(P6.with_changes(stiffness=2.0 * P6.stiffness, mass=2.0 * P6.mass,
-                                       damping=2.0 * P6.damping))(0.2, 1.55, 0.35, 0.16, L0)
+                                       damping=2.0 * P6.damping))(0.2, 1.55, 0.35, 0.16, L0,
+                                                                  2.0 * torque)
     assert a[0] == pytest.approx(b[0], rel=1e-13) and a[1] == pytest.approx(b[1], rel=1e-13)
 
 
-def test_map_is_invariant_under_the_dimensionless_scaling() -> None:
+@pytest.mark.parametrize("torque", [0.0, 6.0])
+def test_map_is_invariant_under_the_dimensionless_scaling(torque: float) -> None:
     from pronk_ros.core.dimensionless import Scales, to_dimensionless_params
 
     scales = Scales.of(P6)
     unit = ApproximateMap(to_dimensionless_params(P6))
-    si = ApproximateMap(P6)(0.2, 1.55, 0.35, 0.16, L0)
-    dl = unit(0.2 / L0, 1.55 / scales.speed, 0.35, 0.16 / L0, 1.0)
+    si = ApproximateMap(P6)(0.2, 1.55, 0.35, 0.16, L0, torque)
+    dl = unit(0.2 / L0, 1.55 / scales.speed, 0.35, 0.16 / L0, 1.0, torque / scales.torque)
     assert dl[0] * L0 == pytest.approx(si[0], rel=1e-12)
     assert dl[1] * scales.speed == pytest.approx(si[1], rel=1e-12)
+
+
+def test_v0_feels_the_torque_only_through_the_impulse_at_liftoff() -> None:
+    passive = predict_apex(X_STAR, Command(TORQUE_P6.angle, L0, L0), P6, variant="v0")
+    driven = predict_apex(X_STAR, TORQUE_P6, P6, variant="v0")
+    assert passive.ok and driven.ok
+    (a,), (b,) = passive.passes, driven.passes
+    assert a.compression == b.compression and a.decompression == b.decompression
+    impulse = TORQUE_P6.torque / P6.mass * _duration(b)
+    assert b.liftoff_momentum - a.liftoff_momentum == pytest.approx(impulse, rel=1e-12)
+
+
+@pytest.mark.parametrize("variant", ["v1", "v3"])
+def test_torque_response_matches_the_slip_t_plant(variant: str) -> None:
+    """d(next apex)/d tau at the SLIP-T fixed point: forward torque speeds the robot up, and the
+    map's slope is the plant's to a few percent (what the dead-beat solve relies on)."""
+    from pronk_ros.core.slip import simulate_stride
+
+    def apex_at(torque: float, predictor: str) -> tuple[float, float]:
+        command = Command(TORQUE_P6.angle, L0, L0, torque)
+        if predictor == "plant":
+            nxt = simulate_stride(X_STAR, command, P6).next_apex
+            assert nxt is not None
+            return nxt.height, nxt.speed
+        z, yd, failure = ApproximateMap(P6, variant)(X_STAR.height, X_STAR.speed,  # type: ignore[arg-type]
+                                                     command.angle, L0, L0, torque)
+        assert failure is None
+        return z, yd
+
+    h = 0.5
+    slopes = {}
+    for predictor in ("plant", "map"):
+        (zu, yu), (zd, yd) = apex_at(7.0 + h, predictor), apex_at(7.0 - h, predictor)
+        slopes[predictor] = ((zu - zd) / (2 * h), (yu - yd) / (2 * h))
+    assert slopes["plant"][1] > 0.0 and slopes["map"][1] > 0.0
+    assert slopes["map"][1] == pytest.approx(slopes["plant"][1], rel=0.05)
+    # The height slope is smaller relative to z* than the speed slope relative to ydot*:
+    # torque controls speed better than height (physics.md D.1); the map agrees in sign.
+    assert abs(slopes["plant"][0]) / 0.195 < slopes["plant"][1] / 1.6
+    assert math.copysign(1.0, slopes["map"][0]) == math.copysign(1.0, slopes["plant"][0])
 
 
 @pytest.mark.parametrize(("apex", "command", "kind"), [
@@ -262,6 +324,24 @@ def test_stiffness_sensitivity_matches_the_verified_value_and_a_fine_difference(
     fine = stiffness_sensitivity(fmap, X_STAR, FIXED_P6, relative_step=1e-6)
     assert fine.height == pytest.approx(s.height, rel=1e-5)
     assert fine.speed == pytest.approx(s.speed, rel=1e-5)
+
+
+def test_sensitivities_pass_the_hip_torque_through_the_map() -> None:
+    fmap = ApproximateMap(P6)
+    s = stiffness_sensitivity(fmap, X_STAR, TORQUE_P6)
+    k, delta = P6.stiffness, 1e-4 * P6.stiffness
+    args = (X_STAR.height, X_STAR.speed, TORQUE_P6.angle, L0, L0, TORQUE_P6.torque)
+    up = ApproximateMap(P6.with_changes(stiffness=k + delta))(*args)
+    down = ApproximateMap(P6.with_changes(stiffness=k - delta))(*args)
+    assert s.height == ((up[0] - down[0]) / (2 * delta))
+    assert s.speed == ((up[1] - down[1]) / (2 * delta))
+    passive = stiffness_sensitivity(fmap, X_STAR, Command(TORQUE_P6.angle, L0, L0))
+    assert abs(s.speed - passive.speed) > 0.05 * abs(s.speed)
+    jac = command_sensitivity(fmap, X_STAR, TORQUE_P6).matrix
+    h = 1e-6
+    plus = fmap(X_STAR.height, X_STAR.speed, TORQUE_P6.angle + h, L0, L0, TORQUE_P6.torque)
+    minus = fmap(X_STAR.height, X_STAR.speed, TORQUE_P6.angle - h, L0, L0, TORQUE_P6.torque)
+    assert jac[1, 0] == pytest.approx((plus[1] - minus[1]) / (2 * h), rel=1e-12)
 
 
 def test_command_sensitivity_matches_a_wider_difference() -> None:
@@ -319,3 +399,36 @@ def test_accuracy_table_formats_every_row(accuracy) -> None:
     text = format_accuracy_table(rows, "title")
     assert text.splitlines()[0] == "title" and len(text.splitlines()) == len(rows) + 2
     assert "v3      near-periodic" in text
+
+
+@pytest.fixture(scope="module")
+def torque_accuracy() -> dict[str, dict[tuple[str, str], AccuracyRow]]:
+    """The map against the SLIP-T plant around its operating point (r_td = r_lo = l0)."""
+    tables = {}
+    for reading in ("P6", "P3"):
+        rows = map_accuracy(nominal_slip(reading),  # type: ignore[arg-type]
+                            variants=("v1", "v3"), leg_lengths=((1.0, 1.0),),
+                            torques=ACCURACY_TORQUES)
+        print("\n" + format_accuracy_table(rows, f"map vs SLIP-T plant, {reading}"))
+        tables[reading] = {(r.variant, r.subset): r for r in rows}
+    return tables
+
+
+@pytest.mark.parametrize(("reading", "mean", "worst"), [("P6", 0.0125, 0.02),
+                                                        ("P3", 0.025, 0.04)])
+def test_v3_tracks_the_slip_t_plant_near_its_operating_point(torque_accuracy, reading: str,
+                                                             mean: float,
+                                                             worst: float) -> None:
+    row = torque_accuracy[reading][("v3", "near-periodic")]
+    assert row.count >= 50 and row.map_failures == 0
+    assert row.mean_height < mean and row.mean_speed < mean
+    assert row.max_height < worst and row.max_speed < worst
+
+
+def test_v3_beats_v1_on_the_slip_t_speed_and_at_p3(torque_accuracy) -> None:
+    p6, p3 = torque_accuracy["P6"], torque_accuracy["P3"]
+    assert p6[("v3", "near-periodic")].mean_speed < p6[("v1", "near-periodic")].mean_speed
+    assert p6[("v1", "near-periodic")].mean_speed < 0.02
+    for subset in ("near-periodic", "all plausible"):
+        v1, v3 = p3[("v1", subset)], p3[("v3", subset)]
+        assert v3.mean_height < v1.mean_height and v3.mean_speed < v1.mean_speed

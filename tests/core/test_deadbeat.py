@@ -244,3 +244,117 @@ def test_output_bias_shifts_the_landing_point_by_the_bias() -> None:
     assert solution.feasible
     ez, ev = _relative_error(_plant_next(X_STAR, solution.command), X_STAR)
     assert 0.03 < ez < 0.08 and 0.03 < ev < 0.08
+
+
+# The torque (SLIP-T) input set: u = (theta_td, tau), r_td = r_lo = l0.
+TORQUE = CommandBounds(input_set="torque")
+
+
+def _torque_command_in_bounds(command: Command, bounds: CommandBounds = TORQUE) -> bool:
+    eps = 1e-12
+    return (command.r_td == command.r_lo == bounds.rest_length
+            and bounds.angle_min - eps <= command.angle <= bounds.angle_max + eps
+            and bounds.torque_min - eps <= command.torque <= bounds.torque_max + eps)
+
+
+def test_oracle_torque_command_matches_the_verified_slip_t_fixed_point() -> None:
+    # physics.md D.1 and E: at X* with r_td = r_lo = l0, theta = 26.17 deg, tau = 7.00 N m (P6).
+    solution = deadbeat_command(X_STAR, X_STAR, plant_return_map(P6), bounds=TORQUE)
+    assert solution.feasible and _torque_command_in_bounds(solution.command)
+    assert math.degrees(solution.command.angle) == pytest.approx(26.17, abs=0.01)
+    assert solution.command.torque == pytest.approx(7.00, abs=0.01)
+
+
+@pytest.mark.parametrize(("params", "bound"), [(P6, 0.012), (P3, 0.03)])
+def test_torque_inputs_land_within_the_map_error(params, bound: float) -> None:
+    # The one-stride plant error from X* is the map's own error at the SLIP-T command (its
+    # near-periodic maxima on the SLIP-T grid are 1.5 % (P6) and 3.2 % (P3)).
+    solution = deadbeat_command(X_STAR, X_STAR, ApproximateMap(params), bounds=TORQUE)
+    assert solution.feasible and solution.residual < 1e-10
+    assert _torque_command_in_bounds(solution.command) and solution.command.torque > 0.0
+    ez, ev = _relative_error(_plant_next(X_STAR, solution.command, params), X_STAR)
+    assert max(abs(ez), abs(ev)) < bound
+
+
+@pytest.mark.parametrize(("dz", "dv"), PERTURBATIONS)
+def test_torque_controller_returns_a_perturbed_apex_to_the_map_error(dz: float,
+                                                                     dv: float) -> None:
+    controller = DeadbeatController(ApproximateMap(P6), X_STAR, bounds=TORQUE)
+    apex = Apex(X_STAR.height * (1.0 + dz), X_STAR.speed * (1.0 + dv))
+    for _ in range(3):
+        solution = controller.command(apex)
+        assert solution.feasible and _torque_command_in_bounds(solution.command)
+        apex = _plant_next(apex, solution.command)
+    assert max(map(abs, _relative_error(apex, X_STAR))) < 0.015
+
+
+def test_torque_warm_start_needs_fewer_evaluations_than_a_cold_solve() -> None:
+    fmap = ApproximateMap(P6)
+    cold = deadbeat_command(Apex(0.2, 1.55), X_STAR, fmap, bounds=TORQUE)
+    previous = deadbeat_command(X_STAR, X_STAR, fmap, bounds=TORQUE).command
+    warm = deadbeat_command(Apex(0.2, 1.55), X_STAR, fmap, bounds=TORQUE, initial=previous)
+    assert cold.feasible and warm.feasible
+    assert warm.evaluations < cold.evaluations
+    assert warm.command.angle == pytest.approx(cold.command.angle, abs=1e-9)
+    assert warm.command.torque == pytest.approx(cold.command.torque, abs=1e-8)
+    # A radial command is a valid warm start too (its angle and zero torque).
+    radial = deadbeat_command(X_STAR, X_STAR, fmap).command
+    assert deadbeat_command(Apex(0.2, 1.55), X_STAR, fmap, bounds=TORQUE,
+                            initial=radial).feasible
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(height=st.floats(0.185, 0.275), speed=st.floats(1.3096, 1.9644),
+       dz=st.floats(-0.1, 0.1), dv=st.floats(-0.1, 0.1), reading=st.sampled_from(["P6", "P3"]))
+def test_torque_inputs_reach_random_table_2_targets(height: float, speed: float, dz: float,
+                                                    dv: float, reading: str) -> None:
+    target = Apex(height, speed)
+    apex = Apex(height * (1.0 + dz), speed * (1.0 + dv))
+    solution = deadbeat_command(apex, target, ApproximateMap(nominal_slip(reading)),
+                                bounds=TORQUE)
+    assert solution.feasible, solution
+    assert _torque_command_in_bounds(solution.command)
+
+
+def test_torque_bounds_saturate_into_a_flagged_best_effort() -> None:
+    # X* needs about 7 N m; with |tau| <= 2 N m the best effort sits on the torque bound.
+    bounds = CommandBounds(input_set="torque", torque_min=-2.0, torque_max=2.0)
+    fmap = ApproximateMap(P6)
+    solution = deadbeat_command(X_STAR, X_STAR, fmap, bounds=bounds)
+    assert not solution.feasible and solution.residual > 1e-3
+    assert _torque_command_in_bounds(solution.command, bounds)
+    assert solution.command.torque == pytest.approx(2.0, abs=1e-12)
+
+
+def test_torque_solve_below_the_rest_length_steepens_the_touchdown_angle() -> None:
+    # From an apex below l0 the pinned leg touches down only at a steep enough angle.
+    apex = Apex(0.172, 1.6)
+    solution = deadbeat_command(apex, X_STAR, ApproximateMap(P6), bounds=TORQUE)
+    assert solution.predicted_apex is not None
+    assert L0 * math.cos(solution.command.angle) < apex.height
+    assert _torque_command_in_bounds(solution.command)
+
+
+def test_torque_input_set_bounds_and_modes() -> None:
+    assert CommandBounds().input_set == "radial" and not CommandBounds().torque_inputs
+    bounds = CommandBounds.for_leg(0.35, torque=(-5.0, 15.0), input_set="torque")
+    assert bounds.torque_inputs and (bounds.torque_min, bounds.torque_max) == (-5.0, 15.0)
+    assert bounds.lowest_touchdown_height == pytest.approx(0.35 * math.cos(math.pi / 4))
+    # The radial default solves with zero torque, as before.
+    assert deadbeat_command(X_STAR, X_STAR, ApproximateMap(P6)).command.torque == 0.0
+    with pytest.raises(InvalidParameterError, match="regularised|pinned"):
+        deadbeat_command(X_STAR, X_STAR, ApproximateMap(P6), bounds=TORQUE, mode="regularised")
+    with pytest.raises(InvalidParameterError, match="input_set"):
+        CommandBounds(input_set="hips")  # type: ignore[arg-type]
+    for low, high in ((1.0, 1.0), (2.0, -2.0), (math.nan, 1.0)):
+        with pytest.raises(InvalidParameterError):
+            CommandBounds(torque_min=low, torque_max=high)
+
+
+def test_oracle_return_map_runs_the_slip_t_plant() -> None:
+    oracle = plant_return_map(P6)
+    command = Command(math.radians(26.17), L0, L0, 7.0)
+    z, yd, failure = oracle(X_STAR.height, X_STAR.speed, command.angle, L0, L0, 7.0)
+    nxt = _plant_next(X_STAR, command)
+    assert failure is None and (z, yd) == (nxt.height, nxt.speed)
+    assert oracle(X_STAR.height, X_STAR.speed, command.angle, L0, L0)[1] < yd
