@@ -59,3 +59,12 @@ def test_scenario_file_by_path_and_errors(tmp_path) -> None:
         load_scenario("nominal").with_changes(strides=0)
     with pytest.raises(InvalidParameterError, match="parameter"):
         PlantChange("length", 0.1, 0, 1)
+    with pytest.raises(InvalidParameterError, match="input_set"):
+        load_scenario("nominal").with_changes(input_set="hips")
+
+
+def test_input_set_defaults_to_radial_and_loads_from_yaml(tmp_path) -> None:
+    assert {load_scenario(name).input_set for name in PAPER} == {"radial"}
+    path = tmp_path / "slip_t.yaml"
+    path.write_text("input_set: torque\nplant: slip\n")
+    assert load_scenario(path).input_set == "torque"
