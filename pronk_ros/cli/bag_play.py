@@ -149,6 +149,12 @@ def result_text(result: PlaybackResult) -> str:
 
 def run(args: argparse.Namespace) -> int:
     options = playback_options(args)
+    domain = os.environ.get("ROS_DOMAIN_ID", "")
+    if domain and not (domain.isdigit() and int(domain) <= 232):
+        # FastDDS ends the process without a word from Python on such a domain.
+        print(f"{PROG}: error: ROS_DOMAIN_ID must be an integer in [0, 232]; got {domain!r}",
+              file=sys.stderr)
+        return 1
     from rclpy._rclpy_pybind11 import RCLError
 
     from pronk_ros.ros.player_node import play_bag

@@ -57,6 +57,15 @@ def test_option_errors_are_one_line_exit_1(bag: Path, argv: list[str], message: 
     assert message in one_line_error(capsys)
 
 
+@pytest.mark.parametrize("domain", ["300", "abc"])
+def test_invalid_domain_is_one_line_exit_1(bag: Path, domain: str,
+                                           monkeypatch: pytest.MonkeyPatch,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.setenv("ROS_DOMAIN_ID", domain)
+    assert main(["bag", "play", str(bag)]) == 1
+    assert "ROS_DOMAIN_ID must be an integer in [0, 232]" in one_line_error(capsys)
+
+
 @pytest.mark.parametrize("argv", [["--rate", "0"], ["--rate", "x"], ["--read-ahead", "0"],
                                   ["--start-offset", "-1"], ["--clock", "0"]])
 def test_usage_errors_exit_2(bag: Path, argv: list[str]) -> None:
