@@ -73,4 +73,14 @@ if [ "$(cat "$msgs_stamp" 2>/dev/null)" != "$want" ] \
 else
   say "pronk_msgs up to date"
 fi
+# Compile the numba kernels of the plants once (cached next to the sources), so that no node
+# process pays the compilation on its first stride.
+"$PY" - <<'PY' || die "the plants do not run"
+from pronk_ros.core.parameters import nominal_slimpod
+from pronk_ros.core.states import Apex, Command
+from pronk_ros.core import slimpod, slip
+apex, command = Apex(0.195, 1.6), Command(0.3459, 0.1613, 0.175)
+assert slip.simulate_stride(apex, command, nominal_slimpod().template()).ok
+assert slimpod.simulate_stride(apex, command, nominal_slimpod()).ok
+PY
 say "ready: $VENV"
