@@ -17,16 +17,17 @@ so over a stance of duration t_s the momentum changes by
     Delta pi = g r_bar t_s <sin psi> + (tau/m) t_s ,
 
 the first term being the gravity estimate of step 4 (linear-in-time psi, mean radius r_bar)
-and the second exact for a constant torque. Both grow linearly in time to first order, so
-Delta pi is split between compression and decompression in proportion to their durations
-(the torque part of the compression share is exactly (tau/m) t_b), and each phase of the next
-pass holds its mean momentum: pi_c = pi_td + Delta pi_c/2, pi_d = pi_td + Delta pi_c +
-Delta pi_d/2. Within a phase the radial and angular equations are then the constant-momentum
-ones of step 1, unchanged. At lift-off the torque impulse is taken over the stance of the pass
-being evaluated, pi_lo = pi_td + Delta pi_gravity + (tau/m) (t_b + t_l), with the gravity term
-from the previous pass (zero in the first). So every variant feels the torque: V0, which has
-no correction pass, only through its lift-off momentum; V1 and V3 also through the phases'
-mean momenta. With tau = 0 the map is unchanged bit for bit.
+and the second exact for a constant torque. As for gravity, Delta pi is split between
+compression and decompression in proportion to their durations (for the torque part this is
+exact: (tau/m) t_b in compression), and each phase of the next pass holds its mean momentum,
+pi_c = pi_td + Delta pi_c/2 and pi_d = pi_td + Delta pi_c + Delta pi_d/2; within a phase the
+equations are the constant-momentum ones of step 1, unchanged. At lift-off the torque impulse
+is taken over the stance of the pass being evaluated, pi_lo = pi_td + Delta pi_gravity +
+(tau/m) (t_b + t_l), with gravity's share from the previous pass (zero in the first); against
+the SLIP-T plant this is slightly better for V3 than the previous pass's stance time. So every
+variant feels the torque: V0, which has no correction pass, only through its lift-off
+momentum; V1 and V3 also through the phases' mean momenta. With tau = 0 the map is unchanged
+bit for bit.
 
 Variants (physics.md C, "Variants"):
 
