@@ -32,7 +32,9 @@ from pronk_ros.bag.qos import QosProfile
 from pronk_ros.bag.reader import read_bag_summary
 from pronk_ros.bag.schema import type_hash
 from pronk_ros.cli import main as pronk
+from pronk_ros.core.closed_loop import run_closed_loop
 from pronk_ros.core.errors import PronkError
+from pronk_ros.core.scenario import load_scenario
 from pronk_ros.ros import topics
 from pronk_ros.ros.environment import ros_environment
 from pronk_ros.ros.recorder_node import (
@@ -164,21 +166,55 @@ def same_fields(recorded: Any, published: Any, names: tuple[str, ...]) -> bool:
 
 
 def check_against_collector(run: RecordedRun, collector: Any) -> None:
-    """Counts and field values equal what a subscriber alongside received."""
-    for topic in COLLECTED:
-        assert collector.wait_for(topic, run.counts[topic], timeout=20), topic
-    time.sleep(0.5)  # anything the recorder missed would arrive at the collector by now
-    for topic in COLLECTED:
-        assert len(collector.messages[topic]) == run.counts[topic], topic
+    """Whatever a subscriber alongside received is in the bag, field for field.
+
+    The collector is a slow in-process subscriber that can itself miss messages under load
+    (the run's publishers exit without waiting for acknowledgements), so completeness is
+    checked on the run's structure (check_complete) and here the bag must hold a superset.
+    """
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline and any(
+            len(collector.messages[t]) < run.counts[t] for t in COLLECTED):
+        time.sleep(0.05)
     for topic, names in ((topics.APEX, APEX_FIELDS), (topics.LEG_COMMAND, COMMAND_FIELDS),
                          (topics.BODY_STATE, BODY_FIELDS)):
         published = collector.messages[topic]
         for reader in (run.anyreader, run.mcap_ros2):
-            recorded = [d.message for d in reader[topic]]
-            assert all(same_fields(r, p, names) for r, p in zip(recorded, published,
-                                                                strict=True)), topic
-    legs = [list(m.leg_length) for m in collector.messages[topics.BODY_STATE]]
-    assert [list(d.message.leg_length) for d in run.mcap_ros2[topics.BODY_STATE]] == legs
+            recorded = {message_key(d.message): d.message for d in reader[topic]}
+            for message in published:
+                assert message_key(message) in recorded, (topic, message_key(message))
+                assert same_fields(recorded[message_key(message)], message, names), topic
+                if topic == topics.BODY_STATE:
+                    assert list(recorded[message_key(message)].leg_length) == list(
+                        message.leg_length)
+    for topic in COLLECTED:
+        assert len(collector.messages[topic]) <= run.counts[topic], topic
+
+
+def check_against_reference(run: RecordedRun, strides: int) -> None:
+    """Decoded apexes, commands and estimates equal the in-process closed loop's, every stride
+    (the lockstep nodes reproduce it to 1e-9, tests/ros/test_node_suite.py)."""
+    expected = run_closed_loop(load_scenario("stiffness_low_20").with_changes(
+        plant="slip", strides=strides))
+    for reader in (run.anyreader, run.mcap_ros2):
+        apexes = {d.message.stride: d.message for d in reader[topics.APEX]}
+        commands = {d.message.stride: d.message for d in reader[topics.LEG_COMMAND]}
+        estimates = {d.message.stride: d.message for d in reader[topics.STIFFNESS]}
+        for record in expected.records:
+            n = record.stride
+            assert apexes[n].height == pytest.approx(record.apex.height, abs=1e-9)
+            assert apexes[n].speed == pytest.approx(record.apex.speed, abs=1e-9)
+            assert commands[n].touchdown_angle == pytest.approx(record.solution.command.angle,
+                                                                abs=1e-9)
+            assert commands[n].map_stiffness == pytest.approx(record.stiffness, abs=1e-9)
+            if n > 0:
+                assert estimates[n].stiffness == pytest.approx(record.update.stiffness,
+                                                               abs=1e-9)
+
+
+def message_key(message: Any) -> tuple[int, int, int]:
+    """What identifies a message of the run: its stride and header stamp."""
+    return (message.stride, message.header.stamp.sec, message.header.stamp.nanosec)
 
 
 # -- launched runs ----------------------------------------------------------------------------
@@ -234,6 +270,7 @@ def test_launched_run_is_recorded_completely(compression: str, tmp_path: Path, r
     assert {f.path for f in run.metadata.files} == {"run_0.mcap"}
     check_complete(run, strides, rate)
     check_types_and_qos(run)
+    check_against_reference(run, strides)
     check_against_collector(run, collector)
     chunks = read_bag_summary(bag).compressions
     assert chunks == (compression,)
