@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pronk_msgs.msg import ApexState, BodyState, GaitEvent, LegCommand
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
@@ -39,6 +40,7 @@ from pronk_ros.ros.spin import spin_node
 
 TICK = 0.002  # s, wall clock
 DRAIN_TIMEOUT = 1.0  # s, wall clock: longest wait for the answer to the final apex
+ACK_TIMEOUT = 5.0  # s, wall clock: longest wait for the readers' acknowledgements at the end
 OVERRUN_SLACK = 0.002  # s, wall clock: how far the simulator may lag before it slips its clock
 EVENT_KINDS = {"touchdown": GaitEvent.TOUCHDOWN, "bottom": GaitEvent.BOTTOM,
                "liftoff": GaitEvent.LIFTOFF, "apex": GaitEvent.APEX, "fall": GaitEvent.FALL}
@@ -144,17 +146,19 @@ class SimNode(Node):
             return
         self.received[message.stride] = command
         if self.state == "waiting":
+            self.start_clock()
             self.run_stride(command)
 
     # -- the clock ------------------------------------------------------------------------
     def tick(self) -> None:
         now = time.monotonic()
         if self.state == "starting":
-            ready = (self.count_subscribers(topics.APEX) >= self.values["subscribers"])
+            # Matched readers of our own publisher, not just graph entries: a reader in the graph
+            # may not be matched yet, and would miss what is published before.
+            ready = self.apex_pub.get_subscription_count() >= self.values["subscribers"]
             if ready or now - self.since > self.values["startup_timeout"]:
                 if not ready:
                     self.diagnostics.count("missed_startup", "starting without all subscribers")
-                self.wall0, self.sim0 = now, self.apex.time
                 self.publish_apex()
             return
         if self.state == "waiting":
@@ -162,6 +166,7 @@ class SimNode(Node):
             if gone or now - self.since > self.values["command_timeout"]:
                 self.diagnostics.count("missed_command", f"no command for apex {self.stride}: "
                                        "applying the previous one")
+                self.start_clock()
                 self.run_stride(self.last_command)
             return
         if self.state in ("flight", "playing"):
@@ -169,6 +174,12 @@ class SimNode(Node):
         elif self.state == "draining" and (now - self.since > DRAIN_TIMEOUT
                                            or self.count_publishers(topics.LEG_COMMAND) == 0):
             self.finished = 0
+
+    def start_clock(self) -> None:
+        """Realtime: simulated time follows the wall clock from the current apex on."""
+        if self.realtime:
+            self.wall0, self.sim0 = time.monotonic(), self.apex.time
+            self.deadline = self.apex.time
 
     def sim_now(self, wall: float) -> float:
         return self.sim0 + (wall - self.wall0) * self.values["rate_factor"]
@@ -190,7 +201,9 @@ class SimNode(Node):
     def publish_apex(self) -> None:
         self.apex_pub.publish(apex_msg(self.apex, self.stride))
         self.since = time.monotonic()
-        if not self.realtime:
+        if not self.realtime or self.stride == 0:
+            # Lockstep, and the first stride of a realtime run: the robot starts once the
+            # controller has answered (the wall clock starts with that stride).
             self.clock_pub.publish(Clock(clock=time_msg(self.apex.time)))
             self.state = "waiting"
             return
@@ -261,7 +274,18 @@ class SimNode(Node):
             self.publish_apex()
 
     def finish(self) -> None:
-        """Stop once the final apex is known to be delivered (its answer came back)."""
+        """Stop once every reader has acknowledged everything and the final apex is answered.
+
+        Without the acknowledgements a slow reader (a recorder, a test collector) would lose the
+        samples still in flight when this node's writers are destroyed.
+        """
+        deadline = time.monotonic() + ACK_TIMEOUT
+        for publisher in (self.apex_pub, self.event_pub, self.body_pub):
+            left = deadline - time.monotonic()
+            if publisher.get_subscription_count() > 0 and left > 0.0:
+                if not publisher.wait_for_all_acked(Duration(seconds=left)):
+                    self.diagnostics.count("unacknowledged", f"{publisher.topic_name}: not "
+                                           "every reader acknowledged the final messages")
         self.state = "draining"
         self.since = time.monotonic()
 
