@@ -234,6 +234,17 @@ def wait_for_a_fresh_graph(collector: Any, timeout: float = 60.0) -> None:
     pytest.fail(f"stale endpoints on {topics.APEX}: {others}")
 
 
+def wait_until_gone(collector: Any, node_name: str, timeout: float) -> bool:
+    """True once no endpoint of ``node_name`` is left on /pronk/apex."""
+    deadline = time.monotonic() + timeout
+    while any(i.node_name == node_name
+              for i in collector.node.get_subscriptions_info_by_topic(topics.APEX)):
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.2)
+    return True
+
+
 def launch_cli(tmp_path: Path, domain: int, *args: str) -> str:
     """Run `pronk launch` (SLIP plant) in a subprocess; its output, after checking exit 0."""
     result = subprocess.run(
@@ -341,6 +352,10 @@ def test_sigkill_then_recover_keeps_a_gapless_prefix(tmp_path: Path, ros_process
     assert sorted(set(events)) == list(range(max(events) + 1))
     print(f"SIGKILL after {seen_before}+ strides: recovered {sum(run.counts.values())} "
           f"messages, strides 0..{kept - 1} without a gap")
+    # Later tests count /pronk/apex subscribers: outwait the killed recorder's DDS lease.
+    started = time.monotonic()
+    assert wait_until_gone(collector, "pronk_recorder", timeout=60)
+    print(f"stale recorder endpoints gone after {time.monotonic() - started:.1f} s")
 
 
 # -- the functional parts ---------------------------------------------------------------------
