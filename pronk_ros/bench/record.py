@@ -314,7 +314,8 @@ def _live(root: Path, sweep_seconds: float, suite_strides: int) -> int:
 
 
 def _suite(root: Path, strides: int) -> None:
-    """A lockstep `pronk launch` at full speed, recorded; gaps counted on the fixed grids."""
+    """A lockstep `pronk launch` at full speed, recorded: one ApexState and LegCommand per
+    stride and, in lockstep, one /clock per BodyState and per apex but the last."""
     bag = root / "suite"
     started = time.monotonic()
     result = subprocess.run([sys.executable, "-m", "pronk_ros.cli", "launch", "--param",
