@@ -45,9 +45,7 @@ def collector_factory(ros_domain: int) -> Iterator:
     made: list[TopicCollector] = []
 
     def make(topics: dict[str, type], qos=None) -> TopicCollector:
-        from pronk_ros.ros.topics import GAIT_QOS
-
-        collector = TopicCollector(topics, qos or GAIT_QOS)
+        collector = TopicCollector(topics, qos)
         made.append(collector)
         return collector
 

@@ -53,20 +53,28 @@ class ProcessHarness:
 
 
 class TopicCollector:
-    """An in-process node that records every message of some topics, spun in a thread."""
+    """An in-process node that records every message of some topics, spun in a thread.
 
-    def __init__(self, topics: dict[str, type], qos) -> None:
+    ``qos`` None subscribes each topic with the profile it is published with (transient local
+    for topics of no suite node).
+    """
+
+    def __init__(self, topics: dict[str, type], qos=None) -> None:
         import threading
 
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
+
+        from pronk_ros.ros.topics import ANSWER_QOS, TOPIC_QOS
 
         self.context = rclpy.Context()
         rclpy.init(args=[], context=self.context)
         self.node = rclpy.create_node("test_collector", context=self.context)
         self.messages: dict[str, list] = {topic: [] for topic in topics}
         for topic, message_type in topics.items():
-            self.node.create_subscription(message_type, topic, self.messages[topic].append, qos)
+            profile = qos or TOPIC_QOS.get(topic, ANSWER_QOS)
+            self.node.create_subscription(message_type, topic, self.messages[topic].append,
+                                          profile)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
@@ -90,3 +98,4 @@ class TopicCollector:
     def close(self) -> None:
         self.context.try_shutdown()
         self.thread.join(timeout=2.0)
+        self.node.destroy_node()

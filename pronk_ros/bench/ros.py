@@ -10,14 +10,13 @@ command answering it (two DDS hops plus the adapter's update and the dead-beat s
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import sys
 import time
 
 from pronk_ros.core.closed_loop import run_closed_loop
 from pronk_ros.core.scenario import load_scenario
-from pronk_ros.ros.environment import ros_environment
+from pronk_ros.ros.environment import domain_environment
 from pronk_ros.ros.processes import ManagedProcess
 
 
@@ -39,13 +38,19 @@ def in_process_rate(scenario, strides: int, repeats: int) -> float:
 def pipeline(scenario_name: str, plant: str, strides: int, body_rate: float,
              domain: int) -> tuple[float, list[float]]:
     """(strides/s, per-stride answer latencies [s]) of one lockstep run through ROS."""
+
+
+    with domain_environment(domain) as env:
+        return _pipeline(scenario_name, plant, strides, body_rate, env)
+
+
+def _pipeline(scenario_name: str, plant: str, strides: int, body_rate: float,
+              env: dict[str, str]) -> tuple[float, list[float]]:
     import rclpy
     from pronk_msgs.msg import ApexState, LegCommand
 
     from pronk_ros.ros import topics
 
-    env = ros_environment(domain_id=domain)
-    os.environ.update(env)
     context = rclpy.Context()
     rclpy.init(args=[], context=context)
     node = rclpy.create_node("bench_probe", context=context)
@@ -56,7 +61,7 @@ def pipeline(scenario_name: str, plant: str, strides: int, body_rate: float,
                              topics.GAIT_QOS)
     node.create_subscription(LegCommand, topics.LEG_COMMAND,
                              lambda m: command_at.setdefault(m.stride, time.perf_counter()),
-                             topics.GAIT_QOS)
+                             topics.ANSWER_QOS)
     common = ["--ros-args", "-p", f"scenario:={scenario_name}"]
     processes = [
         ManagedProcess("controller", [sys.executable, "-m", "pronk_ros.ros.controller_node",

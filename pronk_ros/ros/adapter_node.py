@@ -59,10 +59,10 @@ class AdapterNode(Node):
         self.commands: dict[int, LegCommand] = {}
         self.published: set[int] = set()
         self.publisher = self.create_publisher(StiffnessEstimate, topics.STIFFNESS,
-                                               topics.GAIT_QOS)
-        self.create_subscription(ApexState, topics.APEX, self.on_apex, topics.RECENT_GAIT_QOS)
+                                               topics.ANSWER_QOS)
+        self.create_subscription(ApexState, topics.APEX, self.on_apex, topics.GAIT_QOS)
         self.create_subscription(LegCommand, topics.LEG_COMMAND, self.on_command,
-                                 topics.RECENT_GAIT_QOS)
+                                 topics.RECENT_ANSWER_QOS)
         self.get_logger().info(f"adapting k_hat with the {self.values['law']} law, "
                                f"gain {self.values['gain']}")
 

@@ -57,10 +57,10 @@ class ControllerNode(Node):
         self.adapter_seen = False
         self.adapter_present = False
         self.adapter_responsive = True
-        self.publisher = self.create_publisher(LegCommand, topics.LEG_COMMAND, topics.GAIT_QOS)
-        self.create_subscription(ApexState, topics.APEX, self.on_apex, topics.RECENT_GAIT_QOS)
+        self.publisher = self.create_publisher(LegCommand, topics.LEG_COMMAND, topics.ANSWER_QOS)
+        self.create_subscription(ApexState, topics.APEX, self.on_apex, topics.GAIT_QOS)
         self.create_subscription(StiffnessEstimate, topics.STIFFNESS, self.on_estimate,
-                                 topics.RECENT_GAIT_QOS)
+                                 topics.RECENT_ANSWER_QOS)
         self.create_timer(POLL_PERIOD, self.check_timeout)
 
     def values_changed(self, changes: dict) -> str | None:

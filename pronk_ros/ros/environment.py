@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 
 #: DDS discovery never leaves loopback (ros2.md section 3: mandatory for every process we start).
 DISCOVERY_RANGE = "LOCALHOST"
@@ -32,3 +33,20 @@ def enforce_localhost() -> None:
     """Make this process's DDS loopback-only; call before ``rclpy.init``."""
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = DISCOVERY_RANGE
     os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+
+
+@contextlib.contextmanager
+def domain_environment(domain_id: int) -> Iterator[dict[str, str]]:
+    """This process's environment switched to ``domain_id`` (loopback only), then restored.
+
+    In-process nodes created inside join that domain; the environment for child processes is
+    yielded.
+    """
+    saved = dict(os.environ)
+    env = ros_environment(domain_id=domain_id)
+    os.environ.update(env)
+    try:
+        yield env
+    finally:
+        os.environ.clear()
+        os.environ.update(saved)

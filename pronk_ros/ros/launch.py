@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pronk_ros.core.closed_loop import weighted_error
 from pronk_ros.core.scenario import Scenario
 from pronk_ros.core.states import Apex
-from pronk_ros.ros.environment import ros_environment
+from pronk_ros.ros.environment import domain_environment
 from pronk_ros.ros.processes import ManagedProcess, StopReport
 
 COLOURS = ("\033[36m", "\033[33m", "\033[35m", "\033[32m", "\033[34m")
@@ -197,8 +197,10 @@ class Monitor:
                     self.summary.misses[f"{node}.{item.key}"] = int(item.value)
 
     def close(self) -> None:
+        """Leave the graph at once (a later launch must not count this subscriber)."""
         self.context.try_shutdown()
         self.thread.join(timeout=2.0)
+        self.node.destroy_node()
 
 
 def printer(colour: bool) -> Callable[[str, str], None]:
@@ -237,11 +239,7 @@ def launch(options: LaunchOptions, scenario: Scenario,
     interrupted = threading.Event()
     previous = signal.signal(signal.SIGINT, lambda *_: interrupted.set())
     previous_term = signal.signal(signal.SIGTERM, lambda *_: interrupted.set())
-    with reserved_domain(options.domain_id) as domain:
-        import os
-
-        os.environ.update(ros_environment(domain_id=domain))
-        env = ros_environment(domain_id=domain)
+    with reserved_domain(options.domain_id) as domain, domain_environment(domain) as env:
         monitor = Monitor(summary, scenario.target)
         running: dict[str, ManagedProcess] = {}
         attempts: dict[str, int] = {}

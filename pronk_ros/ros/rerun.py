@@ -10,7 +10,6 @@ the original parameters it reproduces the original commands exactly.
 from __future__ import annotations
 
 import math
-import os
 import sys
 import time
 from dataclasses import dataclass
@@ -19,7 +18,7 @@ from pathlib import Path
 from pronk_ros.bag.reader import read_messages
 from pronk_ros.bag.recorded_run import APEX_TYPE, RecordedRun, read_recorded_run
 from pronk_ros.ros import topics
-from pronk_ros.ros.environment import ros_environment
+from pronk_ros.ros.environment import domain_environment
 from pronk_ros.ros.launch import NodeSpec, reserved_domain
 from pronk_ros.ros.processes import ManagedProcess, StopReport
 
@@ -99,9 +98,7 @@ def rerun(bag: Path, output: Path, scenario: str, overrides: dict[str, dict[str,
     specs = [NodeSpec(s.name, s.module, {**s.parameters, **overrides.get(s.name, {})})
              for s in specs]
     answered: set[int] = set()
-    with reserved_domain(domain_id) as domain:
-        env = ros_environment(domain_id=domain)
-        os.environ.update(env)
+    with reserved_domain(domain_id) as domain, domain_environment(domain) as env:
         processes = [ManagedProcess(s.name, s.argv(), env,
                                     on_line=lambda n, line: print(f"[{n}] {line}",
                                                                   file=sys.stderr))

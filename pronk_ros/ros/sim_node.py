@@ -113,7 +113,7 @@ class SimNode(Node):
         self.body_pub = self.create_publisher(BodyState, topics.BODY_STATE, topics.STREAM_QOS)
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
         self.create_subscription(LegCommand, topics.LEG_COMMAND, self.on_command,
-                                 topics.RECENT_GAIT_QOS)
+                                 topics.RECENT_ANSWER_QOS)
         self.create_timer(TICK, self.tick)
         self.get_logger().info(f"{s.plant} plant, scenario {s.name}, {s.strides} strides, "
                                f"{self.values['mode']} mode")

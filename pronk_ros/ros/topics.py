@@ -12,26 +12,38 @@ BODY_STATE = "/pronk/body_state"  # pronk_msgs/BodyState at a fixed simulated ra
 CLOCK = "/clock"  # rosgraph_msgs/Clock from the simulator
 DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray from every node
 
-#: Gait-level traffic: nothing may be lost, bursts of a lockstep run must fit the queue, and a
-#: reader whose match completes late (discovery on a loaded machine can take a second) or that
-#: joins late (a restarted adapter, a recorder) still receives the recent strides.
+#: Apexes and gait events (simulator -> everyone): reliable and deep enough for a lockstep
+#: burst. Volatile: the simulator starts only once every expected reader is matched, and
+#: transient-local writers were measured to lose samples to slow readers in full-speed runs.
 GAIT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: Subscriptions of the controller and the adapter: transient local for a late match at
-#: start-up, a short history so a restarted node catches up in a few strides, not a thousand.
-RECENT_GAIT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                             reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+                      durability=DurabilityPolicy.VOLATILE)
+#: Answers (LegCommand, StiffnessEstimate; one per stride): transient local, so a reader whose
+#: match completes late (discovery on a loaded machine can take a second) still gets them.
+ANSWER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: The nodes' own subscriptions to answers: a short history, so a restarted node catches up in
+#: a few strides, not a thousand.
+RECENT_ANSWER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                               reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Continuous state stream: reliable so recordings are complete.
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 #: Simulated clock.
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 #: Diagnostics, as diagnostic_updater publishes them.
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE)
+
+
+#: The profile each topic is published with (readers that want everything use it too).
+TOPIC_QOS: dict[str, QoSProfile] = {
+    APEX: GAIT_QOS, GAIT_EVENT: GAIT_QOS, LEG_COMMAND: ANSWER_QOS, STIFFNESS: ANSWER_QOS,
+    BODY_STATE: STREAM_QOS, CLOCK: CLOCK_QOS, DIAGNOSTICS: DIAGNOSTICS_QOS,
+}

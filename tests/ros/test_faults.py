@@ -45,7 +45,7 @@ def test_malformed_messages_are_rejected_counted_and_nothing_is_lost(
     ros_processes.start_module("adapter", "pronk_ros.ros.adapter_node", *common)
     node = collector.node
     bad_apex = node.create_publisher(ApexState, topics.APEX, topics.GAIT_QOS)
-    bad_estimate = node.create_publisher(StiffnessEstimate, topics.STIFFNESS, topics.GAIT_QOS)
+    bad_estimate = node.create_publisher(StiffnessEstimate, topics.STIFFNESS, topics.ANSWER_QOS)
     assert wait_for_subscribers(node, topics.APEX, 3, timeout=60)
     assert wait_for_subscribers(node, topics.STIFFNESS, 2, timeout=60)
     bad_apex.publish(ApexState(stride=0, height=math.nan, speed=1.6))
