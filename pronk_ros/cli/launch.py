@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
 
         bag = Path(args.bag or Path("bags") / timestamped_name(scenario.name)).absolute()
         extra_nodes = (recorder_spec(bag, adapter=not args.no_adapter,
-                                     compression=args.compression),)
+                                     compression=args.compression, scenario=args.scenario),)
     options = LaunchOptions(scenario=args.scenario, adapter=not args.no_adapter,
                             mode=args.mode, strides=args.strides, rate_factor=args.rate_factor,
                             body_state_rate=args.body_state_rate, overrides=overrides,

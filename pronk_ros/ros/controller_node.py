@@ -42,7 +42,7 @@ class ControllerNode(Node):
         specs = map_specs(self.scenario) + [
             Spec("wait_for_estimate", self.scenario.adaptive, "lockstep: wait for the "
                  "adapter's estimate of each apex before solving"),
-            Spec("estimate_timeout", 1.0, "longest wait for an estimate [s, wall clock]",
+            Spec("estimate_timeout", 5.0, "longest wait for an estimate [s, wall clock]",
                  0.001, 60.0),
         ]
         self.values = declare_parameters(self, specs, on_change=self.values_changed)

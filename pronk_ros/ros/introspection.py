@@ -297,10 +297,22 @@ def field_path(message_type: type, text: str) -> FieldPath:
 
 
 # -- text ---------------------------------------------------------------------------------
+def _has_yaml_breaks(data: Any) -> bool:
+    """Whether a string in ``data`` holds a character YAML reads as a line break (NEL, LS, PS),
+    which PyYAML writes unescaped when allowed to write Unicode."""
+    if isinstance(data, str):
+        return any(c in data for c in "\x85\u2028\u2029")
+    if isinstance(data, dict):
+        return any(_has_yaml_breaks(v) for v in data.values())
+    if isinstance(data, list):
+        return any(_has_yaml_breaks(v) for v in data)
+    return False
+
+
 def yaml_text(data: Any) -> str:
     """Block-style YAML of plain data in field order, as ``ros2 topic echo`` prints it."""
-    text = yaml.safe_dump(data, sort_keys=False, default_flow_style=False, allow_unicode=True,
-                          width=math.inf)
+    text = yaml.safe_dump(data, sort_keys=False, default_flow_style=False,
+                          allow_unicode=not _has_yaml_breaks(data), width=math.inf)
     return text.removesuffix("...\n").rstrip("\n")
 
 

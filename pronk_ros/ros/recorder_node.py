@@ -149,11 +149,16 @@ def suite_topics(adapter: bool) -> tuple[str, ...]:
     return (*own, topics.STIFFNESS) if adapter else own
 
 
-def recorder_spec(output: Path, *, adapter: bool, compression: str = "none") -> NodeSpec:
-    """The recorder process of a launch: every topic, the suite's topics expected before start."""
-    return NodeSpec(NAME, "pronk_ros.ros.recorder_node",
-                    {"output": str(output), "all": True, "compression": compression,
-                     "expected_topics": list(suite_topics(adapter))})
+def recorder_spec(output: Path, *, adapter: bool, compression: str = "none",
+                  scenario: str = "") -> NodeSpec:
+    """The recorder process of a launch: every topic, the suite's topics expected before start,
+    and the scenario in the bag's custom data (``pronk bag analyze`` and ``rerun`` read it)."""
+    parameters: dict[str, object] = {"output": str(output), "all": True,
+                                      "compression": compression,
+                                      "expected_topics": list(suite_topics(adapter))}
+    if scenario:
+        parameters["custom_data"] = [f"pronk.scenario={scenario}"]
+    return NodeSpec(NAME, "pronk_ros.ros.recorder_node", parameters)
 
 
 class Recording:
@@ -215,6 +220,8 @@ class RecorderNode(Node):
         listed = _string_array(self, "topics", "topics to record")
         expected = _string_array(self, "expected_topics", "topics to have subscribed before "
                                  "gate_topic (the simulator waits for its subscribers)")
+        custom = _string_array(self, "custom_data", "KEY=VALUE entries stored in the bag's "
+                               "metadata (e.g. the scenario a launch ran)")
         self.selection = TopicSelection(all=values["all"], topics=tuple(listed),
                                         regex=values["regex"], exclude=values["exclude"],
                                         include_hidden=values["include_hidden"])
@@ -231,7 +238,7 @@ class RecorderNode(Node):
             flush_interval_s=values["flush_interval"],
             split_size_bytes=values["max_bag_size"] or None,
             split_duration_s=values["max_bag_duration"] or None,
-            custom_data={"recorder": NAME})
+            custom_data={"recorder": NAME, **dict(item.partition("=")[::2] for item in custom)})
         self.diagnostics = NodeDiagnostics(self)
         self.recordings: dict[str, Recording] = {}
         self.skipped: set[str] = set()

@@ -74,7 +74,7 @@ class SimNode(Node):
                  0.01, 100.0),
             Spec("body_state_rate", 100.0, "BodyState sample rate in simulated time, 0 = off "
                  "[Hz]", 0.0, 10000.0, read_only=True),
-            Spec("command_timeout", 2.0, "lockstep: longest wait for a command [s, wall]",
+            Spec("command_timeout", 5.0, "lockstep: longest wait for a command [s, wall]",
                  0.001, 600.0),
             Spec("startup_timeout", 30.0, "longest wait for the subscribers before starting "
                  "[s, wall]", 0.0, 600.0, read_only=True),

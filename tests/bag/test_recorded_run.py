@@ -38,6 +38,7 @@ def tampered_copy(source: Path, target: Path, stride: int, delta: float) -> None
 def test_unmodified_recording_is_reproduced_exactly(recorded_run_bag: Path) -> None:
     run = read_recorded_run(recorded_run_bag)
     assert [s.stride for s in run.strides] == list(range(16))
+    assert run.custom_data["pronk.scenario"] == SCENARIO  # so analyze needs no --scenario
     report = reanalyse(run, load_scenario(SCENARIO).with_changes(plant="slip"))
     assert report.first_divergence is None
     compared = [c for c in report.checks if c.stride > 0]
@@ -55,7 +56,7 @@ def test_tampered_estimate_is_located(recorded_run_bag: Path, tmp_path: Path, ca
     assert report.checks[7].used_stiffness == pytest.approx(-150.0)
     assert main(["bag", "analyze", str(copy), "--scenario", SCENARIO]) == 3
     assert "diverges at stride 7" in capsys.readouterr().out
-    assert main(["bag", "analyze", str(recorded_run_bag), "--scenario", SCENARIO]) == 0
+    assert main(["bag", "analyze", str(recorded_run_bag)]) == 0
 
 
 def test_a_bag_without_the_scenario_needs_it_named(tmp_path: Path, capsys) -> None:
