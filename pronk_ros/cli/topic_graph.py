@@ -13,6 +13,7 @@ from collections.abc import Callable
 from types import TracebackType
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -64,7 +65,14 @@ class ToolNode:
             remaining = POLL_PERIOD if deadline is None else deadline - time.monotonic()
             if remaining <= 0.0:
                 return False
-            self.executor.spin_once(timeout_sec=min(POLL_PERIOD, remaining))
+            try:
+                self.executor.spin_once(timeout_sec=min(POLL_PERIOD, remaining))
+            except RCLError:
+                if self.context.ok():
+                    raise
+                # Ctrl-C shut the context down under the executor before KeyboardInterrupt
+                # arrived: the same request to stop.
+                raise KeyboardInterrupt from None
         return True
 
     def spin_for(self, seconds: float) -> None:
