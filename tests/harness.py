@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import sys
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 
 from pronk_ros.ros.environment import ros_environment
 from pronk_ros.ros.processes import ManagedProcess, StopReport
@@ -99,3 +100,22 @@ class TopicCollector:
         self.context.try_shutdown()
         self.thread.join(timeout=2.0)
         self.node.destroy_node()
+
+
+def answered(send: Callable[[], object], timeout: float = 30.0, attempt: float = 3.0):
+    """The result of an idempotent service request, sent again while unanswered.
+
+    Discovery can announce a service before its response writer has matched our reader; the
+    RMW waits only briefly for that match, so under load the first response can be lost.
+    Once one request was answered, the path is matched and later calls need no retry.
+    """
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        future = send()
+        until = min(deadline, time.monotonic() + attempt)
+        while not future.done() and time.monotonic() < until:
+            time.sleep(0.02)
+        if future.done():
+            return future.result()
+        future.cancel()
+    raise AssertionError(f"the service did not answer within {timeout} s")

@@ -9,17 +9,9 @@ import pytest
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
+from tests.harness import answered
+
 pytestmark = pytest.mark.ros
-
-
-def call(collector, future, timeout: float = 20.0):
-    import time
-
-    deadline = time.monotonic() + timeout
-    while not future.done() and time.monotonic() < deadline:
-        time.sleep(0.02)
-    assert future.done(), "the parameter service did not answer"
-    return future.result()
 
 
 @pytest.mark.parametrize(("node", "module", "name", "value", "reason"), [
@@ -35,14 +27,14 @@ def test_out_of_range_values_are_refused_with_a_reason(node, module, name, value
     collector = collector_factory({})
     client = AsyncParameterClient(collector.node, node)
     assert client.wait_for_services(timeout_sec=60)
-    result = call(collector, client.set_parameters([Parameter(name, value=value)]))
+    result = answered(lambda: client.set_parameters([Parameter(name, value=value)]))
     assert not result.results[0].successful
     assert reason in result.results[0].reason and name in result.results[0].reason
     good = 0.2 if name == "target_height" else (0.9 if name == "gain" else None)
     if good is not None:
-        ok = call(collector, client.set_parameters([Parameter(name, value=good)]))
+        ok = answered(lambda: client.set_parameters([Parameter(name, value=good)]))
         assert ok.results[0].successful
-        got = call(collector, client.get_parameters([name]))
+        got = answered(lambda: client.get_parameters([name]))
         assert got.values[0].double_value == good
 
 
@@ -55,7 +47,7 @@ def test_params_file_and_bad_overrides_at_start_up(tmp_path, ros_processes,
     collector = collector_factory({})
     client = AsyncParameterClient(collector.node, "pronk_controller")
     assert client.wait_for_services(timeout_sec=60)
-    got = call(collector, client.get_parameters(["target_speed"]))
+    got = answered(lambda: client.get_parameters(["target_speed"]))
     assert got.values[0].double_value == 1.4
     bad = ros_processes.start("bad", [sys.executable, "-m", "pronk_ros.ros.adapter_node",
                                       "--ros-args", "-p", "gain:=9.0"])

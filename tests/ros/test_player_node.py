@@ -27,6 +27,7 @@ from pronk_ros.bag.schema import type_hash
 from pronk_ros.bag.writer import BagWriter
 from pronk_ros.ros import topics
 from pronk_ros.ros.environment import ros_environment
+from tests.harness import answered
 
 pytestmark = pytest.mark.ros
 
@@ -59,7 +60,7 @@ def play(ros_processes, name: str, bag: Path, *args: str):
 
 
 def call(client, data: bool, timeout: float = 20.0):
-    """Call the pause service; its response."""
+    """Call the pause service once; its response."""
     future = client.call_async(SetBool.Request(data=data))
     deadline = time.monotonic() + timeout
     while not future.done() and time.monotonic() < deadline:
@@ -68,13 +69,20 @@ def call(client, data: bool, timeout: float = 20.0):
     return future.result()
 
 
+def connect_paused(client, player) -> None:
+    """Wait until the service of a player started paused answers (asking it to pause again)."""
+    assert client.wait_for_service(timeout_sec=30), player.output
+    assert answered(lambda: client.call_async(SetBool.Request(data=True))).message == \
+        "already paused"
+
+
 def resume_once_discovered(collector, player, names: list[str]) -> None:
     """Resume a player started paused once the collector sees its publishers of `names`.
 
     The player exits when done, and a reader discovered only after that gets nothing.
     """
     client = collector.node.create_client(SetBool, SERVICE)
-    assert client.wait_for_service(timeout_sec=30), player.output
+    connect_paused(client, player)
     deadline = time.monotonic() + 30
     while any(collector.node.count_publishers(n) < 1 for n in names):
         assert time.monotonic() < deadline, player.output
@@ -192,7 +200,7 @@ def test_pause_and_resume_through_the_service(tmp_path: Path, ros_processes,
     client = collector.node.create_client(SetBool, SERVICE)
     player = play(ros_processes, "player", bag, "--start-paused",
                   "--remap", f"/latched:={topic}")
-    assert client.wait_for_service(timeout_sec=30), player.output
+    connect_paused(client, player)
     deadline = time.monotonic() + 30
     while collector.node.count_publishers(topic) < 1 and time.monotonic() < deadline:
         time.sleep(0.05)
