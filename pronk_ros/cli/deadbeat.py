@@ -15,28 +15,16 @@ import math
 import sys
 
 from pronk_ros.cli.predict import add_map_arguments, approximate_map
-from pronk_ros.cli.stride import finite_float, one_line_errors
+from pronk_ros.cli.stride import (
+    add_json_argument,
+    add_robot_arguments,
+    finite_float,
+    one_line_errors,
+)
 from pronk_ros.core.deadbeat import MODES, CommandBounds, deadbeat_command
 from pronk_ros.core.errors import PronkError
 from pronk_ros.core.parameters import SlipParams, nominal_slip
 from pronk_ros.core.states import Apex
-
-
-def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
-    """The model robot: a stiffness reading of the nominal robot and SLIP overrides."""
-    robot = parser.add_argument_group("robot (nominal seed Table 1 robot unless overridden)")
-    robot.add_argument("--reading", choices=("P6", "P3"), default="P6",
-                       help="stiffness reading of the nominal robot (default P6: template "
-                            "k = 12000 N/m, b = 72 N s/m)")
-    robot.add_argument("--stiffness", type=finite_float, metavar="K",
-                       help="template leg stiffness [N/m]")
-    robot.add_argument("--damping", type=finite_float, metavar="B",
-                       help="template leg damping [N s/m]")
-    robot.add_argument("--mass", type=finite_float, metavar="M", help="body mass [kg]")
-    robot.add_argument("--rest-length", type=finite_float, metavar="L",
-                       help="rest leg length l0 [m]")
-    robot.add_argument("--gravity", type=finite_float, metavar="G",
-                       help="gravitational acceleration [m/s^2]")
 
 
 def robot_params(args: argparse.Namespace) -> SlipParams:
@@ -62,9 +50,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_map_arguments(parser, overrides=False)
     parser.add_argument("--mode", choices=MODES, default="pinned",
                         help="pin r_lo = l0 (default) or solve all three inputs, regularised")
-    parser.add_argument("--json", action="store_true",
-                        help='print one JSON object {"angle", "r_td", "r_lo", "feasible", '
-                             '"residual", "predicted_height", "predicted_speed", "failure"}')
+    add_json_argument(parser, '{"angle", "r_td", "r_lo", "feasible", "residual", '
+                              '"predicted_height", "predicted_speed", "failure"}')
 
 
 def run(args: argparse.Namespace) -> int:

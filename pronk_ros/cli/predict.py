@@ -13,7 +13,14 @@ import argparse
 import json
 import sys
 
-from pronk_ros.cli.stride import add_stride_arguments, finite_float, one_line_errors, stride_inputs
+from pronk_ros.cli.stride import (
+    APEX_FIELDS,
+    add_json_argument,
+    add_stride_arguments,
+    finite_float,
+    one_line_errors,
+    stride_inputs,
+)
 from pronk_ros.core.approximate_map import VARIANTS, ApproximateMap
 from pronk_ros.core.errors import PronkError
 from pronk_ros.core.parameters import SlimpodParams, SlipParams
@@ -50,9 +57,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     one_line_errors(parser)
     add_stride_arguments(parser)
     add_map_arguments(parser)
-    parser.add_argument("--json", action="store_true",
-                        help='print one JSON object {"height", "speed", "pitch", '
-                             '"pitch_rate", "failure"}')
+    add_json_argument(parser, APEX_FIELDS)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from pronk_ros.cli.deadbeat import add_robot_arguments, robot_params
+from pronk_ros.cli.deadbeat import robot_params
 from pronk_ros.cli.predict import add_map_arguments, approximate_map
-from pronk_ros.cli.stride import one_line_errors
+from pronk_ros.cli.stride import add_json_argument, add_robot_arguments, one_line_errors
 from pronk_ros.core.approximate_map import ReturnMap
 from pronk_ros.core.controllable_region import (
     TABLE2_HEIGHTS,
@@ -52,9 +52,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="invert the numerical SLIP plant instead of the approximate map")
     add_robot_arguments(parser)
     add_map_arguments(parser, overrides=False)
-    parser.add_argument("--json", action="store_true",
-                        help='print one JSON object {"controllable", "targets", '
-                             '"table2_controllable", "table2_targets", "output"}')
+    add_json_argument(parser, '{"controllable", "targets", "table2_controllable", '
+                              '"table2_targets", "output"}')
 
 
 def run(args: argparse.Namespace) -> int:

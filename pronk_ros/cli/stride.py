@@ -20,6 +20,7 @@ from pronk_ros.core.parameters import SlimpodParams, SlipParams, nominal_slimpod
 from pronk_ros.core.states import Apex, Command, StrideResult
 
 PLANTS = ("slip", "slimpod")
+APEX_FIELDS = '{"height", "speed", "pitch", "pitch_rate", "failure"}'
 
 
 def finite_float(text: str) -> float:
@@ -59,22 +60,34 @@ def add_stride_arguments(parser: argparse.ArgumentParser) -> None:
     state.add_argument("--torque", type=finite_float, default=0.0, metavar="NM",
                        help="constant SLIP-T stance hip torque, forward positive [N m] "
                             "(default 0)")
-    robot = parser.add_argument_group(
-        "robot (nominal seed Table 1 robot unless overridden)",
-        "For --plant slip, stiffness and damping are the template (virtual) leg's k and b; "
-        "for --plant slimpod they are each planar leg's k_i and b_i.")
+    add_robot_arguments(
+        parser, "For --plant slip, stiffness and damping are the template (virtual) leg's k and "
+        "b; for --plant slimpod they are each planar leg's k_i and b_i.",
+        reading="k_i = 4000 N/m per planar leg, template k = 12000 N/m", leg="leg")
+
+
+def add_robot_arguments(parser: argparse.ArgumentParser, description: str | None = None, *,
+                        reading: str = "template k = 12000 N/m, b = 72 N s/m",
+                        leg: str = "template leg") -> None:
+    """The model robot: a stiffness reading of the nominal robot and overrides of it."""
+    robot = parser.add_argument_group("robot (nominal seed Table 1 robot unless overridden)",
+                                      description)
     robot.add_argument("--reading", choices=("P6", "P3"), default="P6",
-                       help="stiffness reading of the nominal robot (default P6: k_i = "
-                            "4000 N/m per planar leg, template k = 12000 N/m)")
+                       help=f"stiffness reading of the nominal robot (default P6: {reading})")
     robot.add_argument("--stiffness", type=finite_float, metavar="K",
-                       help="leg stiffness [N/m]")
+                       help=f"{leg} stiffness [N/m]")
     robot.add_argument("--damping", type=finite_float, metavar="B",
-                       help="leg damping [N s/m]")
+                       help=f"{leg} damping [N s/m]")
     robot.add_argument("--mass", type=finite_float, metavar="M", help="body mass [kg]")
     robot.add_argument("--rest-length", type=finite_float, metavar="L",
                        help="rest leg length l0 [m]")
     robot.add_argument("--gravity", type=finite_float, metavar="G",
                        help="gravitational acceleration [m/s^2]")
+
+
+def add_json_argument(parser: argparse.ArgumentParser, fields: str) -> None:
+    """``--json``: print one JSON object with ``fields`` instead of text."""
+    parser.add_argument("--json", action="store_true", help=f"print one JSON object {fields}")
 
 
 def stride_inputs(args: argparse.Namespace) -> tuple[Apex, Command, SlipParams | SlimpodParams]:
@@ -109,9 +122,7 @@ def plant_stride(plant: str) -> Callable[[Apex, Command, SlipParams | SlimpodPar
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     one_line_errors(parser)
     add_stride_arguments(parser)
-    parser.add_argument("--json", action="store_true",
-                        help='print one JSON object {"height", "speed", "pitch", '
-                             '"pitch_rate", "failure"}')
+    add_json_argument(parser, APEX_FIELDS)
 
 
 def run(args: argparse.Namespace) -> int:
