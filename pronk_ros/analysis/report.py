@@ -19,6 +19,12 @@ from pronk_ros.core.experiments import DeviationSweep, RunSummary, ScenarioCompa
 REPRODUCED, PARTLY, NOT_REPRODUCED = "reproduced", "partly", "not reproduced"
 #: Deviation from which the seed's "large deviations fail to reach a fixed point" is judged.
 LARGE_DEVIATION = 0.3
+#: How the report names each gait-level input set.
+INPUT_SET_LINES = {
+    "radial": "Inputs: the paper's (theta_td, r_td, r_lo) with r_lo = l0.",
+    "torque": "Inputs: ours, SLIP-T's (theta_td, constant stance hip torque) with r_td = r_lo = "
+              "l0 (the paper uses (theta_td, r_td, r_lo)).",
+}
 
 
 @dataclass(frozen=True)
@@ -416,6 +422,7 @@ def report_markdown(suite: SuiteResults, *, command: str = "") -> str:
         f"Er & Ankarali, *Adaptive control of underactuated planar pronking hexapod*. Plants: "
         f"{', '.join(suite.plants)}; experiments: {', '.join(suite.names)}. "
         f"{'Quick (reduced) sizes. ' if suite.quick else ''}"
+        f"{INPUT_SET_LINES[s.input_set]} "
         f"Computed in {suite.seconds:.1f} s" + (f" by `{command}`." if command else "."),
         "",
         "## What does not reproduce",

@@ -1,8 +1,10 @@
 """Reproduce the paper's experiments: figures, JSON results and a Markdown report.
 
   pronk experiments list
-  pronk experiments run NAME... [--plant slimpod|slip] [--out DIR] [--quick] [--workers N]
-  pronk experiments all [--plant slimpod|slip] [--out DIR] [--quick] [--workers N]
+  pronk experiments run NAME... [--plant slimpod|slip] [--input-set radial|torque] [--out DIR]
+                        [--quick] [--workers N]
+  pronk experiments all [--plant slimpod|slip] [--input-set radial|torque] [--out DIR]
+                        [--quick] [--workers N]
 
 Every experiment runs on both plants unless --plant picks one (repeatable). Output:
 DIR/<plant>/<experiment>.png and .json, and DIR/report.md. Sweeps use all cores (a process
@@ -17,11 +19,14 @@ import shlex
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 from pathlib import Path
 
 from pronk_ros.analysis.suite import EXPERIMENTS, experiment_names, run_suite
 from pronk_ros.cli.stride import one_line_errors
+from pronk_ros.core.deadbeat import INPUT_SETS
 from pronk_ros.core.errors import InvalidParameterError
+from pronk_ros.core.experiments import ExperimentSettings
 from pronk_ros.core.scenario import PLANTS
 
 
@@ -29,6 +34,9 @@ def _common(parser: argparse.ArgumentParser) -> None:
     one_line_errors(parser)
     parser.add_argument("--plant", action="append", choices=PLANTS, default=None,
                         help="plant to run on (repeatable; default: slimpod and slip)")
+    parser.add_argument("--input-set", choices=INPUT_SETS, default="radial",
+                        help="gait-level inputs: the paper's (theta_td, r_td, r_lo) (default) "
+                             "or SLIP-T's (theta_td, hip torque)")
     parser.add_argument("--out", type=Path, default=Path("results"),
                         help="output directory (default results/)")
     parser.add_argument("--quick", action="store_true",
@@ -53,6 +61,7 @@ def _command_line(args: argparse.Namespace, plants: tuple[str, ...]) -> str:
     """The command as a user would type it (quoted in the report)."""
     words = ["pronk", "experiments", args.action, *(args.names if args.action == "run" else [])]
     words += [f"--plant={plant}" for plant in (args.plant and plants) or ()]
+    words += ["--input-set", args.input_set] if args.input_set != "radial" else []
     words += ["--out", str(args.out)] + (["--quick"] if args.quick else [])
     return shlex.join(words)
 
@@ -73,14 +82,17 @@ def run(args: argparse.Namespace) -> int:
     plants = tuple(dict.fromkeys(args.plant or PLANTS))
     command = _command_line(args, plants)
     progress = not args.no_progress and sys.stderr.isatty()
+    sizes = ExperimentSettings.quick() if args.quick else ExperimentSettings()
+    settings = replace(sizes, input_set=args.input_set)
     start = time.perf_counter()
     if args.workers > 1:
         with ProcessPoolExecutor(max_workers=args.workers) as executor:
-            suite = run_suite(names, args.out, plants=plants, quick=args.quick,
-                              executor=executor, progress=progress, command=command)
+            suite = run_suite(names, args.out, plants=plants, settings=settings,
+                              quick=args.quick, executor=executor, progress=progress,
+                              command=command)
     else:
-        suite = run_suite(names, args.out, plants=plants, quick=args.quick,
-                          progress=progress, command=command)
+        suite = run_suite(names, args.out, plants=plants, settings=settings,
+                          quick=args.quick, progress=progress, command=command)
     elapsed = time.perf_counter() - start
     for plant, results in suite.plants.items():
         for name in names:

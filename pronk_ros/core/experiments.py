@@ -34,6 +34,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pronk_ros.core.closed_loop import ClosedLoopRun, run_closed_loop
+from pronk_ros.core.deadbeat import INPUT_SETS, InputSet
 from pronk_ros.core.errors import InvalidParameterError, PronkError
 from pronk_ros.core.scenario import PlantChange, Scenario, load_scenario
 from pronk_ros.core.stability import (
@@ -91,6 +92,9 @@ class ExperimentSettings:
         Gains at which the Table 2 grid's |lambda|_max is also computed [-].
     gain : float
         The gain of everything else (the adapter's default).
+    input_set : {"radial", "torque"}
+        Gait-level inputs of every run: the seed's (theta_td, r_td, r_lo), or ours, SLIP-T's
+        (theta_td, hip torque) with r_td = r_lo = l0.
     window, tolerance, band
         Steady-state window [apexes], fixed-point tolerance [-], settling band [-].
     """
@@ -105,6 +109,7 @@ class ExperimentSettings:
     gains: tuple[float, ...] = (0.1, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
     grid_gains: tuple[float, ...] = (0.5, 1.5, 2.5)
     gain: float = 0.5
+    input_set: InputSet = "radial"
     window: int = 10
     tolerance: float = 1e-4
     band: float = 0.01
@@ -120,6 +125,9 @@ class ExperimentSettings:
                                         f"> window, a grid of >= 1 x 1 and some gains, got "
                                         f"{self.sweep_strides!r}, {self.endurance_strides!r}, "
                                         f"{self.grid!r}, {self.gains!r}")
+        if self.input_set not in INPUT_SETS:
+            raise InvalidParameterError(f"ExperimentSettings.input_set must be one of "
+                                        f"{INPUT_SETS}, got {self.input_set!r}")
         if any(g <= 0.0 for g in (*self.gains, *self.grid_gains)) or self.gain <= 0.0:
             raise InvalidParameterError(f"adaptive gains must be > 0, got {self.gains!r}, "
                                         f"{self.gain!r}")
@@ -323,19 +331,20 @@ def compare_scenario(scenario: Scenario, label: str | None = None, *,
                               radii[0], radii[1], short[0], short[1])
 
 
-def paper_scenario(label: str, plant: str = "slimpod") -> Scenario:
-    """The shipped scenario of a seed figure or of ours, on the given plant."""
+def paper_scenario(label: str, plant: str = "slimpod",
+                   input_set: InputSet = "radial") -> Scenario:
+    """The shipped scenario of a seed figure or of ours, on the given plant and inputs."""
     names = {**PAPER_SCENARIOS, **OUR_SCENARIOS}
     if label not in names:
         raise InvalidParameterError(f"no scenario experiment {label!r}; known: {sorted(names)}")
-    return load_scenario(names[label]).with_changes(plant=plant)
+    return load_scenario(names[label]).with_changes(plant=plant, input_set=input_set)
 
 
 def _comparison_task(task: tuple[str, str, ExperimentSettings]) -> ScenarioComparison:
     label, plant, settings = task
     strides = settings.strides if label in PAPER_SCENARIOS else None
-    return compare_scenario(paper_scenario(label, plant), label, strides=strides,
-                            settings=settings)
+    return compare_scenario(paper_scenario(label, plant, settings.input_set), label,
+                            strides=strides, settings=settings)
 
 
 def scenario_comparisons(labels: Sequence[str], plant: str = "slimpod", *,

@@ -25,7 +25,8 @@ def test_list_names_every_experiment(capsys: pytest.CaptureFixture[str]) -> None
 
 
 @pytest.mark.parametrize("argv", [["run", "fig9"], ["run", "0", "--workers", "0"],
-                                  ["run", "0", "--plant", "quadruped"], ["run"], ["nope"]])
+                                  ["run", "0", "--plant", "quadruped"],
+                                  ["run", "0", "--input-set", "cpg"], ["run"], ["nope"]])
 def test_bad_arguments_exit_2(argv: list[str], capsys: pytest.CaptureFixture[str],
                               tmp_path: Path) -> None:
     assert exit_code(["experiments", *argv, "--out", str(tmp_path)]
@@ -60,3 +61,13 @@ def test_results_do_not_depend_on_the_number_of_workers(tmp_path: Path) -> None:
                           "--out", str(out), "--workers", workers, "--no-progress"]) == 0
         files[workers] = [(out / "slimpod" / f"{n}.json").read_text() for n in ("dev", "0")]
     assert files["1"] == files["2"]
+
+
+def test_torque_input_set_runs_every_stride_on_slip_t_commands(tmp_path: Path) -> None:
+    assert exit_code(["experiments", "run", "0", "--plant", "slip", "--input-set", "torque",
+                      "--quick", "--out", str(tmp_path), "--workers", "1", "--no-progress"]) == 0
+    result = json.loads((tmp_path / "slip" / "0.json").read_text())
+    assert result["comparison"]["scenario"]["input_set"] == "torque"
+    report = (tmp_path / "report.md").read_text()
+    assert "SLIP-T's (theta_td, constant stance hip torque)" in report
+    assert f"--plant=slip --input-set torque --out {tmp_path} --quick`" in report

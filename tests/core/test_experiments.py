@@ -113,7 +113,8 @@ def test_matched_stiffness_scenario_sets_plant_and_map() -> None:
 
 @pytest.mark.parametrize("changes", [{"window": 1}, {"tolerance": 0.0}, {"sweep_strides": 5},
                                      {"endurance_strides": 10}, {"grid": (0, 3)},
-                                     {"gains": ()}, {"gains": (0.5, -1.0)}, {"gain": 0.0}])
+                                     {"gains": ()}, {"gains": (0.5, -1.0)}, {"gain": 0.0},
+                                     {"input_set": "cpg"}])
 def test_settings_reject_bad_values(changes: dict[str, object]) -> None:
     with pytest.raises(InvalidParameterError):
         ExperimentSettings(**changes)  # type: ignore[arg-type]
