@@ -10,9 +10,9 @@ from __future__ import annotations
 import re
 import struct
 import zlib
-from collections.abc import Collection, Iterator
+from collections.abc import Collection, Iterable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import BinaryIO
 
@@ -241,6 +241,32 @@ def merged_topics(files: Collection[FileSummary]) -> list[TopicSummary]:
                 merged[topic.metadata.name] = TopicSummary(
                     known.metadata, known.message_count + topic.message_count, known.definition)
     return list(merged.values())
+
+
+def completed_topics(topics: Iterable[TopicSummary],
+                     *described: BagMetadata | None) -> list[TopicSummary]:
+    """`topics` whose empty type hash or offered QoS is filled from the first of `described`
+    (bag metadata) that has it for the same topic and type.
+
+    rosbags, for one, keeps the type hash out of its MCAP channels: only metadata.yaml and the
+    `rosbag2` record carry it.
+    """
+    known: dict[tuple[str, str], list[TopicMetadata]] = {}
+    for metadata in described:
+        for info in metadata.topics_with_message_count if metadata else ():
+            meta = info.topic_metadata
+            known.setdefault((meta.name, meta.type), []).append(meta)
+    completed = []
+    for topic in topics:
+        meta = topic.metadata
+        others = known.get((meta.name, meta.type), [])
+        type_hash = meta.type_description_hash or next(
+            (o.type_description_hash for o in others if o.type_description_hash), "")
+        qos = meta.offered_qos_profiles or next(
+            (o.offered_qos_profiles for o in others if o.offered_qos_profiles), ())
+        completed.append(replace(topic, metadata=replace(
+            meta, type_description_hash=type_hash, offered_qos_profiles=qos)))
+    return completed
 
 
 def bag_metadata_of(files: Collection[FileSummary], *, ros_distro: str,

@@ -10,6 +10,8 @@ import sys
 SUBVERBS: dict[str, str] = {
     "info": "bag_info",
     "recover": "bag_recover",
+    "reindex": "bag_reindex",
+    "convert": "bag_convert",
     "play": "bag_play",
     "export": "bag_export",
     "record": "bag_record",
