@@ -1,5 +1,4 @@
-"""Rebuild a bag's metadata.yaml from its .mcap files when it is missing or stale (like ros2 bag
-reindex).
+"""Rebuild a missing or stale metadata.yaml from the bag's .mcap files (like ros2 bag reindex).
 
 All storage files are read, in split order, from their summaries; they are not changed. A file
 whose writer was killed (no summary) is refused: run `pronk bag recover` on such a bag.
