@@ -15,9 +15,11 @@ import sys
 SUBVERBS: dict[str, str] = {
     "list": "topic_list",
     "type": "topic_type",
+    "find": "topic_find",
     "info": "topic_info",
     "echo": "topic_echo",
     "hz": "topic_hz",
+    "bw": "topic_bw",
     "pub": "topic_pub",
 }
 

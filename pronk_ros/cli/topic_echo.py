@@ -23,7 +23,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="stop when no message arrives for S seconds "
                              "(exit 1 if none arrived at all)")
     parser.add_argument("--field", action="append", default=[], metavar="a.b",
-                        help="print only this field (repeatable)")
+                        help="print only this field; repeat for several, printed as a "
+                             "mapping of their paths (CSV: their values in this order)")
     parser.add_argument("--csv", action="store_true",
                         help="one comma-separated line of values per message")
     parser.add_argument("--no-arr", action="store_true",
@@ -74,7 +75,8 @@ def renderer(message_type: type, args: argparse.Namespace) -> Callable[[Any], st
         yaml_text,
     )
 
-    paths = [field_path(message_type, text) for text in args.field]
+    # A field asked for twice is printed once, in YAML and CSV alike.
+    paths = [field_path(message_type, text) for text in dict.fromkeys(args.field)]
     options = DataOptions(no_arr=args.no_arr, no_str=args.no_str)
 
     def render(message: Any) -> str:

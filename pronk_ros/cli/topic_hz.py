@@ -13,9 +13,10 @@ import argparse
 import math
 import time
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from itertools import pairwise
+from typing import Protocol
 
 from pronk_ros.cli.topic import add_spin_time_argument, positive_float, positive_int
 
@@ -54,14 +55,16 @@ def rate_statistics(stamps_ns: Sequence[int]) -> RateStatistics | None:
 
 
 class Arrivals:
-    """The receive times [ns] of the last ``window`` samples of a stream, backlog left out."""
+    """Receive times [ns] and serialized sizes [bytes] of the last ``window`` samples of a
+    stream, backlog left out."""
 
     def __init__(self, window: int) -> None:
         self.stamps: deque[int] = deque(maxlen=window)
+        self.sizes: deque[int] = deque(maxlen=window)
         self.first_received: int | None = None
 
-    def add(self, received_ns: int, source_ns: int) -> None:
-        """Record one sample from its message info (``source_ns`` 0: unknown)."""
+    def add(self, received_ns: int, source_ns: int, size: int) -> None:
+        """Record one sample from its message info (``source_ns`` 0: unknown) and length."""
         if self.first_received is None:
             self.first_received = received_ns
         # Published before the first delivery: part of the burst that completes the match.
@@ -69,34 +72,58 @@ class Arrivals:
         if 0 < source_ns < self.first_received:
             return
         self.stamps.append(received_ns)
+        self.sizes.append(size)
+
+
+class Report(Protocol):
+    """Statistics a stream verb prints."""
+
+    def describe(self) -> str: ...
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_stream_arguments(parser, window=10000)
+
+
+def run(args: argparse.Namespace) -> int:
+    return report_stream(args, "hz", lambda arrivals: rate_statistics(arrivals.stamps))
+
+
+def add_stream_arguments(parser: argparse.ArgumentParser, *, window: int) -> None:
+    """The arguments of a verb that reports on a live stream (hz, bw)."""
     parser.add_argument("topic", help="topic name, e.g. /pronk/body_state")
-    parser.add_argument("-w", "--window", type=positive_int, default=10000, metavar="N",
-                        help="messages the statistics cover (default 10000)")
+    parser.add_argument("-w", "--window", type=positive_int, default=window, metavar="N",
+                        help=f"messages the statistics cover (default {window})")
     parser.add_argument("--duration", type=positive_float, metavar="S",
                         help="stop after S seconds, print the final report (exit 1 if fewer "
                              "than two messages arrived); default: until Ctrl-C")
     add_spin_time_argument(parser)
 
 
-def run(args: argparse.Namespace) -> int:
+def report_stream(args: argparse.Namespace, verb: str,
+                  statistics: Callable[[Arrivals], Report | None], *,
+                  announce: bool = False) -> int:
+    """Subscribe raw to ``args.topic`` and print ``statistics`` of its arrivals every second.
+
+    Ends after --duration or on Ctrl-C with a final report; GraphTimeoutError below two
+    messages. ``announce`` first prints ``Subscribed to [topic]`` (as ros2 topic bw does).
+    """
     from pronk_ros.cli.topic_graph import GraphTimeoutError, ToolNode
 
     arrivals = Arrivals(args.window)
-    stamps = arrivals.stamps
-    with ToolNode("hz") as tool:
+    with ToolNode(verb) as tool:
         topic = tool.resolve(args.topic)
         message_type = tool.topic_class(topic, None, args.spin_time)
         # Volatile even for latched publishers: their history would arrive as one burst at
         # subscription and inflate the rate.
         qos = tool.adapted_qos(topic, durability="volatile", depth=QUEUE_DEPTH)
 
-        def on_sample(_data: bytes, info: dict) -> None:
-            arrivals.add(info["received_timestamp"], info["source_timestamp"])
+        def on_sample(data: bytes, info: dict) -> None:
+            arrivals.add(info["received_timestamp"], info["source_timestamp"], len(data))
 
         tool.node.create_subscription(message_type, topic, on_sample, qos, raw=True)
+        if announce:
+            print(f"Subscribed to [{topic}]", flush=True)
         start = time.monotonic()
         end = math.inf if args.duration is None else start + args.duration
         reports = 0
@@ -106,17 +133,17 @@ def run(args: argparse.Namespace) -> int:
                 reports += 1
                 report_at = min(start + reports * REPORT_PERIOD, end)
                 tool.spin_for(max(report_at - time.monotonic(), 0.0))
-                newest = stamps[-1] if stamps else None
-                statistics = rate_statistics(stamps)
+                newest = arrivals.stamps[-1] if arrivals.stamps else None
+                report = statistics(arrivals)
                 if report_at >= end:
                     break
-                print(statistics.describe() if newest != last and statistics
-                      else "no new messages", flush=True)
+                print(report.describe() if newest != last and report else "no new messages",
+                      flush=True)
                 last = newest
         except KeyboardInterrupt:
-            statistics = rate_statistics(stamps)
-    if statistics is None:
+            report = statistics(arrivals)
+    if report is None:
         raise GraphTimeoutError(f"fewer than two messages on {topic} in "
                                 f"{time.monotonic() - start:.1f} s")
-    print(statistics.describe(), flush=True)
+    print(report.describe(), flush=True)
     return 0

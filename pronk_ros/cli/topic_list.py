@@ -13,6 +13,21 @@ LIST_SPIN_TIME = 3.5  # a new participant may wait for the next 3 s announcement
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-t", "--show-types", action="store_true",
                         help="also show each topic's type")
+    add_listing_arguments(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    found = watched_topics(args, "list")
+    if args.count_topics:
+        print(len(found))
+        return 0
+    for name, types in found.items():
+        print(f"{name} [{', '.join(types)}]" if args.show_types else name)
+    return 0
+
+
+def add_listing_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of a verb that lists topics from a watch of the graph (list, find)."""
     parser.add_argument("-c", "--count-topics", action="store_true",
                         help="only print the number of topics")
     parser.add_argument("--include-hidden-topics", action="store_true",
@@ -20,20 +35,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_spin_time_argument(parser, LIST_SPIN_TIME, "time to watch the graph for discovery")
 
 
-def run(args: argparse.Namespace) -> int:
+def watched_topics(args: argparse.Namespace, verb: str) -> dict[str, list[str]]:
+    """Topic -> type names seen in --spin-time, sorted by name, hidden ones only if asked."""
     from pronk_ros.cli.topic_graph import ToolNode
 
-    with ToolNode("list") as tool:
+    with ToolNode(verb) as tool:
         tool.spin_for(args.spin_time)
         found = tool.topic_types()
-    names = sorted(name for name in found
-                   if args.include_hidden_topics or not is_hidden(name))
-    if args.count_topics:
-        print(len(names))
-        return 0
-    for name in names:
-        print(f"{name} [{', '.join(found[name])}]" if args.show_types else name)
-    return 0
+    return {name: found[name] for name in sorted(found)
+            if args.include_hidden_topics or not is_hidden(name)}
 
 
 def is_hidden(topic: str) -> bool:

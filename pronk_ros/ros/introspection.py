@@ -70,10 +70,7 @@ def message_class(name: str) -> type:
 
     Raises UnknownTypeError naming what is wrong: the spelling, the package or the type.
     """
-    match = _TYPE_NAME.fullmatch(name.strip())
-    if match is None:
-        raise UnknownTypeError(f"invalid message type {name!r}: expected pkg/msg/Type")
-    package, _, type_name = match.groups()
+    package, type_name = _type_name_parts(name)
     try:
         module = importlib.import_module(f"{package}.msg")
     except ModuleNotFoundError:
@@ -92,6 +89,23 @@ def message_class(name: str) -> type:
         raise UnknownTypeError(f"unknown message type {name!r}: package {package!r} has no "
                                f"message {type_name!r}{hint}")
     return cls
+
+
+def canonical_type_name(name: str) -> str:
+    """``pkg/msg/Type`` for ``pkg/msg/Type`` or ``pkg/Type``, installed or not.
+
+    Raises UnknownTypeError if ``name`` is not spelled as a message type.
+    """
+    package, type_name = _type_name_parts(name)
+    return f"{package}/msg/{type_name}"
+
+
+def _type_name_parts(name: str) -> tuple[str, str]:
+    match = _TYPE_NAME.fullmatch(name.strip())
+    if match is None:
+        raise UnknownTypeError(f"invalid message type {name!r}: expected pkg/msg/Type")
+    package, _, type_name = match.groups()
+    return package, type_name
 
 
 def message_type_name(message_type: type) -> str:

@@ -93,13 +93,13 @@ def test_arrivals_leave_out_the_backlog_delivered_at_the_match() -> None:
     stream = [((94 + 20 * k) * ms + 200_000, (94 + 20 * k) * ms) for k in range(50)]
     arrivals = Arrivals(window=1000)
     for received, source in backlog + stream:
-        arrivals.add(received, source)
+        arrivals.add(received, source, 52)
     assert list(arrivals.stamps) == [received for received, _ in stream]
     assert rate_statistics(arrivals.stamps).rate == pytest.approx(50.0, rel=1e-12)
     assert rate_statistics([r for r, _ in backlog + stream]).rate > 52.0  # what it would read
     unknown_source = Arrivals(window=2)
     for received in (5, 6, 7):
-        unknown_source.add(received, 0)
+        unknown_source.add(received, 0, 52)
     assert list(unknown_source.stamps) == [6, 7]  # kept, and only the last `window`
 
 
