@@ -1,8 +1,12 @@
-"""rosbag2-convention MCAP bags: write, read, summarize and recover them without a ROS graph.
+"""rosbag2-convention MCAP bags: write, read, summarize, convert and recover them without a ROS
+graph.
 
 Modules: `writer` (BagWriter), `reader` (summaries, messages), `info` (the `pronk bag info`
-text), `recover` (after a SIGKILL), `schema` (message definitions and type hashes), `qos`
-(offered QoS profiles), `metadata` (metadata.yaml and the `rosbag2` record), `errors`.
+text), `recover` (after a SIGKILL), `reindex` (metadata.yaml from the storage files),
+`convert` (rewrite with other compression, topics, window, splits), `schema` (message
+definitions and type hashes), `qos` (offered QoS profiles), `metadata` (metadata.yaml and the
+`rosbag2` record), `player` (timed replay), `export` (CSV / JSON Lines), `recorded_run` (a
+launched run's strides), `errors`.
 """
 
 from pronk_ros.bag.errors import (

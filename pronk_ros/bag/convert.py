@@ -22,7 +22,6 @@ from pronk_ros.bag.player import absolute_name
 from pronk_ros.bag.reader import (
     BagSummary,
     TopicSummary,
-    completed_topics,
     read_bag_summary,
     read_messages,
 )
@@ -112,8 +111,7 @@ def selected_topics(summary: BagSummary, options: ConvertOptions) -> list[TopicS
             raise ConvertError(f"{topic.metadata.name}: serialization format "
                                f"{topic.metadata.serialization_format!r} cannot be written "
                                f"(only cdr)")
-    records = [f.record_metadata for f in reversed(summary.files)]
-    return completed_topics(selected, summary.metadata, *records)
+    return selected
 
 
 def time_window(summary: BagSummary, options: ConvertOptions) -> tuple[int, int] | None:

@@ -325,7 +325,8 @@ def read_bag_summary(path: Path) -> BagSummary:
         # metadata.yaml's topic order (what ros2 bag info shows), then topics only in files.
         ordered = [by_name.pop(t.topic_metadata.name) for t in metadata.topics_with_message_count
                    if t.topic_metadata.name in by_name]
-        topics = (*ordered, *by_name.values())
+        topics = tuple(completed_topics((*ordered, *by_name.values()), metadata,
+                                        *(f.record_metadata for f in reversed(files))))
         warnings = _consistency_warnings(metadata, files, topics)
         return BagSummary(path, metadata, files, topics, tuple(warnings))
     if not path.exists():
@@ -334,7 +335,7 @@ def read_bag_summary(path: Path) -> BagSummary:
     record = file.record_metadata
     metadata = bag_metadata_of([file], ros_distro=record.ros_distro if record else "",
                                custom_data=dict(record.custom_data) if record else None)
-    return BagSummary(path, metadata, (file,), file.topics)
+    return BagSummary(path, metadata, (file,), tuple(completed_topics(file.topics, record)))
 
 
 def read_messages(path: Path, topics: Collection[str] | None = None) -> Iterator[BagMessage]:

@@ -15,6 +15,7 @@ from bag_samples import (
     write_sample_bag,
 )
 from rclpy.serialization import deserialize_message
+from test_export import write_probe_bag
 
 from pronk_ros.bag.errors import BagFormatError, BagNotFoundError
 from pronk_ros.bag.metadata import read_metadata_file, write_metadata_file
@@ -52,6 +53,22 @@ def test_summary_of_bare_file(bag: Path) -> None:
     assert file.profile == "ros2" and file.library.startswith("pronk_ros/")
     assert summary.metadata.relative_file_paths == ("run_0.mcap",)
     assert file.record_metadata is not None and file.record_metadata.ros_distro == "jazzy"
+
+
+def test_summary_of_a_rosbags_bag_takes_type_hashes_from_its_metadata(tmp_path: Path) -> None:
+    # rosbags keeps the type hash out of its MCAP channels; metadata.yaml and the rosbag2
+    # record carry it.
+    bag = write_probe_bag(tmp_path / "probe")
+    (channel_hash,) = {t.metadata.type_description_hash
+                       for t in read_file_summary(bag / "probe.mcap").topics}
+    assert channel_hash == ""
+    listed = {t.topic_metadata.name: t.topic_metadata.type_description_hash
+              for t in read_metadata_file(bag).topics_with_message_count}
+    for path in (bag, bag / "probe.mcap"):
+        summary = read_bag_summary(path)
+        assert {t.metadata.name: t.metadata.type_description_hash
+                for t in summary.topics} == listed
+        assert all(h.startswith("RIHS01_") for h in listed.values())
 
 
 def test_messages_are_what_was_written(bag: Path) -> None:
