@@ -2,6 +2,10 @@
 
 Every test run reserves its own ROS_DOMAIN_ID and runs loopback-only, and every child process
 inherits both (tests/ros/test_environment.py checks it).
+
+Property tests draw the same examples on every run (hypothesis profile ``repeatable``), so CI
+judges the code, not the draw; ``pytest --hypothesis-profile explore`` draws fresh ones on every
+run to hunt for new counterexamples (add any found as an ``@example``).
 """
 
 from __future__ import annotations
@@ -10,9 +14,14 @@ import os
 from collections.abc import Iterator
 
 import pytest
+from hypothesis import settings
 
 from pronk_ros.ros.environment import ros_environment
 from tests.harness import ProcessHarness
+
+settings.register_profile("repeatable", derandomize=True, database=None)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile("repeatable")
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from pronk_ros.core.approximate_map import ApproximateMap
@@ -306,14 +307,21 @@ def test_torque_warm_start_needs_fewer_evaluations_than_a_cold_solve() -> None:
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(height=st.floats(0.185, 0.275), speed=st.floats(1.3096, 1.9644),
        dz=st.floats(-0.1, 0.1), dv=st.floats(-0.1, 0.1), reading=st.sampled_from(["P6", "P3"]))
+@example(height=0.2734375, speed=1.5, dz=-0.0625, dv=-0.0625, reading="P6")
 def test_torque_inputs_reach_random_table_2_targets(height: float, speed: float, dz: float,
                                                     dv: float, reading: str) -> None:
+    """Reached, or out of reach only by the torque bound: then the best effort sits on it and a
+    wider bound reaches the target (e.g. z* = 0.273 m from 6 % below needs 20.1 N m)."""
     target = Apex(height, speed)
     apex = Apex(height * (1.0 + dz), speed * (1.0 + dv))
-    solution = deadbeat_command(apex, target, ApproximateMap(nominal_slip(reading)),
-                                bounds=TORQUE)
-    assert solution.feasible, solution
+    fmap = ApproximateMap(nominal_slip(reading))
+    solution = deadbeat_command(apex, target, fmap, bounds=TORQUE)
     assert _torque_command_in_bounds(solution.command)
+    if not solution.feasible:
+        assert abs(solution.command.torque) == TORQUE.torque_max, solution
+        wide = replace(TORQUE, torque_min=-3.0 * TORQUE.torque_max,
+                       torque_max=3.0 * TORQUE.torque_max)
+        assert deadbeat_command(apex, target, fmap, bounds=wide).feasible, solution
 
 
 def test_torque_bounds_saturate_into_a_flagged_best_effort() -> None:
