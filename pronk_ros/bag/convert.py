@@ -18,12 +18,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pronk_ros.bag.errors import BagError, BagExistsError
-from pronk_ros.bag.player import absolute_name
 from pronk_ros.bag.reader import (
     BagSummary,
     TopicSummary,
     read_bag_summary,
     read_messages,
+    select_topics,
+    unknown_names,
 )
 from pronk_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter
 
@@ -96,13 +97,10 @@ class ConvertResult:
 def selected_topics(summary: BagSummary, options: ConvertOptions) -> list[TopicSummary]:
     """The bag's topics that `options` keep, in the bag's order, with metadata completed."""
     by_name = {t.metadata.name: t for t in summary.topics}
-    listed = [absolute_name(t) for t in options.topics]
-    if unknown := [n for n in listed if n not in by_name]:
+    if unknown := unknown_names(summary.topics, options.topics):
         raise ConvertError(f"unknown topic{'s' if len(unknown) > 1 else ''}: "
                            f"{', '.join(unknown)} (the bag has {', '.join(by_name) or 'none'})")
-    selected = [t for t in summary.topics if not listed or t.metadata.name in listed]
-    if options.exclude:
-        selected = [t for t in selected if not re.search(options.exclude, t.metadata.name)]
+    selected = select_topics(summary.topics, options.topics, options.exclude)
     if not selected:
         raise ConvertError(f"no topic left to convert (the bag has "
                            f"{', '.join(by_name) or 'none'})")

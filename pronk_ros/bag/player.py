@@ -30,7 +30,15 @@ from typing import Generic, Protocol, TypeVar, cast
 
 from pronk_ros.bag.errors import BagError
 from pronk_ros.bag.qos import INFINITE_NS, QosProfile
-from pronk_ros.bag.reader import BagMessage, BagSummary, TopicSummary, read_messages
+from pronk_ros.bag.reader import (
+    BagMessage,
+    BagSummary,
+    TopicSummary,
+    absolute_name,
+    read_messages,
+    select_topics,
+    unknown_names,
+)
 
 #: KEEP_LAST depth the player offers at least: the graph reports recorded depths as 0, and a
 #: reliable burst at a high rate must fit the writer's history.
@@ -156,11 +164,6 @@ def _agreed(values: Iterable[_T], default: _T) -> _T:
     return distinct.pop() if len(distinct) == 1 else default
 
 
-def absolute_name(name: str) -> str:
-    """A topic name made absolute (`a/b` -> `/a/b`)."""
-    return name if name.startswith("/") else "/" + name
-
-
 def parse_remap(text: str) -> tuple[str, str]:
     """`old:=new` as (old, new), both absolute."""
     old, sep, new = text.partition(":=")
@@ -179,15 +182,13 @@ def playback_plan(summary: BagSummary, options: PlaybackOptions,
     `options.remaps`, a remap that merges topics of different types, or nothing left to play.
     """
     by_name = {t.metadata.name: t for t in summary.topics}
-    listed = [absolute_name(t) for t in options.topics]
-    for kind, names in (("--topics", listed), ("--remap", [old for old, _ in options.remaps])):
-        if unknown := [n for n in names if n not in by_name]:
+    for kind, names in (("--topics", options.topics),
+                        ("--remap", [old for old, _ in options.remaps])):
+        if unknown := unknown_names(summary.topics, names):
             raise PlaybackError(f"unknown topic{'s' if len(unknown) > 1 else ''} in {kind}: "
                                 f"{', '.join(unknown)} (the bag has {', '.join(by_name)})")
     remaps = dict(options.remaps)
-    selected = [t for t in summary.topics if not listed or t.metadata.name in listed]
-    if options.exclude:
-        selected = [t for t in selected if not re.search(options.exclude, t.metadata.name)]
+    selected = select_topics(summary.topics, options.topics, options.exclude)
     skipped: list[tuple[str, str]] = []
     playable: list[TopicSummary] = []
     for topic in selected:

@@ -243,6 +243,26 @@ def merged_topics(files: Collection[FileSummary]) -> list[TopicSummary]:
     return list(merged.values())
 
 
+def absolute_name(name: str) -> str:
+    """A topic name made absolute (`a/b` -> `/a/b`)."""
+    return name if name.startswith("/") else "/" + name
+
+
+def unknown_names(topics: Iterable[TopicSummary], names: Iterable[str]) -> list[str]:
+    """The (absolute) `names` that are not topics of `topics`."""
+    known = {t.metadata.name for t in topics}
+    return [n for n in map(absolute_name, names) if n not in known]
+
+
+def select_topics(topics: Iterable[TopicSummary], names: Collection[str],
+                  exclude: str = "") -> list[TopicSummary]:
+    """`topics` (in their order) named in `names` (all when empty) whose name does not match
+    the regex `exclude`."""
+    listed = {absolute_name(n) for n in names}
+    return [t for t in topics if (not listed or t.metadata.name in listed)
+            and not (exclude and re.search(exclude, t.metadata.name))]
+
+
 def completed_topics(topics: Iterable[TopicSummary],
                      *described: BagMetadata | None) -> list[TopicSummary]:
     """`topics` whose empty type hash or offered QoS is filled from the first of `described`
