@@ -289,23 +289,31 @@ def completed_topics(topics: Iterable[TopicSummary],
     return completed
 
 
-def bag_metadata_of(files: Collection[FileSummary], *, ros_distro: str,
-                    custom_data: dict[str, str] | None = None) -> BagMetadata:
-    """The metadata.yaml content that describes these storage files."""
+def bag_metadata_of(files: Collection[FileSummary],
+                    fallback: BagMetadata | None = None) -> BagMetadata:
+    """The metadata.yaml content that describes these storage files.
+
+    The ROS distro and custom data come from the files' last `rosbag2` record, else from
+    `fallback` (e.g. an old metadata.yaml); a type hash or QoS missing from the channels from
+    the records (newest first), then `fallback`.
+    """
     infos = [f.information() for f in files]
     counted = [f for f in files if f.message_count]
     start = min((f.start_ns for f in counted), default=NO_MESSAGES_START_NS)
     end = max((f.end_ns for f in counted), default=start)
+    records = [f.record_metadata for f in files if f.record_metadata is not None]
+    origin = records[-1] if records else fallback
+    topics = completed_topics(merged_topics(files), *reversed(records), fallback)
     return BagMetadata(
         starting_time_ns=start,
         duration_ns=end - start,
         message_count=sum(f.message_count for f in files),
         topics_with_message_count=tuple(TopicInformation(t.metadata, t.message_count)
-                                        for t in merged_topics(files)),
+                                        for t in topics),
         relative_file_paths=tuple(i.path for i in infos),
         files=tuple(infos),
-        custom_data=dict(custom_data or {}),
-        ros_distro=ros_distro,
+        custom_data=dict(origin.custom_data) if origin else {},
+        ros_distro=origin.ros_distro if origin else "",
     )
 
 
@@ -352,10 +360,8 @@ def read_bag_summary(path: Path) -> BagSummary:
     if not path.exists():
         raise BagNotFoundError(f"{path} does not exist")
     file = read_file_summary(path)
-    record = file.record_metadata
-    metadata = bag_metadata_of([file], ros_distro=record.ros_distro if record else "",
-                               custom_data=dict(record.custom_data) if record else None)
-    return BagSummary(path, metadata, (file,), tuple(completed_topics(file.topics, record)))
+    return BagSummary(path, bag_metadata_of([file]), (file,),
+                      tuple(completed_topics(file.topics, file.record_metadata)))
 
 
 def read_messages(path: Path, topics: Collection[str] | None = None) -> Iterator[BagMessage]:

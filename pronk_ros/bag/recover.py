@@ -409,9 +409,5 @@ def recover_bag(path: Path) -> RecoveryResult:
     if not path.is_dir():
         return RecoveryResult(path, files, topic_count, metadata_written=False,
                               changed=bool(damaged))
-    records = [s.record_metadata for s in readable if s.record_metadata is not None]
-    last = records[-1] if records else None
-    write_metadata_file(path, bag_metadata_of(
-        readable, ros_distro=last.ros_distro if last else "",
-        custom_data=dict(last.custom_data) if last else None))
+    write_metadata_file(path, bag_metadata_of(readable))
     return RecoveryResult(path, files, topic_count, metadata_written=True, changed=bool(damaged))

@@ -10,22 +10,19 @@ distro come from the files' last `rosbag2` record, else from the old `metadata.y
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 from pronk_ros.bag.errors import BagError, BagFormatError, BagNotFoundError
 from pronk_ros.bag.metadata import (
     METADATA_FILENAME,
     BagMetadata,
-    TopicInformation,
     read_metadata_file,
     write_metadata_file,
 )
 from pronk_ros.bag.reader import (
     FileSummary,
     bag_metadata_of,
-    completed_topics,
-    merged_topics,
     read_bag_summary,
     read_file_summary,
     storage_files,
@@ -100,13 +97,7 @@ def reindex_bag(bag_dir: Path) -> ReindexResult:
         previous, detail = "missing", ""
     except BagFormatError as exc:
         previous, detail = "unreadable", str(exc)
-    records = [f.record_metadata for f in files if f.record_metadata is not None]
-    origin = records[-1] if records else old
-    metadata = bag_metadata_of(files, ros_distro=origin.ros_distro if origin else "",
-                               custom_data=dict(origin.custom_data) if origin else None)
-    topics = completed_topics(merged_topics(files), *reversed(records), old)
-    metadata = replace(metadata, topics_with_message_count=tuple(
-        TopicInformation(t.metadata, t.message_count) for t in topics))
+    metadata = bag_metadata_of(files, old)
     if old is not None and old.to_dict() == metadata.to_dict():
         return ReindexResult(bag_dir, metadata, "current")
     if old is not None:
