@@ -5,7 +5,9 @@ of a bag into per-stride rows. `reanalyse` recomputes, stride by stride and with
 what the adapter and the controller should have published from the recorded apexes and
 commands, using the same core functions the nodes call, and reports where the recording
 differs. An unmodified run differs by zero; an altered record shows the stride where the
-recording stops being self-consistent.
+recording stops being self-consistent. `in_process_reference` runs the recorded scenario with
+the in-process runner, in the recording's mode (which a lockstep recording of the unmodified
+scenario equals) and in the other one (adaptive <-> non-adaptive), for the figures.
 """
 
 from __future__ import annotations
@@ -15,7 +17,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pronk_ros.bag.reader import read_bag_summary, read_messages
-from pronk_ros.core.closed_loop import command_bounds, map_with_stiffness
+from pronk_ros.core.closed_loop import (
+    ClosedLoopRun,
+    command_bounds,
+    map_with_stiffness,
+    run_closed_loop,
+)
 from pronk_ros.core.deadbeat import deadbeat_command
 from pronk_ros.core.scenario import Scenario
 from pronk_ros.core.states import Apex, Command
@@ -170,6 +177,34 @@ def reanalyse(run: RecordedRun, scenario: Scenario, *, tolerance: float = 1e-9) 
         checks.append(StrideCheck(row.stride, d_estimate, d_used, d_angle, d_rtd, d_z, d_v))
         previous = row
     return ReplayReport(tuple(checks), tolerance)
+
+
+@dataclass(frozen=True)
+class InProcessReference:
+    """The recorded scenario run in process: in the recording's mode and in the other one."""
+
+    same: ClosedLoopRun
+    other: ClosedLoopRun
+    #: Largest |recorded - `same`| apex difference relative to the target (height or speed);
+    #: inf when the two runs do not have the same strides.
+    difference: float
+
+
+def in_process_reference(run: RecordedRun, scenario: Scenario) -> InProcessReference:
+    """Run ``scenario`` in process for the recording's strides, adaptive as the recording was
+    (it has estimates) and the other way round, and compare the first with the recording."""
+    adaptive = any(r.estimate is not None for r in run.strides)
+    strides = run.strides[-1].stride if run.strides else 0
+    same = run_closed_loop(scenario, adaptive=adaptive, strides=strides)
+    other = run_closed_loop(scenario, adaptive=not adaptive, strides=strides)
+    recorded = [r.apex for r in run.strides]
+    if [r.stride for r in run.strides] != list(range(len(same.apexes))):
+        return InProcessReference(same, other, math.inf)
+    target = scenario.target
+    difference = max((max(abs(a.height - b.height) / target.height,
+                          abs(a.speed - b.speed) / target.speed)
+                      for a, b in zip(recorded, same.apexes, strict=True)), default=0.0)
+    return InProcessReference(same, other, difference)
 
 
 def recorded_series(run: RecordedRun, scenario: Scenario, label: str = "recorded"):

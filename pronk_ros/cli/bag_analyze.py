@@ -2,7 +2,10 @@
 
 Needs no ROS graph. The map parameters come from the scenario the run was launched with
 (recorded in the bag's custom data, or --scenario). Exit 0 when the recording is
-self-consistent, 3 when it diverges (the first diverging stride is reported).
+self-consistent, 3 when it diverges (the first diverging stride is reported). With --figures,
+the run is drawn beside the in-process runner's run of the same scenario in the other mode
+(non-adaptive beside an adaptive recording), when the in-process run in the recording's own mode
+reproduces it (not so after parameter overrides or real-time deadline misses).
 """
 
 from __future__ import annotations
@@ -15,6 +18,8 @@ from pronk_ros.core.errors import PronkError
 from pronk_ros.core.scenario import load_scenario
 
 DIVERGED = 3
+#: Relative apex difference up to which a recording counts as the scenario's own run.
+REFERENCE_TOLERANCE = 1e-6
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -55,13 +60,24 @@ def run(args: argparse.Namespace) -> int:
                 f"{'-':>17}" if math.isnan(v) else f"{v:17.3e}" for v in cells))
     if args.figures is not None:
         from pronk_ros.analysis.figures import stride_response_figure
-        from pronk_ros.bag.recorded_run import recorded_series
+        from pronk_ros.analysis.series import StrideSeries
+        from pronk_ros.bag.recorded_run import in_process_reference, recorded_series
 
         args.figures.mkdir(parents=True, exist_ok=True)
-        series = recorded_series(recorded, scenario)
-        png = stride_response_figure([series], args.figures / "stride_response.png",
+        reference = in_process_reference(recorded, scenario)
+        own, mode = ("adaptive", "non-adaptive")[::1 if reference.same.adaptive else -1]
+        series = [recorded_series(recorded, scenario, f"{own}, recorded")]
+        if reference.difference <= REFERENCE_TOLERANCE:
+            series.append(StrideSeries.from_run(reference.other, f"{mode}, in-process runner"))
+            print(f"reference:  {mode} in-process run drawn beside the recording (the "
+                  f"recording's own mode in process differs by {reference.difference:.1e})")
+        else:
+            print(f"reference:  none drawn: the in-process run of {name} differs from the "
+                  f"recording by {reference.difference:.1e} (overridden parameters or "
+                  f"deadline misses?)")
+        png = stride_response_figure(series, args.figures / "stride_response.png",
                                      title=f"{scenario.name}: {scenario.description}")
-        csv = series.write_csv(args.figures / "strides.csv")
+        csv = series[0].write_csv(args.figures / "strides.csv")
         print(f"figures:    {png}\nseries:     {csv}")
     first = report.first_divergence
     if first is None:

@@ -9,7 +9,7 @@ from pronk_msgs.msg import StiffnessEstimate
 from rclpy.serialization import deserialize_message, serialize_message
 
 from pronk_ros.bag.reader import read_bag_summary, read_messages
-from pronk_ros.bag.recorded_run import read_recorded_run, reanalyse
+from pronk_ros.bag.recorded_run import in_process_reference, read_recorded_run, reanalyse
 from pronk_ros.bag.writer import BagWriter
 from pronk_ros.cli import main
 from pronk_ros.core.scenario import load_scenario
@@ -57,6 +57,36 @@ def test_tampered_estimate_is_located(recorded_run_bag: Path, tmp_path: Path, ca
     assert main(["bag", "analyze", str(copy), "--scenario", SCENARIO]) == 3
     assert "diverges at stride 7" in capsys.readouterr().out
     assert main(["bag", "analyze", str(recorded_run_bag)]) == 0
+
+
+@pytest.mark.ros
+def test_in_process_reference_equals_the_recording_in_its_own_mode(
+        recorded_run_bag: Path) -> None:
+    run = read_recorded_run(recorded_run_bag)
+    # The launch overrode the plant (SLIP): the scenario file's own plant does not reproduce it.
+    assert in_process_reference(run, load_scenario(SCENARIO)).difference > 1e-3
+    reference = in_process_reference(run, load_scenario(SCENARIO).with_changes(plant="slip"))
+    assert reference.difference == 0.0
+    assert reference.same.adaptive and not reference.other.adaptive
+    assert len(reference.other.apexes) == len(run.strides) == 16
+    assert reference.other.records[-1].stiffness == reference.other.records[0].stiffness
+
+
+@pytest.mark.ros
+def test_figures_draw_the_other_mode_only_beside_a_faithful_recording(
+        recorded_run_bag: Path, tmp_path: Path, capsys) -> None:
+    assert main(["bag", "analyze", str(recorded_run_bag), "--figures", str(tmp_path / "a")]) == 0
+    out = capsys.readouterr().out
+    assert "reference:  none drawn: the in-process run of stiffness_low_20 differs" in out
+    assert (tmp_path / "a" / "stride_response.png").read_bytes()[:4] == b"\x89PNG"
+    faithful = tmp_path / "slip_s2.yaml"  # what the launch ran: the scenario on SLIP
+    faithful.write_text("plant: slip\nstrides: 15\nmap_stiffness_error: -0.2\n")
+    assert main(["bag", "analyze", str(recorded_run_bag), "--scenario", str(faithful),
+                 "--figures", str(tmp_path / "b")]) == 0
+    out = capsys.readouterr().out
+    assert ("reference:  non-adaptive in-process run drawn beside the recording (the "
+            "recording's own mode in process differs by 0.0e+00)") in out
+    assert (tmp_path / "b" / "stride_response.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def test_a_bag_without_the_scenario_needs_it_named(tmp_path: Path, capsys) -> None:
