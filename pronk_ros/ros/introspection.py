@@ -33,6 +33,7 @@ from rosidl_parser.definition import (
     BoundedString,
     BoundedWString,
     NamespacedType,
+    UnboundedSequence,
 )
 
 from pronk_ros.core.errors import PronkError
@@ -271,43 +272,142 @@ def _scalar(value: Any, typename: str, path: str) -> Any:
 
 
 # -- field paths --------------------------------------------------------------------------
+#: One step of a field path: a field name, an index into an array or sequence, or a slice.
+Step = str | int | slice
+
+_PATH_STEP = re.compile(rf"\.({_NAME})|\[(-?\d+)\]|\[(-?\d*):(-?\d*)(?::(-?\d*))?\]")
+
+
+class FieldIndexError(PronkError, IndexError):
+    """An index past the end of a message's sequence (``leg_length[3]`` of a 1-leg body)."""
+
+
 @dataclass(frozen=True)
 class FieldPath:
-    """A path ``a.b`` through nested message fields, checked against a message type."""
+    """A path (``a.b``, ``a[0]``, ``a[-1]``, ``a[0:2]``, ``a.b[1].c``) checked against a type.
+
+    Indices and slices follow Python: negative indices count from the end, slice bounds are
+    clipped to the length. A slice ends the path.
+    """
 
     text: str
-    names: tuple[str, ...]
-    slot: AbstractType  # rosidl type of the selected field
+    steps: tuple[Step, ...]
+    slot: AbstractType  # rosidl type of the selected value (a slice's is a sequence)
 
     def value(self, message: Any) -> Any:
-        """The selected field's value in ``message`` (a message, list or scalar)."""
-        for name in self.names:
-            message = getattr(message, name)
+        """The selected value in ``message``; FieldIndexError if a sequence is too short."""
+        for depth, step in enumerate(self.steps):
+            if isinstance(step, str):
+                message = getattr(message, step)
+            elif isinstance(step, int) and not -len(message) <= step < len(message):
+                raise FieldIndexError(f"field {self.text!r}: index {step} is out of range: "
+                                      f"{_spelled(self.steps[:depth])!r} has "
+                                      f"{_counted(len(message))}")
+            else:
+                message = message[step]
         return message
 
     def data(self, message: Any, options: DataOptions = DataOptions()) -> Any:
-        """Plain data of the selected field."""
+        """Plain data of the selected value."""
         return value_to_data(self.value(message), self.slot, options)
 
 
+def field_path_steps(text: str) -> tuple[Step, ...]:
+    """The steps of ``text`` (``a.b[1].c``, ``a[-1]``, ``a[0:2]``); FieldPathError if malformed."""
+    steps: list[Step] = []
+    position = 0
+    while position < len(text):
+        # The first step is a bare name: match it as if it followed a dot.
+        match = _PATH_STEP.match(f".{text}" if position == 0 else text, position)
+        if match is None or (position == 0 and match.group(1) is None):
+            expected = "a field name" if position == 0 else ".name, [index] or [start:stop]"
+            number = re.match(r"\.(-?\d+)", text[position:])
+            hint = f"; an index is written [{number.group(1)}]" if number else ""
+            raise FieldPathError(f"field {text!r}: expected {expected} at character "
+                                 f"{position + 1} ({text[position:]!r}{hint})")
+        name, index, *bounds = match.groups()
+        if name is not None:
+            steps.append(name)
+        elif index is not None:
+            steps.append(int(index))
+        else:
+            start, stop, step = (int(b) if b else None for b in bounds)
+            if step == 0:
+                raise FieldPathError(f"field {text!r}: a slice step cannot be zero")
+            steps.append(slice(start, stop, step))
+        position = match.end() - 1 if position == 0 else match.end()
+    if not steps:
+        raise FieldPathError("field '': expected a field name")
+    return tuple(steps)
+
+
 def field_path(message_type: type, text: str) -> FieldPath:
-    """Check ``text`` (``a.b``) against ``message_type``; FieldPathError says where it fails."""
-    names = tuple(text.split("."))
+    """Check ``text`` against ``message_type``; FieldPathError says where it fails.
+
+    An index is checked against a fixed array's size and a bounded sequence's maximum here,
+    against an unbounded sequence's length only in each message (``FieldPath.value``).
+    """
+    steps = field_path_steps(text)
     current: type | None = message_type
     slot: AbstractType | None = None
-    for depth, name in enumerate(names):
-        if current is None:
-            prefix = ".".join(names[:depth])
-            raise FieldPathError(f"field {text!r}: {prefix!r} is {type_text(slot)}, which has "
-                                 "no fields")
-        fields = dict(message_fields(current))
-        if name not in fields:
-            raise FieldPathError(f"field {text!r}: {message_type_name(current)} has no field "
-                                 f"{name!r} (fields: {', '.join(fields)})")
-        slot = fields[name]
+    for depth, step in enumerate(steps):
+        prefix = _spelled(steps[:depth])
+        if depth and isinstance(steps[depth - 1], slice):
+            raise FieldPathError(f"field {text!r}: a slice ends the path ({prefix!r} selects "
+                                 "several values)")
+        if isinstance(step, str):
+            if current is None:
+                hint = f" (index it: {prefix}[0])" if isinstance(slot, AbstractNestedType) \
+                    else ""
+                raise FieldPathError(f"field {text!r}: {prefix!r} is {type_text(slot)}, which "
+                                     f"has no fields{hint}")
+            fields = dict(message_fields(current))
+            if step not in fields:
+                raise FieldPathError(f"field {text!r}: {message_type_name(current)} has no "
+                                     f"field {step!r} (fields: {', '.join(fields)})")
+            slot = fields[step]
+        else:
+            if not isinstance(slot, AbstractNestedType):
+                raise FieldPathError(f"field {text!r}: {prefix!r} is {type_text(slot)}, not an "
+                                     "array or sequence, so it cannot be indexed")
+            if isinstance(step, int):
+                _check_static_index(text, prefix, slot, step)
+                slot = slot.value_type
+            else:
+                slot = UnboundedSequence(slot.value_type)
         current = _nested_class(slot) if isinstance(slot, NamespacedType) else None
     assert slot is not None
-    return FieldPath(text, names, slot)
+    return FieldPath(text, steps, slot)
+
+
+def _check_static_index(text: str, prefix: str, slot: AbstractNestedType, index: int) -> None:
+    """FieldPathError if ``index`` can never be in range of a fixed or bounded ``slot``."""
+    if isinstance(slot, Array) and not -slot.size <= index < slot.size:
+        raise FieldPathError(f"field {text!r}: index {index} is out of range: {prefix!r} is "
+                             f"{type_text(slot)} (indices {-slot.size} to {slot.size - 1})")
+    if isinstance(slot, BoundedSequence) and not -slot.maximum_size <= index \
+            < slot.maximum_size:
+        raise FieldPathError(f"field {text!r}: index {index} is out of range: {prefix!r} is "
+                             f"{type_text(slot)}, which holds at most "
+                             f"{_counted(slot.maximum_size)}")
+
+
+def _spelled(steps: Sequence[Step]) -> str:
+    """A path as text: ``a.b[1].c``, ``a[0:2]``."""
+    text = ""
+    for step in steps:
+        if isinstance(step, str):
+            text += f".{step}" if text else step
+        elif isinstance(step, int):
+            text += f"[{step}]"
+        else:
+            bounds = ["" if b is None else str(b) for b in (step.start, step.stop)]
+            text += f"[{':'.join(bounds)}{'' if step.step is None else f':{step.step}'}]"
+    return text
+
+
+def _counted(n: int) -> str:
+    return f"{n} value" if n == 1 else f"{n} values"
 
 
 # -- text ---------------------------------------------------------------------------------

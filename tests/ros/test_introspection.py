@@ -11,16 +11,26 @@ from geometry_msgs.msg import PoseWithCovariance
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from pronk_msgs.msg import ApexState, BodyState, GaitEvent, LegCommand, StiffnessEstimate
-from std_msgs.msg import ByteMultiArray, Header, MultiArrayDimension, MultiArrayLayout
+from shape_msgs.msg import SolidPrimitive
+from std_msgs.msg import (
+    ByteMultiArray,
+    Float64MultiArray,
+    Header,
+    MultiArrayDimension,
+    MultiArrayLayout,
+)
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from pronk_ros.core.errors import PronkError
 from pronk_ros.ros.introspection import (
     DataOptions,
+    FieldIndexError,
     FieldPathError,
     MessageValueError,
     UnknownTypeError,
     csv_row,
     field_path,
+    field_path_steps,
     message_class,
     message_from_data,
     message_to_data,
@@ -233,12 +243,178 @@ def test_field_paths_select_nested_fields() -> None:
     ("hieght", r"pronk_msgs/msg/BodyState has no field 'hieght' \(fields: header, stride"),
     ("header.stamp.secs", "builtin_interfaces/msg/Time has no field 'secs'"),
     ("z.value", "'z' is double, which has no fields"),
-    ("leg_length.0", "'leg_length' is sequence<double>, which has no fields"),
-    ("", "has no field ''"),
+    ("leg_length.x", r"'leg_length' is sequence<double>, which has no fields \(index it: "
+                     r"leg_length\[0\]\)"),
 ])
 def test_bad_field_paths_fail_saying_where(text: str, says: str) -> None:
     with pytest.raises(FieldPathError, match=says):
         field_path(BodyState, text)
+
+
+def multi_array() -> Float64MultiArray:
+    """Per-leg data with a layout: a sequence of messages and an array.array of doubles."""
+    layout = MultiArrayLayout(dim=[MultiArrayDimension(label="legs", size=3, stride=6),
+                                   MultiArrayDimension(label="axes", size=2, stride=2)])
+    return Float64MultiArray(layout=layout, data=[0.5, 1.5, 2.5, 3.5, 4.5, 5.5])
+
+
+def covariance_pose() -> PoseWithCovariance:
+    pose = PoseWithCovariance()
+    pose.covariance = [float(i) for i in range(36)]  # a numpy array, as rclpy keeps double[36]
+    return pose
+
+
+@pytest.mark.parametrize(("text", "steps"), [
+    ("z", ("z",)),
+    ("header.stamp.sec", ("header", "stamp", "sec")),
+    ("leg_length[0]", ("leg_length", 0)),
+    ("leg_length[-1]", ("leg_length", -1)),
+    ("leg_length[0:2]", ("leg_length", slice(0, 2))),
+    ("leg_length[:2]", ("leg_length", slice(None, 2))),
+    ("leg_length[-2:]", ("leg_length", slice(-2, None))),
+    ("leg_length[::-1]", ("leg_length", slice(None, None, -1))),
+    ("leg_length[1:3:2]", ("leg_length", slice(1, 3, 2))),
+    ("layout.dim[1].label", ("layout", "dim", 1, "label")),
+    ("a[0][1]", ("a", 0, 1)),  # well-spelled; the type decides whether it means anything
+])
+def test_field_path_steps_parse_names_indices_and_slices(text: str, steps: tuple) -> None:
+    assert field_path_steps(text) == steps
+
+
+@pytest.mark.parametrize(("text", "says"), [
+    ("", "field '': expected a field name"),
+    ("[0]", r"field '\[0\]': expected a field name at character 1 \('\[0\]'\)"),
+    (".z", "expected a field name at character 1"),
+    ("z.", r"field 'z.': expected .name, \[index\] or \[start:stop\] at character 2 \('.'\)"),
+    ("a..b", "at character 2"),
+    ("leg_length[", r"at character 11 \('\['\)"),
+    ("leg_length[]", r"at character 11 \('\[\]'\)"),
+    ("leg_length[a]", "at character 11"),
+    ("leg_length[1.5]", "at character 11"),
+    ("leg_length[ 0]", "at character 11"),
+    ("leg_length[0", "at character 11"),
+    ("leg_length]", "at character 11"),
+    ("leg_length[0]x", r"at character 14 \('x'\)"),
+    ("leg_length[1:2:3:4]", "at character 11"),
+    ("leg_length.0", r"at character 11 \('.0'; an index is written \[0\]\)"),
+    ("leg_length[1:2:0]", "a slice step cannot be zero"),
+    ("1z", "expected a field name at character 1"),
+])
+def test_malformed_field_paths_fail_saying_where(text: str, says: str) -> None:
+    with pytest.raises(FieldPathError, match=says) as caught:
+        field_path_steps(text)
+    assert "\n" not in str(caught.value)
+    with pytest.raises(FieldPathError, match=says):
+        field_path(BodyState, text)
+
+
+@pytest.mark.parametrize(("message", "text", "data", "slot"), [
+    # Unbounded sequences: array.array (float64[]) and list (bool[]), as rclpy holds them.
+    (body_state(), "leg_length[0]", 0.5, "double"),
+    (body_state(), "leg_length[2]", 0.125, "double"),
+    (body_state(), "leg_length[-1]", 0.125, "double"),
+    (body_state(), "leg_length[-3]", 0.5, "double"),
+    (body_state(), "hip_torque[1]", -2.0, "double"),
+    (body_state(), "leg_in_contact[1]", False, "boolean"),
+    (body_state(), "leg_in_contact[-1]", True, "boolean"),
+    (body_state(), "leg_length[0:2]", [0.5, 0.25], "sequence<double>"),
+    (body_state(), "leg_length[1:]", [0.25, 0.125], "sequence<double>"),
+    (body_state(), "leg_length[-2:]", [0.25, 0.125], "sequence<double>"),
+    (body_state(), "leg_length[::-1]", [0.125, 0.25, 0.5], "sequence<double>"),
+    (body_state(), "leg_length[::2]", [0.5, 0.125], "sequence<double>"),
+    (body_state(), "leg_length[1:99]", [0.25, 0.125], "sequence<double>"),  # clipped
+    (body_state(), "leg_length[5:9]", [], "sequence<double>"),
+    (body_state(), "leg_in_contact[0:2]", [True, False], "sequence<boolean>"),
+    # A fixed array: numpy.
+    (covariance_pose(), "covariance[0]", 0.0, "double"),
+    (covariance_pose(), "covariance[35]", 35.0, "double"),
+    (covariance_pose(), "covariance[-36]", 0.0, "double"),
+    (covariance_pose(), "covariance[-1]", 35.0, "double"),
+    (covariance_pose(), "covariance[30:33]", [30.0, 31.0, 32.0], "sequence<double>"),
+    # Nested: a sequence of messages, then a field of one element.
+    (multi_array(), "layout.dim[1].label", "axes", "string"),
+    (multi_array(), "layout.dim[-1].size", 2, "uint32"),
+    (multi_array(), "layout.dim[0]", {"label": "legs", "size": 3, "stride": 6},
+     "std_msgs/MultiArrayDimension"),
+    (multi_array(), "layout.dim[1:]", [{"label": "axes", "size": 2, "stride": 2}],
+     "sequence<std_msgs/MultiArrayDimension>"),
+    (multi_array(), "data[-1]", 5.5, "double"),
+    # A bounded sequence (array.array) and octets (a list of bytes).
+    (SolidPrimitive(dimensions=[1.0, 2.0]), "dimensions[-1]", 2.0, "double"),
+    (ByteMultiArray(data=[b"\x00", b"\xff"]), "data[1]", 255, "octet"),
+    (ByteMultiArray(data=[b"\x00", b"\xff"]), "data[0:2]", [0, 255], "sequence<octet>"),
+], ids=lambda v: v if isinstance(v, str) else None)
+def test_indices_and_slices_select_elements(message, text: str, data, slot: str) -> None:
+    selected = field_path(type(message), text)
+    value = selected.data(message)
+    assert value == data and type(value) is type(data)  # plain data: no numpy scalars
+    if isinstance(value, list) and value:
+        assert type(value[0]) is type(data[0])
+    assert type_text(selected.slot) == slot
+
+
+@pytest.mark.parametrize(("message_type", "text", "says"), [
+    (BodyState, "z[0]", "'z' is double, not an array or sequence, so it cannot be indexed"),
+    (BodyState, "stride[-1]", "'stride' is uint32, not an array or sequence"),
+    (BodyState, "header[0]", "'header' is std_msgs/Header, not an array or sequence"),
+    (BodyState, "header.frame_id[0]", "'header.frame_id' is string, not an array or sequence"),
+    (BodyState, "z[0:2]", "'z' is double, not an array or sequence"),
+    (BodyState, "leg_length[0][0]", r"'leg_length\[0\]' is double, not an array or sequence"),
+    (BodyState, "leg_length[0].x", r"'leg_length\[0\]' is double, which has no fields"),
+    (BodyState, "leg_length[0:2][0]", r"a slice ends the path \('leg_length\[0:2\]' selects "
+                                      "several values"),
+    (MultiArrayLayout, "dim[0:2].size", "a slice ends the path"),
+    (MultiArrayLayout, "dim[0].width", "std_msgs/msg/MultiArrayDimension has no field 'width'"),
+    (BodyState, "hieght[0]", "pronk_msgs/msg/BodyState has no field 'hieght'"),
+    # Indices that no message of the type can hold: a fixed array's size, a bound.
+    (PoseWithCovariance, "covariance[36]", r"index 36 is out of range: 'covariance' is "
+                                           r"double\[36\] \(indices -36 to 35\)"),
+    (PoseWithCovariance, "covariance[-37]", "index -37 is out of range"),
+    (SolidPrimitive, "dimensions[3]", "index 3 is out of range: 'dimensions' is "
+                                      "sequence<double, 3>, which holds at most 3 values"),
+    (SolidPrimitive, "dimensions[-4]", "index -4 is out of range"),
+])
+def test_bad_indices_fail_against_the_type(message_type: type, text: str, says: str) -> None:
+    with pytest.raises(FieldPathError, match=says) as caught:
+        field_path(message_type, text)
+    assert str(caught.value).startswith(f"field {text!r}: ") and "\n" not in str(caught.value)
+
+
+@pytest.mark.parametrize(("message", "text", "says"), [
+    (body_state(), "leg_length[3]", "index 3 is out of range: 'leg_length' has 3 values"),
+    (body_state(), "leg_length[-4]", "index -4 is out of range: 'leg_length' has 3 values"),
+    (BodyState(leg_length=[0.5]), "leg_length[1]", "'leg_length' has 1 value$"),
+    (BodyState(), "leg_in_contact[0]", "'leg_in_contact' has 0 values"),
+    (multi_array(), "layout.dim[2].label", "index 2 is out of range: 'layout.dim' has 2"),
+    (SolidPrimitive(dimensions=[1.0]), "dimensions[2]", "'dimensions' has 1 value"),
+])
+def test_an_index_past_a_messages_sequence_is_a_field_index_error(message, text: str,
+                                                                   says: str) -> None:
+    selected = field_path(type(message), text)  # the type allows it
+    with pytest.raises(FieldIndexError, match=says) as caught:
+        selected.data(message)
+    assert str(caught.value).startswith(f"field {text!r}: ")
+    assert isinstance(caught.value, PronkError) and isinstance(caught.value, IndexError)
+
+
+def test_no_arr_replaces_slices_but_not_elements() -> None:
+    options = DataOptions(no_arr=True)
+    message = body_state()
+    assert field_path(BodyState, "leg_length[0:2]").data(message, options) == \
+        "<sequence type: double, length: 2>"
+    assert field_path(BodyState, "leg_length[-1]").data(message, options) == 0.125
+    assert field_path(PoseWithCovariance, "covariance[1:4]").data(covariance_pose(), options) \
+        == "<sequence type: double, length: 3>"
+    assert field_path(PoseWithCovariance, "covariance[7]").data(covariance_pose(), options) \
+        == 7.0
+    # An element that is a message keeps --no-arr for the arrays inside it.
+    trajectory = JointTrajectory(points=[JointTrajectoryPoint(positions=[0.1, 0.2]),
+                                         JointTrajectoryPoint(positions=[0.3, 0.4, 0.5])])
+    assert field_path(JointTrajectory, "points[1]").data(trajectory, options)["positions"] == \
+        "<sequence type: double, length: 3>"
+    assert field_path(JointTrajectory, "points[1].positions[-1]").data(trajectory, options) \
+        == 0.5
+    assert field_path(JointTrajectory, "points[-2].positions[0:1]").data(trajectory) == [0.1]
 
 
 def test_no_arr_and_no_str_replace_values_by_placeholders() -> None:
