@@ -2,6 +2,8 @@
 
 QoS is adapted to the publishers unless a --qos-* flag says otherwise. Without a type the topic
 must appear in the graph within --spin-time; with one, echo subscribes at once and waits.
+--field paths are checked against the type before subscribing; a message whose sequence
+is too short for an index is not printed, and stderr says why, once per message.
 """
 
 from __future__ import annotations
@@ -21,14 +23,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--once", action="store_true", help="print one message and exit")
     parser.add_argument("--timeout", type=positive_float, metavar="S",
                         help="stop when no message arrives for S seconds "
-                             "(exit 1 if none arrived at all)")
-    parser.add_argument("--field", action="append", default=[], metavar="a.b",
-                        help="print only this field; repeat for several, printed as a "
-                             "mapping of their paths (CSV: their values in this order)")
+                             "(exit 1 if none was printed)")
+    parser.add_argument("--field", action="append", default=[], metavar="PATH",
+                        help="print only this field: a.b, with indices and slices into "
+                             "arrays and sequences as in Python (leg_length[0], "
+                             "leg_length[-1], leg_length[0:2], dim[1].size; a slice ends the "
+                             "path); repeat for several, printed as a mapping of their paths "
+                             "(CSV: their values in this order). A message whose sequence is "
+                             "too short for an index is not printed: one warning on stderr "
+                             "per such message")
     parser.add_argument("--csv", action="store_true",
                         help="one comma-separated line of values per message")
     parser.add_argument("--no-arr", action="store_true",
-                        help="print arrays as their type and length")
+                        help="print arrays as their type and length (slices too; an "
+                             "indexed element is printed as itself)")
     parser.add_argument("--no-str", action="store_true",
                         help="print strings as their length")
     add_qos_arguments(parser, adapted=True)
@@ -37,7 +45,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from pronk_ros.cli.topic_graph import GraphTimeoutError, ToolNode
+    from pronk_ros.ros.introspection import FieldIndexError, field_path_steps
 
+    for text in args.field:  # the spelling, before waiting for the graph
+        field_path_steps(text)
     with ToolNode("echo") as tool:
         topic = tool.resolve(args.topic)
         message_type = tool.topic_class(topic, args.message_type, args.spin_time)
@@ -47,11 +58,19 @@ def run(args: argparse.Namespace) -> int:
                                depth=args.qos_depth)
         inbox: list[Any] = []
         tool.node.create_subscription(message_type, topic, inbox.append, qos)
-        printed = 0
+        printed = skipped = 0
         try:
             while tool.spin_until(lambda: bool(inbox), args.timeout):
                 for message in inbox:
-                    sys.stdout.write(render(message) + "\n")
+                    try:
+                        text = render(message)
+                    except FieldIndexError as exc:
+                        skipped += 1
+                        sys.stdout.flush()  # what was printed before it, before the warning
+                        print(f"pronk topic echo: warning: message not printed: {exc}",
+                              file=sys.stderr, flush=True)
+                        continue
+                    sys.stdout.write(text + "\n")
                     printed += 1
                     if args.once:
                         sys.stdout.flush()
@@ -60,15 +79,22 @@ def run(args: argparse.Namespace) -> int:
                 sys.stdout.flush()
         except KeyboardInterrupt:
             return 0
+    if printed == 0 and skipped:
+        raise FieldIndexError(f"no message on {topic} had every field asked for "
+                              f"({skipped} not printed)")
     if printed == 0:
         raise GraphTimeoutError(f"no message on {topic} within {args.timeout:g} s")
     return 0
 
 
 def renderer(message_type: type, args: argparse.Namespace) -> Callable[[Any], str]:
-    """Message -> its text: YAML document ending in `---`, or a CSV line."""
+    """Message -> its text: YAML document ending in `---`, or a CSV line.
+
+    Raises FieldIndexError naming every --field a message is too short for.
+    """
     from pronk_ros.ros.introspection import (
         DataOptions,
+        FieldIndexError,
         csv_row,
         field_path,
         message_to_data,
@@ -83,7 +109,14 @@ def renderer(message_type: type, args: argparse.Namespace) -> Callable[[Any], st
         if not paths:
             data = message_to_data(message, options)
             return csv_row([data]) if args.csv else yaml_text(data) + "\n---"
-        values = [path.data(message, options) for path in paths]
+        values, missing = [], []
+        for path in paths:
+            try:
+                values.append(path.data(message, options))
+            except FieldIndexError as exc:
+                missing.append(str(exc))
+        if missing:
+            raise FieldIndexError("; ".join(missing))
         if args.csv:
             return csv_row(values)
         if len(paths) == 1:
