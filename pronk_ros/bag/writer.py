@@ -3,7 +3,9 @@
 Layout of each storage file (as rosbag2_storage_mcap writes it): header profile `ros2`; a
 `rosbag2` metadata record; chunks holding schemas, channels and messages, each chunk followed by
 its message indexes; at close a second `rosbag2` metadata record (readers use the last), then the
-summary (schemas, channels, statistics, chunk and metadata indexes) and the footer.
+summary (schemas, channels, statistics, chunk and metadata indexes) and the footer. Chunks carry
+the CRC of their uncompressed data; zstd compresses at level 1 and lz4 at its default, the levels
+of rosbag2's MCAP writer (`compressionLevel: Default`).
 
 Crash safety: a chunk is written (and the stream flushed to the OS) when it is full and at least
 every `flush_interval_s` by a background thread, so a SIGKILL loses at most the messages written
@@ -14,14 +16,32 @@ indexes, summary, footer and `metadata.yaml` from what reached the file.
 from __future__ import annotations
 
 import re
-import sys
+import struct
 import threading
-from collections.abc import Iterable, Mapping
+import zlib
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import BinaryIO
 
-from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
+import lz4.frame
+import zstandard
+from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
+from mcap.records import (
+    Channel,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Header,
+    McapRecord,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+    SummaryOffset,
+)
+from mcap.writer import LIBRARY_IDENTIFIER, MCAP0_MAGIC
 
 from pronk_ros import __version__
 from pronk_ros.bag.errors import BagError, BagExistsError, UnknownTopicError
@@ -41,17 +61,25 @@ from pronk_ros.bag.schema import TYPE_NAME_PATTERN, MessageDefinition, message_d
 
 #: rosbag2's default MCAP chunk size [bytes].
 DEFAULT_CHUNK_SIZE = 768 * 1024
-COMPRESSIONS: dict[str, CompressionType] = {
-    "none": CompressionType.NONE,
-    "zstd": CompressionType.ZSTD,
-    "lz4": CompressionType.LZ4,
-}
+#: Chunk compressions by name, and what a chunk record says of each.
+COMPRESSIONS: dict[str, str] = {"none": "", "zstd": "zstd", "lz4": "lz4"}
+#: zstd level of chunk compression: rosbag2's (mcap's C++ writer maps `Default` to 1).
+ZSTD_LEVEL = 1
 LIBRARY = f"pronk_ros/{__version__}; {LIBRARY_IDENTIFIER}"
 TYPE_HASH_PATTERN = re.compile(r"(RIHS01_[0-9a-f]{64})?")
 
-# Bytes a message record adds to a chunk beyond its payload: opcode, length, channel id,
-# sequence, log time, publish time.
-_MESSAGE_OVERHEAD = 1 + 8 + 2 + 4 + 8 + 8
+# Records packed here, up to their variable part; a record's length field counts the bytes
+# after the opcode and itself (_PREFIX). Message: opcode, length, channel id, sequence, log and
+# publish time (what a message adds to a chunk beyond its payload). Chunk: opcode, length, start
+# and end time, uncompressed size and CRC, length of the compression name (then the name and the
+# compressed size). Message index: opcode, length, channel id, length of the entries.
+_PREFIX = 9
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+_MESSAGE_OVERHEAD = _MESSAGE_HEAD.size
+_CHUNK_HEAD = struct.Struct("<BQQQQII")
+_INDEX_HEAD = struct.Struct("<BQHI")
+_FOOTER_HEAD = struct.Struct("<BQQQ")
+_U64_FIELD = struct.Struct("<Q")
 # Bytes a message adds to its chunk's message index (log time, offset).
 _INDEX_ENTRY = 16
 # Upper bounds of what closing a file adds besides the repeated schemas and channels: data end,
@@ -59,9 +87,16 @@ _INDEX_ENTRY = 16
 # topic its entry in the closing rosbag2 record (plus its QoS YAML).
 _CLOSE_BASE, _CLOSE_PER_CHUNK, _CLOSE_PER_TOPIC = 512, 128, 320
 # A chunk record's fields besides its data, and a message index record's besides its entries.
-_CHUNK_FIELDS, _INDEX_FIELDS = 64, 15
+_CHUNK_FIELDS, _INDEX_FIELDS = 64, _INDEX_HEAD.size
 _U64 = 2**64
 _U32_MASK = 2**32 - 1
+
+
+def _record(record: McapRecord) -> bytes:
+    """One record serialized by the mcap library."""
+    builder = RecordBuilder()
+    record.write(builder)
+    return builder.end()
 
 
 class StorageFileWriter:
@@ -69,6 +104,11 @@ class StorageFileWriter:
 
     `open_metadata` is embedded as the `rosbag2` record at open; `close(metadata)` embeds the
     final one. Thread-unsafe: `BagWriter` serializes access.
+
+    The per-message records (message, chunk, message index) are packed here, as one struct each,
+    because the mcap library's `Writer` spends most of a small message's write in building them;
+    every other record is the library's. The file is what that `Writer` writes when it is
+    flushed at the same chunk boundaries (tests/bag/test_writer.py compares them byte for byte).
     """
 
     def __init__(self, path: Path, *, open_metadata: BagMetadata, compression: str = "none",
@@ -84,19 +124,25 @@ class StorageFileWriter:
             raise BagExistsError(f"{path} already exists") from None
         self.path = path
         self.chunk_size = chunk_size
-        # The mcap writer never closes a chunk by itself; `write` and `flush` decide.
-        self._mcap = Writer(self._stream, chunk_size=sys.maxsize,
-                            compression=COMPRESSIONS[compression])
-        self._mcap.start(profile="ros2", library=LIBRARY)
-        self._add_metadata_record(open_metadata)
+        self._compression = COMPRESSIONS[compression].encode()
+        self._compress = _compressor(compression)
+        self._chunk = bytearray()  # the open chunk's records, uncompressed
+        self._chunk_start_ns, self._chunk_end_ns = _U64, -1
+        # Per channel id (index 0 unused): the open chunk's message index, flat (time, offset).
+        self._indexes: list[list[int]] = [[]]
+        self._indexed: list[int] = []  # channel ids in the order of their first message
+        self._schemas: list[Schema] = []
         self._schema_ids: dict[str, tuple[int, MessageDefinition]] = {}
-        self._channel_ids: list[int] = []
+        self._channels: list[Channel] = []
+        self._chunk_indexes: list[ChunkIndex] = []
+        self._metadata_indexes: list[MetadataIndex] = []
+        self._channel_counts: dict[int, int] = {}
         self.message_count = 0
-        self.start_ns = 0
-        self.end_ns = 0
-        self.pending_messages = 0
-        self.pending_bytes = 0  # uncompressed bytes of the open chunk
-        self._pending_index_bytes = 0
+        self._flushed_count = 0
+        self._flushed_start_ns, self._flushed_end_ns = _U64, -1
+        self._stream.write(MCAP0_MAGIC)
+        self._stream.write(_record(Header(profile="ros2", library=LIBRARY)))
+        self._add_metadata_record(open_metadata)
         self._stream.flush()
         self.flushed_bytes = self._stream.tell()
         # What close() will add; the closing rosbag2 record is at least the opening one.
@@ -104,20 +150,26 @@ class StorageFileWriter:
         self.closed = False
 
     def _add_metadata_record(self, metadata: BagMetadata) -> None:
-        self._mcap.add_metadata(METADATA_RECORD_NAME,
-                                {METADATA_RECORD_KEY: serialized_metadata(metadata)})
+        record = _record(Metadata(name=METADATA_RECORD_NAME, metadata={
+            METADATA_RECORD_KEY: serialized_metadata(metadata)}))
+        self._metadata_indexes.append(MetadataIndex(offset=self._stream.tell(),
+                                                    length=len(record),
+                                                    name=METADATA_RECORD_NAME))
+        self._stream.write(record)
 
     def add_topic(self, topic: TopicMetadata, definition: MessageDefinition) -> int:
         """Register the schema (once per type) and the channel; return the channel id."""
         known = self._schema_ids.get(topic.type)
         if known is None:
-            schema_id = self._mcap.register_schema(topic.type, definition.encoding,
-                                                   definition.text.encode("utf-8"))
-            self._schema_ids[topic.type] = (schema_id, definition)
-            schema_bytes = 23 + len(topic.type) + len(definition.encoding) + len(
-                definition.text)
-            self.pending_bytes += schema_bytes
-            self._close_reserve += schema_bytes  # repeated in the summary
+            schema = Schema(id=len(self._schemas) + 1, name=topic.type,
+                            encoding=definition.encoding,
+                            data=definition.text.encode("utf-8"))
+            self._schemas.append(schema)
+            self._schema_ids[topic.type] = (schema.id, definition)
+            record = _record(schema)
+            self._chunk += record
+            self._close_reserve += len(record)  # repeated in the summary
+            schema_id = schema.id
         elif known[1] != definition:
             raise BagError(f"type {topic.type} is already in {self.path.name} with another "
                            f"definition")
@@ -125,54 +177,113 @@ class StorageFileWriter:
             schema_id = known[0]
         metadata = {"offered_qos_profiles": qos_profiles_yaml(topic.offered_qos_profiles),
                     "topic_type_hash": topic.type_description_hash}
-        channel_id = self._mcap.register_channel(topic.name, topic.serialization_format,
-                                                 schema_id, metadata)
-        self._channel_ids.append(channel_id)
-        channel_bytes = 25 + len(topic.name) + len(topic.serialization_format) + sum(
-            len(k) + len(v) + 8 for k, v in metadata.items())
-        self.pending_bytes += channel_bytes
-        self._close_reserve += channel_bytes + _CLOSE_PER_TOPIC + len(topic.name) + len(
+        channel = Channel(id=len(self._channels) + 1, topic=topic.name,
+                          message_encoding=topic.serialization_format, schema_id=schema_id,
+                          metadata=metadata)
+        self._channels.append(channel)
+        self._indexes.append([])
+        record = _record(channel)
+        self._chunk += record
+        self._close_reserve += len(record) + _CLOSE_PER_TOPIC + len(topic.name) + len(
             topic.type) + len(metadata["offered_qos_profiles"])
-        return channel_id
+        return channel.id
 
     def write(self, channel_id: int, data: bytes, log_time_ns: int, publish_time_ns: int,
               sequence: int) -> None:
         """Append one message to the open chunk; write the chunk once it reaches chunk_size."""
-        if not (0 <= log_time_ns < _U64 and 0 <= publish_time_ns < _U64):
+        chunk = self._chunk
+        offset = len(chunk)
+        try:
+            chunk += _MESSAGE_HEAD.pack(Opcode.MESSAGE, _MESSAGE_OVERHEAD - _PREFIX + len(data),
+                                        channel_id, sequence, log_time_ns, publish_time_ns)
+        except struct.error:
             raise BagError(f"message times must be in [0, 2**64) ns; got log {log_time_ns}, "
-                           f"publish {publish_time_ns}")
-        self._mcap.add_message(channel_id, log_time_ns, data, publish_time_ns, sequence)
-        if self.message_count == 0:
-            self.start_ns = self.end_ns = log_time_ns
-        elif log_time_ns < self.start_ns:
-            self.start_ns = log_time_ns
-        elif log_time_ns > self.end_ns:
-            self.end_ns = log_time_ns
+                           f"publish {publish_time_ns}") from None
+        chunk += data
+        index = self._indexes[channel_id]
+        if not index:
+            self._indexed.append(channel_id)
+        index += (log_time_ns, offset)
+        if log_time_ns < self._chunk_start_ns:
+            self._chunk_start_ns = log_time_ns
+        if log_time_ns > self._chunk_end_ns:
+            self._chunk_end_ns = log_time_ns
         self.message_count += 1
-        self.pending_messages += 1
-        self.pending_bytes += len(data) + _MESSAGE_OVERHEAD
-        self._pending_index_bytes += _INDEX_ENTRY
-        if self.pending_bytes >= self.chunk_size:
+        if len(chunk) >= self.chunk_size:
             self.flush()
 
     def flush(self) -> None:
         """Write the open chunk (if it holds messages) and its indexes; flush to the OS."""
-        if self.pending_messages == 0:
+        if self.message_count == self._flushed_count:
             return
-        self._mcap.flush()
-        self.flushed_bytes = self._stream.tell()
-        self.pending_messages = 0
-        self.pending_bytes = 0
-        self._pending_index_bytes = 0
-        self._close_reserve += _CLOSE_PER_CHUNK + 10 * len(self._channel_ids)
+        stream, data = self._stream, self._chunk
+        start, end = self._chunk_start_ns, self._chunk_end_ns
+        compressed = self._compress(data)
+        chunk_start = stream.tell()
+        name = self._compression
+        length = _CHUNK_HEAD.size - _PREFIX + len(name) + _U64_FIELD.size + len(compressed)
+        stream.write(_CHUNK_HEAD.pack(Opcode.CHUNK, length, start, end, len(data),
+                                      zlib.crc32(data), len(name))
+                     + name + _U64_FIELD.pack(len(compressed)))
+        stream.write(compressed)
+        index_start = stream.tell()
+        offsets: dict[int, int] = {}
+        indexes = bytearray()
+        for channel_id in self._indexed:
+            entries = self._indexes[channel_id]
+            size = 8 * len(entries)
+            offsets[channel_id] = index_start + len(indexes)
+            indexes += _INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, _INDEX_HEAD.size - _PREFIX + size,
+                                        channel_id, size)
+            indexes += struct.pack(f"<{len(entries)}Q", *entries)
+            self._channel_counts[channel_id] = (self._channel_counts.get(channel_id, 0)
+                                                + len(entries) // 2)
+            self._indexes[channel_id] = []
+        stream.write(indexes)
+        self._chunk_indexes.append(ChunkIndex(
+            message_start_time=start, message_end_time=end, chunk_start_offset=chunk_start,
+            chunk_length=index_start - chunk_start, message_index_offsets=offsets,
+            message_index_length=len(indexes), compression=self._compression.decode(),
+            compressed_size=len(compressed), uncompressed_size=len(data)))
+        stream.flush()
+        self.flushed_bytes = stream.tell()
+        self._chunk = bytearray()
+        self._indexed = []
+        self._flushed_start_ns = min(self._flushed_start_ns, start)
+        self._flushed_end_ns = max(self._flushed_end_ns, end)
+        self._chunk_start_ns, self._chunk_end_ns = _U64, -1
+        self._flushed_count = self.message_count
+        self._close_reserve += _CLOSE_PER_CHUNK + 10 * len(self._channels)
+
+    @property
+    def pending_messages(self) -> int:
+        """Messages in the open chunk."""
+        return self.message_count - self._flushed_count
+
+    @property
+    def pending_bytes(self) -> int:
+        """Uncompressed bytes of the open chunk."""
+        return len(self._chunk)
+
+    @property
+    def start_ns(self) -> int:
+        """The earliest log time written (0 before the first message)."""
+        start = min(self._flushed_start_ns, self._chunk_start_ns)
+        return 0 if start == _U64 else start
+
+    @property
+    def end_ns(self) -> int:
+        """The latest log time written (0 before the first message)."""
+        return max(self._flushed_end_ns, self._chunk_end_ns, 0)
 
     @property
     def size_estimate(self) -> int:
         """The file's size if closed now, estimated high (the open chunk uncompressed)."""
         open_chunk = 0
-        if self.pending_messages:
-            channels = len(self._channel_ids)
-            open_chunk = (self.pending_bytes + self._pending_index_bytes + _CHUNK_FIELDS
+        pending = self.message_count - self._flushed_count
+        if pending:
+            channels = len(self._channels)
+            open_chunk = (len(self._chunk) + _INDEX_ENTRY * pending + _CHUNK_FIELDS
                           + _INDEX_FIELDS * channels + _CLOSE_PER_CHUNK + 10 * channels)
         return self.flushed_bytes + open_chunk + self._close_reserve
 
@@ -191,9 +302,53 @@ class StorageFileWriter:
         try:
             self.flush()
             self._add_metadata_record(metadata)
-            self._mcap.finish()
+            self._finish()
         finally:
             self._stream.close()
+
+    def _finish(self) -> None:
+        """Data end, the summary (as the mcap library's `Writer.finish` lays it out), footer."""
+        stream = self._stream
+        stream.write(_record(DataEnd(data_section_crc=0)))
+        summary_start = stream.tell()
+        summary = RecordBuilder()
+        offsets: list[SummaryOffset] = []
+        statistics = Statistics(
+            message_count=self.message_count, schema_count=len(self._schemas),
+            channel_count=len(self._channels), attachment_count=0,
+            metadata_count=len(self._metadata_indexes), chunk_count=len(self._chunk_indexes),
+            message_start_time=self.start_ns, message_end_time=self.end_ns,
+            channel_message_counts=self._channel_counts)
+        groups: list[tuple[Opcode, Sequence[McapRecord]]] = [
+            (Opcode.SCHEMA, self._schemas), (Opcode.CHANNEL, self._channels),
+            (Opcode.STATISTICS, [statistics]), (Opcode.CHUNK_INDEX, self._chunk_indexes),
+            (Opcode.ATTACHMENT_INDEX, []), (Opcode.METADATA_INDEX, self._metadata_indexes)]
+        for opcode, records in groups:
+            group_start = summary.count
+            for record in records:
+                record.write(summary)
+            offsets.append(SummaryOffset(group_opcode=opcode,
+                                         group_start=summary_start + group_start,
+                                         group_length=summary.count - group_start))
+        offset_start = summary_start + summary.count
+        for offset in offsets:
+            offset.write(summary)
+        data = summary.end()
+        crc = zlib.crc32(_FOOTER_HEAD.pack(Opcode.FOOTER, 20, summary_start, offset_start),
+                         zlib.crc32(data))
+        stream.write(data)
+        stream.write(_record(Footer(summary_start=summary_start,
+                                    summary_offset_start=offset_start, summary_crc=crc)))
+        stream.write(MCAP0_MAGIC)
+
+
+def _compressor(compression: str) -> Callable[[bytearray], bytes | bytearray]:
+    """Chunk compression: zstd with one reused context, lz4 frames, or none."""
+    if compression == "zstd":
+        return zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress
+    if compression == "lz4":
+        return lz4.frame.compress
+    return lambda data: data
 
 
 class _Topic:

@@ -6,15 +6,18 @@ rosbags' MCAP storage on each bare file, and the mcap library with mcap-ros2-sup
 
 from __future__ import annotations
 
+import io
 import subprocess
 import sys
 import threading
 import time
+import zlib
 from collections import Counter
 from pathlib import Path
 
 import pytest
 import yaml
+import zstandard
 from bag_samples import (
     LATENCY_NS,
     OFFERED_QOS,
@@ -27,10 +30,14 @@ from bag_samples import (
     read_rosbags_file,
     receive_time,
     sample_index,
+    sample_message,
     write_sample_bag,
     write_samples,
 )
 from mcap.reader import make_reader
+from mcap.records import Chunk, Footer, Message
+from mcap.stream_reader import StreamReader
+from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Header
 
@@ -40,9 +47,9 @@ from pronk_ros.bag.metadata import (
     parse_metadata_yaml,
     parse_serialized_metadata,
 )
-from pronk_ros.bag.qos import QosProfile, parse_qos_profiles
+from pronk_ros.bag.qos import QosProfile, parse_qos_profiles, qos_profiles_yaml
 from pronk_ros.bag.schema import message_definition, type_hash
-from pronk_ros.bag.writer import BagWriter
+from pronk_ros.bag.writer import LIBRARY, BagWriter
 
 COUNT = 401  # not a multiple of the 4 topics: counts differ by topic
 
@@ -95,6 +102,85 @@ def test_independent_readers_read_everything(tmp_path: Path, compression: str) -
     assert summary is not None and len(summary.chunk_indexes) > 1
     expected = {"none": "", "zstd": "zstd", "lz4": "lz4"}[compression]
     assert {c.compression for c in summary.chunk_indexes} == {expected}
+
+
+def _samples(count: int) -> list[tuple[str, bytes, int, int]]:
+    """Sample messages serialized once (rclpy leaves CDR padding bytes undefined)."""
+    out = []
+    for i in range(count):
+        topic, msg = sample_message(i)
+        out.append((topic, serialize_message(msg), receive_time(i), receive_time(i) - LATENCY_NS))
+    return out
+
+
+@pytest.mark.parametrize("compression", ["none", "lz4"])
+def test_file_is_what_the_mcap_writer_writes(tmp_path: Path, compression: str) -> None:
+    # Cross-check: the records packed here against the mcap library's Writer, fed the same
+    # records and closing its chunks at the same points (its chunk_size is exclusive).
+    chunk_size, flush_at, extra = 4096, 150, "/header_again"
+    samples = _samples(COUNT)
+    with BagWriter(tmp_path / "run", compression=compression, chunk_size=chunk_size,
+                   flush_interval_s=None) as writer:
+        add_sample_topics(writer)
+        for i, (topic, data, log_time, publish_time) in enumerate(samples):
+            writer.write(topic, data, log_time, publish_time)
+            if i == flush_at:
+                writer.flush()
+                writer.add_topic(extra, TOPICS["/header"], [QosProfile()], "")
+                writer.write(extra, data, log_time, publish_time)
+    ours = (tmp_path / "run" / "run_0.mcap").read_bytes()
+    rosbag2_records = [r.metadata for r in make_reader(io.BytesIO(ours)).iter_metadata()]
+
+    output = io.BytesIO()
+    mcap = Writer(output, chunk_size=chunk_size - 1, compression={
+        "none": CompressionType.NONE, "lz4": CompressionType.LZ4}[compression])
+    mcap.start(profile="ros2", library=LIBRARY)
+    mcap.add_metadata("rosbag2", rosbag2_records[0])
+    schemas: dict[str, int] = {}
+    channels: dict[str, int] = {}
+
+    def add_channel(topic: str, type_name: str, qos: tuple[QosProfile, ...], hash_: str) -> None:
+        if type_name not in schemas:
+            schemas[type_name] = mcap.register_schema(
+                type_name, "ros2msg", message_definition(type_name).text.encode())
+        channels[topic] = mcap.register_channel(topic, "cdr", schemas[type_name], {
+            "offered_qos_profiles": qos_profiles_yaml(qos), "topic_type_hash": hash_})
+
+    for topic, type_name in TOPICS.items():
+        add_channel(topic, type_name, OFFERED_QOS[topic], type_hash(type_name))
+    sequences = Counter[str]()
+    for i, (topic, data, log_time, publish_time) in enumerate(samples):
+        mcap.add_message(channels[topic], log_time, data, publish_time, sequences[topic])
+        sequences[topic] += 1
+        if i == flush_at:
+            mcap.flush()
+            add_channel(extra, TOPICS["/header"], (QosProfile(),), "")
+            mcap.add_message(channels[extra], log_time, data, publish_time, 0)
+    mcap.flush()
+    mcap.add_metadata("rosbag2", rosbag2_records[1])
+    mcap.finish()
+    assert ours == output.getvalue()
+
+
+@pytest.mark.parametrize("compression", ["none", "zstd", "lz4"])
+def test_chunk_and_summary_crcs_validate(tmp_path: Path, compression: str) -> None:
+    # (rosbags checks the chunk CRCs too, in test_independent_readers_read_everything.)
+    bag = write_sample_bag(tmp_path / "run", COUNT, compression=compression, chunk_size=8192)
+    data = (bag / "run_0.mcap").read_bytes()
+    # The mcap library checks every chunk CRC that is not 0 ("none"): check none is 0.
+    records = list(StreamReader(io.BytesIO(data), emit_chunks=True).records)
+    chunks = [r for r in records if isinstance(r, Chunk)]
+    assert len(chunks) > 1 and all(c.uncompressed_crc for c in chunks)
+    if compression == "zstd":  # at rosbag2's default level (mcap's Default: zstd level 1)
+        for chunk in chunks:
+            raw = zstandard.ZstdDecompressor().decompress(chunk.data)
+            assert chunk.data == zstandard.ZstdCompressor(level=1).compress(raw)
+    messages = [r for r in StreamReader(io.BytesIO(data), validate_crcs=True).records
+                if isinstance(r, Message)]
+    assert len(messages) == COUNT
+    # The summary CRC covers the summary section and the footer up to the CRC itself.
+    footer = next(r for r in records if isinstance(r, Footer))
+    assert footer.summary_crc == zlib.crc32(data[footer.summary_start:-len(MCAP0_MAGIC) - 4])
 
 
 def test_mcap_records_follow_rosbag2(tmp_path: Path) -> None:
