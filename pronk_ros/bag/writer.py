@@ -76,6 +76,8 @@ TYPE_HASH_PATTERN = re.compile(r"(RIHS01_[0-9a-f]{64})?")
 _PREFIX = 9
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")
 _MESSAGE_OVERHEAD = _MESSAGE_HEAD.size
+_OP_MESSAGE, _MESSAGE_FIELDS = int(Opcode.MESSAGE), _MESSAGE_OVERHEAD - _PREFIX
+_pack_message_head = _MESSAGE_HEAD.pack
 _CHUNK_HEAD = struct.Struct("<BQQQQII")
 _INDEX_HEAD = struct.Struct("<BQHI")
 _FOOTER_HEAD = struct.Struct("<BQQQ")
@@ -194,8 +196,8 @@ class StorageFileWriter:
         chunk = self._chunk
         offset = len(chunk)
         try:
-            chunk += _MESSAGE_HEAD.pack(Opcode.MESSAGE, _MESSAGE_OVERHEAD - _PREFIX + len(data),
-                                        channel_id, sequence, log_time_ns, publish_time_ns)
+            chunk += _pack_message_head(_OP_MESSAGE, _MESSAGE_FIELDS + len(data), channel_id,
+                                        sequence, log_time_ns, publish_time_ns)
         except struct.error:
             raise BagError(f"message times must be in [0, 2**64) ns; got log {log_time_ns}, "
                            f"publish {publish_time_ns}") from None
@@ -354,14 +356,13 @@ def _compressor(compression: str) -> Callable[[bytearray], bytes | bytearray]:
 class _Topic:
     """Per-topic state of a BagWriter (mutable, slots for a cheap `write`)."""
 
-    __slots__ = ("metadata", "definition", "channel_id", "sequence", "message_count")
+    __slots__ = ("metadata", "definition", "channel_id", "message_count")
 
     def __init__(self, metadata: TopicMetadata, definition: MessageDefinition) -> None:
         self.metadata = metadata
         self.definition = definition
         self.channel_id = 0
-        self.sequence = 0
-        self.message_count = 0
+        self.message_count = 0  # all files; the next message's sequence number, mod 2**32
 
 
 class BagWriter:
@@ -476,8 +477,7 @@ class BagWriter:
                     file, len(serialized_cdr), receive_time_ns):
                 file = self._roll_over()
             file.write(state.channel_id, serialized_cdr, receive_time_ns, publish_time_ns,
-                       state.sequence)
-            state.sequence = (state.sequence + 1) & _U32_MASK
+                       state.message_count & _U32_MASK)
             state.message_count += 1
 
     def flush(self) -> None:

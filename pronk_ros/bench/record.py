@@ -1,8 +1,9 @@
 """Bag storage throughput (messages/s, MB/s) and SIGKILL loss, against rosbags' rosbag2 writer.
 
-Ours: `BagWriter` (rosbag2 MCAP conventions, lock, timed flush). Baseline: `rosbags.rosbag2.Writer`
-with its MCAP storage (no timed flush, no type hash in the channels), same messages and
-timestamps. Both write real serialized CDR (rclpy): a PoseStamped (~100 B) and a 16 KiB
+Ours: `BagWriter` (rosbag2 MCAP conventions, lock, timed flush, chunk CRCs). Baseline:
+`rosbags.rosbag2.Writer` with its MCAP storage (no timed flush, no type hash in the channels, no
+chunk CRCs: it writes 0, which for 16 KiB messages is about a third of our time), same messages
+and timestamps. Both write real serialized CDR (rclpy): a PoseStamped (~100 B) and a 16 KiB
 UInt8MultiArray. The crash part runs a writer in a child process, SIGKILLs it mid-run, recovers
 the bag and compares the messages kept with the messages the child had begun to write (a shared
 counter it updates before every `write`).
