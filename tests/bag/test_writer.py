@@ -269,9 +269,9 @@ def test_empty_bag_is_valid(tmp_path: Path) -> None:
 
 def test_time_flush_puts_messages_on_disk(tmp_path: Path) -> None:
     writer = BagWriter(tmp_path / "run", flush_interval_s=0.02)
+    size_before = (tmp_path / "run" / "run_0.mcap").stat().st_size  # header and rosbag2 record
     add_sample_topics(writer)
     write_samples(writer, 10)
-    size_before = (tmp_path / "run" / "run_0.mcap").stat().st_size
     deadline = time.monotonic() + 30.0
     while writer.flushed_message_count < 10 and time.monotonic() < deadline:
         time.sleep(0.01)
