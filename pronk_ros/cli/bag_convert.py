@@ -15,7 +15,7 @@ from pathlib import Path
 
 from pronk_ros.bag.convert import ConvertOptions, ConvertResult, convert_bag
 from pronk_ros.bag.writer import COMPRESSIONS
-from pronk_ros.cli.bag_play import non_negative_float
+from pronk_ros.cli.arguments import non_negative_float, non_negative_int
 
 PROG = "pronk bag convert"
 
@@ -29,13 +29,6 @@ def seconds_ns(text: str) -> int:
     if not value.is_finite() or value < 0:
         raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
     return int((value * 1_000_000_000).to_integral_value())
-
-
-def non_negative_int(text: str) -> int:
-    value = int(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
-    return value
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -27,19 +27,12 @@ from pronk_ros.bag.player import (
     PlaybackResult,
     parse_remap,
 )
-from pronk_ros.cli.topic import positive_float, positive_int
+from pronk_ros.cli.arguments import non_negative_float, positive_float, positive_int
 
 if TYPE_CHECKING:
     from pronk_ros.bag.player import Player
 
 PROG = "pronk bag play"
-
-
-def non_negative_float(text: str) -> float:
-    value = float(text)
-    if not value >= 0.0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
-    return value
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

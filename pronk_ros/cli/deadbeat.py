@@ -14,13 +14,9 @@ import json
 import math
 import sys
 
+from pronk_ros.cli.arguments import finite_float
 from pronk_ros.cli.predict import add_map_arguments, approximate_map
-from pronk_ros.cli.stride import (
-    add_json_argument,
-    add_robot_arguments,
-    finite_float,
-    one_line_errors,
-)
+from pronk_ros.cli.stride import add_json_argument, add_robot_arguments, one_line_errors
 from pronk_ros.core.deadbeat import MODES, CommandBounds, deadbeat_command
 from pronk_ros.core.errors import PronkError
 from pronk_ros.core.parameters import SlipParams, nominal_slip

@@ -13,11 +13,11 @@ import argparse
 import json
 import sys
 
+from pronk_ros.cli.arguments import finite_float
 from pronk_ros.cli.stride import (
     APEX_FIELDS,
     add_json_argument,
     add_stride_arguments,
-    finite_float,
     one_line_errors,
     stride_inputs,
 )

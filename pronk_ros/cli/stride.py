@@ -10,28 +10,17 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
-import math
 import sys
 from collections.abc import Callable
 from typing import NoReturn
 
+from pronk_ros.cli.arguments import finite_float
 from pronk_ros.core.errors import PronkError
 from pronk_ros.core.parameters import SlimpodParams, SlipParams, nominal_slimpod, nominal_slip
 from pronk_ros.core.states import Apex, Command, StrideResult
 
 PLANTS = ("slip", "slimpod")
 APEX_FIELDS = '{"height", "speed", "pitch", "pitch_rate", "failure"}'
-
-
-def finite_float(text: str) -> float:
-    """argparse type: a finite real number."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-    return value
 
 
 def one_line_errors(parser: argparse.ArgumentParser) -> None:

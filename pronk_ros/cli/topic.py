@@ -11,6 +11,8 @@ import argparse
 import os
 import sys
 
+from pronk_ros.cli.arguments import positive_float, positive_int
+
 #: Sub-verb name -> module under pronk_ros.cli.
 SUBVERBS: dict[str, str] = {
     "list": "topic_list",
@@ -64,16 +66,3 @@ def add_qos_arguments(parser: argparse.ArgumentParser, *, adapted: bool) -> None
     parser.add_argument("--qos-depth", type=positive_int, default=10, metavar="N",
                         help="queue depth for keep_last (default 10)")
 
-
-def positive_float(text: str) -> float:
-    value = float(text)
-    if not value > 0.0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
-    return value
-
-
-def positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
-    return value

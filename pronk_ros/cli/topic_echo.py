@@ -13,7 +13,8 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
-from pronk_ros.cli.topic import add_qos_arguments, add_spin_time_argument, positive_float
+from pronk_ros.cli.arguments import positive_float
+from pronk_ros.cli.topic import add_qos_arguments, add_spin_time_argument
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

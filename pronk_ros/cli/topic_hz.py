@@ -18,7 +18,8 @@ from dataclasses import dataclass
 from itertools import pairwise
 from typing import Protocol
 
-from pronk_ros.cli.topic import add_spin_time_argument, positive_float, positive_int
+from pronk_ros.cli.arguments import positive_float, positive_int
+from pronk_ros.cli.topic import add_spin_time_argument
 
 REPORT_PERIOD = 1.0  # s, wall
 QUEUE_DEPTH = 1000  # keep-last depth: bursts must not overwrite samples before they are taken

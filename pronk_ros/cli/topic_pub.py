@@ -12,7 +12,8 @@ import argparse
 import sys
 import time
 
-from pronk_ros.cli.topic import add_qos_arguments, positive_float, positive_int
+from pronk_ros.cli.arguments import positive_float, positive_int
+from pronk_ros.cli.topic import add_qos_arguments
 
 ACK_TIMEOUT = 5.0  # s: longest wait for reliable subscribers to acknowledge before exiting
 
