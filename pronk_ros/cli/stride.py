@@ -12,15 +12,21 @@ import importlib
 import json
 import sys
 from collections.abc import Callable
+from dataclasses import replace
 from typing import NoReturn
 
 from pronk_ros.cli.arguments import finite_float
 from pronk_ros.core.errors import PronkError
 from pronk_ros.core.parameters import SlimpodParams, SlipParams, nominal_slimpod, nominal_slip
+from pronk_ros.core.slimpod import CONTACT_MODELS, SlimpodOptions
+from pronk_ros.core.slimpod import simulate_stride as simulate_slimpod_stride
 from pronk_ros.core.states import Apex, Command, StrideResult
 
 PLANTS = ("slip", "slimpod")
 APEX_FIELDS = '{"height", "speed", "pitch", "pitch_rate", "failure"}'
+STRIDE_FIELDS = ('{"height", "speed", "pitch", "pitch_rate", "failure"} and, for the Slimpod, '
+                 '"contact" (per leg, front to rear: min_normal_force [N], max_friction_ratio, '
+                 'peak_hip_torque [N m]) with its "friction" and "torque_limit"')
 
 
 def one_line_errors(parser: argparse.ArgumentParser) -> None:
@@ -108,24 +114,69 @@ def plant_stride(plant: str) -> Callable[[Apex, Command, SlipParams | SlimpodPar
     return module.simulate_stride  # type: ignore[no-any-return]
 
 
+def add_contact_arguments(parser: argparse.ArgumentParser) -> None:
+    """The Slimpod's contact model and hip motor limit."""
+    contact = parser.add_argument_group("Slimpod contact (--plant slimpod)")
+    contact.add_argument("--contact", choices=tuple(CONTACT_MODELS), default="honest",
+                         help="honest: unilateral legs and Coulomb friction cones (default); "
+                              "bilateral: the ablation whose legs may pull and never slip")
+    contact.add_argument("--friction", type=finite_float, metavar="MU",
+                         help="friction coefficient of the honest contact (default "
+                              f"{CONTACT_MODELS['honest'].friction})")
+    contact.add_argument("--torque-limit", type=finite_float, metavar="NM",
+                         help="hip motor torque limit per planar leg [N m] (default "
+                              f"{SlimpodParams().torque_limit:g})")
+
+
+def slimpod_options(args: argparse.Namespace) -> SlimpodOptions:
+    """The contact model the arguments select; raises PronkError on a bad coefficient."""
+    options = CONTACT_MODELS[args.contact]
+    if args.friction is None:
+        return options
+    if args.contact != "honest":
+        raise PronkError("--friction needs the honest contact")
+    return replace(options, friction=args.friction)
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     one_line_errors(parser)
     add_stride_arguments(parser)
-    add_json_argument(parser, APEX_FIELDS)
+    add_contact_arguments(parser)
+    add_json_argument(parser, STRIDE_FIELDS)
+
+
+def contact_record(result: StrideResult, params: SlimpodParams,
+                   options: SlimpodOptions) -> dict[str, object]:
+    """The JSON fields of the Slimpod's contact: per-leg extremes and the limits they obey."""
+    legs = [{"touched": leg.touched, "min_normal_force": leg.min_normal_force,
+             "max_friction_ratio": leg.max_friction_ratio,
+             "peak_hip_torque": leg.peak_hip_torque} for leg in result.contact]
+    return {"contact": legs, "friction": options.friction, "torque_limit": params.torque_limit}
 
 
 def run(args: argparse.Namespace) -> int:
     try:
         apex, command, params = stride_inputs(args)
+        if args.torque_limit is not None:
+            if not isinstance(params, SlimpodParams):
+                raise PronkError("--torque-limit needs --plant slimpod")
+            params = params.with_changes(torque_limit=args.torque_limit)
+        options = slimpod_options(args)
     except PronkError as exc:
         print(f"pronk stride: error: {exc}", file=sys.stderr)
         return 2
-    result = plant_stride(args.plant)(apex, command, params)
+    if isinstance(params, SlimpodParams):
+        result = simulate_slimpod_stride(apex, command, params, options=options)
+    else:
+        result = plant_stride(args.plant)(apex, command, params)
     nxt = result.next_apex
     if args.json:
         fields = ("height", "speed", "pitch", "pitch_rate")
-        record = {name: None if nxt is None else getattr(nxt, name) for name in fields}
+        record: dict[str, object] = {name: None if nxt is None else getattr(nxt, name)
+                                     for name in fields}
         record["failure"] = None if result.failure is None else result.failure.value
+        if isinstance(params, SlimpodParams):
+            record.update(contact_record(result, params, options))
         print(json.dumps(record))
         return 0
     events = ", ".join(f"{event.kind} {event.time:.6f} s" for event in result.events)

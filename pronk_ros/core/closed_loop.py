@@ -95,7 +95,8 @@ def plant_stride(scenario: Scenario, apex: Apex, command: Command, stride: int, 
     """Stride ``stride`` of the scenario's plant with its parameters at that stride."""
     params = scenario.plant_params(stride)
     if scenario.plant == "slimpod":
-        return slimpod.simulate_stride(apex, command, params, trajectory=trajectory)
+        return slimpod.simulate_stride(apex, command, params, trajectory=trajectory,
+                                       options=scenario.slimpod_options())
     return slip.simulate_stride(apex, command, params, trajectory=trajectory)
 
 

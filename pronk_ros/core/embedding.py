@@ -142,6 +142,56 @@ def touchdown_leg_angle(z_td: float, pitch: float, hip_offset: float, rest_lengt
 
 
 @njit(**_JIT)
+def _tighten(lo: float, hi: float, c: float, e: float, length: float) -> tuple[float, float]:
+    """(lo, hi) intersected with c tau <= e."""
+    if c * length > 1e-12:
+        return lo, min(hi, e / c)
+    if c * length < -1e-12:
+        return max(lo, e / c), hi
+    return (lo, hi) if e >= 0.0 else (math.inf, hi)
+
+
+@njit(**_JIT)
+def cone_torque_interval(force: float, ny: float, nz: float, length: float,
+                         friction: float) -> tuple[float, float]:
+    """Hip torques that keep a toe's ground reaction inside its Coulomb friction cone.
+
+    Parameters
+    ----------
+    force : float
+        Radial leg force f along n [N] (>= 0 with unilateral contact).
+    ny, nz : float
+        Unit leg vector n from the toe to the hip (nz > 0 for a hip above the ground).
+    length : float
+        Leg length r [m].
+    friction : float
+        Coulomb coefficient mu; < 0 for no cone (then only F_z >= 0 is imposed).
+
+    Returns
+    -------
+    (float, float)
+        (lo, hi) [N m]: the toe force F = f n + (tau / r) t, t = (-nz, ny), satisfies
+        |F_y| <= mu F_z exactly for lo <= tau <= hi, two linear inequalities in tau. lo > hi
+        when no torque can keep the toe in its cone (it would slip). With f = 0 the interval
+        is {0}: a leg without normal force transmits no torque.
+
+    References
+    ----------
+    physics.md D.4 (stance embedding, its constraints).
+    """
+    lo, hi = -math.inf, math.inf
+    if friction >= 0.0:
+        # F_y - mu F_z <= 0 and -F_y - mu F_z <= 0.
+        lo, hi = _tighten(lo, hi, -(nz + friction * ny) / length,
+                          -force * (ny - friction * nz), length)
+        lo, hi = _tighten(lo, hi, (nz - friction * ny) / length,
+                          force * (ny + friction * nz), length)
+    else:
+        lo, hi = _tighten(lo, hi, -ny / length, force * nz, length)  # -F_z <= 0
+    return lo, hi
+
+
+@njit(**_JIT)
 def _cholesky_solve(h: npt.NDArray[np.float64], rhs: npt.NDArray[np.float64],
                     free: npt.NDArray[np.int64], n: int, x: npt.NDArray[np.float64],
                     work: npt.NDArray[np.float64]) -> None:
@@ -178,15 +228,17 @@ _STATUS = _active_set_table()
 
 @njit(**_JIT)
 def _box_least_squares(a: npt.NDArray[np.float64], target: npt.NDArray[np.float64],
-                       weights: npt.NDArray[np.float64], regularisation: float, limit: float,
+                       weights: npt.NDArray[np.float64], regularisation: float,
+                       lower: npt.NDArray[np.float64], upper: npt.NDArray[np.float64],
                        active: npt.NDArray[np.bool_], x: npt.NDArray[np.float64],
                        work: npt.NDArray[np.float64], free: npt.NDArray[np.int64]) -> bool:
-    """Exact minimiser of |W (A x - b)|^2 + lambda |x|^2 over |x_i| <= limit (A is 3 x 3).
+    """Exact minimiser of |W (A x - b)|^2 + lambda |x|^2 over lower_i <= x_i <= upper_i.
 
-    Inactive columns are fixed at x_i = 0. Enumerates active sets, fewest bounds first, and
-    returns at the first that satisfies the KKT conditions (for this strictly convex problem it
-    is the unique minimiser). work (3, 8) and free (3,) are scratch, so that the stance
-    right-hand side allocates nothing. Returns whether any bound is active.
+    A is 3 x 3 and lower_i <= upper_i (equal bounds fix x_i). Inactive columns are fixed at
+    x_i = 0. Enumerates active sets, fewest bounds first, and returns at the first that
+    satisfies the KKT conditions (for this strictly convex problem it is the unique minimiser).
+    work (3, 8) and free (3,) are scratch, so that the stance right-hand side allocates nothing.
+    Returns whether any bound is active.
     """
     h = work[:, 0:3]
     chol = work[:, 3:6]
@@ -210,6 +262,10 @@ def _box_least_squares(a: npt.NDArray[np.float64], target: npt.NDArray[np.float6
             acc += a[r, i] * weights[r] * weights[r] * target[r]
         g[i] = acc
     scale = 1e-12 * (1.0 + abs(g[0]) + abs(g[1]) + abs(g[2]))
+    slack = 0.0
+    for i in range(n):
+        slack = max(slack, abs(lower[i]), abs(upper[i]))
+    slack *= 1e-12
     for row in range(_STATUS.shape[0]):
         status = _STATUS[row]
         usable = True
@@ -224,8 +280,10 @@ def _box_least_squares(a: npt.NDArray[np.float64], target: npt.NDArray[np.float6
                 free[n_free] = i
                 n_free += 1
                 x[i] = 0.0
+            elif status[i] == 0:
+                x[i] = 0.0
             else:
-                x[i] = status[i] * limit
+                x[i] = upper[i] if status[i] > 0 else lower[i]
         for f in range(n_free):
             i = free[f]
             acc = g[i]
@@ -236,7 +294,8 @@ def _box_least_squares(a: npt.NDArray[np.float64], target: npt.NDArray[np.float6
         _cholesky_solve(h, rhs, free, n_free, x, chol)
         feasible = True
         for f in range(n_free):
-            if abs(x[free[f]]) > limit * (1.0 + 1e-12):
+            i = free[f]
+            if x[i] > upper[i] + slack or x[i] < lower[i] - slack:
                 feasible = False
         if not feasible:
             continue
@@ -252,13 +311,15 @@ def _box_least_squares(a: npt.NDArray[np.float64], target: npt.NDArray[np.float6
             return n_free < n_active
     # Unreachable in exact arithmetic; keep a feasible answer if rounding defeats every test.
     for i in range(n):
-        x[i] = 0.0 if not active[i] else min(limit, max(-limit, x[i]))
+        x[i] = 0.0 if not active[i] else min(upper[i], max(lower[i], x[i]))
     return True
 
 
 def box_least_squares(matrix: npt.ArrayLike, target: npt.ArrayLike, weights: npt.ArrayLike,
                       regularisation: float, limit: float,
-                      active: npt.ArrayLike | None = None) -> npt.NDArray[np.float64]:
+                      active: npt.ArrayLike | None = None, *,
+                      bounds: tuple[npt.ArrayLike, npt.ArrayLike] | None = None
+                      ) -> npt.NDArray[np.float64]:
     """Box-constrained weighted damped least squares for three unknowns.
 
     Parameters
@@ -276,11 +337,14 @@ def box_least_squares(matrix: npt.ArrayLike, target: npt.ArrayLike, weights: npt
         Bound |x_i| <= limit, > 0.
     active : array_like of bool, shape (3,), optional
         Columns that may be non-zero (legs in contact); the others are fixed at 0.
+    bounds : (lower, upper) of array_like, shape (3,), optional
+        Further per-unknown bounds lower_i <= x_i <= upper_i (the friction cones of the stance
+        embedding), intersected with the limit; an empty intersection is an error.
 
     Returns
     -------
     ndarray, shape (3,)
-        argmin_{|x_i| <= limit} |W (A x - b)|^2 + lambda |x|^2.
+        argmin over the box of |W (A x - b)|^2 + lambda |x|^2.
 
     References
     ----------
@@ -290,8 +354,15 @@ def box_least_squares(matrix: npt.ArrayLike, target: npt.ArrayLike, weights: npt
     if a.shape != (3, 3):
         raise ValueError(f"matrix must have shape (3, 3), got {a.shape}")
     mask = np.ones(3, dtype=np.bool_) if active is None else np.asarray(active, dtype=np.bool_)
+    lower = np.full(3, -float(limit))
+    upper = np.full(3, float(limit))
+    if bounds is not None:
+        lower = np.maximum(lower, np.asarray(bounds[0], dtype=np.float64))
+        upper = np.minimum(upper, np.asarray(bounds[1], dtype=np.float64))
+        if np.any(lower > upper):
+            raise ValueError(f"empty bounds: lower {lower} above upper {upper}")
     x = np.zeros(3)
     _box_least_squares(a, np.asarray(target, dtype=np.float64),
                        np.asarray(weights, dtype=np.float64), float(regularisation),
-                       float(limit), mask, x, np.empty((3, 8)), np.empty(3, dtype=np.int64))
+                       lower, upper, mask, x, np.empty((3, 8)), np.empty(3, dtype=np.int64))
     return x

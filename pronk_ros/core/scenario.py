@@ -24,6 +24,7 @@ from pronk_ros.core.parameters import (
     SlipParams,
     nominal_slimpod,
 )
+from pronk_ros.core.slimpod import CONTACT_MODELS, SlimpodOptions
 from pronk_ros.core.states import Apex
 from pronk_ros.core.stiffness_adapter import AdapterSettings
 
@@ -70,7 +71,10 @@ class Scenario:
     with the ``map_*_error`` miscalibrations and the output bias ``map_output_bias`` (a fraction
     of the target apex added to every prediction). ``input_set`` chooses the gait-level inputs
     the controller solves: "radial" (theta_td, r_td with r_lo = l0) or "torque" (theta_td and a
-    constant stance hip torque, r_td = r_lo = l0; physics.md D.1, D.4).
+    constant stance hip torque, r_td = r_lo = l0; physics.md D.1, D.4). ``contact`` is the
+    Slimpod's contact model: "bilateral" (the earlier sessions' legs, which may pull on the
+    ground and never slip; still the closed loop's default, see docs/model.md) or "honest"
+    (unilateral legs, friction cones mu = 0.8, slip failures).
     """
 
     name: str = "default"
@@ -88,6 +92,7 @@ class Scenario:
     map_output_bias: float = 0.0
     variant: Variant = "v3"
     input_set: InputSet = "radial"
+    contact: str = "bilateral"
     adaptive: bool = True
     adapter: AdapterSettings = field(default_factory=AdapterSettings)
     plant_changes: tuple[PlantChange, ...] = ()
@@ -105,6 +110,9 @@ class Scenario:
         if self.input_set not in INPUT_SETS:
             raise InvalidParameterError(f"Scenario.input_set must be one of {INPUT_SETS}, "
                                         f"got {self.input_set!r}")
+        if self.contact not in CONTACT_MODELS:
+            raise InvalidParameterError(f"Scenario.contact must be one of "
+                                        f"{tuple(CONTACT_MODELS)}, got {self.contact!r}")
         if not 1 <= self.strides <= 100_000:
             raise InvalidParameterError(f"Scenario.strides must lie in [1, 100000], "
                                         f"got {self.strides!r}")
@@ -140,6 +148,10 @@ class Scenario:
                                  leg_damping=base.leg_damping * factors["damping"],
                                  mass=base.mass * factors["mass"],
                                  inertia=base.inertia * factors["mass"])
+
+    def slimpod_options(self) -> SlimpodOptions:
+        """The Slimpod's contact model, failure limits and integration step."""
+        return CONTACT_MODELS[self.contact]
 
     def plant_params(self, stride: int = 0) -> SlimpodParams | SlipParams:
         """The plant's true parameters during stride ``stride``."""

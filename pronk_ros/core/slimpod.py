@@ -36,6 +36,7 @@ from pronk_ros.core.embedding import (
     EmbeddingMode,
     EmbeddingSettings,
     _box_least_squares,
+    cone_torque_interval,
     touchdown_leg_angle,
 )
 from pronk_ros.core.errors import InvalidParameterError
@@ -44,6 +45,7 @@ from pronk_ros.core.slip import MIN_LEG_FRACTION
 from pronk_ros.core.states import (
     Apex,
     Command,
+    ContactExtremes,
     FailureKind,
     GaitEvent,
     Phase,
@@ -67,7 +69,16 @@ class SlimpodOptions:
         a bottom corner or a hip at z <= 0 is a ground contact.
     unilateral : bool
         Lift a leg off when its radial force would pull (k (l0 - r) - b r_dot = 0) instead of
-        when it re-extends to l0.
+        when it re-extends to l0, and keep every toe's normal force >= 0. False is the
+        bilateral ablation: a leg stays on the ground, and may pull on it, until r = l0.
+    friction : float or None
+        Coulomb coefficient mu of every toe. The stance embedding's least squares takes the
+        cone |F_t| <= mu F_n as a bound on each hip torque (an interval per leg, exact), so
+        the wrench is fitted by priority within the cones. A toe that no torque within the
+        motor limit keeps in its cone ends the stride as a `slip` failure (detected at the
+        integrator step where it first happens, ~1 ms): with massless legs a sliding toe has
+        no dynamics of its own, and a gait that needs more friction than mu is not one the
+        robot can run. None: no cone (the ablation).
     step_fraction : float
         Runge-Kutta step as a fraction of the fastest natural time scale of the stance.
     """
@@ -75,7 +86,8 @@ class SlimpodOptions:
     pitch_limit: float = math.radians(60.0)
     body_length: float = 0.5
     body_height: float = 0.1
-    unilateral: bool = False
+    unilateral: bool = True
+    friction: float | None = 0.8
     step_fraction: float = 0.05
 
     def __post_init__(self) -> None:
@@ -87,6 +99,10 @@ class SlimpodOptions:
             if not (math.isfinite(value) and value >= 0.0):
                 raise InvalidParameterError(f"SlimpodOptions.{name} must be finite and >= 0, "
                                             f"got {value!r}")
+        if self.friction is not None and not (math.isfinite(self.friction)
+                                              and self.friction >= 0.0):
+            raise InvalidParameterError(f"SlimpodOptions.friction must be finite and >= 0 or "
+                                        f"None, got {self.friction!r}")
         if not 0.0 < self.step_fraction <= 0.2:
             raise InvalidParameterError(f"SlimpodOptions.step_fraction must lie in (0, 0.2], "
                                         f"got {self.step_fraction!r}")
@@ -94,6 +110,12 @@ class SlimpodOptions:
 
 DEFAULT_EMBEDDING = EmbeddingSettings()
 DEFAULT_OPTIONS = SlimpodOptions()
+#: The contact models: physically honest (the default) and the bilateral, frictionless ablation
+#: of the earlier sessions (legs may pull on the ground, toes never slip).
+CONTACT_MODELS: dict[str, SlimpodOptions] = {
+    "honest": DEFAULT_OPTIONS,
+    "bilateral": SlimpodOptions(unilateral=False, friction=None),
+}
 
 # Kernel status codes; index into _FAILURES.
 _OK = 0
@@ -105,10 +127,12 @@ _LEG_COLLAPSE = 5
 _NEGATIVE_LIFTOFF_VELOCITY = 6
 _FELL_OVER = 7
 _INTEGRATION = 8
+_SLIP = 9
 _FAILURES: tuple[FailureKind | None, ...] = (
     None, FailureKind.NO_TOUCHDOWN, FailureKind.NO_BOTTOM, FailureKind.NO_LIFTOFF,
     FailureKind.GROUND_CONTACT, FailureKind.LEG_COLLAPSE,
-    FailureKind.NEGATIVE_LIFTOFF_VELOCITY, FailureKind.FELL_OVER, FailureKind.INTEGRATION)
+    FailureKind.NEGATIVE_LIFTOFF_VELOCITY, FailureKind.FELL_OVER, FailureKind.INTEGRATION,
+    FailureKind.SLIP)
 
 # Parameter vector of the kernel.
 _M, _INERTIA, _G, _L0 = 0, 1, 2, 3
@@ -118,7 +142,8 @@ _W = 18  # three entries
 _LAMBDA, _MODE, _UNILATERAL, _HALF_L, _HALF_H, _PITCH_LIMIT = 21, 22, 23, 24, 25, 26
 _STEP, _T_LIMIT, _THETA, _R_TD, _R_LO, _TAU_CMD = 27, 28, 29, 30, 31, 32
 _AHEAD = 33  # three entries
-_N_PAR = 36
+_MU = 36  # Coulomb coefficient, < 0 for no friction cone
+_N_PAR = 37
 
 # Mode of the hybrid system: per-leg contact state, then the template phase (a Phase code).
 _WAITING, _CONTACT, _RETIRED = 0, 1, 2
@@ -132,7 +157,9 @@ _TOE, _PHI, _CVY, _RHO = 0, 3, 6, 7
 _N_STATE = 8
 # Auxiliary outputs of the right-hand side.
 _AUX_SAT, _AUX_FERR, _AUX_MERR, _AUX_R = 0, 1, 2, 3  # leg lengths: three entries
-_N_AUX = 6
+# Per-leg ground reaction on the toe (normal, tangential) [N]; friction-bound and slip flags.
+_AUX_FN, _AUX_FT, _AUX_CONE, _AUX_SLIP = 6, 9, 12, 13
+_N_AUX = 14
 # Guards, event when a value goes from >= 0 to < 0: legs (3), bottom, virtual lift-off, apex.
 _G_BOTTOM, _G_LIFTOFF, _G_APEX = 3, 4, 5
 _N_GUARDS = 6
@@ -143,8 +170,13 @@ _MAX_EVENTS = 16
 # Output vector.
 (_O_Z, _O_YD, _O_AL, _O_ALD, _O_Y, _O_T, _O_T_FAIL, _O_SAT_TIME, _O_STANCE_TIME, _O_TAU_MAX,
  _O_FERR, _O_MERR, _O_W_MOTOR, _O_W_DAMP, _O_RHS, _O_RECORDS, _O_EVENTS, _O_AL_MIN,
- _O_AL_MAX, _O_STEPS) = range(20)
-_N_OUT = 20
+ _O_AL_MAX, _O_STEPS, _O_CONE_TIME, _O_W_RELEASE) = range(22)
+# Per-leg contact extremes over the leg's contact: min normal force, max |tangential| / normal,
+# peak |hip torque|, contact flag.
+_O_FN_MIN, _O_RATIO, _O_TAU_PEAK, _O_TOUCHED = 22, 25, 28, 31
+_N_OUT = 34
+# Normal force below which the friction ratio of a sample is not taken (lift-off) [m g].
+_RATIO_FLOOR = 1e-6
 # Trajectory record: t, y, z, alpha, y_dot, z_dot, alpha_dot, phase, r (3), tau (3), phi (3).
 _C_PHASE, _C_R, _C_TAU, _C_PHI = 7, 8, 11, 14
 _N_COLS = 17
@@ -161,8 +193,11 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
          active: npt.NDArray[np.bool_], free: npt.NDArray[np.int64]) -> None:
     """Body accelerations under the leg forces and the embedding controller's hip torques.
 
-    sc (3, 14) is scratch: the scaled wrench matrix, target, solver workspace, solution and
-    joint rates. tau receives the hip torques [N m], aux the diagnostics listed at _AUX_*.
+    sc (3, 16) is scratch: the scaled wrench matrix, target, solver workspace, solution, joint
+    rates and the torque bounds. tau receives the hip torques [N m], aux the diagnostics listed
+    at _AUX_*. With constrained contact (unilateral or a friction cone) each leg's torque is
+    bounded by its motor limit and by the interval that keeps its toe in the cone; after the
+    virtual lift-off the legs hold the torque nearest zero in that interval.
     """
     y, z, al, yd, zd, ald = s[0], s[1], s[2], s[3], s[4], s[5]
     m, g, l0 = par[_M], par[_G], par[_L0]
@@ -186,9 +221,17 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
     mg = m * g
     mgl = mg * l0
     a = sc[:, 0:3]
+    lower, upper = sc[:, 14], sc[:, 15]
+    mu = par[_MU]
+    constrained = par[_UNILATERAL] != 0.0 or mu >= 0.0
+    torque_free = mode == _LEAST_SQUARES and (tphase != _FLIGHT or constrained)
+    limit = par[_TAU_MAX] / mgl if torque_free else 0.0
+    slip = False
+    aux[_AUX_CONE] = 0.0
     n_contact = 0
     for i in range(3):
         tau[i] = 0.0
+        aux[_AUX_FN + i] = aux[_AUX_FT + i] = 0.0
         d = par[_D + i]
         ey, ez = d * ca, d * sa  # hip relative to the COM
         hy, hz = y + ey, z + ez
@@ -221,16 +264,32 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
         a[1, i] = tz / r * l0
         a[2, i] = (ey * tz - ez * ty) / r - 1.0
         sc[i, 13] = (ty * hyd + tz * hzd) / r - ald  # joint rate: leg rotation minus body's
+        aux[_AUX_FN + i] = f * nz
+        aux[_AUX_FT + i] = f * ny
+        lower[i], upper[i] = -limit, limit
+        if constrained:
+            c_lo, c_hi = cone_torque_interval(f, ny, nz, r, mu)
+            lower[i] = max(lower[i], c_lo / mgl)
+            upper[i] = min(upper[i], c_hi / mgl)
+            if lower[i] > upper[i] + 1e-12 * (limit + 1e-3):
+                slip = True  # the stride ends at this step; keep a torque within the limit
+                lower[i] = upper[i] = min(limit, max(-limit, lower[i]))
+            upper[i] = max(upper[i], lower[i])
     if mode == _IDEAL:
         fy, fz, mm = gy, gz, moment_star
-    elif mode == _LEAST_SQUARES and n_contact > 0 and tphase != _FLIGHT:
-        target = sc[:, 3]
-        target[0] = (gy - fy) / mg
-        target[1] = (gz - fz) / mg
-        target[2] = (moment_star - mm) / mgl
+    elif torque_free and n_contact > 0:
         x = sc[:, 12]
-        saturated = _box_least_squares(a, target, par[_W:_W + 3], par[_LAMBDA],
-                                       par[_TAU_MAX] / mgl, active, x, sc[:, 4:12], free)
+        if tphase != _FLIGHT:
+            target = sc[:, 3]
+            target[0] = (gy - fy) / mg
+            target[1] = (gz - fz) / mg
+            target[2] = (moment_star - mm) / mgl
+            _box_least_squares(a, target, par[_W:_W + 3], par[_LAMBDA], lower, upper, active,
+                               x, sc[:, 4:12], free)
+        else:
+            for i in range(3):
+                x[i] = min(upper[i], max(lower[i], 0.0)) if active[i] else 0.0
+        cone_bound = False
         for i in range(3):
             if active[i]:
                 fy += mg * a[0, i] * x[i]
@@ -238,6 +297,14 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
                 mm += mgl * a[2, i] * x[i]
                 tau[i] = mgl * x[i]
                 power += tau[i] * sc[i, 13]
+                aux[_AUX_FN + i] += tau[i] * a[1, i] / l0
+                aux[_AUX_FT + i] += tau[i] * a[0, i] / l0
+                tol = 1e-12 * limit
+                saturated = saturated or abs(x[i]) >= limit - tol
+                cone_bound = cone_bound or (x[i] >= upper[i] - tol and upper[i] < limit - tol) \
+                    or (x[i] <= lower[i] + tol and lower[i] > tol - limit)
+        aux[_AUX_CONE] = 1.0 if cone_bound else 0.0
+    aux[_AUX_SLIP] = 1.0 if slip else 0.0
     aux[_AUX_SAT] = 1.0 if saturated else 0.0
     aux[_AUX_FERR] = (fy - gy) ** 2 + (fz - gz) ** 2
     aux[_AUX_MERR] = (mm - moment_star) ** 2
@@ -382,6 +449,35 @@ def _record_stance(rec: npt.NDArray[np.float64], out: npt.NDArray[np.float64], t
 
 
 @njit(**_JIT)
+def _contact_extremes(legs: npt.NDArray[np.int64], tau: npt.NDArray[np.float64],
+                      aux: npt.NDArray[np.float64], par: npt.NDArray[np.float64],
+                      out: npt.NDArray[np.float64]) -> None:
+    """Fold one sample of the legs in contact into the per-leg extremes (_O_FN_MIN ...)."""
+    floor = _RATIO_FLOOR * par[_M] * par[_G]
+    for i in range(3):
+        if legs[i] != _CONTACT:
+            continue
+        normal, tangential = aux[_AUX_FN + i], aux[_AUX_FT + i]
+        if out[_O_TOUCHED + i] == 0.0:
+            out[_O_TOUCHED + i] = 1.0
+            out[_O_FN_MIN + i] = normal
+        out[_O_FN_MIN + i] = min(out[_O_FN_MIN + i], normal)
+        if normal > floor:
+            out[_O_RATIO + i] = max(out[_O_RATIO + i], abs(tangential) / normal)
+        out[_O_TAU_PEAK + i] = max(out[_O_TAU_PEAK + i], abs(tau[i]))
+
+
+@njit(**_JIT)
+def _leg_length(i: int, s: npt.NDArray[np.float64], geo: npt.NDArray[np.float64],
+                par: npt.NDArray[np.float64]) -> float:
+    """Hip-to-toe distance of leg i in contact [m]."""
+    d = par[_D + i]
+    ly = s[0] + d * math.cos(s[2]) - geo[_TOE + i]
+    hz = s[1] + d * math.sin(s[2])
+    return math.sqrt(ly * ly + hz * hz)
+
+
+@njit(**_JIT)
 def _add_event(events: npt.NDArray[np.float64], out: npt.NDArray[np.float64], kind: int,
                t: float, leg: int) -> None:
     n = int(out[_O_EVENTS])
@@ -460,7 +556,7 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
     s_try = np.empty(_N_STATE)
     tau = np.zeros(3)
     aux = np.zeros(_N_AUX)
-    sc = np.zeros((3, 14))
+    sc = np.zeros((3, 16))
     active = np.zeros(3, dtype=np.bool_)
     free = np.zeros(3, dtype=np.int64)
     g_old = np.empty(_N_GUARDS)
@@ -478,6 +574,11 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
             if legs[i] == _CONTACT and aux[_AUX_R + i] < r_min and not ideal:
                 out[_O_T_FAIL] = t
                 return _LEG_COLLAPSE
+        if not ideal:
+            _contact_extremes(legs, tau, aux, par, out)
+        if aux[_AUX_SLIP] != 0.0:
+            out[_O_T_FAIL] = t
+            return _SLIP
         if abs(s[2]) > par[_PITCH_LIMIT]:
             out[_O_T_FAIL] = t
             return _FELL_OVER
@@ -511,6 +612,7 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
         # Diagnostics of the template stance: rectangle rule on the step-start values.
         in_stance = legs[_TPHASE] != _FLIGHT
         sat0, ferr0, merr0 = aux[_AUX_SAT], aux[_AUX_FERR], aux[_AUX_MERR]
+        cone0 = aux[_AUX_CONE]
         if in_stance:
             for i in range(3):
                 out[_O_TAU_MAX] = max(out[_O_TAU_MAX], abs(tau[i]))
@@ -563,6 +665,7 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
         s[:] = s_new
         if in_stance:
             out[_O_SAT_TIME] += step * sat0
+            out[_O_CONE_TIME] += step * cone0
             out[_O_FERR] += step * ferr0
             out[_O_MERR] += step * merr0
         out[_O_AL_MIN] = min(out[_O_AL_MIN], s[2])
@@ -582,6 +685,10 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
                 elif legs[j] == _CONTACT:
                     legs[j] = _RETIRED
                     _add_event(events, out, _EV_LIFTOFF, t, j)
+                    # A unilateral leg leaves still compressed (its damper held it); the
+                    # massless leg's spring energy is released off the body.
+                    squeeze = l0 - _leg_length(j, s, geo, par)
+                    out[_O_W_RELEASE] += 0.5 * par[_K + j] * squeeze * squeeze
             elif j == _G_BOTTOM:
                 _add_event(events, out, _EV_BOTTOM, t, -1)
                 legs[_TPHASE] = _DECOMPRESSION
@@ -663,6 +770,7 @@ def _parameters(command: Command, params: SlimpodParams, embedding: EmbeddingSet
     par[_THETA], par[_R_TD], par[_R_LO], par[_TAU_CMD] = (command.angle, command.r_td,
                                                            command.r_lo, command.torque)
     par[_AHEAD:_AHEAD + 3] = embedding.toe_ahead
+    par[_MU] = -1.0 if options.friction is None else options.friction
     return par
 
 
@@ -696,7 +804,8 @@ def simulate_stride(apex: Apex, command: Command, params: SlimpodParams, *,
     embedding : EmbeddingSettings
         Stance controller (least-squares embedding, ideal embedding, or passive legs).
     options : SlimpodOptions
-        Pitch limit, body outline, contact model, integration step.
+        Pitch limit, body outline, contact model (default unilateral with friction cones,
+        mu = 0.8; `CONTACT_MODELS["bilateral"]` is the ablation), integration step.
 
     Returns
     -------
@@ -704,13 +813,17 @@ def simulate_stride(apex: Apex, command: Command, params: SlimpodParams, *,
         `next_apex` (height, speed, pitch, pitch rate, position, time) or a typed `failure`
         (no touchdown, no bottom, no lift-off, ground contact of a hip or body corner, leg
         collapse below 0.2 l0, z_dot <= 0 at the virtual lift-off, fell over beyond the pitch
-        limit, integration), never NaN. `events`: template touchdown, bottom, lift-off and the
-        apex (leg None), per-leg touchdown and lift-off (leg 0 front, 1 middle, 2 rear; none in
-        the ideal embedding), in time order, or "fall" last. `diagnostics` (SI):
+        limit, integration, slip out of a friction cone), never NaN. `events`: template
+        touchdown, bottom, lift-off and the apex (leg None), per-leg touchdown and lift-off
+        (leg 0 front, 1 middle, 2 rear; none in the ideal embedding), in time order, or
+        "fall" last. `diagnostics` (SI):
         torque_saturation (fraction of the template stance with a hip torque at its limit),
-        max_torque [N m], force_error_rms [N] and moment_error_rms [N m] (achieved minus
-        template wrench), motor_work and damping_loss [J], stance_time [s], pitch_min and
-        pitch_max [rad] over the stride, rhs_evaluations.
+        friction_bound (fraction with a torque held at a friction-cone bound), max_torque
+        [N m], force_error_rms [N] and moment_error_rms [N m] (achieved minus template
+        wrench), motor_work, damping_loss and release_loss (spring energy of unilateral legs
+        that lift off still compressed) [J], stance_time [s], pitch_min and pitch_max
+        [rad] over the stride, rhs_evaluations. `contact`: per-leg `ContactExtremes` (min
+        normal force, max friction ratio, peak hip torque; empty in the ideal embedding).
 
     References
     ----------
@@ -745,20 +858,29 @@ def simulate_stride(apex: Apex, command: Command, params: SlimpodParams, *,
     traj = None
     if trajectory and values[_O_RECORDS] > 0:
         traj = _trajectory(rec[: int(values[_O_RECORDS])], t0, y0)
+    contact: tuple[ContactExtremes, ...] = ()
+    if embedding.mode != EmbeddingMode.IDEAL:
+        contact = tuple(ContactExtremes(touched=values[_O_TOUCHED + i] != 0.0,
+                                        min_normal_force=values[_O_FN_MIN + i],
+                                        max_friction_ratio=values[_O_RATIO + i],
+                                        peak_hip_torque=values[_O_TAU_PEAK + i])
+                        for i in range(3))
     return StrideResult(next_apex=next_apex, failure=failure, events=tuple(gait_events),
-                        trajectory=traj, diagnostics=_diagnostics(values))
+                        trajectory=traj, diagnostics=_diagnostics(values), contact=contact)
 
 
 def _diagnostics(out: list[float]) -> dict[str, float]:
     stance = out[_O_STANCE_TIME]
     if stance > 0.0:
-        saturation = out[_O_SAT_TIME] / stance
+        saturation, cone = out[_O_SAT_TIME] / stance, out[_O_CONE_TIME] / stance
         force_rms, moment_rms = math.sqrt(out[_O_FERR] / stance), math.sqrt(out[_O_MERR] / stance)
     else:
-        saturation = force_rms = moment_rms = 0.0
-    return {"torque_saturation": saturation, "max_torque": out[_O_TAU_MAX],
+        saturation = cone = force_rms = moment_rms = 0.0
+    return {"torque_saturation": saturation, "friction_bound": cone,
+            "max_torque": out[_O_TAU_MAX],
             "force_error_rms": force_rms, "moment_error_rms": moment_rms,
             "motor_work": out[_O_W_MOTOR], "damping_loss": out[_O_W_DAMP],
+            "release_loss": out[_O_W_RELEASE],
             "stance_time": stance, "pitch_min": out[_O_AL_MIN], "pitch_max": out[_O_AL_MAX],
             "rhs_evaluations": out[_O_RHS]}
 

@@ -90,6 +90,7 @@ class FailureKind(enum.Enum):
     OVERDAMPED = "overdamped"  # approximate map: no oscillatory stance solution
     FELL_OVER = "fell_over"  # Slimpod pitch beyond its limit
     INTEGRATION = "integration"  # the integrator gave up (step size underflow)
+    SLIP = "slip"  # Slimpod: no hip torque within its limit keeps a toe in its friction cone
 
 
 class Phase(enum.IntEnum):
@@ -132,6 +133,29 @@ class Trajectory:
 
 
 @dataclass(frozen=True)
+class ContactExtremes:
+    """One leg's ground contact over a stride, sampled at every integrator step (SI).
+
+    Attributes
+    ----------
+    touched : bool
+        The leg was on the ground at some sample (else the other fields are 0).
+    min_normal_force : float
+        Smallest vertical ground reaction on the toe [N] (< 0: the leg pulled on the ground).
+    max_friction_ratio : float
+        Largest |tangential| / normal ground reaction over the samples with a normal force
+        above 1e-6 m g [-] (the friction coefficient a toe needs to stay put).
+    peak_hip_torque : float
+        Largest |hip torque| [N m].
+    """
+
+    touched: bool
+    min_normal_force: float
+    max_friction_ratio: float
+    peak_hip_torque: float
+
+
+@dataclass(frozen=True)
 class StrideResult:
     """Outcome of one apex-to-apex stride: the next apex, or a typed failure, never NaN."""
 
@@ -140,6 +164,7 @@ class StrideResult:
     events: tuple[GaitEvent, ...] = ()
     trajectory: Trajectory | None = None
     diagnostics: dict[str, float] = field(default_factory=dict)
+    contact: tuple[ContactExtremes, ...] = ()  # per leg, front to rear (Slimpod only)
 
     @property
     def ok(self) -> bool:

@@ -32,7 +32,10 @@ def stride_json(argv: list[str], capsys: pytest.CaptureFixture[str]) -> dict[str
     out = capsys.readouterr().out
     assert out.count("\n") == 1
     record = json.loads(out)
-    assert set(record) == {"height", "speed", "pitch", "pitch_rate", "failure"}
+    apex_fields = {"height", "speed", "pitch", "pitch_rate", "failure"}
+    slimpod = "slimpod" in argv
+    assert set(record) == apex_fields | ({"contact", "friction", "torque_limit"} if slimpod
+                                         else set())
     return record  # type: ignore[no-any-return]
 
 
@@ -136,3 +139,53 @@ def test_slimpod_plant_gives_its_own_next_apex(capsys: pytest.CaptureFixture[str
     else:
         assert record["height"] == result.next_apex.height
         assert record["pitch"] == result.next_apex.pitch
+
+
+TORQUE_AT_X_STAR = ["--height", "0.195", "--speed", "1.6", "--angle", str(math.radians(26.17)),
+                    "--r-td", "0.175", "--r-lo", "0.175", "--torque", "7", "--plant", "slimpod"]
+
+
+@pytest.mark.parametrize("extra, mu, limit", [([], 0.8, 30.0),
+                                              (["--torque-limit", "15"], 0.8, 15.0),
+                                              (["--friction", "1.0"], 1.0, 30.0)])
+def test_slimpod_json_reports_contact_extremes_within_the_cone_and_limit(
+        extra: list[str], mu: float, limit: float, capsys: pytest.CaptureFixture[str]) -> None:
+    from pronk_ros.core.parameters import nominal_slimpod
+    from pronk_ros.core.slimpod import SlimpodOptions
+    from pronk_ros.core.slimpod import simulate_stride as slimpod_stride
+
+    record = stride_json([*TORQUE_AT_X_STAR, *extra], capsys)
+    assert (record["friction"], record["torque_limit"]) == (mu, limit)
+    expected = slimpod_stride(Apex(0.195, 1.6), Command(math.radians(26.17), 0.175, 0.175, 7.0),
+                              nominal_slimpod().with_changes(torque_limit=limit),
+                              options=SlimpodOptions(friction=mu))
+    legs = record["contact"]
+    assert isinstance(legs, list) and len(legs) == 3
+    for leg, want in zip(legs, expected.contact, strict=True):
+        assert leg == {"touched": True, "min_normal_force": want.min_normal_force,
+                       "max_friction_ratio": want.max_friction_ratio,
+                       "peak_hip_torque": want.peak_hip_torque}
+        assert leg["min_normal_force"] >= 0.0
+        assert leg["max_friction_ratio"] <= mu * (1.0 + 1e-9) or record["failure"] == "slip"
+        assert leg["peak_hip_torque"] <= limit * (1.0 + 1e-12)
+
+
+def test_slimpod_json_bilateral_ablation_shows_legs_pulling(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    record = stride_json([*TORQUE_AT_X_STAR, "--contact", "bilateral"], capsys)
+    assert record["friction"] is None
+    assert min(leg["min_normal_force"] for leg in record["contact"]) < 0.0  # type: ignore
+
+
+@pytest.mark.parametrize("extra", [["--contact", "bilateral", "--friction", "0.5"],
+                                   ["--friction", "-1"]])
+def test_contact_arguments_that_do_not_fit_are_one_line_errors(
+        extra: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    assert exit_code(["stride", *TORQUE_AT_X_STAR, *extra]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "error" in err
+
+
+def test_torque_limit_needs_the_slimpod(capsys: pytest.CaptureFixture[str]) -> None:
+    assert exit_code(["stride", *FIXED_P6, "--torque-limit", "15"]) == 2
+    assert "--torque-limit needs --plant slimpod" in capsys.readouterr().err

@@ -12,6 +12,7 @@ from pronk_ros.core.embedding import (
     EmbeddingMode,
     EmbeddingSettings,
     box_least_squares,
+    cone_torque_interval,
     touchdown_leg_angle,
 )
 from pronk_ros.core.errors import InvalidParameterError
@@ -107,3 +108,57 @@ def test_default_settings_are_the_least_squares_embedding_with_all_toes_ahead() 
     settings = EmbeddingSettings()
     assert settings.mode is EmbeddingMode.LEAST_SQUARES
     assert settings.toe_ahead == (True, True, True)
+
+
+@pytest.mark.parametrize("phi", [-0.6, -0.2, 0.0, 0.3, 0.7, 1.0])
+@pytest.mark.parametrize("mu", [0.3, 0.8, 1.5])
+@pytest.mark.parametrize("force", [120.0, 0.0])
+def test_cone_torque_interval_is_exactly_the_torques_inside_the_cone(phi: float, mu: float,
+                                                                     force: float) -> None:
+    length = 0.16
+    ny, nz = -math.sin(phi), math.cos(phi)  # toe ahead of the hip by phi
+    lo, hi = cone_torque_interval(force, ny, nz, length, mu)
+
+    def inside(tau: float) -> bool:
+        fy, fz = force * ny - tau / length * nz, force * nz + tau / length * ny
+        return abs(fy) <= mu * fz * (1.0 + 1e-12) + 1e-9
+
+    if math.atan(mu) >= abs(phi):
+        assert lo <= 0.0 <= hi  # the passive force is inside: zero torque is allowed
+    for tau in np.linspace(-60.0, 60.0, 241):
+        assert inside(float(tau)) == (lo - 1e-9 <= tau <= hi + 1e-9)
+
+
+def test_box_least_squares_with_per_unknown_bounds_matches_bvls() -> None:
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        a = rng.normal(size=(3, 3))
+        b = rng.normal(size=3)
+        w = rng.uniform(0.1, 3.0, size=3)
+        lam = 10.0 ** rng.uniform(-6.0, 0.0)
+        limit = rng.uniform(0.5, 2.0)
+        low = rng.uniform(-limit, 0.5 * limit, size=3)
+        high = low + rng.uniform(0.0, limit, size=3)
+        pinned = rng.random(3) < 0.2
+        high[pinned] = low[pinned]  # equal bounds fix the unknown (a toe without normal force)
+        x = box_least_squares(a, b, w, lam, limit, bounds=(low, high))
+        lower, upper = np.maximum(low, -limit), np.minimum(high, limit)
+        assert np.all(x >= lower - 1e-12) and np.all(x <= upper + 1e-12)
+        stacked = np.vstack([w[:, None] * a, math.sqrt(lam) * np.eye(3)])
+        rhs = np.concatenate([w * b, np.zeros(3)])
+        fixed = upper - lower < 1e-12
+        free = ~fixed
+        if not free.any():
+            np.testing.assert_allclose(x, lower, atol=1e-12)
+            continue
+        shifted = rhs - stacked[:, fixed] @ lower[fixed]
+        ref = lsq_linear(stacked[:, free], shifted, bounds=(lower[free], upper[free]),
+                         method="bvls", tol=1e-14).x
+        np.testing.assert_allclose(x[free], ref, atol=1e-6)
+        np.testing.assert_allclose(x[fixed], lower[fixed], atol=1e-12)
+
+
+def test_box_least_squares_rejects_empty_bounds() -> None:
+    with pytest.raises(ValueError, match="empty bounds"):
+        box_least_squares(np.eye(3), np.ones(3), np.ones(3), 1e-3, 1.0,
+                          bounds=(np.array([0.5, 0.0, 0.0]), np.array([0.2, 1.0, 1.0])))

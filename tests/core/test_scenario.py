@@ -68,3 +68,21 @@ def test_input_set_defaults_to_radial_and_loads_from_yaml(tmp_path) -> None:
     path = tmp_path / "slip_t.yaml"
     path.write_text("input_set: torque\nplant: slip\n")
     assert load_scenario(path).input_set == "torque"
+
+
+def test_contact_model_is_a_scenario_choice_that_reaches_the_plant(tmp_path) -> None:
+    from pronk_ros.core.closed_loop import plant_stride
+    from pronk_ros.core.states import Command
+
+    assert load_scenario("nominal").contact == "bilateral"
+    path = tmp_path / "honest.yaml"
+    path.write_text("contact: honest\ninput_set: torque\n")
+    honest = load_scenario(path)
+    assert honest.slimpod_options().unilateral and honest.slimpod_options().friction == 0.8
+    command = Command(0.457, 0.175, 0.175, 7.0)
+    legs = plant_stride(honest, honest.target, command, 0).contact
+    pulled = plant_stride(load_scenario("nominal"), honest.target, command, 0).contact
+    assert min(leg.min_normal_force for leg in legs) >= 0.0
+    assert min(leg.min_normal_force for leg in pulled) < 0.0
+    with pytest.raises(InvalidParameterError, match="contact"):
+        load_scenario("nominal").with_changes(contact="sticky")

@@ -15,7 +15,7 @@ from pronk_ros.core import slip
 from pronk_ros.core.embedding import EmbeddingMode, EmbeddingSettings
 from pronk_ros.core.errors import InvalidParameterError
 from pronk_ros.core.parameters import SlimpodParams, nominal_slimpod, nominal_slip
-from pronk_ros.core.slimpod import SlimpodOptions, simulate_stride
+from pronk_ros.core.slimpod import CONTACT_MODELS, SlimpodOptions, simulate_stride
 from pronk_ros.core.states import Apex, Command, FailureKind, Phase, StrideResult
 
 PARAMS = nominal_slimpod()
@@ -26,6 +26,10 @@ U_SWITCH = Command(angle=math.radians(19.82), r_td=0.9219 * L0, r_lo=L0)
 U_TORQUE = Command(angle=math.radians(26.17), r_td=L0, r_lo=L0, torque=7.0)
 IDEAL = EmbeddingSettings(mode=EmbeddingMode.IDEAL)
 PASSIVE = EmbeddingSettings(mode=EmbeddingMode.PASSIVE)
+#: The ablation of the earlier sessions (legs may pull, toes never slip), pinned where a test
+#: measures the embedding itself rather than the contact.
+BILATERAL = CONTACT_MODELS["bilateral"]
+FRICTIONLESS = SlimpodOptions(friction=None)
 
 
 def _energy(apex: Apex, params: SlimpodParams = PARAMS) -> float:
@@ -74,7 +78,9 @@ def test_ideal_embedding_pitch_follows_the_pd_moment() -> None:
 @pytest.mark.parametrize("angle", [0.35, 0.45])
 def test_undamped_passive_stride_conserves_energy(apex: Apex, angle: float) -> None:
     params = PARAMS.with_changes(leg_damping=0.0)
-    result = simulate_stride(apex, Command(angle, L0, L0), params, embedding=PASSIVE)
+    # Unilateral and undamped, a leg lifts off at r = l0; without friction no toe can slip.
+    result = simulate_stride(apex, Command(angle, L0, L0), params, embedding=PASSIVE,
+                             options=FRICTIONLESS)
     assert _energy(_ok(result), params) == pytest.approx(_energy(apex, params), rel=1e-8)
     assert result.diagnostics["damping_loss"] == 0.0
     assert result.diagnostics["motor_work"] == 0.0
@@ -88,7 +94,8 @@ def test_energy_change_is_motor_work_minus_damping_loss(command: Command) -> Non
     d = result.diagnostics
     assert d["motor_work"] != 0.0 and d["damping_loss"] > 0.0
     change = _energy(_ok(result)) - _energy(apex)
-    assert change == pytest.approx(d["motor_work"] - d["damping_loss"], abs=1e-7 * _energy(apex))
+    books = d["motor_work"] - d["damping_loss"] - d["release_loss"]
+    assert change == pytest.approx(books, abs=1e-7 * _energy(apex))
 
 
 def test_stride_is_invariant_under_translation_in_time_and_position() -> None:
@@ -112,7 +119,7 @@ def test_halving_the_step_changes_the_apex_little() -> None:
 
 def test_slip_t_torque_is_shared_by_the_legs_as_a_counter_clockwise_sum() -> None:
     """A forward template torque tau is sum(tau_i) = -tau (motor torque on the leg, CCW)."""
-    result = simulate_stride(X_STAR, U_TORQUE, PARAMS, trajectory=True)
+    result = simulate_stride(X_STAR, U_TORQUE, PARAMS, trajectory=True, options=BILATERAL)
     traj = result.trajectory
     assert traj is not None
     first = np.flatnonzero(traj.phase == Phase.COMPRESSION)[0]
@@ -120,12 +127,17 @@ def test_slip_t_torque_is_shared_by_the_legs_as_a_counter_clockwise_sum() -> Non
 
 
 def test_template_mismatch_of_one_stride_from_the_fixed_point() -> None:
-    """SLIP-T embeds closely; the rest-length switch cannot be emulated by hip torque (the
-    radial force of parallel legs is passive), so that stride lands about 11 % too high."""
-    torque = _ok(simulate_stride(X_STAR, U_TORQUE, PARAMS))
+    """SLIP-T embeds closely (bilateral contact); the radial command does not, so that stride
+    lands about 11 % too high. The measured cause is the touchdown placement geometry: with
+    r_td < l0 the flight controller puts the passive legs down at phi = acos(r_td cos theta /
+    l0), 9-15 degrees steeper than theta over the Table 2 region (30.3 against 19.8 degrees
+    here), so the legs realise a steeper SLIP with rest length l0; the missing rest-length
+    switch acts with the opposite sign, and parallel legs' rank-2 wrench map leaves the
+    radial force passive, so hip torque cannot close the gap."""
+    torque = _ok(simulate_stride(X_STAR, U_TORQUE, PARAMS, options=BILATERAL))
     assert torque.height == pytest.approx(X_STAR.height, rel=0.01)
     assert torque.speed == pytest.approx(X_STAR.speed, rel=0.03)
-    switch = _ok(simulate_stride(X_STAR, U_SWITCH, PARAMS))
+    switch = _ok(simulate_stride(X_STAR, U_SWITCH, PARAMS, options=BILATERAL))
     assert 0.05 < switch.height / X_STAR.height - 1.0 < 0.15
     assert -0.12 < switch.speed / X_STAR.speed - 1.0 < 0.0
     for result in (torque, switch):
@@ -169,7 +181,8 @@ def _linear_deadbeat(command: Callable[[np.ndarray], Command], u_star: np.ndarra
 def test_hundred_strides_near_the_fixed_point_command(family: str, pitch_bound: float,
                                                       height_error: float,
                                                       speed_error: float) -> None:
-    """The real embedding, 30 N m limits, 100 consecutive strides around the nominal command."""
+    """The real embedding, 30 N m limits, bilateral contact, 100 consecutive strides around the
+    nominal command."""
     if family == "switch":
         controller = _linear_deadbeat(lambda u: Command(u[0], u[1], L0),
                                       np.array([U_SWITCH.angle, U_SWITCH.r_td]))
@@ -178,7 +191,7 @@ def test_hundred_strides_near_the_fixed_point_command(family: str, pitch_bound: 
                                       np.array([U_TORQUE.angle, U_TORQUE.torque]))
     apex, pitches, apexes = X_STAR, [], []
     for _ in range(100):
-        result = simulate_stride(apex, controller(apex), PARAMS)
+        result = simulate_stride(apex, controller(apex), PARAMS, options=BILATERAL)
         apex = _ok(result)
         pitches += [result.diagnostics["pitch_min"], result.diagnostics["pitch_max"]]
         apexes.append((apex.height, apex.speed))
@@ -190,9 +203,8 @@ def test_hundred_strides_near_the_fixed_point_command(family: str, pitch_bound: 
 
 
 def test_unilateral_contact_lifts_legs_off_no_later() -> None:
-    geometric = simulate_stride(X_STAR, U_SWITCH, PARAMS)
-    unilateral = simulate_stride(X_STAR, U_SWITCH, PARAMS,
-                                 options=SlimpodOptions(unilateral=True))
+    geometric = simulate_stride(X_STAR, U_SWITCH, PARAMS, options=BILATERAL)
+    unilateral = simulate_stride(X_STAR, U_SWITCH, PARAMS, options=FRICTIONLESS)
     _ok(unilateral)
     for leg in range(3):
         assert _times(unilateral, "liftoff", leg)[0] <= _times(geometric, "liftoff", leg)[0]
@@ -274,7 +286,8 @@ def test_each_failure_is_typed(apex: Apex, command: Command, kind: FailureKind) 
 
 @pytest.mark.parametrize("changes", [{"pitch_limit": 0.0}, {"pitch_limit": 2.0},
                                      {"body_length": -1.0}, {"step_fraction": 0.0},
-                                     {"step_fraction": 0.5}])
+                                     {"step_fraction": 0.5}, {"friction": -0.1},
+                                     {"friction": math.inf}])
 def test_options_reject_invalid_values(changes: dict[str, float]) -> None:
     with pytest.raises(InvalidParameterError):
         SlimpodOptions(**changes)  # type: ignore[arg-type]
@@ -322,11 +335,13 @@ def test_strides_near_the_operating_point_keep_the_energy_books(
     apex = Apex(height, speed, pitch=pitch, pitch_rate=pitch_rate)
     result = simulate_stride(apex, Command(angle, r_td * L0, r_lo * L0, torque), PARAMS)
     if result.next_apex is None:
-        assert result.failure in (FailureKind.NO_LIFTOFF, FailureKind.NEGATIVE_LIFTOFF_VELOCITY)
+        assert result.failure in (FailureKind.NO_LIFTOFF, FailureKind.NEGATIVE_LIFTOFF_VELOCITY,
+                                  FailureKind.SLIP)
         return
     d = result.diagnostics
     change = _energy(result.next_apex) - _energy(apex)
-    assert change == pytest.approx(d["motor_work"] - d["damping_loss"], abs=1e-6 * _energy(apex))
+    books = d["motor_work"] - d["damping_loss"] - d["release_loss"]
+    assert change == pytest.approx(books, abs=1e-6 * _energy(apex))
     assert d["max_torque"] <= PARAMS.torque_limit * (1.0 + 1e-12)
     assert 0.0 <= d["torque_saturation"] <= 1.0 + 1e-9
 
@@ -335,3 +350,75 @@ def test_ideal_embedding_reports_only_virtual_leg_events() -> None:
     result = simulate_stride(X_STAR, U_SWITCH, PARAMS, embedding=IDEAL)
     assert [e.kind for e in result.events] == ["touchdown", "bottom", "liftoff", "apex"]
     assert all(e.leg is None for e in result.events)
+
+
+# --- Honest contact: unilateral legs, friction cones, torque limits -------------------------
+
+def _table2_strides(sides: int, input_set: str,
+                    options: SlimpodOptions) -> list[tuple[Apex, StrideResult]]:
+    """One stride from each Table 2 target under the template map's dead-beat command."""
+    from pronk_ros.core.approximate_map import ApproximateMap
+    from pronk_ros.core.deadbeat import CommandBounds, DeadbeatController
+    from pronk_ros.core.experiments import TABLE2_HEIGHTS, TABLE2_SPEEDS
+
+    out = []
+    bounds = CommandBounds.for_leg(L0, input_set=input_set)  # type: ignore[arg-type]
+    for height in np.linspace(*TABLE2_HEIGHTS, sides):
+        for speed in np.linspace(*TABLE2_SPEEDS, sides):
+            target = Apex(float(height), float(speed))
+            controller = DeadbeatController(ApproximateMap(nominal_slip()), target,
+                                            bounds=bounds)
+            command = controller.command(target).command
+            out.append((target, simulate_stride(target, command, PARAMS, options=options)))
+    return out
+
+
+def _assert_honest_contact(strides: list[tuple[Apex, StrideResult]], mu: float) -> None:
+    for target, result in strides:
+        assert len(result.contact) == 3
+        for leg in result.contact:
+            assert leg.touched, target
+            assert leg.min_normal_force >= 0.0, target
+            assert leg.peak_hip_torque <= PARAMS.torque_limit * (1.0 + 1e-12), target
+            if result.failure is not FailureKind.SLIP:
+                assert leg.max_friction_ratio <= mu * (1.0 + 1e-9), target
+
+
+@pytest.mark.parametrize("input_set", ["torque", "radial"])
+def test_honest_contact_extremes_over_a_reduced_table2_grid(input_set: str) -> None:
+    _assert_honest_contact(_table2_strides(3, input_set, SlimpodOptions()), 0.8)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("input_set", ["torque", "radial"])
+def test_honest_contact_extremes_over_the_table2_grid(input_set: str) -> None:
+    _assert_honest_contact(_table2_strides(7, input_set, SlimpodOptions()), 0.8)
+
+
+def test_bilateral_ablation_pulls_on_the_ground_and_leaves_the_cone() -> None:
+    """What the honest contact removes: at X* every leg pulls, some far outside mu = 0.8."""
+    result = simulate_stride(X_STAR, U_TORQUE, PARAMS, options=BILATERAL)
+    _ok(result)
+    assert all(leg.min_normal_force < -10.0 for leg in result.contact)
+    assert max(leg.max_friction_ratio for leg in result.contact) > 0.8
+
+
+def test_friction_binds_the_slip_t_torque_and_a_lower_mu_slips() -> None:
+    honest = simulate_stride(X_STAR, U_TORQUE, PARAMS)
+    _ok(honest)
+    assert honest.diagnostics["friction_bound"] > 0.1
+    assert max(leg.max_friction_ratio for leg in honest.contact) == pytest.approx(0.8, rel=1e-9)
+    # Passive legs at 0.55 rad from vertical need mu > tan(0.55) = 0.61 at touchdown.
+    slipping = simulate_stride(X_STAR, Command(0.55, L0, L0), PARAMS, embedding=PASSIVE,
+                               options=SlimpodOptions(friction=0.3))
+    assert slipping.failure is FailureKind.SLIP
+    assert slipping.events[-1].kind == "fall"
+
+
+@pytest.mark.parametrize("limit", [15.0, 30.0])
+def test_hip_torque_never_exceeds_its_limit(limit: float) -> None:
+    params = PARAMS.with_changes(torque_limit=limit)
+    result = simulate_stride(X_STAR, U_TORQUE, params, trajectory=True)
+    assert result.trajectory is not None
+    assert np.all(np.abs(result.trajectory.hip_torque) <= limit * (1.0 + 1e-12))
+    assert all(leg.peak_hip_torque <= limit * (1.0 + 1e-12) for leg in result.contact)
