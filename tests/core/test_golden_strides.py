@@ -95,7 +95,8 @@ def test_golden_file_covers_every_scenario_plant_and_mode() -> None:
 @pytest.mark.parametrize("key", sorted(META["runs"]))
 def test_run_equals_the_golden_run_exactly(key) -> None:
     recorded = META["runs"][key]
-    scenario = scenario_from_mapping(recorded["scenario"])
+    # Recorded before scenarios chose the Slimpod's contact: the bilateral contact of then.
+    scenario = scenario_from_mapping({"contact": "bilateral", **recorded["scenario"]})
     run = run_closed_loop(scenario)
     table = stride_table(run)
     golden = TABLES[key]
