@@ -73,14 +73,21 @@ if [ "$(cat "$msgs_stamp" 2>/dev/null)" != "$want" ] \
 else
   say "pronk_msgs up to date"
 fi
-# Compile the numba kernels of the plants once (cached next to the sources), so that no node
-# process pays the compilation on its first stride.
-"$PY" - <<'PY' || die "the plants do not run"
+# Compile the numba kernels of the plants, the approximate map and the dead-beat solve once
+# (cached next to the sources), so that no node process pays the compilation on its first use.
+"$PY" - <<'PY' || die "the plants or the controller do not run"
+from pronk_ros.core.approximate_map import ApproximateMap, stiffness_sensitivity
+from pronk_ros.core.deadbeat import deadbeat_command, plant_return_map
 from pronk_ros.core.parameters import nominal_slimpod
 from pronk_ros.core.states import Apex, Command
 from pronk_ros.core import slimpod, slip
 apex, command = Apex(0.195, 1.6), Command(0.3459, 0.1613, 0.175)
-assert slip.simulate_stride(apex, command, nominal_slimpod().template()).ok
+template = nominal_slimpod().template()
+assert slip.simulate_stride(apex, command, template).ok
 assert slimpod.simulate_stride(apex, command, nominal_slimpod()).ok
+fmap = ApproximateMap(template)
+assert fmap.predict(apex, command).ok and stiffness_sensitivity(fmap, apex, command).speed < 0
+for predictor in (fmap, plant_return_map(template)):
+    assert deadbeat_command(apex, apex, predictor, initial=command).feasible
 PY
 say "ready: $VENV"

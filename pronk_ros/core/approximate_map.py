@@ -40,8 +40,11 @@ The map has its own (possibly miscalibrated) parameters: a `SlipParams` holding 
 m_hat, and an output bias added to the predicted apex (the seed's +-5 % experiments). It depends
 on (k, b, m, tau) only through k/m, b/m and tau/m. Everything is SI.
 
-`ApproximateMap.next_apex` is the scalar hot path (floats in, a 3-tuple out); `predict_apex` and
-`ApproximateMap.predict` are the object API.
+The closed form is compiled with numba (`map_kernel`, cached next to the source like the
+plants' kernels; `stiffness_kernel` for d f_hat / d k_hat), and the dead-beat solver calls the
+kernel from its own compiled iteration. `ApproximateMap.next_apex` is the scalar hot path from
+Python (floats in, a 3-tuple out); `predict_apex` and `ApproximateMap.predict` are the object
+API, the latter reading the stance passes from the kernel's trace.
 """
 
 from __future__ import annotations
@@ -52,6 +55,7 @@ from typing import Literal, Protocol
 
 import numpy as np
 import numpy.typing as npt
+from numba import njit
 
 from pronk_ros.core.errors import InvalidParameterError, InvalidStateError, require_finite
 from pronk_ros.core.parameters import SlipParams
@@ -75,7 +79,8 @@ _NAN = math.nan
 
 
 class ReturnMap(Protocol):
-    """Any apex-to-apex predictor the dead-beat solver can invert (analytic map or plant).
+    """Any apex-to-apex predictor (analytic map or plant); the dead-beat solver inverts the two
+    it has compiled, `ApproximateMap` and `deadbeat.plant_return_map`.
 
     Arguments are SI: apex height and speed, then the command (angle, r_td, r_lo, torque).
     Callers pass ``torque`` only for commands that have one (the SLIP-T input set), so a
@@ -148,24 +153,57 @@ class CommandSensitivity:
     matrix: npt.NDArray[np.float64]
 
 
+# Failure codes of the compiled map; index into KERNEL_FAILURES.
+_OK = 0
+_NO_TOUCHDOWN = 1
+_GROUND_CONTACT = 2
+_NO_BOTTOM = 3
+_OVERDAMPED = 4
+_LEG_COLLAPSE = 5
+_NO_LIFTOFF = 6
+_NEGATIVE_LIFTOFF_VELOCITY = 7
+KERNEL_FAILURES: tuple[FailureKind | None, ...] = (
+    None, FailureKind.NO_TOUCHDOWN, FailureKind.GROUND_CONTACT, FailureKind.NO_BOTTOM,
+    FailureKind.OVERDAMPED, FailureKind.LEG_COLLAPSE, FailureKind.NO_LIFTOFF,
+    FailureKind.NEGATIVE_LIFTOFF_VELOCITY)
+
+# The model vector of a map (`ApproximateMap.model`): k/m, b/(2m), g, l0, correction passes,
+# adaptive centre (0/1), output bias (height, speed), mass and stiffness.
+_M_KM, _M_SIGMA, _M_G, _M_L0, _M_PASSES, _M_ADAPTIVE = 0, 1, 2, 3, 4, 5
+_M_BIAS_Z, _M_BIAS_YD, _M_MASS, _M_K = 6, 7, 8, 9
+MODEL_SIZE = 10
+# A trace row per stance pass: the compression's and the decompression's StancePhase fields,
+# then the lift-off momentum.
+_PHASE_FIELDS = 12
+_TRACE_WIDTH = 2 * _PHASE_FIELDS + 1
+_MAX_PASSES = 1 + max(passes for passes, _ in VARIANTS.values())
+_NO_TRACE = np.empty((0, _TRACE_WIDTH))
+
+_JIT = {"cache": True, "error_model": "numpy", "nogil": True}
+
+
+@njit(**_JIT)
 def _sinc(h: float) -> float:
     return math.sin(h) / h if abs(h) > 1e-8 else 1.0 - h * h / 6.0
 
 
+@njit(**_JIT)
 def _phase(r_s: float, rd_s: float, rho: float, pi_: float, r_c: float, c_g: float,
-           k_m: float, sigma: float, g: float) -> tuple[float, float, float, float, float] | None:
-    """(r_eq, omega0^2, omega_d, A, B) of r'' + 2 sigma r' + omega0^2 r = C; None if overdamped."""
+           k_m: float, sigma: float, g: float) -> tuple[float, float, float, float, float]:
+    """(r_eq, omega0^2, omega_d, A, B) of r'' + 2 sigma r' + omega0^2 r = C; omega_d = -1
+    when the phase is overdamped."""
     pi_rc2 = pi_ * pi_ / (r_c * r_c * r_c)
     w0sq = k_m + 3.0 * pi_rc2 / r_c
     r_eq = (k_m * rho + 4.0 * pi_rc2 - g * c_g) / w0sq
     wd2 = w0sq - sigma * sigma
     if wd2 <= 0.0:
-        return None
+        return r_eq, w0sq, -1.0, _NAN, _NAN
     wd = math.sqrt(wd2)
     a = r_s - r_eq
     return r_eq, w0sq, wd, a, (rd_s + sigma * a) / wd
 
 
+@njit(**_JIT)
 def _evaluate(t: float, r_eq: float, w0sq: float, wd: float, sigma: float, a: float, b: float,
               rd_s: float) -> tuple[float, float, float]:
     """r(t), r_dot(t) and I(t) = integral of r - r_eq over [0, t], for one phase."""
@@ -177,11 +215,13 @@ def _evaluate(t: float, r_eq: float, w0sq: float, wd: float, sigma: float, a: fl
             (a * (e * (wd * s - sigma * c) + sigma) + b * (wd - e * (sigma * s + wd * c))) / w0sq)
 
 
+@njit(**_JIT)
 def _angle(t: float, psi_s: float, pi_: float, r_c: float, r_eq: float, swept: float) -> float:
     """psi(t) from psi_dot = pi (3 r_c - 2 r)/r_c^3 integrated in closed form."""
     return psi_s + pi_ / (r_c * r_c) * ((3.0 - 2.0 * r_eq / r_c) * t - 2.0 / r_c * swept)
 
 
+@njit(**_JIT)
 def _liftoff(r_lo: float, period: float, r_eq: float, w0sq: float, wd: float, sigma: float,
              a: float, b: float) -> tuple[float, float, float]:
     """(t_l, r_dot, I) at the root of r(t) = r_lo in (0, pi/omega_d].
@@ -201,6 +241,7 @@ def _liftoff(r_lo: float, period: float, r_eq: float, w0sq: float, wd: float, si
     t = (beta + math.pi - math.acos(max(-1.0, min(1.0, y * math.exp(sigma * t))))) / wd
     lo, hi = 0.0, period
     small = 1e-6 * period
+    t_eval, rd, swept = t, 0.0, 0.0
     for _ in range(200):
         r, rd, swept = _evaluate(t, r_eq, w0sq, wd, sigma, a, b, 0.0)
         t_eval = t
@@ -226,15 +267,32 @@ def _liftoff(r_lo: float, period: float, r_eq: float, w0sq: float, wd: float, si
     return t_eval, rd, swept
 
 
+@njit(**_JIT)
+def _trace_phase(row: npt.NDArray[np.float64], at: int, rest_length: float, momentum: float,
+                 centre: float, gravity_factor: float, start_radius: float, start_rate: float,
+                 start_angle: float, duration: float, end_radius: float, end_rate: float,
+                 end_angle: float, mean_radius: float) -> None:
+    """Write one StancePhase's fields (in their order) into row[at:at + 12]."""
+    row[at], row[at + 1], row[at + 2], row[at + 3] = rest_length, momentum, centre, gravity_factor
+    row[at + 4], row[at + 5], row[at + 6] = start_radius, start_rate, start_angle
+    row[at + 7], row[at + 8], row[at + 9] = duration, end_radius, end_rate
+    row[at + 10], row[at + 11] = end_angle, mean_radius
+
+
+@njit(**_JIT)
 def _stride(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: float, tau_m: float,
             k_m: float, sigma: float, g: float, l0: float, corrections: int, adaptive: bool,
-            trace: list[StancePass] | None) -> MapOutput:
-    """The closed-form stride of physics.md C, steps 0-5 (no bias), with hip torque tau_m."""
+            trace: npt.NDArray[np.float64]) -> tuple[float, float, int, int]:
+    """The closed-form stride of physics.md C, steps 0-5 (no bias), with hip torque tau_m.
+
+    Returns (height, speed, failure code, passes); the passes are written to the rows of
+    ``trace`` it has (none for a (0, _TRACE_WIDTH) array).
+    """
     z_td = r_td * math.cos(theta)
     if z_a <= z_td:
-        return _NAN, _NAN, FailureKind.NO_TOUCHDOWN
+        return _NAN, _NAN, _NO_TOUCHDOWN, 0
     if math.cos(theta) < MIN_COS_ANGLE:
-        return _NAN, _NAN, FailureKind.GROUND_CONTACT
+        return _NAN, _NAN, _GROUND_CONTACT, 0
     # Step 0: touchdown.
     zd0 = -math.sqrt(2.0 * g * (z_a - z_td))
     psi0 = -theta
@@ -242,50 +300,49 @@ def _stride(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: float, tau
     cos0 = math.cos(psi0)
     rd0 = yd_a * sin0 + zd0 * cos0
     if rd0 >= 0.0:
-        return _NAN, _NAN, FailureKind.NO_BOTTOM
+        return _NAN, _NAN, _NO_BOTTOM, 0
     pi_td = r_td * (yd_a * cos0 - zd0 * sin0)
     pi_c = pi_d = pi_td
     pi_gravity = 0.0  # gravity's momentum change estimated from the previous pass
     rc_c, rc_d, cg_c, cg_d = r_td, r_lo, 1.0, 1.0
     r_min = MIN_LEG_FRACTION * l0
+    psi_lo = rd_lo = pi_lo = 0.0
     for n in range(corrections + 1):
         # Step 2: compression, touchdown -> bottom (first zero of r_dot).
-        ph = _phase(r_td, rd0, r_td, pi_c, rc_c, cg_c, k_m, sigma, g)
-        if ph is None:
-            return _NAN, _NAN, FailureKind.OVERDAMPED
-        r_eq, w0sq, wd, a, b = ph
+        r_eq, w0sq, wd, a, b = _phase(r_td, rd0, r_td, pi_c, rc_c, cg_c, k_m, sigma, g)
+        if wd < 0.0:
+            return _NAN, _NAN, _OVERDAMPED, n
         phi = math.atan2((w0sq * a + sigma * rd0) / wd, rd0)
         t_b = ((_HALF_PI - phi) % math.pi) / wd
         r_b, _, swept = _evaluate(t_b, r_eq, w0sq, wd, sigma, a, b, rd0)
         psi_b = _angle(t_b, psi0, pi_c, rc_c, r_eq, swept)
         mean_c = r_eq + swept / t_b
         if r_b < r_min:
-            return _NAN, _NAN, FailureKind.LEG_COLLAPSE
+            return _NAN, _NAN, _LEG_COLLAPSE, n
         if r_b >= r_lo:
-            return _NAN, _NAN, FailureKind.NO_LIFTOFF
+            return _NAN, _NAN, _NO_LIFTOFF, n
         if math.cos(psi_b) < MIN_COS_ANGLE:
-            return _NAN, _NAN, FailureKind.GROUND_CONTACT
+            return _NAN, _NAN, _GROUND_CONTACT, n
         # Step 3: decompression, bottom -> lift-off (r = r_lo).
-        ph = _phase(r_b, 0.0, r_lo, pi_d, rc_d, cg_d, k_m, sigma, g)
-        if ph is None:
-            return _NAN, _NAN, FailureKind.OVERDAMPED
-        r_eq_d, w0sq_d, wd_d, a_d, b_d = ph
+        r_eq_d, w0sq_d, wd_d, a_d, b_d = _phase(r_b, 0.0, r_lo, pi_d, rc_d, cg_d, k_m, sigma, g)
+        if wd_d < 0.0:
+            return _NAN, _NAN, _OVERDAMPED, n
         period = math.pi / wd_d
         if r_eq_d - math.exp(-sigma * period) * a_d < r_lo:
-            return _NAN, _NAN, FailureKind.NO_LIFTOFF
+            return _NAN, _NAN, _NO_LIFTOFF, n
         t_l, rd_lo, swept_d = _liftoff(r_lo, period, r_eq_d, w0sq_d, wd_d, sigma, a_d, b_d)
         psi_lo = _angle(t_l, psi_b, pi_d, rc_d, r_eq_d, swept_d)
         mean_d = r_eq_d + swept_d / t_l
         t_s = t_b + t_l
         # The torque impulse is exact over this pass's stance; gravity's needs a psi(t) model.
         pi_lo = pi_td + pi_gravity + tau_m * t_s
-        if trace is not None:
-            trace.append(StancePass(
-                StancePhase(r_td, pi_c, rc_c, cg_c, r_td, rd0, psi0, t_b, r_b, 0.0, psi_b,
-                            mean_c),
-                StancePhase(r_lo, pi_d, rc_d, cg_d, r_b, 0.0, psi_b, t_l, r_lo, rd_lo, psi_lo,
-                            mean_d),
-                pi_lo))
+        if n < trace.shape[0]:
+            row = trace[n]
+            _trace_phase(row, 0, r_td, pi_c, rc_c, cg_c, r_td, rd0, psi0, t_b, r_b, 0.0, psi_b,
+                         mean_c)
+            _trace_phase(row, _PHASE_FIELDS, r_lo, pi_d, rc_d, cg_d, r_b, 0.0, psi_b, t_l,
+                         r_lo, rd_lo, psi_lo, mean_d)
+            row[2 * _PHASE_FIELDS] = pi_lo
         if n == corrections:
             break
         # Step 4: gravity correction from this pass, the integral of g r sin(psi) over a
@@ -304,16 +361,54 @@ def _stride(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: float, tau
             cg_c = math.cos(psi0 + half) * _sinc(half)
             half = 0.5 * (psi_lo - psi_b)
             cg_d = math.cos(psi_b + half) * _sinc(half)
+    passes = corrections + 1
     # Step 5: lift-off -> apex.
     if math.cos(psi_lo) < MIN_COS_ANGLE:
-        return _NAN, _NAN, FailureKind.GROUND_CONTACT
+        return _NAN, _NAN, _GROUND_CONTACT, passes
     r_psid = pi_lo / r_lo
     s = math.sin(psi_lo)
     c = math.cos(psi_lo)
     zd_lo = rd_lo * c - r_psid * s
     if zd_lo <= 0.0:
-        return _NAN, _NAN, FailureKind.NEGATIVE_LIFTOFF_VELOCITY
-    return r_lo * c + zd_lo * zd_lo / (2.0 * g), rd_lo * s + r_psid * c, None
+        return _NAN, _NAN, _NEGATIVE_LIFTOFF_VELOCITY, passes
+    return r_lo * c + zd_lo * zd_lo / (2.0 * g), rd_lo * s + r_psid * c, _OK, passes
+
+
+@njit(**_JIT)
+def map_kernel(height: float, speed: float, angle: float, r_td: float, r_lo: float,
+               torque: float, model: npt.NDArray[np.float64],
+               trace: npt.NDArray[np.float64]) -> tuple[float, float, int, int]:
+    """The compiled map: (height [m], speed [m/s], failure code, passes) with the bias of
+    ``model`` (an `ApproximateMap.model`); passes are written to ``trace`` (see `_stride`)."""
+    z, yd, code, passes = _stride(height, speed, angle, r_td, r_lo, torque / model[_M_MASS],
+                                  model[_M_KM], model[_M_SIGMA], model[_M_G], model[_M_L0],
+                                  int(model[_M_PASSES]), model[_M_ADAPTIVE] != 0.0, trace)
+    return z + model[_M_BIAS_Z], yd + model[_M_BIAS_YD], code, passes
+
+
+@njit(**_JIT)
+def next_apex_kernel(height: float, speed: float, angle: float, r_td: float, r_lo: float,
+                     torque: float, model: npt.NDArray[np.float64]) -> tuple[float, float, int]:
+    """`map_kernel` without the trace: (height [m], speed [m/s], failure code)."""
+    z, yd, code, _ = map_kernel(height, speed, angle, r_td, r_lo, torque, model,
+                                np.empty((0, _TRACE_WIDTH)))
+    return z, yd, code
+
+
+@njit(**_JIT)
+def stiffness_kernel(height: float, speed: float, angle: float, r_td: float, r_lo: float,
+                     torque: float, model: npt.NDArray[np.float64],
+                     relative_step: float) -> tuple[float, float, int]:
+    """Central difference d f_hat / d k_hat (height, speed, failure code of either side)."""
+    k, m = model[_M_K], model[_M_MASS]
+    delta = relative_step * k
+    shifted = model.copy()
+    no_trace = np.empty((0, _TRACE_WIDTH))
+    shifted[_M_KM] = (k + delta) / m
+    zu, yu, fu, _ = map_kernel(height, speed, angle, r_td, r_lo, torque, shifted, no_trace)
+    shifted[_M_KM] = (k - delta) / m
+    zd, yd, fd, _ = map_kernel(height, speed, angle, r_td, r_lo, torque, shifted, no_trace)
+    return (zu - zd) / (2.0 * delta), (yu - yd) / (2.0 * delta), fu if fu != _OK else fd
 
 
 @dataclass(frozen=True)
@@ -341,10 +436,8 @@ class ApproximateMap:
     variant: Variant = "v3"
     bias_height: float = 0.0
     bias_speed: float = 0.0
-    _k_m: float = field(init=False, repr=False, compare=False)
-    _sigma: float = field(init=False, repr=False, compare=False)
-    _corrections: int = field(init=False, repr=False, compare=False)
-    _adaptive: bool = field(init=False, repr=False, compare=False)
+    #: The compiled kernel's parameter vector (`map_kernel`), built from the fields above.
+    model: npt.NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
@@ -356,10 +449,15 @@ class ApproximateMap:
         except InvalidStateError as exc:
             raise InvalidParameterError(str(exc)) from None
         corrections, adaptive = VARIANTS[self.variant]
-        object.__setattr__(self, "_k_m", self.params.stiffness / self.params.mass)
-        object.__setattr__(self, "_sigma", 0.5 * self.params.damping / self.params.mass)
-        object.__setattr__(self, "_corrections", corrections)
-        object.__setattr__(self, "_adaptive", adaptive)
+        p = self.params
+        model = np.empty(MODEL_SIZE)
+        model[_M_KM] = p.stiffness / p.mass
+        model[_M_SIGMA] = 0.5 * p.damping / p.mass
+        model[_M_G], model[_M_L0] = p.gravity, p.rest_length
+        model[_M_PASSES], model[_M_ADAPTIVE] = corrections, float(adaptive)
+        model[_M_BIAS_Z], model[_M_BIAS_YD] = self.bias_height, self.bias_speed
+        model[_M_MASS], model[_M_K] = p.mass, p.stiffness
+        object.__setattr__(self, "model", model)
 
     def next_apex(self, height: float, speed: float, angle: float, r_td: float, r_lo: float,
                   torque: float = 0.0) -> MapOutput:
@@ -369,26 +467,24 @@ class ApproximateMap:
         (the object API does that); height and speed are NaN when the stride is predicted to
         fail.
         """
-        p = self.params
-        z, yd, failure = _stride(height, speed, angle, r_td, r_lo, torque / p.mass, self._k_m,
-                                 self._sigma, p.gravity, p.rest_length, self._corrections,
-                                 self._adaptive, None)
-        return z + self.bias_height, yd + self.bias_speed, failure
+        z, yd, code, _ = map_kernel(height, speed, angle, r_td, r_lo, torque, self.model,
+                                    _NO_TRACE)
+        return z, yd, KERNEL_FAILURES[code]
 
     __call__ = next_apex
 
     def predict(self, apex: Apex, command: Command) -> MapPrediction:
         """The predicted next apex with every stance pass (see `predict_apex`)."""
-        passes: list[StancePass] = []
-        p = self.params
-        z, yd, failure = _stride(apex.height, apex.speed, command.angle, command.r_td,
-                                 command.r_lo, command.torque / p.mass, self._k_m, self._sigma,
-                                 p.gravity, p.rest_length, self._corrections, self._adaptive,
-                                 passes)
-        if failure is not None:
-            return MapPrediction(None, failure, tuple(passes))
-        next_apex = Apex(height=z + self.bias_height, speed=yd + self.bias_speed)
-        return MapPrediction(next_apex, None, tuple(passes))
+        trace = np.empty((_MAX_PASSES, _TRACE_WIDTH))
+        z, yd, code, count = map_kernel(apex.height, apex.speed, command.angle, command.r_td,
+                                        command.r_lo, command.torque, self.model, trace)
+        passes = tuple(StancePass(StancePhase(*row[:_PHASE_FIELDS]),
+                                  StancePhase(*row[_PHASE_FIELDS:2 * _PHASE_FIELDS]),
+                                  row[2 * _PHASE_FIELDS])
+                       for row in trace[:count].tolist())
+        if code != _OK:
+            return MapPrediction(None, KERNEL_FAILURES[code], passes)
+        return MapPrediction(Apex(height=z, speed=yd), None, passes)
 
     def with_params(self, params: SlipParams) -> ApproximateMap:
         """The same variant and bias with other model parameters (e.g. an adapted k_hat)."""
@@ -446,12 +542,12 @@ def stance_phase_state(phase: StancePhase, t: float,
     ----------
     physics.md section C, step 1.
     """
-    ph = _phase(phase.start_radius, phase.start_rate, phase.rest_length, phase.momentum,
-                phase.centre, phase.gravity_factor, params.stiffness / params.mass,
-                0.5 * params.damping / params.mass, params.gravity)
-    if ph is None:
+    r_eq, w0sq, wd, a, b = _phase(phase.start_radius, phase.start_rate, phase.rest_length,
+                                  phase.momentum, phase.centre, phase.gravity_factor,
+                                  params.stiffness / params.mass,
+                                  0.5 * params.damping / params.mass, params.gravity)
+    if wd < 0.0:
         raise InvalidParameterError("the phase is overdamped under these parameters")
-    r_eq, w0sq, wd, a, b = ph
     sigma = 0.5 * params.damping / params.mass
     r, rd, swept = _evaluate(t, r_eq, w0sq, wd, sigma, a, b, phase.start_rate)
     return r, rd, _angle(t, phase.start_angle, phase.momentum, phase.centre, r_eq, swept)
@@ -529,19 +625,15 @@ def stiffness_sensitivity(approximate_map: ApproximateMap, apex: Apex, command: 
     ----------
     Er & Ankarali, adaptation law; physics.md section F (S_n = d f_hat / d k_hat).
     """
-    k = approximate_map.params.stiffness
-    delta = relative_step * k
-    up = approximate_map.with_params(approximate_map.params.with_changes(stiffness=k + delta))
-    down = approximate_map.with_params(approximate_map.params.with_changes(stiffness=k - delta))
-    args = (apex.height, apex.speed, command.angle, command.r_td, command.r_lo, command.torque)
-    zu, yu, fu = up(*args)
-    zd, yd, fd = down(*args)
-    if fu is not None or fd is not None:
-        failure = fu or fd
-        assert failure is not None
+    height, speed, code = stiffness_kernel(apex.height, apex.speed, command.angle, command.r_td,
+                                           command.r_lo, command.torque, approximate_map.model,
+                                           relative_step)
+    failure = KERNEL_FAILURES[code]
+    if failure is not None:
         raise InvalidStateError(f"the map predicts a failed stride ({failure.value}) within "
-                                f"k_hat +- {delta:g} N/m")
-    return StiffnessSensitivity((zu - zd) / (2.0 * delta), (yu - yd) / (2.0 * delta))
+                                f"k_hat +- {relative_step * approximate_map.params.stiffness:g}"
+                                f" N/m")
+    return StiffnessSensitivity(height, speed)
 
 
 #: Section H grid around the operating point: apex heights [m] and speeds [m/s] (5 x 5),

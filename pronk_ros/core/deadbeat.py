@@ -14,8 +14,12 @@ Two equations (next apex height and speed). The `CommandBounds` say which inputs
 The input set lives in the bounds so that every caller handed a scenario's bounds solves the
 scenario's problem. Each solve is a projected Levenberg-Marquardt iteration written for two or
 three unknowns, with forward-difference Jacobians, warm-started from the previous stride's
-command (or from the best point of a coarse grid over the bounds). The solver inverts any
-`ReturnMap`: the approximate analytic map or the numerical plant itself (an "oracle" predictor).
+command (or from the best point of a coarse grid over the bounds). The iteration is compiled
+with numba (`_solve`) and calls the compiled predictor directly, so a warm solve never returns
+to Python: it inverts the approximate analytic map (`ApproximateMap`) or the numerical SLIP
+plant itself (`plant_return_map`, an "oracle" predictor). `deadbeat_command` and
+`DeadbeatController` are the Python face: they check the inputs, scale the box and build the
+`DeadbeatSolution`.
 
 An unreachable target yields the bounded least-squares command flagged ``feasible=False`` with
 its residual; no command in the bounds completing a stride yields ``failure`` and an infinite
@@ -24,11 +28,17 @@ residual. Invalid targets raise `InfeasibleTargetError`; bad bounds `InvalidPara
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
-from pronk_ros.core.approximate_map import ReturnMap
+import numpy as np
+import numpy.typing as npt
+from numba import njit
+
+from pronk_ros.core import approximate_map, slip
+from pronk_ros.core.approximate_map import ApproximateMap, MapOutput, ReturnMap
 from pronk_ros.core.errors import InfeasibleTargetError, InvalidParameterError
 from pronk_ros.core.parameters import SlipParams
 from pronk_ros.core.states import Apex, Command, FailureKind
@@ -182,60 +192,39 @@ class DeadbeatSolution:
     failure: FailureKind | None = None
 
 
-class _Problem:
-    """Residuals of one dead-beat solve in scaled unknowns: theta [rad], then r_td and r_lo
-    [l0] (radial input set) or tau [half-width of its bounds] (torque input set)."""
+_DEFAULT_BOUNDS = CommandBounds()
+_DEFAULT_OPTIONS = SolverOptions()
 
-    def __init__(self, return_map: ReturnMap, apex: Apex, target: Apex, bounds: CommandBounds,
-                 mode: str, reference: Command | None, mu: float) -> None:
-        l0 = bounds.rest_length
-        self.f = return_map
-        self.z, self.yd = apex.height, apex.speed
-        self.zt, self.ydt = target.height, target.speed
-        self.l0 = l0
-        self.three = mode == "regularised"
+
+class _Box:
+    """The scaled unknowns of a solve: theta [rad], then r_td and r_lo [l0] (radial input set)
+    or tau [half-width of its bounds] (torque input set), and their box."""
+
+    def __init__(self, bounds: CommandBounds, three: bool) -> None:
+        self.l0 = l0 = bounds.rest_length
+        self.three = three
         self.torque = bounds.torque_inputs
         self.torque_scale = 0.5 * (bounds.torque_max - bounds.torque_min)
         if self.torque:
-            self.lo = [bounds.angle_min, bounds.torque_min / self.torque_scale]
-            self.hi = [bounds.angle_max, bounds.torque_max / self.torque_scale]
+            lo = [bounds.angle_min, bounds.torque_min / self.torque_scale]
+            hi = [bounds.angle_max, bounds.torque_max / self.torque_scale]
         else:
-            self.lo = [bounds.angle_min, bounds.r_td_min / l0]
-            self.hi = [bounds.angle_max, bounds.r_td_max / l0]
-        if self.three:
-            self.lo.append(bounds.r_lo_min / l0)
-            self.hi.append(bounds.r_lo_max / l0)
-        self.root_mu = math.sqrt(mu)
-        self.ref = [] if reference is None else self.scaled(reference)
-        self.evaluations = 0
-        self.failure: FailureKind | None = None
+            lo = [bounds.angle_min, bounds.r_td_min / l0]
+            hi = [bounds.angle_max, bounds.r_td_max / l0]
+        if three:
+            lo.append(bounds.r_lo_min / l0)
+            hi.append(bounds.r_lo_max / l0)
+        self.lo, self.hi = np.array(lo), np.array(hi)
+        self.lo_list, self.hi_list = lo, hi
 
-    def scaled(self, command: Command) -> list[float]:
+    def scaled(self, command: Command) -> Vector:
         if self.torque:
             x = [command.angle, command.torque / self.torque_scale]
         else:
             x = [command.angle, command.r_td / self.l0, command.r_lo / self.l0]
             x = x if self.three else x[:2]
-        return [min(max(v, lo), hi) for v, lo, hi in zip(x, self.lo, self.hi, strict=True)]
-
-    def touch_down_length(self, x: list[float]) -> float:
-        """r_td [l0] of the scaled unknowns."""
-        return 1.0 if self.torque else x[1]
-
-    def touches_down(self, x: list[float]) -> bool:
-        """The analytic feasibility condition z_a > r_td cos(theta), with a small margin."""
-        return self.touch_down_length(x) * self.l0 * math.cos(x[0]) < self.z * (1.0 - 1e-9)
-
-    def projected(self, x: list[float]) -> list[float]:
-        """x clipped to the box, then r_td shortened (if the box allows) until it touches down;
-        with the leg length pinned (torque inputs), the touchdown angle steepened instead."""
-        x = [min(max(v, lo), hi) for v, lo, hi in zip(x, self.lo, self.hi, strict=True)]
-        if not self.touches_down(x):
-            if self.torque:
-                x[0] = min(self.hi[0], math.acos(min(1.0, self.z * (1.0 - 2e-9) / self.l0)))
-            else:
-                x[1] = max(self.lo[1], self.z * (1.0 - 2e-9) / (self.l0 * math.cos(x[0])))
-        return x
+        return np.array([min(max(v, lo), hi)
+                         for v, lo, hi in zip(x, self.lo_list, self.hi_list, strict=True)])
 
     def command(self, x: list[float]) -> Command:
         if self.torque:
@@ -243,98 +232,167 @@ class _Problem:
         r_lo = x[2] * self.l0 if self.three else self.l0
         return Command(angle=x[0], r_td=x[1] * self.l0, r_lo=r_lo)
 
-    def residuals(self, x: list[float]) -> list[float] | None:
-        """Relative apex errors (then the regularisation terms); None for a failed stride."""
-        self.evaluations += 1
-        if self.torque:
-            z, yd, failure = self.f(self.z, self.yd, x[0], self.l0, self.l0,
-                                    x[1] * self.torque_scale)
+
+@functools.lru_cache(maxsize=256)
+def _box(bounds: CommandBounds, three: bool) -> _Box:
+    return _Box(bounds, three)
+
+
+# The options vector of a compiled solve.
+_O_TOL, _O_TOL2, _O_FEASIBLE, _O_MAX_ITERATIONS, _O_STEP = 0, 1, 2, 3, 4
+
+
+@functools.lru_cache(maxsize=64)
+def _options_vector(options: SolverOptions) -> Vector:
+    return np.array([options.tolerance, options.tolerance**2, options.feasible_residual,
+                     options.max_iterations, options.step])
+
+
+_NO_START = np.empty(0)
+
+
+# Which compiled predictor a solve inverts: the approximate map or the SLIP plant.
+_APPROXIMATE, _PLANT = 0, 1
+_KERNEL_FAILURES = (approximate_map.KERNEL_FAILURES, slip.KERNEL_FAILURES)
+# The problem vector of a compiled solve: the measured apex, the target, l0, the torque scale,
+# sqrt(mu), whether r_lo is an unknown (regularised) and whether the inputs are torques.
+_P_Z, _P_YD, _P_ZT, _P_YDT, _P_L0, _P_TORQUE_SCALE, _P_ROOT_MU = 0, 1, 2, 3, 4, 5, 6
+_P_THREE, _P_TORQUE, _P_KIND = 7, 8, 9
+_P_SIZE = 10
+
+_JIT = {"cache": True, "error_model": "numpy", "nogil": True}
+
+Vector = npt.NDArray[np.float64]
+
+
+@njit(**_JIT)
+def _predict(problem: Vector, model: Vector, angle: float, r_td: float, r_lo: float,
+             torque: float) -> tuple[float, float, int]:
+    if problem[_P_KIND] == _APPROXIMATE:
+        return approximate_map.next_apex_kernel(problem[_P_Z], problem[_P_YD], angle, r_td,
+                                                r_lo, torque, model)
+    return slip.next_apex_kernel(problem[_P_Z], problem[_P_YD], angle, r_td, r_lo, torque,
+                                 model)
+
+
+@njit(**_JIT)
+def _residuals(x: Vector, problem: Vector, model: Vector, ref: Vector,
+               counts: npt.NDArray[np.int64]) -> tuple[bool, Vector]:
+    """Relative apex errors (then the regularisation terms); False for a failed stride, whose
+    failure code is kept in counts[1] (counts[0] counts the evaluations)."""
+    counts[0] += 1
+    l0 = problem[_P_L0]
+    three = problem[_P_THREE] != 0.0
+    if problem[_P_TORQUE] != 0.0:
+        z, yd, code = _predict(problem, model, x[0], l0, l0, x[1] * problem[_P_TORQUE_SCALE])
+    else:
+        r_lo = x[2] * l0 if three else l0
+        z, yd, code = _predict(problem, model, x[0], x[1] * l0, r_lo, 0.0)
+    res = np.empty(2 + len(x) if three else 2)
+    if code != 0:
+        counts[1] = code
+        return False, res
+    res[0] = (z - problem[_P_ZT]) / problem[_P_ZT]
+    res[1] = (yd - problem[_P_YDT]) / problem[_P_YDT]
+    if three:
+        m = problem[_P_ROOT_MU]
+        for i in range(len(x)):
+            res[2 + i] = m * (x[i] - ref[i])
+    return True, res
+
+
+@njit(**_JIT)
+def _touches_down(x: Vector, problem: Vector) -> bool:
+    """The analytic feasibility condition z_a > r_td cos(theta), with a small margin."""
+    length = 1.0 if problem[_P_TORQUE] != 0.0 else x[1]
+    return length * problem[_P_L0] * math.cos(x[0]) < problem[_P_Z] * (1.0 - 1e-9)
+
+
+@njit(**_JIT)
+def _projected(x: Vector, problem: Vector, lo: Vector, hi: Vector) -> Vector:
+    """x clipped to the box, then r_td shortened (if the box allows) until it touches down;
+    with the leg length pinned (torque inputs), the touchdown angle steepened instead."""
+    out = np.empty(len(x))
+    for i in range(len(x)):
+        out[i] = min(max(x[i], lo[i]), hi[i])
+    if not _touches_down(out, problem):
+        z, l0 = problem[_P_Z], problem[_P_L0]
+        if problem[_P_TORQUE] != 0.0:
+            out[0] = min(hi[0], math.acos(min(1.0, z * (1.0 - 2e-9) / l0)))
         else:
-            r_lo = x[2] * self.l0 if self.three else self.l0
-            z, yd, failure = self.f(self.z, self.yd, x[0], x[1] * self.l0, r_lo)
-        if failure is not None:
-            self.failure = failure
-            return None
-        res = [(z - self.zt) / self.zt, (yd - self.ydt) / self.ydt]
-        if self.three:
-            m = self.root_mu
-            res.extend(m * (v - r) for v, r in zip(x, self.ref, strict=True))
-        return res
-
-    def grid_starts(self) -> list[tuple[list[float], list[float]]]:
-        """Completed strides on a coarse grid over the bounds, lowest cost first."""
-        starts = []
-        lo, hi = self.lo, self.hi
-        for i in range(_GRID_ANGLES):
-            angle = lo[0] + (hi[0] - lo[0]) * (i + 0.5) / _GRID_ANGLES
-            for j in range(_GRID_LENGTHS):
-                length = lo[1] + (hi[1] - lo[1]) * (j + 0.5) / _GRID_LENGTHS
-                x = [angle, length] + ([1.0] if self.three else [])
-                res = self.residuals(x)
-                if res is not None:
-                    starts.append((_sq(res), x, res))
-        starts.sort(key=lambda start: start[0])
-        return [(x, res) for _, x, res in starts]
+            out[1] = max(lo[1], z * (1.0 - 2e-9) / (l0 * math.cos(out[0])))
+    return out
 
 
-def _sq(v: list[float]) -> float:
+@njit(**_JIT)
+def _sq(v: Vector) -> float:
     total = 0.0
     for a in v:
         total += a * a
     return total
 
 
-def _cholesky_solve(a: list[list[float]], b: list[float]) -> list[float] | None:
-    """Solve a x = b for a small symmetric positive-definite a; None if it is not."""
+@njit(**_JIT)
+def _norm(res: Vector) -> float:
+    """The dead-beat residual: the norm of the relative apex errors only."""
+    return math.hypot(res[0], res[1])
+
+
+@njit(**_JIT)
+def _cholesky_solve(a: npt.NDArray[np.float64], b: Vector) -> tuple[bool, Vector]:
+    """Solve a x = b for a small symmetric positive-definite a; False if it is not."""
     n = len(b)
-    low = [[0.0] * n for _ in range(n)]
+    low = np.zeros((n, n))
+    y = np.zeros(n)
     for i in range(n):
         for j in range(i + 1):
-            acc = a[i][j]
+            acc = a[i, j]
             for k in range(j):
-                acc -= low[i][k] * low[j][k]
+                acc -= low[i, k] * low[j, k]
             if i == j:
                 if acc <= 0.0:
-                    return None
-                low[i][i] = math.sqrt(acc)
+                    return False, y
+                low[i, i] = math.sqrt(acc)
             else:
-                low[i][j] = acc / low[j][j]
-    y = [0.0] * n
+                low[i, j] = acc / low[j, j]
     for i in range(n):
         acc = b[i]
         for k in range(i):
-            acc -= low[i][k] * y[k]
-        y[i] = acc / low[i][i]
+            acc -= low[i, k] * y[k]
+        y[i] = acc / low[i, i]
     for i in range(n - 1, -1, -1):
         acc = y[i]
         for k in range(i + 1, n):
-            acc -= low[k][i] * y[k]
-        y[i] = acc / low[i][i]
-    return y
+            acc -= low[k, i] * y[k]
+        y[i] = acc / low[i, i]
+    return True, y
 
 
-def _jacobian(problem: _Problem, x: list[float], res: list[float],
-              step: float) -> list[list[float]]:
+@njit(**_JIT)
+def _jacobian(x: Vector, res: Vector, step: float, problem: Vector, model: Vector, lo: Vector,
+              hi: Vector, ref: Vector, counts: npt.NDArray[np.int64]) -> npt.NDArray[np.float64]:
     """Forward-difference rows d res_k / d x (m x n), stepping away from the nearer bound."""
-    jac = [[0.0] * len(x) for _ in res]
+    jac = np.zeros((len(res), len(x)))
     for i in range(len(x)):
-        xp = list(x)
+        xp = x.copy()
         xp[i] += step
-        h = step if xp[i] <= problem.hi[i] and problem.touches_down(xp) else -step
+        h = step if xp[i] <= hi[i] and _touches_down(xp, problem) else -step
         xp[i] = x[i] + h
-        rp = problem.residuals(xp)
-        if rp is None:
+        ok, rp = _residuals(xp, problem, model, ref, counts)
+        if not ok:
             h = -h
             xp[i] = x[i] + h
-            rp = problem.residuals(xp)
-        if rp is not None:
+            ok, rp = _residuals(xp, problem, model, ref, counts)
+        if ok:
             for k in range(len(res)):
-                jac[k][i] = (rp[k] - res[k]) / h
+                jac[k, i] = (rp[k] - res[k]) / h
     return jac
 
 
-def _levenberg_marquardt(problem: _Problem, x: list[float], res: list[float],
-                         options: SolverOptions) -> tuple[list[float], list[float], int]:
+@njit(**_JIT)
+def _levenberg_marquardt(x: Vector, res: Vector, problem: Vector, model: Vector, lo: Vector,
+                         hi: Vector, ref: Vector, counts: npt.NDArray[np.int64],
+                         options: Vector) -> tuple[Vector, Vector, int]:
     """Projected LM with Marquardt scaling from a completed stride; returns (x, res, iters).
 
     Steps are projected onto the box and the touchdown condition, so a best effort that lies
@@ -343,117 +401,186 @@ def _levenberg_marquardt(problem: _Problem, x: list[float], res: list[float],
     The forward-difference Jacobian is carried along by Broyden rank-one updates and refreshed
     only when a step fails or stalls, which roughly halves the map evaluations.
     """
-    lo, hi = problem.lo, problem.hi
     n = len(x)
+    three = problem[_P_THREE] != 0.0
+    tol2, max_iterations, step = options[_O_TOL2], options[_O_MAX_ITERATIONS], options[_O_STEP]
     cost = _sq(res)
     damping = 1e-4
-    tol2 = options.tolerance**2
-    jac = _jacobian(problem, x, res, options.step)
+    jac = _jacobian(x, res, step, problem, model, lo, hi, ref, counts)
     fresh = True
     iterations = 0
-    while iterations < options.max_iterations:
-        if not problem.three and cost <= tol2:
+    free = np.empty(n, np.int64)
+    trial_res = res
+    while iterations < max_iterations:
+        if not three and cost <= tol2:
             break
-        grad = [0.0] * n
-        normal = [[0.0] * n for _ in range(n)]
-        for row, r in zip(jac, res, strict=True):
+        grad = np.zeros(n)
+        normal = np.zeros((n, n))
+        for k in range(len(res)):
             for i in range(n):
-                grad[i] += row[i] * r
+                grad[i] += jac[k, i] * res[k]
                 for j in range(i + 1):
-                    normal[i][j] += row[i] * row[j]
-        free = [i for i in range(n)
-                if not ((x[i] <= lo[i] and grad[i] > 0.0) or (x[i] >= hi[i] and grad[i] < 0.0))]
-        trial: list[float] | None = None
-        if free and max(abs(grad[i]) for i in free) > 1e-300:
+                    normal[i, j] += jac[k, i] * jac[k, j]
+        n_free = 0
+        largest = 0.0
+        for i in range(n):
+            if not ((x[i] <= lo[i] and grad[i] > 0.0) or (x[i] >= hi[i] and grad[i] < 0.0)):
+                free[n_free] = i
+                n_free += 1
+                largest = max(largest, abs(grad[i]))
+        found = False
+        trial = x
+        if n_free and largest > 1e-300:
             iterations += 1
+            a = np.empty((n_free, n_free))
+            rhs = np.empty(n_free)
             while damping < 1e12:
-                a = [[normal[i][j] if j < i else normal[j][i] for j in free] for i in free]
-                for k, i in enumerate(free):
-                    a[k][k] += damping * (normal[i][i] + 1e-12)
-                delta = _cholesky_solve(a, [-grad[i] for i in free])
-                if delta is not None:
-                    trial = list(x)
-                    for i, d in zip(free, delta, strict=True):
-                        trial[i] += d
-                    trial = problem.projected(trial)
-                    trial_res = None if trial == x else problem.residuals(trial)
-                    if trial_res is not None and _sq(trial_res) < cost:
+                for k in range(n_free):
+                    i = free[k]
+                    rhs[k] = -grad[i]
+                    for m in range(n_free):
+                        j = free[m]
+                        a[k, m] = normal[i, j] if j < i else normal[j, i]
+                    a[k, k] += damping * (normal[i, i] + 1e-12)
+                solved, delta = _cholesky_solve(a, rhs)
+                if solved:
+                    trial = x.copy()
+                    for k in range(n_free):
+                        trial[free[k]] += delta[k]
+                    trial = _projected(trial, problem, lo, hi)
+                    moved = False
+                    for i in range(n):
+                        moved = moved or trial[i] != x[i]
+                    ok = False
+                    if moved:
+                        ok, trial_res = _residuals(trial, problem, model, ref, counts)
+                    if ok and _sq(trial_res) < cost:
                         damping = max(0.1 * damping, 1e-15)
+                        found = True
                         break
-                    trial = None
                     if not fresh:
                         break
                 damping *= 10.0
-        if trial is None:
+        if not found:
             if fresh:
                 break
-            jac = _jacobian(problem, x, res, options.step)
+            jac = _jacobian(x, res, step, problem, model, lo, hi, ref, counts)
             fresh = True
             continue
         trial_cost = _sq(trial_res)
-        step = [t - v for t, v in zip(trial, x, strict=True)]
-        step_sq = _sq(step)
-        for row, new, old in zip(jac, trial_res, res, strict=True):
-            miss = new - old
+        moved_by = trial - x
+        step_sq = _sq(moved_by)
+        for k in range(len(res)):
+            miss = trial_res[k] - res[k]
             for i in range(n):
-                miss -= row[i] * step[i]
+                miss -= jac[k, i] * moved_by[i]
             miss /= step_sq
             for i in range(n):
-                row[i] += miss * step[i]
+                jac[k, i] += miss * moved_by[i]
         # A best effort on a failure edge creeps; stop it sooner than the regularised descent,
         # which the minimum-norm polish finishes.
-        stalled = cost - trial_cost <= (1e-10 if problem.three else 1e-6) * cost
+        stalled = cost - trial_cost <= (1e-10 if three else 1e-6) * cost
         was_fresh, fresh = fresh, False
         x, res, cost = trial, trial_res, trial_cost
         if stalled:
-            if was_fresh or problem.three:
+            if was_fresh or three:
                 break
-            jac = _jacobian(problem, x, res, options.step)
+            jac = _jacobian(x, res, step, problem, model, lo, hi, ref, counts)
             fresh = True
-    if problem.three:
-        x, res, extra = _polished(problem, x, res, jac[:2], options)
+    if three:
+        x, res, extra = _polished(x, res, jac, problem, model, lo, hi, ref, counts, options)
         iterations += extra
     return x, res, iterations
 
 
-def _polished(problem: _Problem, x: list[float], res: list[float], jac: list[list[float]],
-              options: SolverOptions) -> tuple[list[float], list[float], int]:
+@njit(**_JIT)
+def _polished(x: Vector, res: Vector, jac: npt.NDArray[np.float64], problem: Vector,
+              model: Vector, lo: Vector, hi: Vector, ref: Vector,
+              counts: npt.NDArray[np.int64], options: Vector) -> tuple[Vector, Vector, int]:
     """Minimum-norm Newton steps delta = J^T (J J^T)^-1 (-r) from x onto f_hat = X*.
 
     The regularised optimum misses X* by O(mu); these steps close the gap while moving u as
-    little as possible. They keep the (2 x n) Jacobian ``jac`` of the apex errors from the LM
-    iteration (chord method): x moves by O(mu) only.
+    little as possible. They keep the first two rows of the Jacobian ``jac`` (the apex errors)
+    from the LM iteration (chord method): x moves by O(mu) only.
     """
     iterations = 0
-    while iterations < options.max_iterations and _norm(res) > options.tolerance:
-        gram = [[sum(a * b for a, b in zip(jac[i], jac[j], strict=True)) for j in range(2)]
-                for i in range(2)]
-        y = _cholesky_solve(gram, [-res[0], -res[1]])
-        if y is None:
+    gram = np.empty((2, 2))
+    rhs = np.empty(2)
+    while iterations < options[_O_MAX_ITERATIONS] and _norm(res) > options[_O_TOL]:
+        for i in range(2):
+            for j in range(2):
+                acc = 0.0
+                for k in range(len(x)):
+                    acc += jac[i, k] * jac[j, k]
+                gram[i, j] = acc
+        rhs[0], rhs[1] = -res[0], -res[1]
+        solved, y = _cholesky_solve(gram, rhs)
+        if not solved:
             break
         iterations += 1
-        trial = problem.projected([v + y[0] * j0 + y[1] * j1
-                                   for v, j0, j1 in zip(x, jac[0], jac[1], strict=True)])
-        trial_res = problem.residuals(trial)
-        if trial_res is None or _norm(trial_res) >= _norm(res):
+        trial = np.empty(len(x))
+        for k in range(len(x)):
+            trial[k] = x[k] + y[0] * jac[0, k] + y[1] * jac[1, k]
+        trial = _projected(trial, problem, lo, hi)
+        ok, trial_res = _residuals(trial, problem, model, ref, counts)
+        if not ok or _norm(trial_res) >= _norm(res):
             break
         x, res = trial, trial_res
     return x, res, iterations
 
 
-def _refined(problem: _Problem, x: list[float], res: list[float] | None,
-             options: SolverOptions) -> tuple[list[float], list[float], int] | None:
-    """LM from x (res: its residuals, if known); None if x itself fails."""
-    if res is None:
-        res = problem.residuals(x)
-        if res is None:
-            return None
-    return _levenberg_marquardt(problem, x, res, options)
+@njit(**_JIT)
+def _solve(problem: Vector, model: Vector, lo: Vector, hi: Vector, ref: Vector, start: Vector,
+           options: Vector) -> tuple[bool, float, float, float, float, float, int, int, int]:
+    """The compiled solve: LM from ``start`` (if it has entries), then, unless that converged,
+    from the best points of a coarse grid over the box until one does.
 
-
-def _norm(res: list[float]) -> float:
-    """The dead-beat residual: the norm of the relative apex errors only."""
-    return math.hypot(res[0], res[1])
+    Returns (found, x[0], x[1], x[2] (NaN for two unknowns), the two apex residuals,
+    iterations, evaluations, last failure code), scalars only (a returned array costs more to
+    box than a warm solve); found is False when no command tried completes a stride.
+    """
+    counts = np.zeros(2, np.int64)
+    three = problem[_P_THREE] != 0.0
+    n = len(lo)
+    feasible = options[_O_FEASIBLE]
+    found = False
+    best_x, best_res = start, np.empty(0)
+    iterations = 0
+    if len(start):
+        ok, res = _residuals(start, problem, model, ref, counts)
+        if ok:
+            best_x, best_res, iterations = _levenberg_marquardt(start, res, problem, model, lo,
+                                                                hi, ref, counts, options)
+            found = True
+    if not found or _norm(best_res) > feasible:
+        # The map can have separate basins: refine the best grid points until one converges.
+        starts = np.empty((_GRID_ANGLES * _GRID_LENGTHS, n))
+        residuals = np.empty((_GRID_ANGLES * _GRID_LENGTHS, 2 + n if three else 2))
+        costs = np.empty(_GRID_ANGLES * _GRID_LENGTHS)
+        count = 0
+        for i in range(_GRID_ANGLES):
+            for j in range(_GRID_LENGTHS):
+                x = np.ones(n)
+                x[0] = lo[0] + (hi[0] - lo[0]) * (i + 0.5) / _GRID_ANGLES
+                x[1] = lo[1] + (hi[1] - lo[1]) * (j + 0.5) / _GRID_LENGTHS
+                ok, res = _residuals(x, problem, model, ref, counts)
+                if ok:
+                    starts[count], residuals[count], costs[count] = x, res, _sq(res)
+                    count += 1
+        order = np.argsort(costs[:count], kind="mergesort")  # stable: ties keep grid order
+        for k in order[:_GRID_REFINED]:
+            x, res, extra = _levenberg_marquardt(starts[k].copy(), residuals[k].copy(), problem,
+                                                 model, lo, hi, ref, counts, options)
+            iterations += extra
+            if not found or _norm(res) < _norm(best_res):
+                best_x, best_res, found = x, res, True
+            if _norm(best_res) <= feasible:
+                break
+    if not found:
+        return False, math.nan, math.nan, math.nan, math.inf, math.inf, iterations, counts[0], \
+            counts[1]
+    return (True, best_x[0], best_x[1], best_x[2] if n == 3 else math.nan, best_res[0],
+            best_res[1], iterations, counts[0], counts[1])
 
 
 def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
@@ -503,8 +630,8 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
     Er & Ankarali, "Gait-Level Template-Based Control" (u = [theta, r_td, r_lo] with
     f_hat(X_n, u_n, p_n) = X*); physics.md sections E and D.1 (SLIP-T inputs).
     """
-    bounds = bounds or CommandBounds()
-    options = options or SolverOptions()
+    bounds = bounds or _DEFAULT_BOUNDS
+    options = options or _DEFAULT_OPTIONS
     if mode not in MODES:
         raise InvalidParameterError(f"mode must be one of {MODES}, got {mode!r}")
     if mode == "regularised" and bounds.torque_inputs:
@@ -517,35 +644,32 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
         raise InfeasibleTargetError(f"target height {target.height!r} m is at or below the "
                                     f"lowest touchdown height {bounds.lowest_touchdown_height:.4g}"
                                     f" m: no stride could start from it")
+    kind, model = _compiled(return_map)
     iterations = evaluations = 0
     if mode == "regularised" and reference is None and initial is None:
         pinned = deadbeat_command(apex, target, return_map, bounds=bounds, options=options)
         initial, iterations, evaluations = pinned.command, pinned.iterations, pinned.evaluations
-    problem = _Problem(return_map, apex, target, bounds, mode, reference or initial,
-                       options.regularisation)
-    problem.evaluations = evaluations
-    best = None if initial is None else _refined(problem, problem.scaled(initial), None,
-                                                 options)
-    iterations += 0 if best is None else best[2]
-    if best is None or _norm(best[1]) > options.feasible_residual:
-        # The map can have separate basins: refine the best grid points until one converges.
-        for x, res in problem.grid_starts()[:_GRID_REFINED]:
-            candidate = _levenberg_marquardt(problem, x, res, options)
-            iterations += candidate[2]
-            if best is None or _norm(candidate[1]) < _norm(best[1]):
-                best = candidate
-            if _norm(best[1]) <= options.feasible_residual:
-                break
-    if best is None:
-        fallback = initial or problem.command(
-            problem.scaled(Command(bounds.angle_min, bounds.r_td_max, bounds.rest_length)))
-        return DeadbeatSolution(fallback, None, False, math.inf, iterations,
-                                problem.evaluations, problem.failure)
-    x, res, _ = best
-    residual = _norm(res)
-    predicted = Apex(height=target.height * (1.0 + res[0]), speed=target.speed * (1.0 + res[1]))
-    return DeadbeatSolution(problem.command(x), predicted, residual <= options.feasible_residual,
-                            residual, iterations, problem.evaluations)
+    three = mode == "regularised"
+    box = _box(bounds, three)
+    reference = reference or initial
+    problem = np.array([apex.height, apex.speed, target.height, target.speed, box.l0,
+                        box.torque_scale, math.sqrt(options.regularisation), three, box.torque,
+                        kind])
+    found, x0, x1, x2, res0, res1, extra_iterations, extra_evaluations, code = _solve(
+        problem, model, box.lo, box.hi, _NO_START if reference is None else box.scaled(reference),
+        _NO_START if initial is None else box.scaled(initial), _options_vector(options))
+    iterations += extra_iterations
+    evaluations += extra_evaluations
+    if not found:
+        fallback = initial or box.command(
+            box.scaled(Command(bounds.angle_min, bounds.r_td_max, bounds.rest_length)).tolist())
+        return DeadbeatSolution(fallback, None, False, math.inf, iterations, evaluations,
+                                _KERNEL_FAILURES[kind][code])
+    residual = math.hypot(res0, res1)
+    predicted = Apex(height=target.height * (1.0 + res0), speed=target.speed * (1.0 + res1))
+    return DeadbeatSolution(box.command([x0, x1, x2]), predicted,
+                            residual <= options.feasible_residual, residual, iterations,
+                            evaluations)
 
 
 class DeadbeatController:
@@ -579,7 +703,30 @@ class DeadbeatController:
         self.last = None
 
 
-def plant_return_map(params: SlipParams) -> ReturnMap:
+@dataclass(frozen=True)
+class PlantReturnMap:
+    """The numerical SLIP stride as a `ReturnMap`: the "oracle" predictor (`plant_return_map`).
+
+    ``model`` is the parameter vector of the compiled stride (`slip.next_apex_kernel`) that the
+    compiled dead-beat solve calls.
+    """
+
+    params: SlipParams
+    model: Vector = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "model", slip.model_vector(self.params))
+
+    def __call__(self, height: float, speed: float, angle: float, r_td: float, r_lo: float,
+                 torque: float = 0.0) -> MapOutput:
+        result = slip.simulate_stride(Apex(height, speed), Command(angle, r_td, r_lo, torque),
+                                      self.params)
+        if result.next_apex is None:
+            return math.nan, math.nan, result.failure
+        return result.next_apex.height, result.next_apex.speed, None
+
+
+def plant_return_map(params: SlipParams) -> PlantReturnMap:
     """The numerical SLIP stride as a `ReturnMap`: the "oracle" predictor.
 
     Parameters
@@ -589,24 +736,23 @@ def plant_return_map(params: SlipParams) -> ReturnMap:
 
     Returns
     -------
-    ReturnMap
+    PlantReturnMap
         ``f(height [m], speed [m/s], angle [rad], r_td [m], r_lo [m], torque [N m] = 0) ->
         (height, speed, failure)`` (a nonzero torque runs the SLIP-T plant), exact to the
-        plant's integration accuracy (~1e-10), about three times the cost of the V3 map per
-        call.
+        plant's integration accuracy (~1e-10).
 
     References
     ----------
     Uyanik, Saranli & Morgul, ICRA 2011 (the exact SLIP model as the predictor); physics.md B.
     """
-    from pronk_ros.core.slip import simulate_stride
+    return PlantReturnMap(params)
 
-    def stride(height: float, speed: float, angle: float, r_td: float, r_lo: float,
-               torque: float = 0.0) -> tuple[float, float, FailureKind | None]:
-        result = simulate_stride(Apex(height, speed), Command(angle, r_td, r_lo, torque),
-                                 params)
-        if result.next_apex is None:
-            return math.nan, math.nan, result.failure
-        return result.next_apex.height, result.next_apex.speed, None
 
-    return stride
+def _compiled(return_map: ReturnMap) -> tuple[int, Vector]:
+    """(kind, model vector) of a predictor the compiled solve can evaluate."""
+    if isinstance(return_map, ApproximateMap):
+        return _APPROXIMATE, return_map.model
+    if isinstance(return_map, PlantReturnMap):
+        return _PLANT, return_map.model
+    raise InvalidParameterError(f"the dead-beat solve inverts an ApproximateMap or a "
+                                f"plant_return_map, got {type(return_map).__name__}")

@@ -34,7 +34,7 @@ STANCE_RTOL = 1e-12
 #: Default sample period of `Trajectory` [s].
 SAMPLE_PERIOD = 1e-3
 
-# Kernel status codes; index into _FAILURES.
+# Kernel status codes; index into KERNEL_FAILURES.
 _OK = 0
 _NO_TOUCHDOWN = 1
 _NO_BOTTOM = 2
@@ -43,7 +43,7 @@ _GROUND_CONTACT = 4
 _LEG_COLLAPSE = 5
 _NEGATIVE_LIFTOFF_VELOCITY = 6
 _INTEGRATION = 7
-_FAILURES: tuple[FailureKind | None, ...] = (
+KERNEL_FAILURES: tuple[FailureKind | None, ...] = (
     None, FailureKind.NO_TOUCHDOWN, FailureKind.NO_BOTTOM, FailureKind.NO_LIFTOFF,
     FailureKind.GROUND_CONTACT, FailureKind.LEG_COLLAPSE,
     FailureKind.NEGATIVE_LIFTOFF_VELOCITY, FailureKind.INTEGRATION)
@@ -313,6 +313,30 @@ def _stride_kernel(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: flo
     return _OK
 
 
+@njit(**_JIT)
+def next_apex_kernel(height: float, speed: float, angle: float, r_td: float, r_lo: float,
+                     torque: float, model: npt.NDArray[np.float64]) -> tuple[float, float, int]:
+    """The stride's next apex (height [m], speed [m/s], status) for compiled callers; ``model``
+    is (m, k, b, g, l0) (`model_vector`). NaN apex unless the status is _OK."""
+    out = np.empty(_N_OUT)
+    status = _stride_kernel(height, speed, angle, r_td, r_lo, torque, model[0], model[1],
+                            model[2], model[3], model[4], STANCE_RTOL, out,
+                            np.empty((0, _N_REC_COLS)), False)
+    if status == _OK:
+        for value in out:
+            if not math.isfinite(value):
+                status = _INTEGRATION
+    if status != _OK:
+        return math.nan, math.nan, status
+    return out[_Z_APEX], out[_YD_APEX], _OK
+
+
+def model_vector(params: SlipParams) -> npt.NDArray[np.float64]:
+    """The parameter vector of `next_apex_kernel`."""
+    return np.array([params.mass, params.stiffness, params.damping, params.gravity,
+                     params.rest_length])
+
+
 _NO_RECORDS = np.empty((0, _N_REC_COLS))
 
 
@@ -366,7 +390,7 @@ def simulate_stride(apex: Apex, command: Command, params: SlipParams, *,
     o = out.tolist()
     if status == _OK and not all(map(math.isfinite, o)):
         status = _INTEGRATION
-    failure = _FAILURES[status]
+    failure = KERNEL_FAILURES[status]
     t0 = apex.time
     events = [] if status == _NO_TOUCHDOWN else [GaitEvent("touchdown", t0 + o[_T_TD])]
     if o[_T_B] > 0.0:

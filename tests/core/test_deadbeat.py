@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import subprocess
+import sys
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, example, given, settings
@@ -26,6 +31,7 @@ from pronk_ros.core.errors import (
 from pronk_ros.core.parameters import nominal_slip
 from pronk_ros.core.slip import simulate_stride
 from pronk_ros.core.states import Apex, Command, FailureKind
+from tests.core.kernel_cases import evaluate, relative_difference
 
 L0 = 0.175
 P6 = nominal_slip("P6")
@@ -366,3 +372,25 @@ def test_oracle_return_map_runs_the_slip_t_plant() -> None:
     nxt = _plant_next(X_STAR, command)
     assert failure is None and (z, yd) == (nxt.height, nxt.speed)
     assert oracle(X_STAR.height, X_STAR.speed, command.angle, L0, L0)[1] < yd
+
+
+def test_compiled_map_and_solver_match_their_source_interpreted() -> None:
+    """The numba kernels (map, stiffness sensitivity, stance passes, dead-beat solve on the map
+    and on the plant) against the same source run by Python (NUMBA_DISABLE_JIT=1)."""
+    root = Path(__file__).resolve().parents[2]
+    done = subprocess.run([sys.executable, "-m", "tests.core.kernel_cases"], cwd=root,
+                          env=dict(os.environ, NUMBA_DISABLE_JIT="1"), capture_output=True,
+                          text=True, check=True, timeout=600)
+    interpreted = json.loads(done.stdout)
+    compiled = evaluate()
+    assert sum(row[2] is None for row in compiled["map"]) > 20  # completed strides
+    assert len({row[2] for row in compiled["map"]}) >= 4  # and several failure kinds
+    assert sum(row[5] for row in compiled["solve"]) > 20  # dead-beat solves
+    for key in compiled:
+        assert relative_difference(compiled[key], interpreted[key]) <= 1e-12, key
+
+
+def test_the_solver_rejects_a_predictor_it_cannot_compile() -> None:
+    fmap = ApproximateMap(P6)
+    with pytest.raises(InvalidParameterError, match="inverts an ApproximateMap"):
+        deadbeat_command(X_STAR, X_STAR, lambda *x: fmap(*x))
