@@ -1,12 +1,16 @@
-"""Approximate-map evaluation and dead-beat solve latency against a numpy/scipy baseline.
+"""Approximate-map evaluation and dead-beat solve cost against scipy on the same map.
 
-The baseline evaluates the same V3 closed form the obvious way, with numpy functions on numpy
-scalars and `scipy.optimize.brentq` for the lift-off root, and solves the dead-beat problem with
-`scipy.optimize.minimize` (SLSQP, bounds, finite-difference gradients) on the relative squared
-apex error, failed strides scored as a large constant. Both maps are checked against each
-other before they are timed. Latencies are per call (median and 99th percentile); the ratio is
-baseline / ours. The last line is the dead-beat speedup in the controller's use: warm-started
-from the previous stride's command, the measured apex up to 10 % off the target.
+The baseline solves each dead-beat problem with `scipy.optimize.least_squares` (trust-region
+reflective, box bounds, forward-difference Jacobian) on the same compiled V3 map, in the same
+scaled unknowns (theta_td [rad], r_td [l0]) from the same start, to tolerances tight enough to
+reach the same residuals; a failed stride scores a large constant residual. An independent
+numpy/brentq transcription of the V3 closed form checks the map's values first (not timed).
+
+Times are CPU time (`time.process_time`) per call, so that the other processes of a shared
+machine cost wall time, not the figures; our calls and the baseline's alternate in rounds and
+each call keeps its fastest round. The `speedup:` line is the baseline's median over ours for
+the controller's use: warm-started from the previous stride's command with the measured apex up
+to 10 % off the target.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import time
 from collections.abc import Callable
 
 import numpy as np
-from scipy.optimize import brentq, minimize
+from scipy.optimize import brentq, least_squares
 
 from pronk_ros.core.approximate_map import ApproximateMap
 from pronk_ros.core.controllable_region import TABLE2_HEIGHTS, TABLE2_SPEEDS
@@ -28,12 +32,17 @@ from pronk_ros.core.parameters import SlipParams, nominal_slip
 from pronk_ros.core.states import Apex, Command
 
 X_STAR = Apex(0.195, 1.6)
-FAILED_COST = 1e3
+FAILED_RESIDUAL = 1e3
+#: Targets of the report: V3 map call, warm solve median and p99 [s], solve speedup.
+MAP_TARGET = 5e-6
+WARM_MEDIAN_TARGET = 100e-6
+WARM_P99_TARGET = 200e-6
+SPEEDUP_TARGET = 100.0
 
 
-def baseline_next_apex(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: float,
-                       params: SlipParams) -> tuple[float, float] | None:
-    """The V3 map with numpy scalars and brentq (physics.md C); None for a failed stride."""
+def independent_next_apex(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: float,
+                          params: SlipParams) -> tuple[float, float] | None:
+    """The V3 map transcribed with numpy and brentq (physics.md C); None for a failed stride."""
     k_m = np.float64(params.stiffness / params.mass)
     sigma = np.float64(0.5 * params.damping / params.mass)
     g = np.float64(params.gravity)
@@ -106,38 +115,54 @@ def baseline_next_apex(z_a: float, yd_a: float, theta: float, r_td: float, r_lo:
     return float(r_lo * np.cos(psi_lo) + zd_lo**2 / (2.0 * g)), float(yd_lo)
 
 
-def baseline_deadbeat(apex: Apex, target: Apex, params: SlipParams, bounds: CommandBounds,
-                      initial: Command | None) -> tuple[Command, float]:
-    """SLSQP on the relative squared apex error with r_lo = l0; (command, residual)."""
-    goal = np.array([target.height, target.speed])
+def least_squares_deadbeat(apex: Apex, target: Apex, fmap: ApproximateMap,
+                           bounds: CommandBounds,
+                           initial: Command | None) -> tuple[Command, float]:
+    """TRF least squares on the relative apex errors with r_lo = l0; (command, residual)."""
+    l0 = bounds.rest_length
 
-    def cost(u: np.ndarray) -> float:
-        out = baseline_next_apex(apex.height, apex.speed, u[0], u[1], bounds.rest_length,
-                                 params)
-        if out is None:
-            return FAILED_COST
-        return float(np.sum((np.array(out) / goal - 1.0) ** 2))
+    def residuals(x: np.ndarray) -> list[float]:
+        z, yd, failure = fmap.next_apex(apex.height, apex.speed, float(x[0]),
+                                        float(x[1]) * l0, l0)
+        if failure is not None:
+            return [FAILED_RESIDUAL, FAILED_RESIDUAL]
+        return [(z - target.height) / target.height, (yd - target.speed) / target.speed]
 
-    box = [(bounds.angle_min, bounds.angle_max), (bounds.r_td_min, bounds.r_td_max)]
-    x0 = (np.array([initial.angle, initial.r_td]) if initial is not None
-          else np.array([np.mean(box[0]), np.mean(box[1])]))
-    result = minimize(cost, x0, method="SLSQP", bounds=box,
-                      options={"ftol": 1e-20, "maxiter": 200})
-    command = Command(float(result.x[0]), float(result.x[1]), bounds.rest_length)
-    return command, math.sqrt(min(cost(result.x), FAILED_COST))
+    lo = [bounds.angle_min, bounds.r_td_min / l0]
+    hi = [bounds.angle_max, bounds.r_td_max / l0]
+    x0 = ([min(max(v, a), b) for v, a, b in zip((initial.angle, initial.r_td / l0), lo, hi,
+                                               strict=True)]
+          if initial is not None else [0.5 * (a + b) for a, b in zip(lo, hi, strict=True)])
+    result = least_squares(residuals, x0, bounds=(lo, hi), method="trf", ftol=1e-15,
+                           xtol=1e-15, gtol=1e-15, max_nfev=200)
+    command = Command(float(result.x[0]), float(result.x[1]) * l0, l0)
+    return command, math.hypot(*residuals(result.x))
 
 
-def latencies(calls: list[Callable[[], object]], repeats: int = 1) -> list[float]:
-    """Wall time of each call [s] (each call timed ``repeats`` times, the fastest kept)."""
-    out = []
-    for call in calls:
-        best = math.inf
-        for _ in range(repeats):
-            start = time.perf_counter()
-            call()
-            best = min(best, time.perf_counter() - start)
-        out.append(best)
-    return out
+def interleaved_cpu_times(calls: dict[str, list[Callable[[], object]]],
+                          rounds: int) -> dict[str, list[float]]:
+    """CPU time of every call [s], the fastest of ``rounds`` rounds; the groups alternate."""
+    best = {name: [math.inf] * len(group) for name, group in calls.items()}
+    for _ in range(rounds):
+        for name, group in calls.items():
+            times = best[name]
+            for i, call in enumerate(group):
+                start = time.process_time()
+                call()
+                times[i] = min(times[i], time.process_time() - start)
+    return best
+
+
+def cpu_time_per_call(calls: list[Callable[[], object]], rounds: int, cycles: int) -> float:
+    """CPU time per call [s] of ``calls`` cycled ``cycles`` times, the fastest of ``rounds``."""
+    best = math.inf
+    for _ in range(rounds):
+        start = time.process_time()
+        for _ in range(cycles):
+            for call in calls:
+                call()
+        best = min(best, (time.process_time() - start) / (cycles * len(calls)))
+    return best
 
 
 def summary(times: list[float]) -> tuple[float, float]:
@@ -153,15 +178,18 @@ def _row(name: str, times: list[float], extra: str = "") -> tuple[float, float]:
     return median, p99
 
 
-def main(argv: list[str]) -> int:
+def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="pronk bench controller", description=__doc__)
     parser.add_argument("--reading", choices=("P6", "P3"), default="P6")
     parser.add_argument("--cases", type=int, default=200,
                         help="dead-beat problems per scenario for our solver (default 200)")
     parser.add_argument("--baseline-cases", type=int, default=40,
-                        help="dead-beat problems per scenario for the baseline (default 40)")
+                        help="of those, problems the baseline also solves (default 40)")
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="interleaved timing rounds (default 3)")
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args(argv)
+    figures = {} if figures is None else figures
     params = nominal_slip(args.reading)
     l0 = params.rest_length
     bounds = CommandBounds.for_leg(l0)
@@ -172,26 +200,26 @@ def main(argv: list[str]) -> int:
     inputs = [(X_STAR.height * (1.0 + rng.uniform(-0.1, 0.1)),
                X_STAR.speed * (1.0 + rng.uniform(-0.1, 0.1)),
                nominal.angle + math.radians(rng.uniform(-5.0, 5.0)),
-               nominal.r_td * (1.0 + rng.uniform(-0.04, 0.04)), l0) for _ in range(400)]
+               nominal.r_td * (1.0 + rng.uniform(-0.04, 0.04)), l0) for _ in range(100)]
     worst = 0.0
     for x in inputs:
-        ours, theirs = fmap(*x), baseline_next_apex(*x, params)
+        ours, theirs = fmap(*x), independent_next_apex(*x, params)
         assert ours[2] is None and theirs is not None, (x, ours, theirs)
         worst = max(worst, abs(ours[0] / theirs[0] - 1.0), abs(ours[1] / theirs[1] - 1.0))
-    print(f"approximate map V3, reading {args.reading}: {len(inputs)} strides around X*; "
-          f"ours vs baseline max relative difference {worst:.1e}")
-    maps = {v: ApproximateMap(params, v) for v in ("v0", "v1", "v3")}
-    ours_map = {}
-    for v, m in maps.items():
-        ours_map[v] = _row(f"ours {v} next_apex (scalar)",
-                           latencies([lambda m=m, x=x: m(*x) for x in inputs], repeats=20))
-    _row("ours v3 predict (objects)",
-         latencies([lambda x=x: fmap.predict(Apex(x[0], x[1]), Command(*x[2:]))
-                    for x in inputs], repeats=20))
-    base_map = _row("baseline v3 (numpy + brentq)",
-                    latencies([lambda x=x: baseline_next_apex(*x, params) for x in inputs],
-                              repeats=3))
-    print(f"  map ratio (baseline / ours v3, median): {base_map[0] / ours_map['v3'][0]:.1f}")
+    print(f"approximate map, reading {args.reading}: {len(inputs)} strides around X*; "
+          f"V3 vs an independent numpy/brentq transcription: max relative difference "
+          f"{worst:.1e}")
+    for variant in ("v0", "v1", "v3"):
+        m = ApproximateMap(params, variant)
+        per_call = cpu_time_per_call([lambda m=m, x=x: m(*x) for x in inputs], args.rounds,
+                                     20)
+        figures[f"map_{variant}_us"] = per_call * 1e6
+        print(f"  {variant} next_apex from Python: {per_call * 1e6:7.2f} us per call (CPU)")
+    per_predict = cpu_time_per_call(
+        [lambda x=x: fmap.predict(Apex(x[0], x[1]), Command(*x[2:])) for x in inputs],
+        args.rounds, 5)
+    figures["map_v3_predict_us"] = per_predict * 1e6
+    print(f"  v3 predict (objects, passes):  {per_predict * 1e6:7.2f} us per call (CPU)")
 
     def targets(n: int) -> list[tuple[Apex, Apex]]:
         out = []
@@ -209,34 +237,42 @@ def main(argv: list[str]) -> int:
         "cold": ("dead-beat solve, cold (no initial command; Table 2 targets, apex within 10 %)",
                  targets(args.cases), None),
     }
-    ratios = {}
     for key, (title, problems, initial) in scenarios.items():
         print(title)
         solutions = [deadbeat_command(a, t, fmap, bounds=bounds, initial=initial)
                      for a, t in problems]
+        sample = problems[:args.baseline_cases]
+        baseline = [least_squares_deadbeat(a, t, fmap, bounds, initial) for a, t in sample]
+        times = interleaved_cpu_times({
+            "ours": [lambda a=a, t=t, u=initial: deadbeat_command(a, t, fmap, bounds=bounds,
+                                                                  initial=u)
+                     for a, t in problems],
+            "baseline": [lambda a=a, t=t, u=initial: least_squares_deadbeat(a, t, fmap, bounds,
+                                                                            u)
+                         for a, t in sample]}, args.rounds)
         evaluations = statistics.mean(s.evaluations for s in solutions)
-        mine = _row("ours (projected LM + Broyden)",
-                    latencies([lambda a=a, t=t, u=initial: deadbeat_command(
-                        a, t, fmap, bounds=bounds, initial=u) for a, t in problems], repeats=3),
+        mine = _row("ours (compiled projected LM)", times["ours"],
                     f"max residual {max(s.residual for s in solutions):.1e}, "
                     f"{sum(s.feasible for s in solutions)}/{len(solutions)} dead-beat, "
                     f"{evaluations:.1f} map calls")
-        sample = problems[:args.baseline_cases]
-        residuals = [baseline_deadbeat(a, t, params, bounds, initial)[1] for a, t in sample]
-        theirs = _row("baseline (SLSQP on numpy map)",
-                      latencies([lambda a=a, t=t, u=initial: baseline_deadbeat(
-                          a, t, params, bounds, u) for a, t in sample]),
+        residuals = [r for _, r in baseline]
+        theirs = _row("least_squares TRF, same map", times["baseline"],
                       f"max residual {max(residuals):.1e}, "
                       f"{sum(r <= 1e-8 for r in residuals)}/{len(residuals)} below 1e-8")
-        ratios[key] = theirs[0] / mine[0]
-        print(f"  solve ratio (baseline / ours, median): {ratios[key]:.1f}")
-        if key == "warm":
-            warm = mine
-    map_ok = ours_map["v3"][0] < 20e-6
-    solve_ok = warm[0] < 0.5e-3 and warm[1] < 2e-3
-    print(f"targets: map evaluation < 20 us: {'met' if map_ok else 'NOT met'}; warm dead-beat "
-          f"median < 0.5 ms and p99 < 2 ms: {'met' if solve_ok else 'NOT met'}")
-    print(f"speedup: {ratios['warm']:.1f}")
+        ours_sample = summary(times["ours"][:len(sample)])[0]
+        ratio = theirs[0] / ours_sample
+        print(f"  ratio (least_squares / ours, median over the same {len(sample)} problems): "
+              f"{ratio:.1f}")
+        figures.update({f"{key}_median_us": mine[0] * 1e6, f"{key}_p99_us": mine[1] * 1e6,
+                        f"{key}_baseline_median_us": theirs[0] * 1e6, f"{key}_speedup": ratio})
+    met = {"map V3 <= 5 us": figures["map_v3_us"] <= MAP_TARGET * 1e6,
+           "warm median <= 100 us": figures["warm_median_us"] <= WARM_MEDIAN_TARGET * 1e6,
+           "warm p99 <= 200 us": figures["warm_p99_us"] <= WARM_P99_TARGET * 1e6,
+           "speedup >= 100": figures["warm_speedup"] >= SPEEDUP_TARGET}
+    print("targets: " + "; ".join(f"{name}: {'met' if ok else 'NOT met'}"
+                                  for name, ok in met.items()))
+    figures["speedup"] = figures["warm_speedup"]
+    print(f"speedup: {figures['speedup']:.1f}")
     return 0
 
 

@@ -1,15 +1,19 @@
-"""Stride throughput of the plants (SLIP, Slimpod) against a straightforward solve_ivp baseline.
+"""Stride cost of the plants (SLIP, Slimpod) against the strongest standard tool.
 
-The baseline integrates the same damped SLIP / SLIP-T stride with `scipy.integrate.solve_ivp`
-(RK45, rtol 1e-9) over flight and stance with Python event functions. Both are checked against
-a DOP853 reference at rtol 1e-13 on the same strides before they are timed.
+The baseline integrates the same damped SLIP / SLIP-T stance with `scipy.integrate.solve_ivp`
+(DOP853, rtol 1e-10, absolute tolerances scaled per component as the kernel's, Python event
+functions for bottom, lift-off and the failure guards) and solves the flights in closed form,
+as `slip.simulate_stride` does. Both are checked against the same baseline at rtol 1e-13 before
+they are timed, so that the accuracies they are timed at are on the table.
+
+Times are CPU time (`time.process_time`) per stride, the fastest of interleaved rounds (ours,
+the bare kernel called from Python, the baseline), so that the other processes of a shared
+machine cost wall time, not the figures. The `speedup:` line is baseline / simulate_stride.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
-import importlib.util
 import math
 import os
 import subprocess
@@ -20,11 +24,17 @@ from collections.abc import Callable
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from pronk_ros.core import slip
+from pronk_ros.core import slimpod, slip
 from pronk_ros.core.parameters import SlipParams, nominal_slimpod, nominal_slip
 from pronk_ros.core.states import Apex, Command
 
 L0 = nominal_slip().rest_length
+#: Tolerance of the timed baseline and of the reference both are checked against.
+BASELINE_RTOL = 1e-10
+REFERENCE_RTOL = 1e-13
+#: Targets of the report: SLIP stride [s] and speedup over the baseline.
+SLIP_TARGET = 15e-6
+SPEEDUP_TARGET = 300.0
 
 
 def cases() -> list[tuple[Apex, Command]]:
@@ -36,20 +46,20 @@ def cases() -> list[tuple[Apex, Command]]:
     return out
 
 
-def baseline_stride(apex: Apex, command: Command, params: SlipParams, *, method: str = "RK45",
-                    rtol: float = 1e-9, atol: float = 1e-12) -> Apex | None:
-    """The same stride with solve_ivp everywhere (flight included); None if it fails."""
+def baseline_stride(apex: Apex, command: Command, params: SlipParams, *,
+                    rtol: float = BASELINE_RTOL) -> Apex | None:
+    """The same stride with solve_ivp DOP853 over the stance and the flights in closed form, as
+    the kernel does; absolute tolerances rtol times the kernel's per-component scales (l0, 1,
+    l0/t, 1/t with t = sqrt(m/k)). None if the stride fails."""
     m, k, b, g, l0 = (params.mass, params.stiffness, params.damping, params.gravity,
                       params.rest_length)
     theta, r_td, r_lo, tau = command.angle, command.r_td, command.r_lo, command.torque
-    opts = {"method": method, "rtol": rtol, "atol": atol}
+    t_spring = math.sqrt(m / k)
+    atol = rtol * np.array([l0, 1.0, l0 / t_spring, 1.0 / t_spring])
 
     def terminal(fun: Callable[[float, np.ndarray], float], direction: float) -> Callable:
         fun.terminal, fun.direction = True, direction  # type: ignore[attr-defined]
         return fun
-
-    def flight(t: float, s: np.ndarray) -> list[float]:
-        return [s[2], s[3], 0.0, -g]
 
     def stance(t: float, s: np.ndarray, rho: float) -> list[float]:
         r, psi, rd, psid = s
@@ -59,52 +69,50 @@ def baseline_stride(apex: Apex, command: Command, params: SlipParams, *, method:
     z_td = r_td * math.cos(theta)
     if apex.height <= z_td:
         return None
-    touchdown = terminal(lambda t, s: s[1] - z_td, -1.0)
-    sol = solve_ivp(flight, (0.0, 10.0), [0.0, apex.height, apex.speed, 0.0],
-                    events=touchdown, **opts)
-    if not sol.t_events[0].size:
-        return None
-    t, (y, _, yd, zd) = sol.t_events[0][0], sol.y_events[0][0]
-    toe, psi = y + r_td * math.sin(theta), -theta
+    t_td = math.sqrt(2.0 * (apex.height - z_td) / g)
+    yd, zd = apex.speed, -g * t_td
+    psi = -theta
     state = [r_td, psi, yd * math.sin(psi) + zd * math.cos(psi),
              (yd * math.cos(psi) - zd * math.sin(psi)) / r_td]
     guards = [terminal(lambda t, s: s[0] - 0.2 * l0, -1.0),
               terminal(lambda t, s: math.cos(s[1]) - 0.05, -1.0)]
     phases = ((r_td, terminal(lambda t, s: s[2], 1.0)),
               (r_lo, terminal(lambda t, s: s[0] - r_lo, 1.0)))
+    t = t_td
     for rho, event in phases:
         sol = solve_ivp(lambda t, s, rho=rho: stance(t, s, rho), (t, t + 10.0), state,
-                        events=[event, *guards], **opts)
+                        method="DOP853", rtol=rtol, atol=atol, events=[event, *guards])
         if not sol.t_events[0].size:
             return None
         t, state = sol.t_events[0][0], sol.y_events[0][0]
     r, psi, rd, psid = state
-    velocity = [rd * math.sin(psi) + r * psid * math.cos(psi),
-                rd * math.cos(psi) - r * psid * math.sin(psi)]
-    if velocity[1] <= 0.0:
+    yd_lo = rd * math.sin(psi) + r * psid * math.cos(psi)
+    zd_lo = rd * math.cos(psi) - r * psid * math.sin(psi)
+    if zd_lo <= 0.0:
         return None
-    apex_event = terminal(lambda t, s: s[3], -1.0)
-    sol = solve_ivp(flight, (t, t + 10.0), [toe + r * math.sin(psi), r * math.cos(psi),
-                                           *velocity], events=apex_event, **opts)
-    t, (y, z, yd, _) = sol.t_events[0][0], sol.y_events[0][0]
-    return Apex(height=z, speed=yd, position=apex.position + y, time=apex.time + t)
+    t_rise = zd_lo / g
+    position = yd * t_td + r_td * math.sin(theta) + r * math.sin(psi) + yd_lo * t_rise
+    return Apex(height=r * math.cos(psi) + 0.5 * zd_lo * t_rise, speed=yd_lo,
+                position=apex.position + position, time=apex.time + t + t_rise)
 
 
-def per_stride(strides: list[tuple[Apex, Command]],
-               stride: Callable[[Apex, Command], object], min_time: float) -> float:
-    """Best of three rounds of the wall time per stride [s]; each round cycles through the
-    strides for at least min_time seconds."""
-    best = math.inf
-    for _ in range(3):
-        calls, start = 0, time.perf_counter()
-        while True:
-            for apex, command in strides:
-                stride(apex, command)
-            calls += len(strides)
-            elapsed = time.perf_counter() - start
-            if elapsed >= min_time:
-                break
-        best = min(best, elapsed / calls)
+def cpu_per_stride(groups: dict[str, Callable[[Apex, Command], object]],
+                   strides: list[tuple[Apex, Command]], min_time: float,
+                   rounds: int = 3) -> dict[str, float]:
+    """CPU time per stride [s] of each group, the fastest of ``rounds`` interleaved rounds; in
+    each round every group cycles through the strides for at least ``min_time`` CPU seconds."""
+    best = dict.fromkeys(groups, math.inf)
+    for _ in range(rounds):
+        for name, stride in groups.items():
+            calls, start = 0, time.process_time()
+            while True:
+                for apex, command in strides:
+                    stride(apex, command)
+                calls += len(strides)
+                elapsed = time.process_time() - start
+                if elapsed >= min_time:
+                    break
+            best[name] = min(best[name], elapsed / calls)
     return best
 
 
@@ -121,27 +129,30 @@ def _without_numba(reading: str) -> str:
     return done.stdout.strip() or done.stderr.strip().splitlines()[-1]
 
 
-def main(argv: list[str]) -> int:
+def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="pronk bench plants", description=__doc__)
     parser.add_argument("--reading", choices=("P6", "P3"), default="P6")
     parser.add_argument("--min-time", type=float, default=0.5,
-                        help="seconds per timing round of the fast plants (default 0.5)")
+                        help="CPU seconds per timing round of the fast plants (default 0.5)")
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="interleaved timing rounds (default 3)")
     parser.add_argument("--skip-without-numba", action="store_true",
                         help="do not time the pure-Python (NUMBA_DISABLE_JIT=1) SLIP kernel")
+    parser.add_argument("--skip-slimpod", action="store_true", help="do not time the Slimpod")
     parser.add_argument("--slip-only", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    figures = {} if figures is None else figures
     params = nominal_slip(args.reading)
     strides = cases()
     if args.slip_only:
-        per = per_stride(strides, lambda a, c: slip.simulate_stride(a, c, params),
-                         min(args.min_time, 0.2))
+        per = cpu_per_stride({"slip": lambda a, c: slip.simulate_stride(a, c, params)},
+                             strides, min(args.min_time, 0.2), 1)["slip"]
         print(f"{1.0 / per:10.0f} strides/s  ({per * 1e6:9.1f} us/stride)")
         return 0
 
     print(f"SLIP stride, reading {args.reading} (k = {params.stiffness:g} N/m, "
           f"b = {params.damping:g} N s/m), {len(strides)} strides around X*")
-    reference = [baseline_stride(a, c, params, method="DOP853", rtol=1e-13, atol=1e-15)
-                 for a, c in strides]
+    reference = [baseline_stride(a, c, params, rtol=REFERENCE_RTOL) for a, c in strides]
     ours = [slip.simulate_stride(a, c, params).next_apex for a, c in strides]
     base = [baseline_stride(a, c, params) for a, c in strides]
     if any(x is None for x in (*reference, *ours, *base)):
@@ -149,34 +160,47 @@ def main(argv: list[str]) -> int:
         return 1
     err_ours = max(_relative_error(x, r) for x, r in zip(ours, reference, strict=True))
     err_base = max(_relative_error(x, r) for x, r in zip(base, reference, strict=True))
-    agree = max(_relative_error(x, r) for x, r in zip(ours, base, strict=True))
-    print("  max relative apex error (z, y_dot) vs DOP853 rtol 1e-13:")
-    print(f"    slip.simulate_stride    {err_ours:.2e}")
-    print(f"    baseline RK45 rtol 1e-9 {err_base:.2e}")
-    print(f"  apex agreement slip vs baseline: {agree:.2e}")
-
-    per_ours = per_stride(strides, lambda a, c: slip.simulate_stride(a, c, params),
-                          args.min_time)
-    per_base = per_stride(strides, lambda a, c: baseline_stride(a, c, params), args.min_time)
-    ratio = per_base / per_ours
-    print(f"  slip (numba):  {1.0 / per_ours:10.0f} strides/s  ({per_ours * 1e6:9.1f} us/stride)")
-    print(f"  baseline:      {1.0 / per_base:10.0f} strides/s  ({per_base * 1e6:9.1f} us/stride)")
-    print(f"  ratio: {ratio:.1f}x")
+    print(f"  max relative apex error (z, y_dot) vs DOP853 rtol {REFERENCE_RTOL:g}:")
+    print(f"    slip.simulate_stride (DP5, rtol {slip.STANCE_RTOL:g}) {err_ours:.2e}")
+    print(f"    baseline DOP853 rtol {BASELINE_RTOL:g}               {err_base:.2e}")
+    model = slip.model_vector(params)
+    per = cpu_per_stride({
+        "slip": lambda a, c: slip.simulate_stride(a, c, params),
+        "kernel": lambda a, c: slip.next_apex_kernel(a.height, a.speed, c.angle, c.r_td,
+                                                     c.r_lo, c.torque, model),
+        "baseline": lambda a, c: baseline_stride(a, c, params)}, strides, args.min_time,
+        args.rounds)
+    ratio = per["baseline"] / per["slip"]
+    print("  CPU time per stride, fastest of interleaved rounds:")
+    print(f"    slip.simulate_stride:   {per['slip'] * 1e6:9.2f} us  "
+          f"({1.0 / per['slip']:8.0f} strides/s)")
+    print(f"    its kernel from Python: {per['kernel'] * 1e6:9.2f} us  "
+          f"(wrapper / kernel {per['slip'] / per['kernel']:.2f})")
+    print(f"    baseline:               {per['baseline'] * 1e6:9.2f} us")
+    print(f"  ratio (baseline / slip): {ratio:.1f}")
+    figures.update(slip_stride_us=per["slip"] * 1e6, slip_kernel_us=per["kernel"] * 1e6,
+                   slip_baseline_us=per["baseline"] * 1e6, slip_error=err_ours,
+                   slip_baseline_error=err_base, slip_speedup=ratio)
     if not args.skip_without_numba:
         print(f"  slip without numba (NUMBA_DISABLE_JIT=1): {_without_numba(args.reading)}")
 
-    if importlib.util.find_spec("pronk_ros.core.slimpod") is None:
-        print("Slimpod stride: pronk_ros.core.slimpod not available yet, skipped")
-    else:
-        slimpod = importlib.import_module("pronk_ros.core.slimpod")
+    if not args.skip_slimpod:
         anchor = nominal_slimpod(args.reading)
         results = [slimpod.simulate_stride(a, c, anchor) for a, c in strides]
         failed = sum(not r.ok for r in results)
-        per = per_stride(strides, lambda a, c: slimpod.simulate_stride(a, c, anchor),
-                         args.min_time)
+        per_anchor = cpu_per_stride({"slimpod": lambda a, c: slimpod.simulate_stride(a, c,
+                                                                                    anchor)},
+                                    strides, args.min_time, 1)["slimpod"]
         print(f"Slimpod stride, reading {args.reading}, same strides ({failed} of "
               f"{len(strides)} fail on the anchor):")
-        print(f"  slimpod:       {1.0 / per:10.0f} strides/s  ({per * 1e6:9.1f} us/stride)")
+        print(f"  slimpod:       {1.0 / per_anchor:10.0f} strides/s  "
+              f"({per_anchor * 1e6:9.1f} us/stride CPU)")
+        figures["slimpod_stride_us"] = per_anchor * 1e6
+    met = {"SLIP stride <= 15 us": per["slip"] <= SLIP_TARGET,
+           "SLIP >= 300x DOP853": ratio >= SPEEDUP_TARGET}
+    print("targets: " + "; ".join(f"{name}: {'met' if ok else 'NOT met'}"
+                                  for name, ok in met.items()))
+    figures["speedup"] = ratio
     print(f"speedup: {ratio:.1f}")
     return 0
 

@@ -7,6 +7,7 @@ import importlib
 
 #: Benchmark name -> module under pronk_ros.bench; each has `main(argv: list[str]) -> int`.
 BENCHMARKS: dict[str, str] = {
+    "all": "all_benchmarks",
     "plants": "plants",
     "controller": "controller",
     "record": "record",

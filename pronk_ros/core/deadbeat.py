@@ -28,7 +28,6 @@ residual. Invalid targets raise `InfeasibleTargetError`; bad bounds `InvalidPara
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, field
 from typing import Literal
@@ -76,6 +75,8 @@ class CommandBounds:
     torque_min: float = -20.0
     torque_max: float = 20.0
     input_set: InputSet = "radial"
+    #: The scaled boxes of the pinned and the regularised solve (built once, for the hot path).
+    _boxes: tuple[_Box, _Box] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.input_set not in INPUT_SETS:
@@ -101,6 +102,7 @@ class CommandBounds:
         if not self.torque_min < self.torque_max:
             raise InvalidParameterError(f"CommandBounds torque must satisfy min < max [N m], "
                                         f"got [{self.torque_min!r}, {self.torque_max!r}]")
+        object.__setattr__(self, "_boxes", (_Box(self, False), _Box(self, True)))
 
     @classmethod
     def for_leg(cls, rest_length: float, *, angle_deg: tuple[float, float] = (2.0, 45.0),
@@ -149,6 +151,8 @@ class SolverOptions:
     max_iterations: int = 40
     regularisation: float = 1e-6
     step: float = 1e-7
+    #: The options vector of the compiled solve (_O_* entries).
+    _vector: npt.NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         for name in ("tolerance", "feasible_residual", "regularisation", "step"):
@@ -159,6 +163,9 @@ class SolverOptions:
         if self.step <= 0.0 or self.max_iterations < 1:
             raise InvalidParameterError(f"SolverOptions needs step > 0 and max_iterations >= 1, "
                                         f"got {self.step!r}, {self.max_iterations!r}")
+        object.__setattr__(self, "_vector", np.array([
+            self.tolerance, self.tolerance**2, self.feasible_residual, self.max_iterations,
+            self.step]))
 
 
 @dataclass(frozen=True)
@@ -192,10 +199,6 @@ class DeadbeatSolution:
     failure: FailureKind | None = None
 
 
-_DEFAULT_BOUNDS = CommandBounds()
-_DEFAULT_OPTIONS = SolverOptions()
-
-
 class _Box:
     """The scaled unknowns of a solve: theta [rad], then r_td and r_lo [l0] (radial input set)
     or tau [half-width of its bounds] (torque input set), and their box."""
@@ -217,14 +220,27 @@ class _Box:
         self.lo, self.hi = np.array(lo), np.array(hi)
         self.lo_list, self.hi_list = lo, hi
 
-    def scaled(self, command: Command) -> Vector:
+    def scaled(self, command: Command) -> list[float]:
         if self.torque:
             x = [command.angle, command.torque / self.torque_scale]
         else:
             x = [command.angle, command.r_td / self.l0, command.r_lo / self.l0]
             x = x if self.three else x[:2]
-        return np.array([min(max(v, lo), hi)
-                         for v, lo, hi in zip(x, self.lo_list, self.hi_list, strict=True)])
+        return [min(max(v, lo), hi) for v, lo, hi in zip(x, self.lo_list, self.hi_list,
+                                                         strict=True)]
+
+    def problem(self, apex: Apex, target: Apex, root_mu: float, kind: int,
+                start: Command | None, reference: Command | None) -> Vector:
+        """The problem vector of `_solve` (_P_* entries)."""
+        values = [apex.height, apex.speed, target.height, target.speed, self.l0,
+                  self.torque_scale, root_mu, self.three, self.torque, kind]
+        for command in (start, reference):
+            if command is None:
+                values += [0.0, 0.0, 0.0, 0.0]
+            else:
+                x = self.scaled(command)
+                values += [1.0, *x] if self.three else [1.0, *x, 0.0]
+        return np.array(values)
 
     def command(self, x: list[float]) -> Command:
         if self.torque:
@@ -233,22 +249,10 @@ class _Box:
         return Command(angle=x[0], r_td=x[1] * self.l0, r_lo=r_lo)
 
 
-@functools.lru_cache(maxsize=256)
-def _box(bounds: CommandBounds, three: bool) -> _Box:
-    return _Box(bounds, three)
+_DEFAULT_BOUNDS = CommandBounds()
+_DEFAULT_OPTIONS = SolverOptions()
 
 
-# The options vector of a compiled solve.
-_O_TOL, _O_TOL2, _O_FEASIBLE, _O_MAX_ITERATIONS, _O_STEP = 0, 1, 2, 3, 4
-
-
-@functools.lru_cache(maxsize=64)
-def _options_vector(options: SolverOptions) -> Vector:
-    return np.array([options.tolerance, options.tolerance**2, options.feasible_residual,
-                     options.max_iterations, options.step])
-
-
-_NO_START = np.empty(0)
 
 
 # Which compiled predictor a solve inverts: the approximate map or the SLIP plant.
@@ -258,7 +262,10 @@ _KERNEL_FAILURES = (approximate_map.KERNEL_FAILURES, slip.KERNEL_FAILURES)
 # sqrt(mu), whether r_lo is an unknown (regularised) and whether the inputs are torques.
 _P_Z, _P_YD, _P_ZT, _P_YDT, _P_L0, _P_TORQUE_SCALE, _P_ROOT_MU = 0, 1, 2, 3, 4, 5, 6
 _P_THREE, _P_TORQUE, _P_KIND = 7, 8, 9
-_P_SIZE = 10
+# Then the start and the reference of the iteration: a flag (1 if given), the scaled unknowns.
+_P_START, _P_REF = 10, 14
+# The options vector of a compiled solve (`SolverOptions._vector`).
+_O_TOL, _O_TOL2, _O_FEASIBLE, _O_MAX_ITERATIONS, _O_STEP = 0, 1, 2, 3, 4
 
 _JIT = {"cache": True, "error_model": "numpy", "nogil": True}
 
@@ -530,10 +537,10 @@ def _polished(x: Vector, res: Vector, jac: npt.NDArray[np.float64], problem: Vec
 
 
 @njit(**_JIT)
-def _solve(problem: Vector, model: Vector, lo: Vector, hi: Vector, ref: Vector, start: Vector,
+def _solve(problem: Vector, model: Vector, lo: Vector, hi: Vector,
            options: Vector) -> tuple[bool, float, float, float, float, float, int, int, int]:
-    """The compiled solve: LM from ``start`` (if it has entries), then, unless that converged,
-    from the best points of a coarse grid over the box until one does.
+    """The compiled solve: LM from the problem's start (if it has one), then, unless that
+    converged, from the best points of a coarse grid over the box until one does.
 
     Returns (found, x[0], x[1], x[2] (NaN for two unknowns), the two apex residuals,
     iterations, evaluations, last failure code), scalars only (a returned array costs more to
@@ -542,11 +549,13 @@ def _solve(problem: Vector, model: Vector, lo: Vector, hi: Vector, ref: Vector, 
     counts = np.zeros(2, np.int64)
     three = problem[_P_THREE] != 0.0
     n = len(lo)
+    ref = problem[_P_REF + 1:_P_REF + 1 + n].copy()
+    start = problem[_P_START + 1:_P_START + 1 + n].copy()
     feasible = options[_O_FEASIBLE]
     found = False
     best_x, best_res = start, np.empty(0)
     iterations = 0
-    if len(start):
+    if problem[_P_START] != 0.0:
         ok, res = _residuals(start, problem, model, ref, counts)
         if ok:
             best_x, best_res, iterations = _levenberg_marquardt(start, res, problem, model, lo,
@@ -649,20 +658,16 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
     if mode == "regularised" and reference is None and initial is None:
         pinned = deadbeat_command(apex, target, return_map, bounds=bounds, options=options)
         initial, iterations, evaluations = pinned.command, pinned.iterations, pinned.evaluations
-    three = mode == "regularised"
-    box = _box(bounds, three)
-    reference = reference or initial
-    problem = np.array([apex.height, apex.speed, target.height, target.speed, box.l0,
-                        box.torque_scale, math.sqrt(options.regularisation), three, box.torque,
-                        kind])
+    box = bounds._boxes[mode == "regularised"]
+    problem = box.problem(apex, target, math.sqrt(options.regularisation), kind, initial,
+                          reference or initial)
     found, x0, x1, x2, res0, res1, extra_iterations, extra_evaluations, code = _solve(
-        problem, model, box.lo, box.hi, _NO_START if reference is None else box.scaled(reference),
-        _NO_START if initial is None else box.scaled(initial), _options_vector(options))
+        problem, model, box.lo, box.hi, options._vector)
     iterations += extra_iterations
     evaluations += extra_evaluations
     if not found:
         fallback = initial or box.command(
-            box.scaled(Command(bounds.angle_min, bounds.r_td_max, bounds.rest_length)).tolist())
+            box.scaled(Command(bounds.angle_min, bounds.r_td_max, bounds.rest_length)))
         return DeadbeatSolution(fallback, None, False, math.inf, iterations, evaluations,
                                 _KERNEL_FAILURES[kind][code])
     residual = math.hypot(res0, res1)

@@ -1,0 +1,32 @@
+"""`pronk bench plants` on a short run: the DOP853 baseline's stride and the figures."""
+
+from __future__ import annotations
+
+import re
+
+from pronk_ros.bench import plants
+from pronk_ros.core import slip
+from pronk_ros.core.parameters import nominal_slip
+
+
+def test_the_closed_form_flight_baseline_reproduces_the_kernel_stride() -> None:
+    params = nominal_slip()
+    for apex, command in plants.cases():
+        ours = slip.simulate_stride(apex, command, params).next_apex
+        theirs = plants.baseline_stride(apex, command, params, rtol=1e-12)
+        assert ours is not None and theirs is not None
+        for a, b in ((ours.height, theirs.height), (ours.speed, theirs.speed),
+                     (ours.position, theirs.position), (ours.time, theirs.time)):
+            assert abs(a - b) <= 1e-9 * abs(b)
+
+
+def test_a_short_plants_benchmark_reports_its_figures(capsys) -> None:
+    figures: dict[str, float] = {}
+    assert plants.main(["--min-time", "0.01", "--rounds", "1", "--skip-without-numba",
+                        "--skip-slimpod"], figures) == 0
+    out = capsys.readouterr().out
+    speedup = re.findall(r"^speedup: ([0-9.]+)$", out, re.MULTILINE)
+    assert len(speedup) == 1 and float(speedup[0]) == round(figures["speedup"], 1)
+    assert figures["slip_error"] < 1e-10 and figures["slip_baseline_error"] < 1e-8
+    assert 0.0 < figures["slip_kernel_us"] and 0.0 < figures["slip_stride_us"]
+    assert figures["slip_baseline_us"] > figures["slip_stride_us"]
