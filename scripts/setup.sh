@@ -75,6 +75,16 @@ else
 fi
 # Compile the numba kernels of the plants, the approximate map and the dead-beat solve once
 # (cached next to the sources), so that no node process pays the compilation on its first use.
+# numba keys a cached kernel on the stamp of its own file only, not on the kernels it calls in
+# other files (the dead-beat solve calls the map's and the plant's), so when any file with
+# kernels changed since the last warm-up every cached kernel is dropped: none can be stale.
+kernels_stamp="$VENV/.pronk_kernels"
+want=$(grep -l "njit" "$ROOT"/pronk_ros/core/*.py | sort | xargs sha256sum | sha256sum \
+  | cut -d' ' -f1)
+if [ "$(cat "$kernels_stamp" 2>/dev/null)" != "$want" ]; then
+  say "compiling the numba kernels (their sources changed)"
+  find "$ROOT/pronk_ros" \( -name '*.nbi' -o -name '*.nbc' \) -delete
+fi
 "$PY" - <<'PY' || die "the plants or the controller do not run"
 from pronk_ros.core.approximate_map import ApproximateMap, stiffness_sensitivity
 from pronk_ros.core.deadbeat import deadbeat_command, plant_return_map
@@ -90,4 +100,5 @@ assert fmap.predict(apex, command).ok and stiffness_sensitivity(fmap, apex, comm
 for predictor in (fmap, plant_return_map(template)):
     assert deadbeat_command(apex, apex, predictor, initial=command).feasible
 PY
+echo "$want" >"$kernels_stamp"
 say "ready: $VENV"
