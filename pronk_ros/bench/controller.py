@@ -2,8 +2,8 @@
 
 The baseline solves each dead-beat problem with `scipy.optimize.least_squares` (trust-region
 reflective, box bounds, forward-difference Jacobian) on the same compiled V3 map, in the same
-scaled unknowns (theta_td [rad], r_td [l0]) from the same start, to tolerances tight enough to
-reach the same residuals; a failed stride scores a large constant residual. An independent
+scaled unknowns (theta_td [rad], r_td [l0]) from the same start, with tolerances (1e-12) at
+which its residuals match ours; a failed stride scores a large constant residual. An independent
 numpy/brentq transcription of the V3 closed form checks the map's values first (not timed).
 
 Times are CPU time (`time.process_time`) per call, so that the other processes of a shared
@@ -33,6 +33,8 @@ from pronk_ros.core.states import Apex, Command
 
 X_STAR = Apex(0.195, 1.6)
 FAILED_RESIDUAL = 1e3
+#: least_squares' ftol, xtol and gtol: its residuals then match ours (a few 1e-12).
+BASELINE_TOL = 1e-12
 #: Targets of the report: V3 map call, warm solve median and p99 [s], solve speedup.
 MAP_TARGET = 5e-6
 WARM_MEDIAN_TARGET = 100e-6
@@ -133,8 +135,8 @@ def least_squares_deadbeat(apex: Apex, target: Apex, fmap: ApproximateMap,
     x0 = ([min(max(v, a), b) for v, a, b in zip((initial.angle, initial.r_td / l0), lo, hi,
                                                strict=True)]
           if initial is not None else [0.5 * (a + b) for a, b in zip(lo, hi, strict=True)])
-    result = least_squares(residuals, x0, bounds=(lo, hi), method="trf", ftol=1e-15,
-                           xtol=1e-15, gtol=1e-15, max_nfev=200)
+    result = least_squares(residuals, x0, bounds=(lo, hi), method="trf", ftol=BASELINE_TOL,
+                           xtol=BASELINE_TOL, gtol=BASELINE_TOL, max_nfev=200)
     command = Command(float(result.x[0]), float(result.x[1]) * l0, l0)
     return command, math.hypot(*residuals(result.x))
 

@@ -151,8 +151,8 @@ class SolverOptions:
     max_iterations: int = 40
     regularisation: float = 1e-6
     step: float = 1e-7
-    #: The options vector of the compiled solve (_O_* entries).
-    _vector: npt.NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    #: The options part of the compiled solve's problem vector (_O_* entries).
+    _values: list[float] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         for name in ("tolerance", "feasible_residual", "regularisation", "step"):
@@ -163,9 +163,9 @@ class SolverOptions:
         if self.step <= 0.0 or self.max_iterations < 1:
             raise InvalidParameterError(f"SolverOptions needs step > 0 and max_iterations >= 1, "
                                         f"got {self.step!r}, {self.max_iterations!r}")
-        object.__setattr__(self, "_vector", np.array([
-            self.tolerance, self.tolerance**2, self.feasible_residual, self.max_iterations,
-            self.step]))
+        object.__setattr__(self, "_values", [
+            self.tolerance, self.tolerance**2, self.feasible_residual,
+            float(self.max_iterations), self.step])
 
 
 @dataclass(frozen=True)
@@ -217,8 +217,9 @@ class _Box:
         if three:
             lo.append(bounds.r_lo_min / l0)
             hi.append(bounds.r_lo_max / l0)
-        self.lo, self.hi = np.array(lo), np.array(hi)
         self.lo_list, self.hi_list = lo, hi
+        pad = [0.0] * (3 - len(lo))
+        self.box_values = lo + pad + hi + pad
 
     def scaled(self, command: Command) -> list[float]:
         if self.torque:
@@ -230,17 +231,20 @@ class _Box:
                                                          strict=True)]
 
     def problem(self, apex: Apex, target: Apex, root_mu: float, kind: int,
-                start: Command | None, reference: Command | None) -> Vector:
+                start: Command | None, reference: Command | None,
+                options: SolverOptions) -> Vector:
         """The problem vector of `_solve` (_P_* entries)."""
         values = [apex.height, apex.speed, target.height, target.speed, self.l0,
                   self.torque_scale, root_mu, self.three, self.torque, kind]
-        for command in (start, reference):
-            if command is None:
+        start_x = None if start is None else self.scaled(start)
+        ref_x = start_x if reference is start else (
+            None if reference is None else self.scaled(reference))
+        for x in (start_x, ref_x):
+            if x is None:
                 values += [0.0, 0.0, 0.0, 0.0]
             else:
-                x = self.scaled(command)
                 values += [1.0, *x] if self.three else [1.0, *x, 0.0]
-        return np.array(values)
+        return np.array(values + self.box_values + options._values)
 
     def command(self, x: list[float]) -> Command:
         if self.torque:
@@ -264,7 +268,9 @@ _P_Z, _P_YD, _P_ZT, _P_YDT, _P_L0, _P_TORQUE_SCALE, _P_ROOT_MU = 0, 1, 2, 3, 4, 
 _P_THREE, _P_TORQUE, _P_KIND = 7, 8, 9
 # Then the start and the reference of the iteration: a flag (1 if given), the scaled unknowns.
 _P_START, _P_REF = 10, 14
-# The options vector of a compiled solve (`SolverOptions._vector`).
+# Then the box (lower, upper bounds of three unknowns, unused ones zero) and the options.
+_P_LO, _P_HI, _P_OPTIONS = 18, 21, 24
+# The options part of the problem vector (`SolverOptions._values`).
 _O_TOL, _O_TOL2, _O_FEASIBLE, _O_MAX_ITERATIONS, _O_STEP = 0, 1, 2, 3, 4
 
 _JIT = {"cache": True, "error_model": "numpy", "nogil": True}
@@ -537,8 +543,8 @@ def _polished(x: Vector, res: Vector, jac: npt.NDArray[np.float64], problem: Vec
 
 
 @njit(**_JIT)
-def _solve(problem: Vector, model: Vector, lo: Vector, hi: Vector,
-           options: Vector) -> tuple[bool, float, float, float, float, float, int, int, int]:
+def _solve(problem: Vector,
+           model: Vector) -> tuple[bool, float, float, float, float, float, int, int, int]:
     """The compiled solve: LM from the problem's start (if it has one), then, unless that
     converged, from the best points of a coarse grid over the box until one does.
 
@@ -548,7 +554,10 @@ def _solve(problem: Vector, model: Vector, lo: Vector, hi: Vector,
     """
     counts = np.zeros(2, np.int64)
     three = problem[_P_THREE] != 0.0
-    n = len(lo)
+    n = 3 if three else 2
+    lo = problem[_P_LO:_P_LO + n].copy()
+    hi = problem[_P_HI:_P_HI + n].copy()
+    options = problem[_P_OPTIONS:].copy()
     ref = problem[_P_REF + 1:_P_REF + 1 + n].copy()
     start = problem[_P_START + 1:_P_START + 1 + n].copy()
     feasible = options[_O_FEASIBLE]
@@ -660,9 +669,9 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
         initial, iterations, evaluations = pinned.command, pinned.iterations, pinned.evaluations
     box = bounds._boxes[mode == "regularised"]
     problem = box.problem(apex, target, math.sqrt(options.regularisation), kind, initial,
-                          reference or initial)
+                          reference or initial, options)
     found, x0, x1, x2, res0, res1, extra_iterations, extra_evaluations, code = _solve(
-        problem, model, box.lo, box.hi, options._vector)
+        problem, model)
     iterations += extra_iterations
     evaluations += extra_evaluations
     if not found:
