@@ -96,6 +96,16 @@ def baseline_stride(apex: Apex, command: Command, params: SlipParams, *,
                 position=apex.position + position, time=apex.time + t + t_rise)
 
 
+def _kernel_at(apex: Apex, command: Command, params: SlipParams,
+               rtol: float) -> tuple[float, float]:
+    """(height, speed) of the stride kernel run at another tolerance than STANCE_RTOL."""
+    out = np.empty(slip._N_OUT)
+    slip._stride_kernel(apex.height, apex.speed, command.angle, command.r_td, command.r_lo,
+                        command.torque, params.mass, params.stiffness, params.damping,
+                        params.gravity, params.rest_length, rtol, out, slip._NO_RECORDS, False)
+    return out[slip._Z_APEX], out[slip._YD_APEX]
+
+
 def cpu_per_stride(groups: dict[str, Callable[[Apex, Command], object]],
                    strides: list[tuple[Apex, Command]], min_time: float,
                    rounds: int = 3) -> dict[str, float]:
@@ -164,10 +174,14 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
     print(f"    slip.simulate_stride (DP5, rtol {slip.STANCE_RTOL:g}) {err_ours:.2e}")
     print(f"    baseline DOP853 rtol {BASELINE_RTOL:g}               {err_base:.2e}")
     model = slip.model_vector(params)
+    matched = [_kernel_at(a, c, params, BASELINE_RTOL) for a, c in strides]
+    err_matched = max(max(abs(m[0] / r.height - 1.0), abs(m[1] / r.speed - 1.0))
+                      for m, r in zip(matched, reference, strict=True))
     per = cpu_per_stride({
         "slip": lambda a, c: slip.simulate_stride(a, c, params),
         "kernel": lambda a, c: slip.next_apex_kernel(a.height, a.speed, c.angle, c.r_td,
                                                      c.r_lo, c.torque, model),
+        "matched": lambda a, c: _kernel_at(a, c, params, BASELINE_RTOL),
         "baseline": lambda a, c: baseline_stride(a, c, params)}, strides, args.min_time,
         args.rounds)
     ratio = per["baseline"] / per["slip"]
@@ -177,10 +191,15 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
     print(f"    its kernel from Python: {per['kernel'] * 1e6:9.2f} us  "
           f"(wrapper / kernel {per['slip'] / per['kernel']:.2f})")
     print(f"    baseline:               {per['baseline'] * 1e6:9.2f} us")
+    print(f"    (not the default) the kernel at the baseline's rtol {BASELINE_RTOL:g}: "
+          f"{per['matched'] * 1e6:.2f} us, apex error {err_matched:.2e}, "
+          f"baseline / it {per['baseline'] / per['matched']:.1f}")
     print(f"  ratio (baseline / slip): {ratio:.1f}")
     figures.update(slip_stride_us=per["slip"] * 1e6, slip_kernel_us=per["kernel"] * 1e6,
                    slip_baseline_us=per["baseline"] * 1e6, slip_error=err_ours,
-                   slip_baseline_error=err_base, slip_speedup=ratio)
+                   slip_baseline_error=err_base, slip_speedup=ratio,
+                   slip_kernel_at_baseline_rtol_us=per["matched"] * 1e6,
+                   slip_kernel_at_baseline_rtol_error=err_matched)
     if not args.skip_without_numba:
         print(f"  slip without numba (NUMBA_DISABLE_JIT=1): {_without_numba(args.reading)}")
 
