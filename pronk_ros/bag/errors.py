@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pronk_ros.core.errors import PronkError
+from pronk_ros.errors import PronkError
 
 
 class BagError(PronkError):

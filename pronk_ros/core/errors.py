@@ -1,10 +1,9 @@
-"""The error hierarchy: one base, subclasses that also derive from the matching builtin."""
+"""The core's errors: subclasses of the one base (pronk_ros/errors.py, re-exported here) that
+also derive from the matching builtin."""
 
 from __future__ import annotations
 
-
-class PronkError(Exception):
-    """Base of every error pronk_ros raises on purpose."""
+from pronk_ros.errors import PronkError as PronkError
 
 
 class InvalidParameterError(PronkError, ValueError):
