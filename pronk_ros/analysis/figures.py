@@ -21,6 +21,7 @@ from matplotlib.colors import TwoSlopeNorm  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
 from pronk_ros.analysis.series import StrideSeries  # noqa: E402
+from pronk_ros.core.controllable_region import ControllableRegion  # noqa: E402
 from pronk_ros.core.experiments import (  # noqa: E402
     TABLE2_HEIGHTS,
     TABLE2_SPEEDS,
@@ -307,4 +308,55 @@ def drift_figure(drift: DriftTracking, series: Sequence[StrideSeries], path: str
         ax.grid(alpha=0.3)
         ax.legend(fontsize="small")
     fig.suptitle(title)
+    return _save(fig, path)
+
+
+def controllable_region_figure(region: ControllableRegion, path: str | Path, *,
+                               rest_length: float, title: str = "") -> Path:
+    """Write a PNG: touchdown angle and r_td / l0 over the controllable targets.
+
+    Parameters
+    ----------
+    region : ControllableRegion
+        The computed region.
+    path : str or Path
+        PNG to write.
+    rest_length : float
+        l0 [m], the unit of the r_td panel.
+    title : str
+        Prefix of the figure title.
+
+    Returns
+    -------
+    Path
+        The written file. Uncontrollable targets are grey; the seed's Table 2 region is the
+        dashed box, X* the red star.
+
+    References
+    ----------
+    Er & Ankarali, Table 2 and Fig. "fixed_pts"; physics.md section E.
+    """
+    fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.6), sharey=True, constrained_layout=True)
+    panels = ((np.degrees(region.angle), "touchdown angle theta_td [deg]", "viridis"),
+              (region.r_td / rest_length, "touchdown leg length r_td / l0", "magma"))
+    for ax, (values, label, cmap) in zip(axes, panels, strict=True):
+        shown = np.where(region.feasible, values, np.nan)
+        ax.pcolormesh(region.speeds, region.heights, np.where(region.feasible, np.nan, 0.0),
+                      cmap="Greys", vmin=-1.0, vmax=2.0, shading="nearest")
+        mesh = ax.pcolormesh(region.speeds, region.heights, shown, cmap=cmap,
+                             shading="nearest")
+        fig.colorbar(mesh, ax=ax, label=label)
+        box = Rectangle((TABLE2_SPEEDS[0], TABLE2_HEIGHTS[0]),
+                        TABLE2_SPEEDS[1] - TABLE2_SPEEDS[0],
+                        TABLE2_HEIGHTS[1] - TABLE2_HEIGHTS[0], fill=False, linestyle="--",
+                        linewidth=1.5, edgecolor="white")
+        ax.add_patch(box)
+        ax.plot([1.6], [0.195], marker="*", color="red", markersize=11, linestyle="none",
+                label="X* = (0.195 m, 1.6 m/s)")
+        ax.set_xlabel("target apex speed [m/s]")
+    axes[0].set_ylabel("target apex height [m]")
+    axes[0].legend(loc="upper left", fontsize="small")
+    controllable, total = region.count_within(TABLE2_HEIGHTS, TABLE2_SPEEDS)
+    fig.suptitle(f"{title}  controllable {region.feasible.sum()}/{region.feasible.size} "
+                 f"targets (grey: not); Table 2 box (dashed): {controllable}/{total}".strip())
     return _save(fig, path)

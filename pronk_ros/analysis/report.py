@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pronk_ros.analysis.results import EXPERIMENTS, PlantResults, SuiteResults
 from pronk_ros.analysis.series import StrideSeries
-from pronk_ros.analysis.suite import EXPERIMENTS, PlantResults, SuiteResults
 from pronk_ros.core.experiments import DeviationSweep, RunSummary, ScenarioComparison
 
 REPRODUCED, PARTLY, NOT_REPRODUCED = "reproduced", "partly", "not reproduced"

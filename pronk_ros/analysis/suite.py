@@ -13,27 +13,24 @@ import math
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Executor
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from pronk_ros.analysis import figures
+from pronk_ros.analysis.report import write_report
+from pronk_ros.analysis.results import EXPERIMENTS, PlantResults, SuiteResults, experiment_names
 from pronk_ros.analysis.series import COLUMNS, StrideSeries
 from pronk_ros.core.closed_loop import ClosedLoopRun
 from pronk_ros.core.errors import InvalidParameterError
 from pronk_ros.core.experiments import (
     OUR_SCENARIOS,
     PAPER_SCENARIOS,
-    DeviationSweep,
-    DriftTracking,
     ExperimentSettings,
-    FixedPointGrid,
-    GainStiffnessGrid,
     Mapper,
     ScenarioComparison,
-    StepResponse,
     deviation_sweeps,
     drift_tracking,
     fixed_point_grid,
@@ -43,62 +40,7 @@ from pronk_ros.core.experiments import (
 )
 from pronk_ros.core.scenario import PLANTS, load_scenario
 
-#: Experiment name -> one-line description, in report order.
-EXPERIMENTS: dict[str, str] = {
-    "0": "Fig 0: calibrated map, adaptive vs non-adaptive",
-    "s-2": "Fig s-2: map stiffness 20 % below the plant",
-    "d-1": "Fig d-1: map damping 10 % below the plant",
-    "s2d-2": "Fig s2d-2: map stiffness +20 %, damping -20 %",
-    "bc": "Fig bc: map output offset by -5 % of X*",
-    "bc+": "Fig bc+: map output offset by +5 % of X*",
-    "dev": "Fig dev: steady-state errors vs % deviation of k, m, b in the map, non-adaptive",
-    "Addev": "Fig Addev: the dev sweeps with stiffness adaptation",
-    "fixed_pts": "Fig fixed_pts: adaptive fixed points (z, y_dot, pitch) over the Table 2 targets",
-    "eigval": "Fig eigval: |lambda|_max of the linearised closed loop over the Table 2 targets",
-    "eigval_stiffness": "Fig eigval_stiffness: |lambda|_max over true stiffness x adaptive gain",
-    "drift": "Ours: plant stiffness -30 % over 200 strides; lag of k_hat",
-    "payload": "Ours: +20 % body mass at stride 40",
-}
 SCENARIO_EXPERIMENTS: tuple[str, ...] = (*PAPER_SCENARIOS, *OUR_SCENARIOS)
-
-
-@dataclass(frozen=True)
-class PlantResults:
-    """Everything computed for one plant; absent experiments are empty or None."""
-
-    plant: str
-    comparisons: dict[str, ScenarioComparison] = field(default_factory=dict)
-    deviation: tuple[DeviationSweep, ...] = ()
-    adaptive_deviation: tuple[DeviationSweep, ...] = ()
-    grid: FixedPointGrid | None = None
-    gains: GainStiffnessGrid | None = None
-    drift: DriftTracking | None = None
-    payload: StepResponse | None = None
-    figures: dict[str, Path] = field(default_factory=dict)
-    files: dict[str, Path] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class SuiteResults:
-    """The suite's results per plant, where they were written and how long it took [s]."""
-
-    names: tuple[str, ...]
-    plants: dict[str, PlantResults]
-    settings: ExperimentSettings
-    quick: bool
-    out: Path
-    seconds: float
-    report: Path | None = None
-
-
-def experiment_names(names: Iterable[str]) -> tuple[str, ...]:
-    """The names in report order; an unknown name is an error listing the known ones."""
-    wanted = set(names)
-    unknown = sorted(wanted - set(EXPERIMENTS))
-    if unknown:
-        raise InvalidParameterError(f"unknown experiments {unknown}; known: "
-                                    f"{list(EXPERIMENTS)}")
-    return tuple(name for name in EXPERIMENTS if name in wanted)
 
 
 def pool_mapper(executor: Executor | None, description: str, progress: bool) -> Mapper:
@@ -149,8 +91,6 @@ def run_suite(names: Iterable[str], out: str | Path, *, plants: Sequence[str] = 
     SuiteResults
         The results, the files written and the wall time.
     """
-    from pronk_ros.analysis.report import write_report
-
     settings = settings or (ExperimentSettings.quick() if quick else ExperimentSettings())
     selected = experiment_names(names)
     unknown = sorted(set(plants) - set(PLANTS))

@@ -22,7 +22,8 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
-from pronk_ros.analysis.suite import EXPERIMENTS, experiment_names, run_suite
+from pronk_ros.analysis.results import EXPERIMENTS, experiment_names
+from pronk_ros.analysis.suite import run_suite
 from pronk_ros.cli.stride import one_line_errors
 from pronk_ros.core.deadbeat import INPUT_SETS
 from pronk_ros.core.errors import InvalidParameterError

@@ -24,7 +24,6 @@ from pronk_ros.core.controllable_region import (
     TABLE2_HEIGHTS,
     TABLE2_SPEEDS,
     controllable_region,
-    plot_controllable_region,
 )
 from pronk_ros.core.deadbeat import CommandBounds, plant_return_map
 from pronk_ros.core.errors import PronkError
@@ -68,8 +67,10 @@ def run(args: argparse.Namespace) -> int:
     region = controllable_region(predictor, heights, speeds,
                                  bounds=CommandBounds.for_leg(robot.rest_length))
     name = "plant (oracle)" if args.oracle else f"map {args.variant}"
-    out = plot_controllable_region(region, args.output, rest_length=robot.rest_length,
-                                   title=f"{args.reading} {name}:")
+    from pronk_ros.analysis.figures import controllable_region_figure
+
+    out = controllable_region_figure(region, args.output, rest_length=robot.rest_length,
+                                     title=f"{args.reading} {name}:")
     inside, total = region.count_within(TABLE2_HEIGHTS, TABLE2_SPEEDS)
     if args.json:
         print(json.dumps({"controllable": int(region.feasible.sum()),

@@ -5,10 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib.image
+import numpy as np
 
 from pronk_ros.analysis import figures
 from pronk_ros.analysis.series import StrideSeries
+from pronk_ros.core.approximate_map import ApproximateMap
 from pronk_ros.core.closed_loop import run_closed_loop
+from pronk_ros.core.controllable_region import controllable_region
 from pronk_ros.core.experiments import (
     ExperimentSettings,
     compare_scenario,
@@ -18,6 +21,7 @@ from pronk_ros.core.experiments import (
     gain_stiffness_grid,
     paper_scenario,
 )
+from pronk_ros.core.parameters import nominal_slip
 from pronk_ros.core.scenario import load_scenario
 
 SLIP = load_scenario("nominal").with_changes(plant="slip")
@@ -64,3 +68,12 @@ def test_drift_figure(tmp_path: Path) -> None:
     series = [StrideSeries.from_run(comparison.non_adaptive_run),
               StrideSeries.from_run(comparison.adaptive_run)]
     assert_png(figures.drift_figure(drift, series, tmp_path / "drift.png"))
+
+
+def test_controllable_region_figure(tmp_path: Path) -> None:
+    region = controllable_region(ApproximateMap(nominal_slip()), np.linspace(0.14, 0.3, 5),
+                                 np.linspace(1.0, 2.2, 4))
+    out = figures.controllable_region_figure(region, tmp_path / "region.png",
+                                             rest_length=0.175, title="P6 v3")
+    assert out.stat().st_size > 10_000
+    assert_png(out)

@@ -10,13 +10,8 @@ import numpy as np
 import pytest
 
 from pronk_ros.analysis.report import NOT_REPRODUCED, REPRODUCED, plant_claims
-from pronk_ros.analysis.suite import (
-    EXPERIMENTS,
-    SuiteResults,
-    experiment_names,
-    json_ready,
-    run_suite,
-)
+from pronk_ros.analysis.results import EXPERIMENTS, SuiteResults, experiment_names
+from pronk_ros.analysis.suite import json_ready, run_suite
 from pronk_ros.core.errors import InvalidParameterError
 from pronk_ros.core.experiments import ExperimentSettings
 

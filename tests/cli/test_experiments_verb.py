@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from pronk_ros.analysis.suite import EXPERIMENTS
+from pronk_ros.analysis.results import EXPERIMENTS
 from pronk_ros.cli import main
 
 

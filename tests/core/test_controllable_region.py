@@ -1,9 +1,8 @@
-"""The controllable region: Table 2 is inside it, it has edges, and the plot is written."""
+"""The controllable region: Table 2 is inside it and it has edges."""
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,7 +12,6 @@ from pronk_ros.core.controllable_region import (
     TABLE2_HEIGHTS,
     TABLE2_SPEEDS,
     controllable_region,
-    plot_controllable_region,
 )
 from pronk_ros.core.deadbeat import plant_return_map
 from pronk_ros.core.parameters import nominal_slip
@@ -63,12 +61,3 @@ def test_meaningless_targets_are_marked_not_controllable() -> None:
     assert region.feasible.tolist() == [[False, False], [False, True]]
     assert math.isinf(region.residual[0, 0]) and math.isinf(region.residual[1, 0])
     assert np.isnan(region.angle[0, 1]) and np.isfinite(region.angle[1, 1])
-
-
-def test_plot_writes_a_png(tmp_path: Path) -> None:
-    region = controllable_region(ApproximateMap(nominal_slip()), np.linspace(0.14, 0.3, 5),
-                                 np.linspace(1.0, 2.2, 4))
-    out = plot_controllable_region(region, tmp_path / "region.png", rest_length=L0,
-                                   title="P6 v3")
-    data = out.read_bytes()
-    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000

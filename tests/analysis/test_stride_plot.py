@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
+from pronk_ros.analysis.stride_plot import DPI, FIGURE_SIZE, _leg_angles, plot_stride
 from pronk_ros.core import slimpod, slip
 from pronk_ros.core.errors import InvalidStateError
 from pronk_ros.core.parameters import nominal_slimpod, nominal_slip
 from pronk_ros.core.states import Apex, Command, Phase
-from pronk_ros.core.stride_plot import DPI, FIGURE_SIZE, _leg_angles, plot_stride
 
 L0 = nominal_slip().rest_length
 SWITCH = Command(math.radians(19.82), 0.9219 * L0, L0)
