@@ -1,15 +1,21 @@
 """The `pronk` command: one module per verb, each with `add_arguments(parser)` and `run(args)`.
 
-Exit codes: 0 success, 1 a user error (a PronkError), 2 a usage error.
+A verb group (`bag`, `topic`) is a package whose ``SUBVERBS`` name its verb modules. Verbs
+import no other verb: what several share lives in an argument or helper module. Exceptions
+become exit codes here and nowhere else: 0 success, 1 a user error (a PronkError or OSError),
+2 a usage error (UsageError; argparse's own too), 130 Ctrl-C; a closed stdout (`| head`) ends
+quietly with 0.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
+from pronk_ros.cli.arguments import UsageError
 from pronk_ros.core.errors import PronkError
 
 #: Verb name -> module under pronk_ros.cli. Each module's docstring is the verb's help.
@@ -25,10 +31,14 @@ VERBS: dict[str, str] = {
     "experiments": "experiments",
 }
 
+USER_ERROR, USAGE_ERROR, INTERRUPTED = 1, 2, 130
 
-def add_verbs(parser: argparse.ArgumentParser, verbs: dict[str, str], *, dest: str,
-              run_key: str) -> None:
-    """Sub-commands from modules under pronk_ros.cli (``add_arguments``, ``run``, docstring)."""
+
+def add_verbs(parser: argparse.ArgumentParser, verbs: dict[str, str], *, dest: str) -> None:
+    """Sub-commands from modules under pronk_ros.cli (``add_arguments``, ``run``, docstring).
+
+    A group's module has no ``run``: the chosen sub-verb's ``run`` is the one called.
+    """
     subparsers = parser.add_subparsers(dest=dest, metavar=dest.upper(), required=True)
     for name, module_name in verbs.items():
         module = importlib.import_module(f"pronk_ros.cli.{module_name}")
@@ -36,28 +46,40 @@ def add_verbs(parser: argparse.ArgumentParser, verbs: dict[str, str], *, dest: s
         sub = subparsers.add_parser(name, help=doc[0] if doc else None,
                                     description=module.__doc__)
         module.add_arguments(sub)
-        sub.set_defaults(**{run_key: module.run})
+        if hasattr(module, "run"):
+            sub.set_defaults(_run=module.run)
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pronk",
         description="Adaptive dead-beat control of the planar pronking hexapod (Slimpod).")
-    add_verbs(parser, VERBS, dest="verb", run_key="_run")
+    add_verbs(parser, VERBS, dest="verb")
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `pronk` console script."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    prog = parser.prog
     try:
+        args = parser.parse_args(argv)
+        prog = f"{parser.prog} {args.verb}"
         return int(args._run(args) or 0)
-    except PronkError as exc:
-        print(f"pronk {args.verb}: error: {exc}", file=sys.stderr)
-        return 1
+    except UsageError as exc:
+        print(f"{exc.prog or prog}: error: {exc}", file=sys.stderr)
+        return USAGE_ERROR
+    except BrokenPipeError:
+        # `pronk topic echo ... | head`: the reader left; end quietly, as a filter should.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except (PronkError, OSError) as exc:
+        # Bag and graph errors are PronkErrors; a raw OSError (permissions, disk full) still
+        # gets one line, never a traceback.
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return USER_ERROR
     except KeyboardInterrupt:
-        return 130
+        return INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -1,9 +1,27 @@
-"""argparse value types shared by the verbs: numbers with their range, checked at parse time."""
+"""What the verbs share about their arguments: usage errors and argparse number types."""
 
 from __future__ import annotations
 
 import argparse
 import math
+from typing import NoReturn
+
+from pronk_ros.core.errors import PronkError
+
+
+class UsageError(PronkError):
+    """The command line asks for something impossible (exit code 2, one line)."""
+
+    def __init__(self, message: str, *, prog: str | None = None) -> None:
+        super().__init__(message)
+        self.prog = prog  # the (sub-)command that reports it; None: the verb
+
+
+def one_line_errors(parser: argparse.ArgumentParser) -> None:
+    """Report the parser's usage errors in one line (no usage block), as a UsageError."""
+    def error(message: str) -> NoReturn:
+        raise UsageError(message, prog=parser.prog)
+    parser.error = error  # type: ignore[method-assign]
 
 
 def finite_float(text: str) -> float:

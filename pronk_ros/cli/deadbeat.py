@@ -12,23 +12,18 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 
-from pronk_ros.cli.arguments import finite_float
-from pronk_ros.cli.predict import add_map_arguments, approximate_map
-from pronk_ros.cli.stride import add_json_argument, add_robot_arguments, one_line_errors
+from pronk_ros.cli.arguments import UsageError, finite_float, one_line_errors
+from pronk_ros.cli.model_arguments import (
+    add_json_argument,
+    add_map_arguments,
+    add_robot_arguments,
+    approximate_map,
+    robot_params,
+)
 from pronk_ros.core.deadbeat import MODES, CommandBounds, deadbeat_command
 from pronk_ros.core.errors import PronkError
-from pronk_ros.core.parameters import SlipParams, nominal_slip
 from pronk_ros.core.states import Apex
-
-
-def robot_params(args: argparse.Namespace) -> SlipParams:
-    """The template of the parsed robot arguments; raises PronkError on bad values."""
-    changes = {"stiffness": args.stiffness, "damping": args.damping, "mass": args.mass,
-               "rest_length": args.rest_length, "gravity": args.gravity}
-    return nominal_slip(args.reading).with_changes(
-        **{k: v for k, v in changes.items() if v is not None})
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -59,8 +54,7 @@ def run(args: argparse.Namespace) -> int:
         solution = deadbeat_command(apex, target, fmap, mode=args.mode,
                                     bounds=CommandBounds.for_leg(robot.rest_length))
     except PronkError as exc:
-        print(f"pronk deadbeat: error: {exc}", file=sys.stderr)
-        return 2
+        raise UsageError(str(exc)) from None
     c, nxt = solution.command, solution.predicted_apex
     if args.json:
         print(json.dumps({

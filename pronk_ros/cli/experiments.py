@@ -24,7 +24,7 @@ from pathlib import Path
 
 from pronk_ros.analysis.results import EXPERIMENTS, experiment_names
 from pronk_ros.analysis.suite import run_suite
-from pronk_ros.cli.stride import one_line_errors
+from pronk_ros.cli.arguments import UsageError, one_line_errors
 from pronk_ros.core.deadbeat import INPUT_SETS
 from pronk_ros.core.errors import InvalidParameterError
 from pronk_ros.core.experiments import ExperimentSettings
@@ -78,8 +78,7 @@ def run(args: argparse.Namespace) -> int:
         if args.workers < 1:
             raise InvalidParameterError(f"--workers must be >= 1, got {args.workers}")
     except InvalidParameterError as exc:
-        print(f"pronk experiments: error: {exc}", file=sys.stderr)
-        return 2
+        raise UsageError(str(exc)) from None
     plants = tuple(dict.fromkeys(args.plant or PLANTS))
     command = _command_line(args, plants)
     progress = not args.no_progress and sys.stderr.isatty()

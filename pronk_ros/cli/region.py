@@ -11,14 +11,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from pronk_ros.cli.deadbeat import robot_params
-from pronk_ros.cli.predict import add_map_arguments, approximate_map
-from pronk_ros.cli.stride import add_json_argument, add_robot_arguments, one_line_errors
+from pronk_ros.cli.arguments import UsageError, one_line_errors
+from pronk_ros.cli.model_arguments import (
+    add_json_argument,
+    add_map_arguments,
+    add_robot_arguments,
+    approximate_map,
+    robot_params,
+)
 from pronk_ros.core.approximate_map import ReturnMap
 from pronk_ros.core.controllable_region import (
     TABLE2_HEIGHTS,
@@ -62,8 +66,7 @@ def run(args: argparse.Namespace) -> int:
         predictor: ReturnMap = (plant_return_map(robot) if args.oracle
                                 else approximate_map(args, robot))
     except (PronkError, ValueError) as exc:
-        print(f"pronk region: error: {exc}", file=sys.stderr)
-        return 2
+        raise UsageError(str(exc)) from None
     region = controllable_region(predictor, heights, speeds,
                                  bounds=CommandBounds.for_leg(robot.rest_length))
     name = "plant (oracle)" if args.oracle else f"map {args.variant}"

@@ -10,7 +10,7 @@ import math
 import pytest
 
 from pronk_ros.cli import main
-from pronk_ros.cli.stride import add_stride_arguments, stride_inputs
+from pronk_ros.cli.model_arguments import add_stride_arguments, stride_inputs
 from pronk_ros.core.parameters import SlimpodParams, SlipParams, nominal_slip
 from pronk_ros.core.slip import simulate_stride
 from pronk_ros.core.states import Apex, Command

@@ -6,6 +6,7 @@ KeyboardInterrupt the verb can turn into a clean end of a stream.
 
 from __future__ import annotations
 
+import argparse
 import os
 import re
 import time
@@ -156,3 +157,17 @@ def qos_profile(reliability: str, durability: str, history: str = "keep_last",
     return QoSProfile(reliability=ReliabilityPolicy[reliability.upper()],
                       durability=DurabilityPolicy[durability.upper()],
                       history=HistoryPolicy[history.upper()], depth=depth)
+
+
+def watched_topics(args: argparse.Namespace, verb: str) -> dict[str, list[str]]:
+    """Topic -> type names seen in --spin-time, sorted by name, hidden ones only if asked."""
+    with ToolNode(verb) as tool:
+        tool.spin_for(args.spin_time)
+        found = tool.topic_types()
+    return {name: found[name] for name in sorted(found)
+            if args.include_hidden_topics or not is_hidden(name)}
+
+
+def is_hidden(topic: str) -> bool:
+    """True if a part of the name starts with '_' (hidden by ros2 topic list)."""
+    return any(part.startswith("_") for part in topic.split("/"))

@@ -1,11 +1,4 @@
-"""Measure a topic's message rate from DDS receive timestamps (like ros2 topic hz).
-
-Intervals come from each sample's ``received_timestamp`` (the middleware's reception time), not
-from when Python got to the callback, so executor latency and batching do not distort them.
-Samples published before the subscription matched are left out: a reliable writer delivers
-them in one burst at the match. Prints a report every second over the last --window messages;
---duration ends the run.
-"""
+"""A live stream's arrivals and its report every second (the engine of hz and bw)."""
 
 from __future__ import annotations
 
@@ -13,46 +6,11 @@ import argparse
 import math
 import time
 from collections import deque
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from itertools import pairwise
+from collections.abc import Callable
 from typing import Protocol
-
-from pronk_ros.cli.arguments import positive_float, positive_int
-from pronk_ros.cli.topic import add_spin_time_argument
 
 REPORT_PERIOD = 1.0  # s, wall
 QUEUE_DEPTH = 1000  # keep-last depth: bursts must not overwrite samples before they are taken
-
-
-@dataclass(frozen=True)
-class RateStatistics:
-    """Rate over a window of arrivals: mean rate [Hz]; interval min, max, std dev [s]."""
-
-    rate: float
-    min_interval: float
-    max_interval: float
-    std_interval: float
-    window: int  # messages in the window
-
-    def describe(self) -> str:
-        """The two lines of a ros2 topic hz report."""
-        return (f"average rate: {self.rate:.3f}\n"
-                f"\tmin: {self.min_interval:.3f}s max: {self.max_interval:.3f}s "
-                f"std dev: {self.std_interval:.5f}s window: {self.window}")
-
-
-def rate_statistics(stamps_ns: Sequence[int]) -> RateStatistics | None:
-    """Statistics of the intervals between arrival times [ns]; None below two arrivals."""
-    ordered = sorted(stamps_ns)
-    if len(ordered) < 2:
-        return None
-    intervals = [(b - a) * 1e-9 for a, b in pairwise(ordered)]
-    mean = (ordered[-1] - ordered[0]) * 1e-9 / len(intervals)
-    variance = sum((x - mean) ** 2 for x in intervals) / len(intervals)
-    return RateStatistics(rate=1.0 / mean if mean > 0.0 else math.inf,
-                          min_interval=min(intervals), max_interval=max(intervals),
-                          std_interval=math.sqrt(variance), window=len(ordered))
 
 
 class Arrivals:
@@ -82,25 +40,6 @@ class Report(Protocol):
     def describe(self) -> str: ...
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    add_stream_arguments(parser, window=10000)
-
-
-def run(args: argparse.Namespace) -> int:
-    return report_stream(args, "hz", lambda arrivals: rate_statistics(arrivals.stamps))
-
-
-def add_stream_arguments(parser: argparse.ArgumentParser, *, window: int) -> None:
-    """The arguments of a verb that reports on a live stream (hz, bw)."""
-    parser.add_argument("topic", help="topic name, e.g. /pronk/body_state")
-    parser.add_argument("-w", "--window", type=positive_int, default=window, metavar="N",
-                        help=f"messages the statistics cover (default {window})")
-    parser.add_argument("--duration", type=positive_float, metavar="S",
-                        help="stop after S seconds, print the final report (exit 1 if fewer "
-                             "than two messages arrived); default: until Ctrl-C")
-    add_spin_time_argument(parser)
-
-
 def report_stream(args: argparse.Namespace, verb: str,
                   statistics: Callable[[Arrivals], Report | None], *,
                   announce: bool = False) -> int:
@@ -109,7 +48,7 @@ def report_stream(args: argparse.Namespace, verb: str,
     Ends after --duration or on Ctrl-C with a final report; GraphTimeoutError below two
     messages. ``announce`` first prints ``Subscribed to [topic]`` (as ros2 topic bw does).
     """
-    from pronk_ros.cli.topic_graph import GraphTimeoutError, ToolNode
+    from pronk_ros.cli.topic.graph import GraphTimeoutError, ToolNode
 
     arrivals = Arrivals(args.window)
     with ToolNode(verb) as tool:

@@ -19,7 +19,7 @@ from pronk_ros.core.scenario import load_scenario
 from pronk_ros.ros import topics
 from pronk_ros.ros.conversions import FRAME_ID
 from pronk_ros.ros.environment import ros_environment
-from tests.cli.topic_cli import DEADLINE, ONE_STRIDE, SIM, one_error_line, run_cli
+from tests.cli.topic.topic_cli import DEADLINE, ONE_STRIDE, SIM, one_error_line, run_cli
 
 pytestmark = pytest.mark.ros
 

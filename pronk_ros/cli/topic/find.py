@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-from pronk_ros.cli.topic_list import add_listing_arguments, watched_topics
+from pronk_ros.cli.topic.arguments import add_listing_arguments
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -19,6 +19,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from pronk_ros.cli.topic.graph import watched_topics
     from pronk_ros.ros.introspection import canonical_type_name, message_class
 
     wanted = canonical_type_name(args.message_type)  # a misspelt name fails before the watch

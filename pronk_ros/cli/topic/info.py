@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from pronk_ros.cli.topic import add_spin_time_argument
+from pronk_ros.cli.topic.arguments import add_spin_time_argument
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -15,7 +15,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pronk_ros.cli.topic_graph import ToolNode
+    from pronk_ros.cli.topic.graph import ToolNode
 
     with ToolNode("info") as tool:
         topic = tool.resolve(args.topic)

@@ -28,6 +28,7 @@ from pronk_ros.bag.player import (
     parse_remap,
 )
 from pronk_ros.cli.arguments import non_negative_float, positive_float, positive_int
+from pronk_ros.core.errors import PronkError
 
 if TYPE_CHECKING:
     from pronk_ros.bag.player import Player
@@ -145,9 +146,7 @@ def run(args: argparse.Namespace) -> int:
     domain = os.environ.get("ROS_DOMAIN_ID", "")
     if domain and not (domain.isdigit() and int(domain) <= 232):
         # FastDDS ends the process without a word from Python on such a domain.
-        print(f"{PROG}: error: ROS_DOMAIN_ID must be an integer in [0, 232]; got {domain!r}",
-              file=sys.stderr)
-        return 1
+        raise PronkError(f"ROS_DOMAIN_ID must be an integer in [0, 232]; got {domain!r}")
     from rclpy._rclpy_pybind11 import RCLError
 
     from pronk_ros.ros.player_node import play_bag
@@ -159,7 +158,6 @@ def run(args: argparse.Namespace) -> int:
         result = play_bag(args.bag, options, warn=warn, controls=keyboard_controls,
                           on_pause=_on_pause, on_start=_announce)
     except RCLError as exc:  # e.g. an invalid ROS_DOMAIN_ID
-        print(f"{PROG}: error: ROS: {str(exc).splitlines()[0]}", file=sys.stderr)
-        return 1
+        raise PronkError(f"ROS: {str(exc).splitlines()[0]}") from None
     print(result_text(result), flush=True)
     return 0

@@ -14,7 +14,7 @@ from collections.abc import Callable
 from typing import Any
 
 from pronk_ros.cli.arguments import positive_float
-from pronk_ros.cli.topic import add_qos_arguments, add_spin_time_argument
+from pronk_ros.cli.topic.arguments import add_qos_arguments, add_spin_time_argument
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -45,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pronk_ros.cli.topic_graph import GraphTimeoutError, ToolNode
+    from pronk_ros.cli.topic.graph import GraphTimeoutError, ToolNode
     from pronk_ros.ros.introspection import FieldIndexError, field_path_steps
 
     for text in args.field:  # the spelling, before waiting for the graph

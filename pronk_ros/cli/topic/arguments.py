@@ -1,49 +1,17 @@
-"""Inspect, echo, measure and publish live ROS topics (like `ros2 topic`).
-
-Sub-verbs are modules under pronk_ros.cli with `add_arguments(parser)` and `run(args)`; the
-first line of each module's docstring is its help. They import rclpy only when they run, so
-other verbs start fast. Every node they create is loopback-only, in ROS_DOMAIN_ID.
-"""
+"""The arguments several `pronk topic` verbs share: discovery wait, QoS, listing, streams."""
 
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 
 from pronk_ros.cli.arguments import positive_float, positive_int
-
-#: Sub-verb name -> module under pronk_ros.cli.
-SUBVERBS: dict[str, str] = {
-    "list": "topic_list",
-    "type": "topic_type",
-    "find": "topic_find",
-    "info": "topic_info",
-    "echo": "topic_echo",
-    "hz": "topic_hz",
-    "bw": "topic_bw",
-    "pub": "topic_pub",
-}
 
 #: Longest wait for a topic to appear in the graph [s, wall] (--spin-time's default). A new
 #: participant is usually discovered within 0.2 s, but may wait for the next FastDDS
 #: announcement (every 3 s).
 DISCOVERY_TIMEOUT = 5.0
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from pronk_ros.cli import add_verbs
-
-    add_verbs(parser, SUBVERBS, dest="subverb", run_key="_topic_run")
-
-
-def run(args: argparse.Namespace) -> int:
-    try:
-        return int(args._topic_run(args) or 0)
-    except BrokenPipeError:
-        # `pronk topic echo ... | head`: the reader left; end quietly, as a filter should.
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
+#: How long `list` and `find` watch the graph by default [s, wall].
+LIST_SPIN_TIME = 3.5  # a new participant may wait for the next 3 s announcement
 
 
 def add_spin_time_argument(parser: argparse.ArgumentParser, default: float = DISCOVERY_TIMEOUT,
@@ -66,3 +34,22 @@ def add_qos_arguments(parser: argparse.ArgumentParser, *, adapted: bool) -> None
     parser.add_argument("--qos-depth", type=positive_int, default=10, metavar="N",
                         help="queue depth for keep_last (default 10)")
 
+
+def add_listing_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of a verb that lists topics from a watch of the graph (list, find)."""
+    parser.add_argument("-c", "--count-topics", action="store_true",
+                        help="only print the number of topics")
+    parser.add_argument("--include-hidden-topics", action="store_true",
+                        help="also list hidden topics (a name part starting with '_')")
+    add_spin_time_argument(parser, LIST_SPIN_TIME, "time to watch the graph for discovery")
+
+
+def add_stream_arguments(parser: argparse.ArgumentParser, *, window: int) -> None:
+    """The arguments of a verb that reports on a live stream (hz, bw)."""
+    parser.add_argument("topic", help="topic name, e.g. /pronk/body_state")
+    parser.add_argument("-w", "--window", type=positive_int, default=window, metavar="N",
+                        help=f"messages the statistics cover (default {window})")
+    parser.add_argument("--duration", type=positive_float, metavar="S",
+                        help="stop after S seconds, print the final report (exit 1 if fewer "
+                             "than two messages arrived); default: until Ctrl-C")
+    add_spin_time_argument(parser)

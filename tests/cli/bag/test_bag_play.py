@@ -18,7 +18,7 @@ from pronk_ros.cli import main
 from pronk_ros.ros.environment import ros_environment
 from tests.bag.bag_samples import write_sample_bag
 from tests.bag.test_export import write_probe_bag
-from tests.cli.test_bag_info import _bad_inputs
+from tests.cli.bag.test_bag_info import _bad_inputs
 from tests.ros.test_player_node import VOLATILE_READER, resume_once_discovered
 
 

@@ -11,9 +11,9 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
 from pronk_ros.cli import main
-from pronk_ros.cli.topic_bw import BandwidthStatistics, bandwidth_statistics
-from pronk_ros.cli.topic_hz import Arrivals
-from tests.cli.topic_cli import DEADLINE, one_error_line, run_cli
+from pronk_ros.cli.topic.bw import BandwidthStatistics, bandwidth_statistics
+from pronk_ros.cli.topic.stream import Arrivals
+from tests.cli.topic.topic_cli import DEADLINE, one_error_line, run_cli
 
 PRONK = str(Path(sys.executable).with_name("pronk"))
 REPORT = re.compile(r"(?P<bw>\S+) (?P<unit>B|KB|MB)/s from (?P<n>\d+) messages\n"

@@ -17,7 +17,7 @@ from pronk_msgs.msg import ApexState
 from pronk_ros.bag.schema import type_hash
 from pronk_ros.cli import main
 from pronk_ros.ros import topics
-from tests.cli.topic_cli import DEADLINE, ONE_STRIDE, SIM, one_error_line, run_cli
+from tests.cli.topic.topic_cli import DEADLINE, ONE_STRIDE, SIM, one_error_line, run_cli
 from tests.harness import ProcessHarness, TopicCollector
 
 pytestmark = pytest.mark.ros

@@ -11,7 +11,7 @@ import pytest
 
 from pronk_ros.bag.reader import read_bag_summary, read_messages
 from pronk_ros.cli import main
-from pronk_ros.cli.bag_convert import seconds_ns
+from pronk_ros.cli.bag.convert import seconds_ns
 from tests.bag.bag_samples import T0_NS, read_anyreader, receive_time, write_sample_bag
 from tests.bag.test_export import write_probe_bag
 

@@ -13,7 +13,7 @@ import sys
 import time
 
 from pronk_ros.cli.arguments import positive_float, positive_int
-from pronk_ros.cli.topic import add_qos_arguments
+from pronk_ros.cli.topic.arguments import add_qos_arguments
 
 ACK_TIMEOUT = 5.0  # s: longest wait for reliable subscribers to acknowledge before exiting
 
@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     from rclpy.duration import Duration
     from rclpy.qos import ReliabilityPolicy
 
-    from pronk_ros.cli.topic_graph import GraphTimeoutError, ToolNode, qos_profile
+    from pronk_ros.cli.topic.graph import GraphTimeoutError, ToolNode, qos_profile
     from pronk_ros.core.errors import PronkError
     from pronk_ros.ros.introspection import message_type_name
 

@@ -37,13 +37,8 @@ def run(args: argparse.Namespace) -> int:
     write = WRITERS[args.format]
     topic = export.topic.metadata
     if args.output is None:
-        try:
-            count = write(export, sys.stdout)
-            sys.stdout.flush()
-        except BrokenPipeError:
-            # `pronk bag export ... | head`: the reader left; end quietly, as a filter should.
-            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-            return 0
+        count = write(export, sys.stdout)
+        sys.stdout.flush()  # a reader that left (`| head`) ends the verb quietly here
     else:
         target = args.output.expanduser().absolute()
         handle, temporary = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)

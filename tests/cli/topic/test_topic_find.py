@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.cli.topic_cli import one_error_line, run_cli
+from tests.cli.topic.topic_cli import one_error_line, run_cli
 
 pytestmark = pytest.mark.ros
 PRONK = str(Path(sys.executable).with_name("pronk"))

@@ -12,7 +12,7 @@ import argparse
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from pronk_ros.cli.topic_hz import add_stream_arguments, report_stream
+from pronk_ros.cli.topic.arguments import add_stream_arguments
 
 DEFAULT_WINDOW = 100  # messages, as ros2 topic bw
 
@@ -64,6 +64,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from pronk_ros.cli.topic.stream import report_stream
+
     return report_stream(args, "bw",
                          lambda arrivals: bandwidth_statistics(arrivals.stamps, arrivals.sizes),
                          announce=True)

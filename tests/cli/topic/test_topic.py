@@ -8,9 +8,10 @@ from builtin_interfaces.msg import Time
 from pronk_msgs.msg import BodyState
 
 from pronk_ros.cli import build_parser, main
-from pronk_ros.cli.topic_echo import renderer
-from pronk_ros.cli.topic_hz import Arrivals, rate_statistics
-from pronk_ros.cli.topic_list import is_hidden
+from pronk_ros.cli.topic.echo import renderer
+from pronk_ros.cli.topic.graph import is_hidden
+from pronk_ros.cli.topic.hz import rate_statistics
+from pronk_ros.cli.topic.stream import Arrivals
 
 
 def body_state() -> BodyState:

@@ -13,8 +13,8 @@ import pytest
 from pronk_ros.cli import main
 from tests.bag.bag_samples import receive_time, sample_index, sample_message, write_sample_bag
 from tests.bag.test_export import probe_data, write_probe_bag
-from tests.cli.test_bag_info import _bad_inputs
-from tests.cli.test_bag_play import one_line_error
+from tests.cli.bag.test_bag_info import _bad_inputs
+from tests.cli.bag.test_bag_play import one_line_error
 
 
 @pytest.fixture(scope="module")

@@ -24,7 +24,7 @@ from pronk_ros.bag.metadata import parse_metadata_yaml
 from pronk_ros.bag.reader import read_bag_summary
 from pronk_ros.bag.schema import type_hash
 from pronk_ros.cli import main as pronk
-from pronk_ros.cli.bag_record import add_arguments, ros_arguments, yaml_string
+from pronk_ros.cli.bag.record import add_arguments, ros_arguments, yaml_string
 from pronk_ros.ros.processes import ManagedProcess
 from tests.bag.bag_samples import read_anyreader, read_rosbags_file
 

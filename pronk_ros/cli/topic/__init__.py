@@ -1,0 +1,28 @@
+"""Inspect, echo, measure and publish live ROS topics (like `ros2 topic`).
+
+Sub-verbs are modules under pronk_ros.cli.topic with `add_arguments(parser)` and `run(args)`;
+the first line of each module's docstring is its help. They import rclpy only when they run, so
+other verbs start fast. Every node they create is loopback-only, in ROS_DOMAIN_ID.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+#: Sub-verb name -> module under pronk_ros.cli.
+SUBVERBS: dict[str, str] = {
+    "list": "topic.list",
+    "type": "topic.type",
+    "find": "topic.find",
+    "info": "topic.info",
+    "echo": "topic.echo",
+    "hz": "topic.hz",
+    "bw": "topic.bw",
+    "pub": "topic.pub",
+}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from pronk_ros.cli import add_verbs
+
+    add_verbs(parser, SUBVERBS, dest="subverb")

@@ -1,0 +1,25 @@
+"""List the topics in the graph (-t: with their types)."""
+
+from __future__ import annotations
+
+import argparse
+
+from pronk_ros.cli.topic.arguments import add_listing_arguments
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("-t", "--show-types", action="store_true",
+                        help="also show each topic's type")
+    add_listing_arguments(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pronk_ros.cli.topic.graph import watched_topics
+
+    found = watched_topics(args, "list")
+    if args.count_topics:
+        print(len(found))
+        return 0
+    for name, types in found.items():
+        print(f"{name} [{', '.join(types)}]" if args.show_types else name)
+    return 0
