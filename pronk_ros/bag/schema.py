@@ -134,6 +134,7 @@ def type_hash(type_name: str) -> str:
     path = _interface_file(type_name, ".json")
     try:
         hashes = json.loads(path.read_text(encoding="utf-8"))["type_hashes"]
-        return next(x["hash_string"] for x in hashes if x["type_name"] == type_name)
+        found: str = next(x["hash_string"] for x in hashes if x["type_name"] == type_name)
+        return found
     except (ValueError, KeyError, TypeError, StopIteration):
         raise DefinitionNotFoundError(f"{path} holds no type hash of {type_name!r}") from None

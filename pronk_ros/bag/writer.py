@@ -98,7 +98,8 @@ def _record(record: McapRecord) -> bytes:
     """One record serialized by the mcap library."""
     builder = RecordBuilder()
     record.write(builder)
-    return builder.end()
+    data: bytes = builder.end()
+    return data
 
 
 class StorageFileWriter:
@@ -349,7 +350,8 @@ def _compressor(compression: str) -> Callable[[bytearray], bytes | bytearray]:
     if compression == "zstd":
         return zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress
     if compression == "lz4":
-        return lz4.frame.compress
+        compress: Callable[[bytearray], bytes] = lz4.frame.compress
+        return compress
     return lambda data: data
 
 

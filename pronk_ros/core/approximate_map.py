@@ -58,6 +58,7 @@ import numpy.typing as npt
 from numba import njit
 
 from pronk_ros.core.errors import InvalidParameterError, InvalidStateError, require_finite
+from pronk_ros.core.jit import JIT as _JIT
 from pronk_ros.core.parameters import SlipParams
 from pronk_ros.core.states import Apex, Command, FailureKind
 
@@ -179,7 +180,6 @@ _TRACE_WIDTH = 2 * _PHASE_FIELDS + 1
 _MAX_PASSES = 1 + max(passes for passes, _ in VARIANTS.values())
 _NO_TRACE = np.empty((0, _TRACE_WIDTH))
 
-_JIT = {"cache": True, "error_model": "numpy", "nogil": True}
 
 
 @njit(**_JIT)

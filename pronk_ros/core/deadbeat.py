@@ -39,6 +39,7 @@ from numba import njit
 from pronk_ros.core import approximate_map, slip
 from pronk_ros.core.approximate_map import ApproximateMap, MapOutput, ReturnMap
 from pronk_ros.core.errors import InfeasibleTargetError, InvalidParameterError
+from pronk_ros.core.jit import JIT as _JIT
 from pronk_ros.core.parameters import SlipParams
 from pronk_ros.core.states import Apex, Command, FailureKind
 
@@ -273,7 +274,6 @@ _P_LO, _P_HI, _P_OPTIONS = 18, 21, 24
 # The options part of the problem vector (`SolverOptions._values`).
 _O_TOL, _O_TOL2, _O_FEASIBLE, _O_MAX_ITERATIONS, _O_STEP = 0, 1, 2, 3, 4
 
-_JIT = {"cache": True, "error_model": "numpy", "nogil": True}
 
 Vector = npt.NDArray[np.float64]
 
@@ -318,7 +318,8 @@ def _residuals(x: Vector, problem: Vector, model: Vector, ref: Vector,
 def _touches_down(x: Vector, problem: Vector) -> bool:
     """The analytic feasibility condition z_a > r_td cos(theta), with a small margin."""
     length = 1.0 if problem[_P_TORQUE] != 0.0 else x[1]
-    return length * problem[_P_L0] * math.cos(x[0]) < problem[_P_Z] * (1.0 - 1e-9)
+    touches: bool = length * problem[_P_L0] * math.cos(x[0]) < problem[_P_Z] * (1.0 - 1e-9)
+    return touches
 
 
 @njit(**_JIT)

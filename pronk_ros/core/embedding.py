@@ -36,9 +36,8 @@ import numpy.typing as npt
 from numba import njit
 
 from pronk_ros.core.errors import InvalidParameterError
+from pronk_ros.core.jit import JIT as _JIT
 from pronk_ros.core.parameters import SlimpodParams
-
-_JIT = {"cache": True, "error_model": "numpy", "nogil": True}
 
 
 class EmbeddingMode(IntEnum):

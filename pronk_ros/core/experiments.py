@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import TypeVar
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -45,9 +45,8 @@ from pronk_ros.core.stability import (
 )
 from pronk_ros.core.stiffness_adapter import AdapterSettings
 
-T = TypeVar("T")
-R = TypeVar("R")
-Mapper = Callable[[Callable[[T], R], Sequence[T]], Iterable[R]]
+#: An order-preserving map of a function over items (`map`, or a pool's map).
+Mapper = Callable[[Callable[[Any], Any], Sequence[Any]], Iterable[Any]]
 Array = npt.NDArray[np.float64]
 
 #: Seed figure label -> shipped scenario.

@@ -40,6 +40,7 @@ from pronk_ros.core.embedding import (
     touchdown_leg_angle,
 )
 from pronk_ros.core.errors import InvalidParameterError
+from pronk_ros.core.jit import JIT as _JIT
 from pronk_ros.core.parameters import SlimpodParams
 from pronk_ros.core.slip import MIN_LEG_FRACTION
 from pronk_ros.core.states import (
@@ -52,8 +53,6 @@ from pronk_ros.core.states import (
     StrideResult,
     Trajectory,
 )
-
-_JIT = {"cache": True, "error_model": "numpy", "nogil": True}
 
 
 @dataclass(frozen=True)
@@ -373,7 +372,7 @@ def _rk4(s: npt.NDArray[np.float64], h: float, k1: npt.NDArray[np.float64],
 def _body_clearance(z: float, al: float, par: npt.NDArray[np.float64]) -> float:
     """Height of the lowest bottom corner or hip above the ground [m]."""
     ca, sa = math.cos(al), math.sin(al)
-    low = z - par[_HALF_H] * ca - par[_HALF_L] * abs(sa)
+    low: float = z - par[_HALF_H] * ca - par[_HALF_L] * abs(sa)
     for i in range(3):
         low = min(low, z + par[_D + i] * sa)
     return low

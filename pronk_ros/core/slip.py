@@ -15,6 +15,7 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
+from pronk_ros.core.jit import JIT as _JIT
 from pronk_ros.core.parameters import SlipParams
 from pronk_ros.core.states import (
     Apex,
@@ -80,7 +81,6 @@ _A = np.array([
 _E = np.array([35 / 384 - 5179 / 57600, 0.0, 500 / 1113 - 7571 / 16695, 125 / 192 - 393 / 640,
                -2187 / 6784 + 92097 / 339200, 11 / 84 - 187 / 2100, -1 / 40])
 
-_JIT = {"cache": True, "error_model": "numpy", "nogil": True}
 
 
 @njit(**_JIT)
@@ -123,12 +123,12 @@ def _trial_step(y: npt.NDArray[np.float64], h: float, p: npt.NDArray[np.float64]
 @njit(**_JIT)
 def _event_value(y: npt.NDArray[np.float64], phase: int, r_lo: float) -> float:
     """Bottom: r_dot (crosses - to +); lift-off: r - r_lo (crosses upward)."""
-    return y[2] if phase == _COMPRESSION else y[0] - r_lo
+    return float(y[2] if phase == _COMPRESSION else y[0] - r_lo)
 
 
 @njit(**_JIT)
 def _event_rate(dy: npt.NDArray[np.float64], phase: int) -> float:
-    return dy[2] if phase == _COMPRESSION else dy[0]
+    return float(dy[2] if phase == _COMPRESSION else dy[0])
 
 
 @njit(**_JIT)
@@ -490,8 +490,9 @@ def _stance_samples(t: npt.NDArray[np.float64], seg: npt.NDArray[np.float64], to
     h01, h11 = s * s * (3.0 - 2.0 * s), s * s * (s - 1.0)
 
     def hermite(value: int, rate: int) -> npt.NDArray[np.float64]:
-        return (h00 * seg[i, value] + h10 * h * seg[i, rate] + h01 * seg[i + 1, value]
-                + h11 * h * seg[i + 1, rate])
+        values: npt.NDArray[np.float64] = (h00 * seg[i, value] + h10 * h * seg[i, rate]
+                                           + h01 * seg[i + 1, value] + h11 * h * seg[i + 1, rate])
+        return values
 
     r, psi, r_dot, psi_dot = hermite(1, 3), hermite(2, 4), hermite(3, 5), hermite(4, 6)
     sin, cos = np.sin(psi), np.cos(psi)
