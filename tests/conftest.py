@@ -1,7 +1,10 @@
 """Session-wide test environment and the multi-process ROS harness fixture.
 
-Every test run reserves its own ROS_DOMAIN_ID and runs loopback-only, and every child process
-inherits both (tests/ros/test_environment.py checks it).
+ROS is set up only where it is needed: the first test that asks for ``ros_domain`` (directly,
+through the other ROS fixtures, or by the autouse fixture of tests/ros and tests/cli) reserves
+the run's own ROS_DOMAIN_ID and makes DDS loopback-only, and every child process inherits both
+(tests/ros/test_environment.py checks it). tests/core needs no ROS wheel, and neither it nor
+tests/bag starts a ROS graph (tests/test_ros_free.py).
 
 Property tests draw the same examples on every run (hypothesis profile ``repeatable``), so CI
 judges the code, not the draw; ``pytest --hypothesis-profile explore`` draws fresh ones on every
@@ -12,22 +15,25 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterator
+from typing import TYPE_CHECKING
 
 import pytest
 from hypothesis import settings
 
-from pronk_ros.ros.environment import ros_environment
-from tests.harness import ProcessHarness
+if TYPE_CHECKING:
+    from tests.harness import ProcessHarness
 
 settings.register_profile("repeatable", derandomize=True, database=None)
 settings.register_profile("explore", derandomize=False)
 settings.load_profile("repeatable")
 
 
-@pytest.fixture(scope="session", autouse=True)
+@pytest.fixture(scope="session")
 def ros_domain() -> Iterator[int]:
     """Reserve a ROS_DOMAIN_ID for the session and make DDS loopback-only in-process."""
     from domain_coordinator import domain_id
+
+    from pronk_ros.ros.environment import ros_environment
 
     with domain_id() as reserved:
         os.environ.update(ros_environment(domain_id=reserved))
@@ -37,6 +43,8 @@ def ros_domain() -> Iterator[int]:
 @pytest.fixture
 def ros_processes(ros_domain: int) -> Iterator[ProcessHarness]:
     """Start real processes; at teardown stop them and fail on SIGKILL or non-zero exits."""
+    from tests.harness import ProcessHarness
+
     harness = ProcessHarness(ros_domain)
     try:
         yield harness
@@ -71,6 +79,8 @@ def recorded_run_bag(tmp_path_factory, ros_domain: int):
     """A real recording: `pronk launch` of 15 SLIP strides of RECORDED_SCENARIO, with bag."""
     import subprocess
     import sys
+
+    from pronk_ros.ros.environment import ros_environment
 
     bag = tmp_path_factory.mktemp("recorded") / "run"
     result = subprocess.run(

@@ -11,8 +11,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
+from mcap.reader import make_reader
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
@@ -171,3 +173,30 @@ def read_mcap_ros2(mcap_file: Path) -> Iterator[Decoded]:
         for _schema, channel, message, decoded in reader.iter_decoded_messages():
             yield Decoded(channel.topic, message.log_time, message.publish_time,
                           message.sequence, decoded)
+
+
+def listed_files(bag: Path) -> list[Path]:
+    """The storage files metadata.yaml lists, read with PyYAML (not our metadata code)."""
+    node = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    return [bag / p for p in node["relative_file_paths"]]
+
+
+def mcap_records(bag: Path) -> dict[str, Any]:
+    """What the mcap library sees: messages (topic, bytes, log, publish time) in order, the
+    schemas and channel metadata by topic, and the chunk compressions of each file."""
+    messages, schemas, channels, compressions = [], {}, {}, []
+    for path in listed_files(bag):
+        with path.open("rb") as stream:
+            reader = make_reader(stream)
+            summary = reader.get_summary()
+            assert summary is not None
+            compressions.append({c.compression for c in summary.chunk_indexes})
+            for _schema, channel, message in reader.iter_messages(log_time_order=True):
+                messages.append((channel.topic, message.data, message.log_time,
+                                 message.publish_time))
+            for channel in summary.channels.values():
+                schema = summary.schemas[channel.schema_id]
+                schemas[channel.topic] = (schema.name, schema.encoding, schema.data)
+                channels[channel.topic] = (channel.message_encoding, channel.metadata)
+    return {"messages": messages, "schemas": schemas, "channels": channels,
+            "compressions": compressions}

@@ -9,13 +9,14 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-import yaml
 from bag_samples import (
     LATENCY_NS,
     STEP_NS,
     T0_NS,
     TOPIC_NAMES,
     check_decoded,
+    listed_files,
+    mcap_records,
     read_anyreader,
     read_mcap_ros2,
     read_rosbags_file,
@@ -28,37 +29,9 @@ from test_export import write_probe_bag
 from pronk_ros.bag.convert import ConvertError, ConvertOptions, convert_bag
 from pronk_ros.bag.errors import BagExistsError, BagFormatError, BagNotFoundError
 from pronk_ros.bag.metadata import read_metadata_file
-from pronk_ros.bag.recorded_run import read_recorded_run
 
 COUNT = 401
 SCENARIO = {"pronk.scenario": "nominal", "recorder": "pronk_recorder"}
-
-
-def _listed_files(bag: Path) -> list[Path]:
-    """The storage files metadata.yaml lists, read with PyYAML (not our metadata code)."""
-    node = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    return [bag / p for p in node["relative_file_paths"]]
-
-
-def _records(bag: Path) -> dict[str, Any]:
-    """What the mcap library sees: messages (topic, bytes, log, publish time) in order, the
-    schemas and channel metadata by topic, and the chunk compressions of each file."""
-    messages, schemas, channels, compressions = [], {}, {}, []
-    for path in _listed_files(bag):
-        with path.open("rb") as stream:
-            reader = make_reader(stream)
-            summary = reader.get_summary()
-            assert summary is not None
-            compressions.append({c.compression for c in summary.chunk_indexes})
-            for _schema, channel, message in reader.iter_messages(log_time_order=True):
-                messages.append((channel.topic, message.data, message.log_time,
-                                 message.publish_time))
-            for channel in summary.channels.values():
-                schema = summary.schemas[channel.schema_id]
-                schemas[channel.topic] = (schema.name, schema.encoding, schema.data)
-                channels[channel.topic] = (channel.message_encoding, channel.metadata)
-    return {"messages": messages, "schemas": schemas, "channels": channels,
-            "compressions": compressions}
 
 
 @pytest.fixture(scope="module")
@@ -69,7 +42,7 @@ def source(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_round_trip_through_every_compression_is_byte_exact(source: Path,
                                                             tmp_path: Path) -> None:
-    original = _records(source)
+    original = mcap_records(source)
     assert original["compressions"] == [{""}]
     bag = source
     for compression in ("none", "zstd", "lz4"):
@@ -77,7 +50,7 @@ def test_round_trip_through_every_compression_is_byte_exact(source: Path,
         result = convert_bag(bag, out, ConvertOptions(compression=compression,
                                                       chunk_size=4096))
         assert result.message_count == COUNT and result.files == (f"{compression}_0.mcap",)
-        converted = _records(out)
+        converted = mcap_records(out)
         assert converted["messages"] == original["messages"]  # bytes, log and publish times
         assert converted["schemas"] == original["schemas"]
         assert converted["channels"] == original["channels"]  # QoS YAML and type hash
@@ -95,7 +68,7 @@ def test_round_trip_through_every_compression_is_byte_exact(source: Path,
 
 
 def _counts(bag: Path) -> Counter[str]:
-    return Counter(topic for topic, *_ in _records(bag)["messages"])
+    return Counter(topic for topic, *_ in mcap_records(bag)["messages"])
 
 
 def _expected(indices: range, topics: tuple[str, ...] = TOPIC_NAMES) -> Counter[str]:
@@ -113,7 +86,7 @@ def test_topic_selection(source: Path, tmp_path: Path, options: dict[str, Any],
     result = convert_bag(source, tmp_path / "out", ConvertOptions(**options))
     assert tuple(t for t, _ in result.topics) == topics
     assert _counts(tmp_path / "out") == _expected(range(COUNT), topics)
-    assert set(_records(tmp_path / "out")["schemas"]) == set(topics)
+    assert set(mcap_records(tmp_path / "out")["schemas"]) == set(topics)
 
 
 # Message i is logged at T0_NS + i * STEP_NS; both ends of a window are included.
@@ -132,7 +105,7 @@ def test_time_window(source: Path, tmp_path: Path, options: dict[str, Any],
     result = convert_bag(source, tmp_path / "out", ConvertOptions(**options))
     assert result.message_count == len(indices)
     assert len(result.topics) == len(TOPIC_NAMES)
-    messages = _records(tmp_path / "out")["messages"]
+    messages = mcap_records(tmp_path / "out")["messages"]
     assert [m[2] for m in messages] == [receive_time(i) for i in indices]
     assert [m[3] for m in messages] == [receive_time(i) - LATENCY_NS for i in indices]
 
@@ -151,7 +124,7 @@ def test_split_output_gives_several_readable_files(source: Path, tmp_path: Path,
     options = (ConvertOptions(split_size_bytes=30_000, chunk_size=4096, compression="zstd")
                if split == "size" else ConvertOptions(split_duration_s=0.1, compression="lz4"))
     result = convert_bag(source, tmp_path / "out", options)
-    files = _listed_files(tmp_path / "out")
+    files = listed_files(tmp_path / "out")
     assert len(files) >= 3 and [f.name for f in files] == list(result.files)
     total = 0
     for path in files:
@@ -165,7 +138,7 @@ def test_split_output_gives_several_readable_files(source: Path, tmp_path: Path,
             assert times[-1] - times[0] <= 100_000_000
         total += len(decoded)
     assert total == COUNT
-    assert _records(tmp_path / "out")["messages"] == _records(source)["messages"]
+    assert mcap_records(tmp_path / "out")["messages"] == mcap_records(source)["messages"]
     seen = list(read_anyreader(tmp_path / "out"))
     for i, decoded in enumerate(seen):
         check_decoded(i, decoded.message)
@@ -176,7 +149,7 @@ def test_split_source_and_bare_file_source(source: Path, tmp_path: Path) -> None
     assert len(split.files) > 3
     joined = convert_bag(tmp_path / "split", tmp_path / "joined", ConvertOptions())
     assert joined.files == ("joined_0.mcap",)
-    assert _records(tmp_path / "joined")["messages"] == _records(source)["messages"]
+    assert mcap_records(tmp_path / "joined")["messages"] == mcap_records(source)["messages"]
     # A bare .mcap file: the custom data comes from its rosbag2 record.
     single = convert_bag(source / "run_0.mcap", tmp_path / "single", ConvertOptions())
     assert single.message_count == COUNT
@@ -186,7 +159,7 @@ def test_split_source_and_bare_file_source(source: Path, tmp_path: Path) -> None
 def test_bag_from_another_tool(tmp_path: Path) -> None:
     source = write_probe_bag(tmp_path / "probe")
     convert_bag(source, tmp_path / "out", ConvertOptions(compression="zstd"))
-    original, converted = _records(source), _records(tmp_path / "out")
+    original, converted = mcap_records(source), mcap_records(tmp_path / "out")
     assert converted["messages"] == original["messages"]
     assert converted["schemas"] == original["schemas"]  # acme_msgs/Probe is not installed
     # rosbags keeps the type hashes only in the bag metadata; the new channels carry them.
@@ -264,14 +237,3 @@ def test_option_errors(source: Path, tmp_path: Path, options: dict[str, Any],
     with pytest.raises(ConvertError, match=message):
         convert_bag(source, tmp_path / "out", ConvertOptions(**options))
     assert _leftovers(tmp_path) == []
-
-
-def test_recorded_run_keeps_its_scenario_and_strides(recorded_run_bag: Path,
-                                                     tmp_path: Path) -> None:
-    convert_bag(recorded_run_bag, tmp_path / "zstd", ConvertOptions(compression="zstd"))
-    original, converted = read_recorded_run(recorded_run_bag), read_recorded_run(
-        tmp_path / "zstd")
-    assert converted.custom_data == original.custom_data
-    assert converted.custom_data.get("pronk.scenario")
-    assert converted.strides == original.strides
-    assert _records(tmp_path / "zstd")["messages"] == _records(recorded_run_bag)["messages"]

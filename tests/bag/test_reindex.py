@@ -4,7 +4,6 @@ bad directories refused."""
 
 from __future__ import annotations
 
-import shutil
 from collections import Counter
 from pathlib import Path
 
@@ -151,13 +150,3 @@ def test_not_a_bag_directory(tmp_path: Path, case: str) -> None:
                "no_mcap": "holds no .mcap storage files"}[case]
     with pytest.raises(BagNotFoundError, match=message):
         reindex_bag(path)
-
-
-def test_recorded_run_is_rebuilt_exactly(recorded_run_bag: Path, tmp_path: Path) -> None:
-    bag = tmp_path / "run"
-    shutil.copytree(recorded_run_bag, bag)
-    original = read_metadata_file(bag)
-    assert original.custom_data.get("pronk.scenario")
-    (bag / "metadata.yaml").unlink()
-    reindex_bag(bag)
-    assert read_metadata_file(bag).to_dict() == original.to_dict()
