@@ -22,12 +22,9 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
-from pronk_ros.analysis.results import EXPERIMENTS, experiment_names
-from pronk_ros.analysis.suite import run_suite
 from pronk_ros.cli.arguments import UsageError, one_line_errors
 from pronk_ros.core.deadbeat import INPUT_SETS
 from pronk_ros.core.errors import InvalidParameterError
-from pronk_ros.core.experiments import ExperimentSettings
 from pronk_ros.core.scenario import PLANTS
 
 
@@ -68,6 +65,11 @@ def _command_line(args: argparse.Namespace, plants: tuple[str, ...]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    # The experiments (scipy, numba, matplotlib) load only when this verb runs.
+    from pronk_ros.analysis.results import EXPERIMENTS, experiment_names
+    from pronk_ros.analysis.suite import run_suite
+    from pronk_ros.core.experiments import ExperimentSettings
+
     if args.action == "list":
         width = max(len(name) for name in EXPERIMENTS)
         for name, description in EXPERIMENTS.items():
