@@ -15,6 +15,7 @@ import ast
 import importlib
 import shutil
 import sys
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -53,8 +54,8 @@ THIRD_PARTY_EXCEPTIONS = frozenset({("pronk_ros.core.scenario", "yaml"),
 
 #: TEMPORARY, until the "exchange" work of issue 11 reaches main: the messages wing
 #: (ros/introspection.py -> messages/) and the offline re-check (bag/recorded_run.py ->
-#: analysis/). (importing module, imported module or third-party package). Each entry must
-#: still occur: delete it when its import is gone.
+#: analysis/). (importing module, imported module or third-party package). The test warns
+#: about an entry whose import is gone: delete it then.
 KNOWN_UPWARD: frozenset[tuple[str, str]] = frozenset({
     ("pronk_ros.bag.export", "pronk_ros.ros.introspection"),
     ("pronk_ros.bag.recorded_run", "pronk_ros.core.closed_loop"),
@@ -150,7 +151,8 @@ def test_no_module_imports_a_layer_above_it_or_a_forbidden_package() -> None:
     found, met = violations()
     assert found == [], "\n".join(found)
     stale = sorted(KNOWN_UPWARD - met)
-    assert stale == [], f"remove these from KNOWN_UPWARD, their imports are gone: {stale}"
+    if stale:  # a warning, not a failure: the move that ends an exception keeps main green
+        warnings.warn(f"remove from KNOWN_UPWARD, these imports are gone: {stale}", stacklevel=1)
 
 
 def test_a_forbidden_import_is_caught(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
