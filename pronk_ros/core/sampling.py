@@ -42,12 +42,16 @@ def contact_at(events: tuple[GaitEvent, ...], legs: int,
                times: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
     """Per-leg toe contact at ``times`` from the touchdown/lift-off events of a stride.
 
-    Events without a leg index belong to the virtual leg and apply to every leg column.
+    A plant with per-leg events (the Slimpod) is in contact by those alone: its template
+    events (no leg index) do not move a toe, whose lift-off may come after the template's.
+    Without per-leg events (the SLIP, the ideal embedding) the virtual leg's events apply to
+    every leg column.
     """
     contact = np.zeros((len(times), legs), dtype=bool)
+    steps = [e for e in events if e.kind in ("touchdown", "liftoff")]
+    per_leg = any(e.leg is not None for e in steps)
     for leg in range(legs):
-        own = [e for e in events if e.kind in ("touchdown", "liftoff")
-               and (e.leg == leg or e.leg is None)]
+        own = [e for e in steps if e.leg == (leg if per_leg else None)]
         for event in sorted(own, key=lambda e: e.time):
             contact[times >= event.time, leg] = event.kind == "touchdown"
     return contact
