@@ -1,13 +1,12 @@
 #!/usr/bin/env bash
-# One-command, idempotent set-up: .venv with ROS 2 Jazzy wheels, the project, and pronk_msgs.
-# Safe to re-run: installs only when pyproject.toml changed, rebuilds the messages only when a
-# file under msgs_schema/ changed.
+# One-command, idempotent set-up: .venv with ROS 2 Jazzy wheels, the project, and the interface
+# packages it builds (pronk_msgs, tf2_msgs). Safe to re-run: installs only when pyproject.toml
+# changed, rebuilds an interface package only when a file of its source changed.
 set -euo pipefail
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 VENV="$ROOT/.venv"
 PYTHON=${PYTHON:-python3}
-BUILD="$ROOT/build/pronk_msgs"
 
 say() { echo "[setup] $*" >&2; }
 die() { echo "[setup] ERROR: $*" >&2; exit 1; }
@@ -51,28 +50,35 @@ if [ "${#stale[@]}" -gt 0 ]; then
     "${stale[@]}"
 fi
 
-# Build and install pronk_msgs when any file of msgs_schema/ changed (or the install is gone).
-msgs_stamp="$VENV/.pronk_msgs"
-want=$(cd "$ROOT/msgs_schema" && find . -type f -print0 | sort -z | xargs -0 sha256sum | sha256sum \
-  | cut -d' ' -f1)
-if [ "$(cat "$msgs_stamp" 2>/dev/null)" != "$want" ] \
-   || ! "$PY" -c "import pronk_msgs.msg" >/dev/null 2>&1; then
-  say "building pronk_msgs from msgs_schema/ (rosidl)"
-  rm -rf "$BUILD"
-  mkdir -p "$BUILD"
-  log="$BUILD/build.log"
-  if ! (cmake -S "$ROOT/msgs_schema" -B "$BUILD" -DCMAKE_PREFIX_PATH="$VENV" \
-          -DCMAKE_INSTALL_PREFIX="$VENV" -DPython3_EXECUTABLE="$PY" -DBUILD_TESTING=OFF \
-        && make -C "$BUILD" -j2 && make -C "$BUILD" install) >"$log" 2>&1; then
-    tail -n 30 "$log" >&2
-    die "building pronk_msgs failed; full log: $log"
+# Build and install an interface package with rosidl when any of its files changed (or its
+# install is gone): pronk_msgs (msgs_schema/), and tf2_msgs (interfaces/tf2_msgs/: the /tf type,
+# which has no Jazzy wheel).
+build_interfaces() {  # NAME SOURCE_DIR PYTHON_CHECK
+  local name=$1 source=$2 check=$3
+  local stamp="$VENV/.pronk_$name" build="$ROOT/build/$name"
+  local want
+  want=$(cd "$source" && find . -type f -print0 | sort -z | xargs -0 sha256sum | sha256sum \
+    | cut -d' ' -f1)
+  if [ "$(cat "$stamp" 2>/dev/null)" = "$want" ] && "$PY" -c "$check" >/dev/null 2>&1; then
+    say "$name up to date"
+    return
   fi
-  "$PY" -c "from pronk_msgs.msg import ApexState, BodyState, GaitEvent, LegCommand, StiffnessEstimate" \
-    || die "pronk_msgs built but does not import"
-  echo "$want" >"$msgs_stamp"
-else
-  say "pronk_msgs up to date"
-fi
+  say "building $name from ${source#"$ROOT"/} (rosidl)"
+  rm -rf "$build"
+  mkdir -p "$build"
+  local log="$build/build.log"
+  if ! (cmake -S "$source" -B "$build" -DCMAKE_PREFIX_PATH="$VENV" \
+          -DCMAKE_INSTALL_PREFIX="$VENV" -DPython3_EXECUTABLE="$PY" -DBUILD_TESTING=OFF \
+        && make -C "$build" -j2 && make -C "$build" install) >"$log" 2>&1; then
+    tail -n 30 "$log" >&2
+    die "building $name failed; full log: $log"
+  fi
+  "$PY" -c "$check" || die "$name built but does not import"
+  echo "$want" >"$stamp"
+}
+build_interfaces pronk_msgs "$ROOT/msgs_schema" \
+  "from pronk_msgs.msg import ApexState, BodyState, GaitEvent, LegCommand, StiffnessEstimate"
+build_interfaces tf2_msgs "$ROOT/interfaces/tf2_msgs" "from tf2_msgs.msg import TFMessage"
 # Compile the numba kernels of the plants, the approximate map and the dead-beat solve once
 # (cached next to the sources), so that no node process pays the compilation on its first use.
 # numba keys a cached kernel on the stamp of its own file only, not on the kernels it calls in
