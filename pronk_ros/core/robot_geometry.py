@@ -1,0 +1,226 @@
+"""The planar robot as drawn: body, hips, legs, toes and ground forces at sampled instants.
+
+Pure numpy from core values (a stride's `Trajectory` and events, the plant's legs, the
+command), shared by the simulator's markers and TF and by animations. Plane coordinates are
+the paper's: y forward, z up, pitch alpha nose-up positive; a leg's world angle phi is measured
+from the downward vertical, toe ahead of the hip positive, so the toe of a leg of length r is
+at h + r (sin phi, -cos phi).
+
+The ground force on a toe in contact is the force the massless leg passes on to the body
+(physics.md D.2): G = [k (rho - r) - b r_dot] n + (tau / r) t, with n the unit vector from the
+toe to the hip, t = n turned +90 degrees, tau the counter-clockwise motor torque on the leg and
+rho the leg's rest length (the template's r_td before its bottom, r_lo after it). The plants
+hold a toe fixed wherever it is in contact; a toe whose force leaves the friction cone
+|G_y| <= mu G_z (or pulls, G_z < 0) is marked SLIP: there a real toe would slide.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from pronk_ros.core.parameters import SlimpodParams, SlipParams
+from pronk_ros.core.sampling import BodySamples, contact_at
+from pronk_ros.core.states import Command, GaitEvent, Phase, Trajectory
+
+#: Friction coefficient of the SLIP toe marking (physics.md Z: the measured tangential/normal
+#: ratios are quoted against 0.8).
+FRICTION = 0.8
+
+
+class ToeState(enum.IntEnum):
+    """What a toe is doing: in the air, holding the ground, or loaded beyond the friction cone."""
+
+    FLIGHT = 0
+    STANCE = 1
+    SLIP = 2
+
+
+@dataclass(frozen=True)
+class LegSet:
+    """The legs of a plant: hip offsets d_i along the body axis [m], stiffness k_i [N/m],
+    damping b_i [N s/m], rest length [m] (None: the template's virtual leg, whose rest length
+    switches from r_td to r_lo at its bottom), and the sign that turns the plant's recorded hip
+    torque into the counter-clockwise torque on the leg."""
+
+    hip_offsets: npt.NDArray[np.float64]
+    stiffness: npt.NDArray[np.float64]
+    damping: npt.NDArray[np.float64]
+    rest_length: float | None
+    torque_sign: float = 1.0
+
+    @property
+    def count(self) -> int:
+        return len(self.hip_offsets)
+
+
+def leg_set(params: SlimpodParams | SlipParams) -> LegSet:
+    """The legs of the Slimpod (three at their hip offsets) or of the SLIP (one, at the COM).
+
+    The SLIP's torque is forward positive (it raises the COM's angle about the toe), which is
+    clockwise in the y-z plane.
+    """
+    if isinstance(params, SlimpodParams):
+        n = params.leg_count
+        return LegSet(np.asarray(params.hip_offsets, dtype=float),
+                      np.full(n, params.leg_stiffness), np.full(n, params.leg_damping),
+                      params.rest_length)
+    return LegSet(np.zeros(1), np.array([params.stiffness]), np.array([params.damping]), None,
+                  torque_sign=-1.0)
+
+
+@dataclass(frozen=True)
+class LegLoads:
+    """Per-leg world angle phi [rad], ground force (G_y, G_z) [N] and toe contact at times
+    ``time`` [s]; shapes (N,), (N, legs), (N, legs, 2), (N, legs). The force is zero where the
+    toe is off the ground."""
+
+    time: npt.NDArray[np.float64]
+    leg_angle: npt.NDArray[np.float64]
+    ground_force: npt.NDArray[np.float64]
+    contact: npt.NDArray[np.bool_]
+
+    def at(self, times: npt.NDArray[np.float64], contact: npt.NDArray[np.bool_]) -> LegLoads:
+        """Linear interpolation onto ``times`` with the toe ``contact`` there (len(times) x
+        legs), leg by leg between instants of the same contact only (held beyond them): a leg
+        swings to its next placement at lift-off, and its force jumps at touchdown."""
+        times = np.asarray(times, dtype=float)
+        angle = np.zeros((len(times), self.contact.shape[1]))
+        force = np.zeros((*angle.shape, 2))
+        for leg in range(angle.shape[1]):
+            for state in (False, True):
+                rows, wanted = self.contact[:, leg] == state, contact[:, leg] == state
+                if not wanted.any():
+                    continue
+                if not rows.any():
+                    rows = np.ones(len(self.time), dtype=bool)
+                t = self.time[rows]
+                angle[wanted, leg] = np.interp(times[wanted], t, self.leg_angle[rows, leg])
+                for axis in range(2):
+                    force[wanted, leg, axis] = np.interp(times[wanted], t,
+                                                         self.ground_force[rows, leg, axis])
+        return LegLoads(times, angle, force, np.asarray(contact, dtype=bool))
+
+
+def held_loads(leg_angle: npt.NDArray[np.float64], times: npt.NDArray[np.float64]) -> LegLoads:
+    """Legs held at ``leg_angle``, unloaded and off the ground (flight before the command)."""
+    n, legs = len(times), len(leg_angle)
+    return LegLoads(np.asarray(times, dtype=float),
+                    np.broadcast_to(leg_angle, (n, legs)).astype(float), np.zeros((n, legs, 2)),
+                    np.zeros((n, legs), dtype=bool))
+
+
+def virtual_leg_angle(trajectory: Trajectory, events: tuple[GaitEvent, ...],
+                      command: Command) -> npt.NDArray[np.float64]:
+    """The template leg's world angle [rad], shape (N, 1), for a trajectory that has none.
+
+    Flight before touchdown: the commanded angle theta_td. Stance: from the COM to the toe,
+    which stays where it landed, r_td sin theta_td ahead of the touchdown COM. After lift-off:
+    the lift-off angle, held.
+    """
+    t = trajectory.time
+    touchdown = next((e.time for e in events if e.kind == "touchdown"), None)
+    liftoff = next((e.time for e in events if e.kind == "liftoff"), None)
+    angle = np.full(len(t), command.angle)
+    if touchdown is not None:
+        toe = np.interp(touchdown, t, trajectory.y) + command.r_td * np.sin(command.angle)
+        stance = t >= touchdown
+        angle[stance] = np.arctan2(toe - trajectory.y[stance], trajectory.z[stance])
+        if liftoff is not None:
+            end = np.arctan2(toe - np.interp(liftoff, t, trajectory.y),
+                             np.interp(liftoff, t, trajectory.z))
+            angle[t >= liftoff] = end
+    return angle[:, None]
+
+
+def leg_loads(trajectory: Trajectory, events: tuple[GaitEvent, ...], legs: LegSet,
+              command: Command) -> LegLoads:
+    """Leg angles and ground forces along a stride's dense trajectory (physics.md D.2).
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        The stride's samples (leg_angle given, or the SLIP's virtual leg derived).
+    events : tuple of GaitEvent
+        The stride's events: per-leg (or virtual-leg) touchdowns and lift-offs set the contact.
+    legs : LegSet
+        The plant's legs.
+    command : Command
+        The stride's command (the virtual leg's placement and rest lengths).
+
+    Returns
+    -------
+    LegLoads
+        At the trajectory's times; forces [N] in the world frame, zero off the ground.
+    """
+    t = trajectory.time
+    n = len(t)
+    if trajectory.leg_angle is not None:
+        phi = np.asarray(trajectory.leg_angle, dtype=float).reshape(n, legs.count)
+    else:
+        phi = virtual_leg_angle(trajectory, events, command)
+    r = np.asarray(trajectory.leg_length, dtype=float).reshape(n, legs.count)
+    tau = legs.torque_sign * np.asarray(trajectory.hip_torque, dtype=float).reshape(n, legs.count)
+    if legs.rest_length is None:
+        rest = np.where(trajectory.phase == Phase.DECOMPRESSION, command.r_lo, command.r_td)
+        rest = rest[:, None]
+    else:
+        rest = np.full((n, 1), legs.rest_length)
+    alpha, alpha_dot = trajectory.pitch[:, None], trajectory.pitch_rate[:, None]
+    d = legs.hip_offsets[None, :]
+    hip_y_dot = trajectory.y_dot[:, None] - d * np.sin(alpha) * alpha_dot
+    hip_z_dot = trajectory.z_dot[:, None] + d * np.cos(alpha) * alpha_dot
+    n_y, n_z = -np.sin(phi), np.cos(phi)  # unit vector from the toe to the hip
+    r_dot = n_y * hip_y_dot + n_z * hip_z_dot
+    radial = legs.stiffness * (rest - r) - legs.damping * r_dot
+    tangential = tau / r
+    force = np.stack([radial * n_y - tangential * n_z, radial * n_z + tangential * n_y], axis=2)
+    contact = contact_at(events, legs.count, t)
+    force *= contact[:, :, None]
+    return LegLoads(t.copy(), phi, force, contact)
+
+
+@dataclass(frozen=True)
+class RobotPoses:
+    """The drawable robot at times ``time`` [s]: body (y, z, pitch) [m, m, rad] of shape (N, 3);
+    hips and toes (y, z) [m] of shape (N, legs, 2); leg lengths [m] (N, legs); toe states
+    (`ToeState` codes, N x legs); ground forces (G_y, G_z) [N] (N, legs, 2)."""
+
+    time: npt.NDArray[np.float64]
+    body: npt.NDArray[np.float64]
+    hips: npt.NDArray[np.float64]
+    toes: npt.NDArray[np.float64]
+    leg_length: npt.NDArray[np.float64]
+    toe_state: npt.NDArray[np.int8]
+    ground_force: npt.NDArray[np.float64]
+
+    def __len__(self) -> int:
+        return len(self.time)
+
+
+def toe_states(contact: npt.NDArray[np.bool_], ground_force: npt.NDArray[np.float64],
+               friction: float = FRICTION) -> npt.NDArray[np.int8]:
+    """`ToeState` codes: FLIGHT off the ground; in contact SLIP when |G_y| > mu G_z (which a
+    pulling toe, G_z < 0, always is), else STANCE."""
+    g_y, g_z = ground_force[..., 0], ground_force[..., 1]
+    slipping = np.abs(g_y) > friction * g_z
+    return np.where(contact, np.where(slipping, ToeState.SLIP, ToeState.STANCE),
+                    ToeState.FLIGHT).astype(np.int8)
+
+
+def robot_poses(samples: BodySamples, loads: LegLoads, hip_offsets: npt.NDArray[np.float64],
+                friction: float = FRICTION) -> RobotPoses:
+    """Hips h_i = (y + d_i cos alpha, z + d_i sin alpha), toes h_i + r_i (sin phi_i,
+    -cos phi_i), toe states from the samples' contact and the loads' forces."""
+    y, z, alpha = samples.y[:, None], samples.z[:, None], samples.pitch[:, None]
+    d = np.asarray(hip_offsets, dtype=float)[None, :]
+    hips = np.stack([y + d * np.cos(alpha), z + d * np.sin(alpha)], axis=2)
+    r, phi = samples.leg_length, loads.leg_angle
+    toes = hips + np.stack([r * np.sin(phi), -r * np.cos(phi)], axis=2)
+    body = np.stack([samples.y, samples.z, samples.pitch], axis=1)
+    states = toe_states(samples.leg_in_contact, loads.ground_force, friction)
+    return RobotPoses(samples.time.copy(), body, hips, toes, r.copy(), states,
+                      loads.ground_force.copy())
