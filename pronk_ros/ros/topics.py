@@ -11,6 +11,9 @@ GAIT_EVENT = "/pronk/gait_event"  # pronk_msgs/GaitEvent
 BODY_STATE = "/pronk/body_state"  # pronk_msgs/BodyState at a fixed simulated rate
 CLOCK = "/clock"  # rosgraph_msgs/Clock from the simulator
 DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray from every node
+ROBOT_MARKERS = "/pronk/robot_markers"  # visualization_msgs/MarkerArray, with BodyState
+TF = "/tf"  # tf2_msgs/TFMessage: world -> body, with BodyState
+TF_STATIC = "/tf_static"  # tf2_msgs/TFMessage: body -> hip_i, once
 
 #: Apexes and gait events (simulator -> everyone): reliable and deep enough for a lockstep
 #: burst. Volatile: the simulator starts only once every expected reader is matched, and
@@ -41,9 +44,16 @@ DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE)
 
+#: Static transforms, as tf2's static broadcaster offers them: the latest message to every
+#: reader that joins later.
+TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                           reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
 
 #: The profile each topic is published with (readers that want everything use it too).
 TOPIC_QOS: dict[str, QoSProfile] = {
     APEX: GAIT_QOS, GAIT_EVENT: GAIT_QOS, LEG_COMMAND: ANSWER_QOS, STIFFNESS: ANSWER_QOS,
     BODY_STATE: STREAM_QOS, CLOCK: CLOCK_QOS, DIAGNOSTICS: DIAGNOSTICS_QOS,
+    ROBOT_MARKERS: STREAM_QOS, TF: STREAM_QOS, TF_STATIC: TF_STATIC_QOS,
 }

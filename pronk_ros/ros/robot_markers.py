@@ -1,0 +1,218 @@
+"""The robot for RViz and Foxglove: MarkerArray and TF messages of `RobotPoses` instants.
+
+Frames follow REP 103: ``world`` has x forward (the plane's y), y to the left and z up; ``body``
+sits at the COM, pitched nose-up by alpha (a rotation by -alpha about y); ``hip_<i>`` is fixed
+on the body axis at the hip offset d_i. Every marker is drawn in ``world``: the body box, each
+leg as a line from hip to toe (its current length), each toe as a sphere coloured by its
+`ToeState`, the ground line under the robot, and an arrow per toe along its ground force
+(``FORCE_SCALE`` metres per newton; action DELETE while the toe is in the air).
+
+Building rclpy message objects costs milliseconds per MarkerArray, more than a lockstep stride,
+so each message is built and serialized once with a distinct sentinel in every field that
+changes (`SerializedTemplate`); the instants of a stride are then the template's CDR bytes with
+their values written over the sentinels, all at once, and are published raw.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+
+import numpy as np
+import numpy.typing as npt
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, Quaternion, TransformStamped, Vector3
+from rclpy.serialization import serialize_message
+from std_msgs.msg import ColorRGBA, Header
+from tf2_msgs.msg import TFMessage
+from visualization_msgs.msg import Marker, MarkerArray
+
+from pronk_ros.core.robot_geometry import RobotPoses, ToeState
+from pronk_ros.ros.conversions import FRAME_ID
+
+BODY_FRAME = "body"
+BODY_SIZE = (0.5, 0.25, 0.1)  # m: length, width, height of the drawn body (the plant's L, H)
+FORCE_SCALE = 1e-3  # m/N: ground-force arrow length per newton
+GROUND_HALF_LENGTH = 1.0  # m: the ground line reaches this far behind and ahead of the COM
+LINE_WIDTH = 0.01  # m
+TOE_DIAMETER = 0.03  # m
+#: Toe colours (RGBA) by state: grey in flight, green holding, red beyond the friction cone.
+TOE_COLOURS: dict[ToeState, tuple[float, float, float, float]] = {
+    ToeState.FLIGHT: (0.6, 0.6, 0.6, 1.0), ToeState.STANCE: (0.1, 0.7, 0.2, 1.0),
+    ToeState.SLIP: (0.9, 0.1, 0.1, 1.0)}
+BODY_COLOUR = (0.2, 0.35, 0.8, 0.9)
+LEG_COLOUR = (0.1, 0.1, 0.1, 1.0)
+GROUND_COLOUR = (0.45, 0.3, 0.15, 1.0)
+FORCE_COLOUR = (0.95, 0.55, 0.0, 1.0)
+# Marker namespaces.
+BODY, LEGS, TOES, GROUND, FORCES = "body", "legs", "toes", "ground", "ground_force"
+
+
+def hip_frame(leg: int) -> str:
+    return f"hip_{leg}"
+
+
+def pitch_quaternion(pitch: float) -> Quaternion:
+    """Nose-up pitch alpha [rad] as the rotation by -alpha about the world y axis."""
+    return Quaternion(x=0.0, y=-math.sin(0.5 * pitch), z=0.0, w=math.cos(0.5 * pitch))
+
+
+def pitch_of(quaternion: Quaternion) -> float:
+    """The nose-up pitch [rad] of a rotation about the y axis."""
+    return -2.0 * math.atan2(quaternion.y, quaternion.w)
+
+
+class SerializedTemplate:
+    """A message serialized once; the fields given sentinels are written anew per instance.
+
+    ``add(kind)`` hands out a sentinel of the struct code ``kind`` ("d" float64, "f" float32,
+    "i" int32, "I" uint32) to put into a field of the message; `compile(message)` serializes
+    it and finds each sentinel exactly once in the bytes; `pack(values)`, with one row of
+    values per instance in the order of the ``add`` calls, gives each instance's CDR bytes.
+    """
+
+    _BASES = {"d": 7.0e12, "f": 3.0e6, "i": 0x3A5E0000, "I": 0x3B6F0000}
+    _DTYPES = {"d": np.dtype("<f8"), "f": np.dtype("<f4"), "i": np.dtype("<i4"),
+               "I": np.dtype("<u4")}
+
+    def __init__(self) -> None:
+        self.slots: list[tuple[str, float | int]] = []
+        self._counts = dict.fromkeys(self._BASES, 0)
+
+    def add(self, kind: str) -> float | int:
+        self._counts[kind] += 1
+        sentinel = self._BASES[kind] + self._counts[kind]
+        self.slots.append((kind, sentinel))
+        return sentinel
+
+    def compile(self, message: object) -> None:
+        data = serialize_message(message)
+        offsets = []
+        for index, (kind, sentinel) in enumerate(self.slots):
+            pattern = struct.pack("<" + kind, sentinel)
+            offset = data.find(pattern)
+            if offset < 0 or data.find(pattern, offset + 1) >= 0:
+                raise RuntimeError(f"sentinel {sentinel} of slot {index} is not unique in the "
+                                   f"serialized {type(message).__name__}")
+            offsets.append(offset)
+        self._data = np.frombuffer(data, dtype=np.uint8)
+        # Per kind: the slots' columns and the byte positions they are written to.
+        self._kinds = []
+        for kind, dtype in self._DTYPES.items():
+            columns = [i for i, (k, _) in enumerate(self.slots) if k == kind]
+            if columns:
+                positions = np.array([offsets[i] for i in columns])[:, None] + np.arange(
+                    dtype.itemsize)
+                self._kinds.append((dtype, columns, positions))
+
+    def pack(self, values: npt.NDArray[np.float64]) -> list[bytes]:
+        rows = len(values)
+        out = np.tile(self._data, (rows, 1))
+        for dtype, columns, positions in self._kinds:
+            typed = np.ascontiguousarray(values[:, columns]).astype(dtype)
+            out[:, positions] = typed.view(np.uint8).reshape(rows, *positions.shape)
+        return [row.tobytes() for row in out]
+
+
+def _stamped(template: SerializedTemplate, header: Header) -> None:
+    header.stamp = Time(sec=template.add("i"), nanosec=template.add("I"))
+
+
+def _point(template: SerializedTemplate) -> Point:
+    return Point(x=template.add("d"), y=0.0, z=template.add("d"))
+
+
+def _colour(rgba: tuple[float, float, float, float]) -> ColorRGBA:
+    return ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
+
+
+class RobotMessages:
+    """Serialized /pronk/robot_markers and /tf messages of a robot with ``legs`` legs."""
+
+    def __init__(self, legs: int) -> None:
+        self.legs = legs
+        self._markers = self._marker_template(legs)
+        self._transform = self._transform_template()
+
+    @staticmethod
+    def _marker(template: SerializedTemplate, ns: str, marker_id: int, kind: int,
+                rgba: tuple[float, float, float, float] | None,
+                scale: tuple[float, float, float]) -> Marker:
+        marker = Marker(ns=ns, id=marker_id, type=kind, action=Marker.ADD)
+        marker.header.frame_id = FRAME_ID
+        _stamped(template, marker.header)
+        marker.scale = Vector3(x=scale[0], y=scale[1], z=scale[2])
+        marker.pose.orientation.w = 1.0
+        if rgba is not None:
+            marker.color = _colour(rgba)
+        return marker
+
+    def _marker_template(self, legs: int) -> SerializedTemplate:
+        t = SerializedTemplate()
+        body = self._marker(t, BODY, 0, Marker.CUBE, BODY_COLOUR, BODY_SIZE)
+        body.pose.position = _point(t)
+        body.pose.orientation = Quaternion(x=0.0, y=t.add("d"), z=0.0, w=t.add("d"))
+        ground = self._marker(t, GROUND, 0, Marker.LINE_STRIP, GROUND_COLOUR,
+                              (LINE_WIDTH, 0.0, 0.0))
+        ground.points = [Point(x=t.add("d")), Point(x=t.add("d"))]
+        markers = [body, ground]
+        for leg in range(legs):
+            line = self._marker(t, LEGS, leg, Marker.LINE_STRIP, LEG_COLOUR,
+                                (LINE_WIDTH, 0.0, 0.0))
+            line.points = [_point(t), _point(t)]
+            toe = self._marker(t, TOES, leg, Marker.SPHERE, None, (TOE_DIAMETER,) * 3)
+            toe.pose.position = _point(t)
+            toe.color = ColorRGBA(r=t.add("f"), g=t.add("f"), b=t.add("f"), a=1.0)
+            arrow = self._marker(t, FORCES, leg, Marker.ARROW, FORCE_COLOUR,
+                                 (LINE_WIDTH, 2 * LINE_WIDTH, 2 * LINE_WIDTH))
+            arrow.action = t.add("i")
+            arrow.points = [_point(t), _point(t)]
+            markers += [line, toe, arrow]
+        t.compile(MarkerArray(markers=markers))
+        return t
+
+    @staticmethod
+    def _transform_template() -> SerializedTemplate:
+        t = SerializedTemplate()
+        transform = TransformStamped(child_frame_id=BODY_FRAME)
+        transform.header.frame_id = FRAME_ID
+        _stamped(t, transform.header)
+        transform.transform.translation = Vector3(x=t.add("d"), y=0.0, z=t.add("d"))
+        transform.transform.rotation = Quaternion(x=0.0, y=t.add("d"), z=0.0, w=t.add("d"))
+        t.compile(TFMessage(transforms=[transform]))
+        return t
+
+    def encode(self, poses: RobotPoses) -> tuple[list[bytes], list[bytes]]:
+        """The serialized MarkerArray and TFMessage (``world -> body``) of every instant of
+        ``poses``, stamped with its time."""
+        n = len(poses)
+        nanoseconds = np.maximum(np.rint(poses.time * 1e9), 0.0)
+        head = [np.floor(nanoseconds / 1e9), np.mod(nanoseconds, 1e9)]
+        y, z, pitch = poses.body.T
+        quaternion = [-np.sin(0.5 * pitch), np.cos(0.5 * pitch)]
+        body = [*head, y, z, *quaternion]
+        values = [*body, *head, y - GROUND_HALF_LENGTH, y + GROUND_HALF_LENGTH]
+        colours = np.array([TOE_COLOURS[s][:3] for s in sorted(TOE_COLOURS)])
+        tips = poses.toes + FORCE_SCALE * poses.ground_force
+        for leg in range(self.legs):
+            hip, toe, state = poses.hips[:, leg], poses.toes[:, leg], poses.toe_state[:, leg]
+            action = np.where(state == ToeState.FLIGHT, Marker.DELETE, Marker.ADD)
+            values += [*head, *hip.T, *toe.T]
+            values += [*head, *toe.T, *colours[state].T]
+            values += [*head, action, *toe.T, *tips[:, leg].T]
+        matrix = np.empty((n, len(values)))
+        for column, value in enumerate(values):
+            matrix[:, column] = value
+        return self._markers.pack(matrix), self._transform.pack(matrix[:, :len(body)])
+
+
+def hip_transforms(hip_offsets: npt.NDArray[np.float64], stamp: Time) -> TFMessage:
+    """The static ``body -> hip_<i>`` transforms (hips on the body axis, x forward)."""
+    transforms = []
+    for leg, offset in enumerate(np.asarray(hip_offsets, dtype=float).tolist()):
+        transform = TransformStamped(header=Header(stamp=stamp, frame_id=BODY_FRAME),
+                                     child_frame_id=hip_frame(leg))
+        transform.transform.translation.x = offset
+        transform.transform.rotation.w = 1.0
+        transforms.append(transform)
+    return TFMessage(transforms=transforms)

@@ -1,0 +1,98 @@
+"""Serialized markers and TF read back with rclpy: every field where the poses put it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message
+from tf2_msgs.msg import TFMessage
+from visualization_msgs.msg import Marker, MarkerArray
+
+from pronk_ros.core.robot_geometry import ToeState, leg_loads, leg_set, robot_poses
+from pronk_ros.core.sampling import resample, sample_times
+from pronk_ros.ros.conversions import time_msg
+from pronk_ros.ros.robot_markers import (
+    BODY,
+    BODY_SIZE,
+    FORCE_SCALE,
+    FORCES,
+    GROUND,
+    LEGS,
+    TOE_COLOURS,
+    TOES,
+    RobotMessages,
+    SerializedTemplate,
+    hip_transforms,
+    pitch_of,
+)
+from tests.core.test_robot_geometry import stride
+
+
+def poses_of_a_stride():
+    scenario, command, result = stride("slimpod")
+    legs = leg_set(scenario.plant_params(0))
+    times = sample_times(scenario.initial.time, result.next_apex.time, 200.0)
+    samples = resample(result.trajectory, result.events, times)
+    loads = leg_loads(result.trajectory, result.events, legs, command).at(
+        times, samples.leg_in_contact)
+    return robot_poses(samples, loads, legs.hip_offsets)
+
+
+def test_every_instant_decodes_to_its_poses() -> None:
+    poses = poses_of_a_stride()
+    markers, transforms = RobotMessages(3).encode(poses)
+    assert len(markers) == len(transforms) == len(poses) > 40
+    states = set()
+    for i in range(len(poses)):
+        array = deserialize_message(markers[i], MarkerArray)
+        (transform,) = deserialize_message(transforms[i], TFMessage).transforms
+        stamp = time_msg(poses.time[i])
+        y, z, pitch = poses.body[i]
+        for header in [m.header for m in array.markers] + [transform.header]:
+            assert (header.stamp.sec, header.stamp.nanosec) == (stamp.sec, stamp.nanosec)
+            assert header.frame_id == "world"
+        t = transform.transform
+        assert (transform.child_frame_id, t.translation.x, t.translation.y,
+                t.translation.z) == ("body", y, 0.0, z)
+        assert pitch_of(t.rotation) == pytest.approx(pitch, abs=1e-15)
+        by_key = {(m.ns, m.id): m for m in array.markers}
+        assert len(by_key) == len(array.markers) == 2 + 3 * 3
+        body = by_key[(BODY, 0)]
+        assert (body.type, body.action) == (Marker.CUBE, Marker.ADD)
+        assert (body.scale.x, body.scale.y, body.scale.z) == BODY_SIZE
+        assert (body.pose.position.x, body.pose.position.z) == (y, z)
+        assert (body.pose.orientation.y, body.pose.orientation.w) == (
+            -math.sin(0.5 * pitch), math.cos(0.5 * pitch))
+        ground = by_key[(GROUND, 0)]
+        assert [(p.x, p.z) for p in ground.points] == [(y - 1.0, 0.0), (y + 1.0, 0.0)]
+        for leg in range(3):
+            hip, toe = poses.hips[i, leg], poses.toes[i, leg]
+            line = by_key[(LEGS, leg)]
+            assert [(p.x, p.z) for p in line.points] == [tuple(hip), tuple(toe)]
+            sphere = by_key[(TOES, leg)]
+            state = ToeState(int(poses.toe_state[i, leg]))
+            states.add(state)
+            assert (sphere.pose.position.x, sphere.pose.position.z) == tuple(toe)
+            rgba = (sphere.color.r, sphere.color.g, sphere.color.b, sphere.color.a)
+            np.testing.assert_allclose(rgba, TOE_COLOURS[state], atol=1e-7)  # float32
+            arrow = by_key[(FORCES, leg)]
+            assert arrow.action == (Marker.DELETE if state == ToeState.FLIGHT else Marker.ADD)
+            tip = toe + FORCE_SCALE * poses.ground_force[i, leg]
+            assert [(p.x, p.z) for p in arrow.points] == [tuple(toe), tuple(tip)]
+    assert {ToeState.FLIGHT, ToeState.STANCE} <= states
+
+
+def test_static_hip_transforms_sit_on_the_body_axis() -> None:
+    message = hip_transforms(np.array([0.2, 0.0, -0.2]), time_msg(0.0))
+    assert [(t.header.frame_id, t.child_frame_id, t.transform.translation.x,
+             t.transform.rotation.w) for t in message.transforms] == [
+        ("body", "hip_0", 0.2, 1.0), ("body", "hip_1", 0.0, 1.0), ("body", "hip_2", -0.2, 1.0)]
+
+
+def test_a_sentinel_left_out_of_the_message_is_an_error() -> None:
+    template = SerializedTemplate()
+    template.add("d")
+    with pytest.raises(RuntimeError, match="not unique"):
+        template.compile(MarkerArray())
