@@ -25,6 +25,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="realtime mode: simulated seconds per wall second")
     parser.add_argument("--body-state-rate", type=float, default=100.0,
                         help="BodyState rate in simulated time [Hz], 0 = off")
+    parser.add_argument("--no-robot-view", action="store_true",
+                        help="no robot markers and TF with the BodyState stream")
     parser.add_argument("--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
                         help="parameter override for one node (repeatable)")
     parser.add_argument("--respawn", action="append", default=[], metavar="NODE",
@@ -53,11 +55,13 @@ def run(args: argparse.Namespace) -> int:
         from pronk_ros.ros.recorder_node import recorder_spec, timestamped_name
 
         bag = Path(args.bag or Path("bags") / timestamped_name(scenario.name)).absolute()
-        extra_nodes = (recorder_spec(bag, adapter=not args.no_adapter,
+        robot_view = not args.no_robot_view and args.body_state_rate > 0.0
+        extra_nodes = (recorder_spec(bag, adapter=not args.no_adapter, robot_view=robot_view,
                                      compression=args.compression, scenario=args.scenario),)
     options = LaunchOptions(scenario=args.scenario, adapter=not args.no_adapter,
                             mode=args.mode, strides=args.strides, rate_factor=args.rate_factor,
-                            body_state_rate=args.body_state_rate, overrides=overrides,
+                            body_state_rate=args.body_state_rate,
+                            robot_view=not args.no_robot_view, overrides=overrides,
                             respawn=tuple(args.respawn), respawn_delay=args.respawn_delay,
                             respawn_limit=args.respawn_limit, domain_id=args.domain_id,
                             colour=not args.no_colour,

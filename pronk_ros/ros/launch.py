@@ -63,6 +63,7 @@ class LaunchOptions:
     strides: int | None = None
     rate_factor: float = 1.0
     body_state_rate: float = 100.0
+    robot_view: bool = True
     overrides: dict[str, dict[str, object]] = field(default_factory=dict)
     respawn: tuple[str, ...] = ()
     respawn_delay: float = 1.0
@@ -78,7 +79,8 @@ def node_specs(options: LaunchOptions, scenario: Scenario) -> list[NodeSpec]:
     common = {"scenario": options.scenario}
     listeners = 1 + int(options.adapter) + options.monitor_subscribers + len(options.extra_nodes)
     sim = {**common, "mode": options.mode, "rate_factor": float(options.rate_factor),
-           "body_state_rate": float(options.body_state_rate), "subscribers": listeners}
+           "body_state_rate": float(options.body_state_rate),
+           "robot_view": options.robot_view, "subscribers": listeners}
     if options.strides is not None:
         sim["strides"] = options.strides
     controller = {**common, "wait_for_estimate": options.adapter}

@@ -142,20 +142,23 @@ def agreed_type_hash(hashes: Iterable[object]) -> str:
     return only if TYPE_HASH_PATTERN.fullmatch(only) else ""
 
 
-def suite_topics(adapter: bool) -> tuple[str, ...]:
-    """Every topic a launched node suite publishes (the adapter adds /pronk/stiffness)."""
+def suite_topics(adapter: bool, robot_view: bool = False) -> tuple[str, ...]:
+    """Every topic a launched node suite publishes (the adapter adds /pronk/stiffness, the
+    simulator's robot view the markers and TF)."""
     own = (topics.APEX, topics.LEG_COMMAND, topics.GAIT_EVENT, topics.BODY_STATE, topics.CLOCK,
            topics.DIAGNOSTICS, ROSOUT, PARAMETER_EVENTS)
+    if robot_view:
+        own += (topics.ROBOT_MARKERS, topics.TF, topics.TF_STATIC)
     return (*own, topics.STIFFNESS) if adapter else own
 
 
-def recorder_spec(output: Path, *, adapter: bool, compression: str = "none",
-                  scenario: str = "") -> NodeSpec:
+def recorder_spec(output: Path, *, adapter: bool, robot_view: bool = False,
+                  compression: str = "none", scenario: str = "") -> NodeSpec:
     """The recorder process of a launch: every topic, the suite's topics expected before start,
     and the scenario in the bag's custom data (``pronk bag analyze`` and ``rerun`` read it)."""
     parameters: dict[str, object] = {"output": str(output), "all": True,
                                       "compression": compression,
-                                      "expected_topics": list(suite_topics(adapter))}
+                                      "expected_topics": list(suite_topics(adapter, robot_view))}
     if scenario:
         parameters["custom_data"] = [f"pronk.scenario={scenario}"]
     return NodeSpec(NAME, "pronk_ros.ros.recorder_node", parameters)

@@ -36,6 +36,7 @@ from pronk_ros.ros import topics
 from pronk_ros.ros.conversions import FRAME_ID, apex_msg, command_from_msg, time_msg
 from pronk_ros.ros.diagnostics import NodeDiagnostics
 from pronk_ros.ros.node_parameters import Spec, declare_parameters, scenario_parameter
+from pronk_ros.ros.robot_view import RobotView
 from pronk_ros.ros.spin import spin_node
 
 TICK = 0.002  # s, wall clock
@@ -74,6 +75,8 @@ class SimNode(Node):
                  0.01, 100.0),
             Spec("body_state_rate", 100.0, "BodyState sample rate in simulated time, 0 = off "
                  "[Hz]", 0.0, 10000.0, read_only=True),
+            Spec("robot_view", True, "publish the robot's markers and TF with every BodyState",
+                 read_only=True),
             Spec("command_timeout", 5.0, "lockstep: longest wait for a command [s, wall]",
                  0.001, 600.0),
             Spec("startup_timeout", 30.0, "longest wait for the subscribers before starting "
@@ -112,6 +115,8 @@ class SimNode(Node):
         self.event_pub = self.create_publisher(GaitEvent, topics.GAIT_EVENT, topics.GAIT_QOS)
         self.body_pub = self.create_publisher(BodyState, topics.BODY_STATE, topics.STREAM_QOS)
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
+        self.view = (RobotView(self, s) if self.values["robot_view"] and self.body_rate > 0.0
+                     else None)
         self.create_subscription(LegCommand, topics.LEG_COMMAND, self.on_command,
                                  topics.RECENT_ANSWER_QOS)
         self.create_timer(TICK, self.tick)
@@ -217,7 +222,8 @@ class SimNode(Node):
         self.deadline = self.apex.time + math.sqrt(2.0 * drop / self.gravity)
         if self.body_rate > 0.0:
             times = sample_times(self.apex.time, self.deadline, self.body_rate)
-            self.enqueue_samples(ballistic_samples(self.apex, self.gravity, times, self.legs))
+            samples = ballistic_samples(self.apex, self.gravity, times, self.legs)
+            self.enqueue_samples(samples, self.view and self.view.messages(samples, self.stride))
         self.state = "flight"
 
     def run_stride(self, command: Command) -> None:
@@ -230,7 +236,9 @@ class SimNode(Node):
         end = result.next_apex.time if result.next_apex else result.events[-1].time
         if result.trajectory is not None:
             times = sample_times(after, end, self.body_rate)
-            self.enqueue_samples(resample(result.trajectory, result.events, times))
+            samples = resample(result.trajectory, result.events, times)
+            self.enqueue_samples(samples, self.view and self.view.messages(samples, self.stride,
+                                                                           result, command))
             self.legs = np.asarray(result.trajectory.leg_length[-1], dtype=float).reshape(-1)
         for event in result.events:
             self.enqueue(event.time, self.event_publisher(event, result))
@@ -280,7 +288,8 @@ class SimNode(Node):
         samples still in flight when this node's writers are destroyed.
         """
         deadline = time.monotonic() + ACK_TIMEOUT
-        for publisher in (self.apex_pub, self.event_pub, self.body_pub):
+        views = self.view.publishers if self.view else ()
+        for publisher in (self.apex_pub, self.event_pub, self.body_pub, *views):
             left = deadline - time.monotonic()
             if publisher.get_subscription_count() > 0 and left > 0.0:
                 if not publisher.wait_for_all_acked(Duration(seconds=left)):
@@ -302,7 +311,7 @@ class SimNode(Node):
         message.header.frame_id = FRAME_ID
         return lambda: self.event_pub.publish(message)
 
-    def enqueue_samples(self, samples: BodySamples) -> None:
+    def enqueue_samples(self, samples: BodySamples, views: list | None = None) -> None:
         stride = self.stride
         for i in range(len(samples)):
             message = BodyState(stride=stride, y=samples.y[i], z=samples.z[i],
@@ -315,11 +324,14 @@ class SimNode(Node):
             stamp = time_msg(samples.time[i])
             message.header.stamp = stamp
             message.header.frame_id = FRAME_ID
-            self.enqueue(samples.time[i], self.sample_publisher(message, stamp))
+            self.enqueue(samples.time[i], self.sample_publisher(message, stamp,
+                                                                views and views[i]))
 
-    def sample_publisher(self, message: BodyState, stamp):
+    def sample_publisher(self, message: BodyState, stamp, view: tuple[bytes, bytes] | None):
         def publish() -> None:
             self.body_pub.publish(message)
+            if view:
+                self.view.publish(*view)
             if not self.realtime:
                 self.clock_pub.publish(Clock(clock=stamp))
         return publish

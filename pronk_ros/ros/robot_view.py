@@ -1,0 +1,57 @@
+"""The simulator's robot view: markers and TF published with every BodyState sample."""
+
+from __future__ import annotations
+
+import numpy as np
+from rclpy.node import Node
+from tf2_msgs.msg import TFMessage
+from visualization_msgs.msg import MarkerArray
+
+from pronk_ros.core.robot_geometry import held_loads, leg_loads, leg_set, robot_poses
+from pronk_ros.core.sampling import BodySamples
+from pronk_ros.core.scenario import Scenario
+from pronk_ros.core.states import Command, StrideResult
+from pronk_ros.ros import topics
+from pronk_ros.ros.conversions import time_msg
+from pronk_ros.ros.robot_markers import RobotMessages, hip_transforms
+
+
+class RobotView:
+    """Publishers of /pronk/robot_markers, /tf and /tf_static (sent once) on ``node``."""
+
+    def __init__(self, node: Node, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.hip_offsets = leg_set(scenario.plant_params(0)).hip_offsets
+        self.leg_angle = np.zeros(len(self.hip_offsets))  # the last drawn, held in flight
+        self.encoder = RobotMessages(len(self.hip_offsets))
+        self.marker_pub = node.create_publisher(MarkerArray, topics.ROBOT_MARKERS,
+                                                topics.STREAM_QOS)
+        self.tf_pub = node.create_publisher(TFMessage, topics.TF, topics.STREAM_QOS)
+        self.static_pub = node.create_publisher(TFMessage, topics.TF_STATIC,
+                                                topics.TF_STATIC_QOS)
+        self.static_pub.publish(hip_transforms(self.hip_offsets,
+                                               time_msg(scenario.initial.time)))
+
+    @property
+    def publishers(self) -> tuple:
+        return self.marker_pub, self.tf_pub, self.static_pub
+
+    def messages(self, samples: BodySamples, stride: int, result: StrideResult | None = None,
+                 command: Command | None = None) -> list[tuple[bytes, bytes]]:
+        """(markers, transform) of each sample of ``stride``, serialized: the robot from the
+        stride's result and command, or with the legs held (the flight before the command)."""
+        if result is None or result.trajectory is None or command is None:
+            loads = held_loads(self.leg_angle, samples.time)
+        else:
+            legs = leg_set(self.scenario.plant_params(stride))
+            loads = leg_loads(result.trajectory, result.events, legs, command).at(
+                samples.time, samples.leg_in_contact)
+        if not len(samples):
+            return []
+        self.leg_angle = loads.leg_angle[-1]
+        markers, transforms = self.encoder.encode(robot_poses(samples, loads, self.hip_offsets))
+        return list(zip(markers, transforms, strict=True))
+
+    def publish(self, markers: bytes, transform: bytes) -> None:
+        self.marker_pub.publish(markers)
+        self.tf_pub.publish(transform)

@@ -1,0 +1,126 @@
+"""The robot in a recorded run: markers and TF in the bag, stamped and posed as the BodyState."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+
+from pronk_ros.core.robot_geometry import FRICTION, ToeState
+from pronk_ros.core.scenario import load_scenario
+from pronk_ros.ros import topics
+from pronk_ros.ros.environment import ros_environment
+from pronk_ros.ros.robot_markers import (
+    BODY,
+    FORCES,
+    LEGS,
+    TOE_COLOURS,
+    TOES,
+    hip_frame,
+    pitch_of,
+)
+from tests.bag.bag_samples import read_anyreader
+
+STRIDES = 4
+
+
+def stamp_ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def launch(bag: Path, domain: int, *args: str) -> str:
+    result = subprocess.run(
+        [sys.executable, "-m", "pronk_ros.cli", "launch", "--scenario", "stiffness_low_20",
+         "--strides", str(STRIDES), "--bag", str(bag), "--no-colour", "--domain-id",
+         str(domain), *args],
+        env=ros_environment(domain_id=domain), capture_output=True, text=True, timeout=240)
+    assert result.returncode == 0, result.stdout + result.stderr
+    return result.stdout
+
+
+def recorded(bag: Path) -> dict[str, list]:
+    messages: dict[str, list] = defaultdict(list)
+    for decoded in read_anyreader(bag):
+        messages[decoded.topic].append(decoded.message)
+    return messages
+
+
+def contact_by_events(events: list, legs: int, at_ns: int) -> list[bool]:
+    """Each toe's contact at ``at_ns`` by the last per-leg touchdown/lift-off before it."""
+    contact = [False] * legs
+    for event in sorted(events, key=lambda e: stamp_ns(e.header.stamp)):
+        if stamp_ns(event.header.stamp) > at_ns or event.leg < 0:
+            continue
+        if event.kind in (event.TOUCHDOWN, event.LIFTOFF):
+            contact[event.leg] = event.kind == event.TOUCHDOWN
+    return contact
+
+
+def colour_state(marker) -> ToeState:
+    rgba = (marker.color.r, marker.color.g, marker.color.b, marker.color.a)
+    (state,) = [s for s, c in TOE_COLOURS.items() if all(abs(a - b) < 1e-6
+                                                         for a, b in zip(c, rgba, strict=True))]
+    return state
+
+
+@pytest.mark.ros
+def test_a_recorded_run_shows_the_robot_where_the_body_state_puts_it(tmp_path: Path,
+                                                                     ros_domain: int) -> None:
+    bag = tmp_path / "run"
+    launch(bag, ros_domain)
+    messages = recorded(bag)
+    bodies, arrays, tfs = (messages[topics.BODY_STATE], messages[topics.ROBOT_MARKERS],
+                           messages[topics.TF])
+    events = messages[topics.GAIT_EVENT]
+    assert len(bodies) > 50 and len(arrays) == len(tfs) == len(bodies)
+    hip_offsets = load_scenario("stiffness_low_20").slimpod_params().hip_offsets
+    (static,) = messages[topics.TF_STATIC]
+    assert [(t.header.frame_id, t.child_frame_id, t.transform.translation.x)
+            for t in static.transforms] == [("body", hip_frame(i), d)
+                                            for i, d in enumerate(hip_offsets)]
+    states_seen = set()
+    for body, array, tf in zip(bodies, arrays, tfs, strict=True):
+        when = stamp_ns(body.header.stamp)
+        assert when < 60 * 10**9  # simulated time, not the wall clock
+        assert {stamp_ns(m.header.stamp) for m in array.markers} == {when}
+        (transform,) = tf.transforms
+        assert stamp_ns(transform.header.stamp) == when
+        assert (transform.header.frame_id, transform.child_frame_id) == ("world", "body")
+        t = transform.transform
+        assert (t.translation.x, t.translation.y, t.translation.z) == (body.y, 0.0, body.z)
+        assert pitch_of(t.rotation) == pytest.approx(body.pitch, abs=1e-12)
+        by_ns = {(m.ns, m.id): m for m in array.markers}
+        box = by_ns[(BODY, 0)].pose
+        assert (box.position.x, box.position.y, box.position.z) == (body.y, 0.0, body.z)
+        assert pitch_of(box.orientation) == pytest.approx(body.pitch, abs=1e-12)
+        contact = contact_by_events(events, 3, when)
+        assert list(body.leg_in_contact) == contact
+        for leg in range(3):
+            state = colour_state(by_ns[(TOES, leg)])
+            states_seen.add(state)
+            assert (state != ToeState.FLIGHT) == contact[leg]
+            hip, toe = by_ns[(LEGS, leg)].points
+            length = ((hip.x - toe.x) ** 2 + (hip.z - toe.z) ** 2) ** 0.5
+            assert length == pytest.approx(body.leg_length[leg], abs=1e-9)
+            arrow = by_ns[(FORCES, leg)]
+            assert (arrow.action == arrow.ADD) == contact[leg]
+            if contact[leg]:
+                assert abs(toe.z) < 1e-3
+                start, tip = arrow.points
+                assert (start.x, start.z) == (toe.x, toe.z)
+                # The force leaves the friction cone (or pulls): the toe is marked slipping.
+                outside = abs(tip.x - start.x) > FRICTION * (tip.z - start.z)
+                assert (state == ToeState.SLIP) == outside
+    assert ToeState.FLIGHT in states_seen and len(states_seen) >= 2
+
+
+@pytest.mark.ros
+def test_no_robot_view_records_no_markers_and_no_tf(tmp_path: Path, ros_domain: int) -> None:
+    bag = tmp_path / "plain"
+    launch(bag, ros_domain, "--no-robot-view")
+    messages = recorded(bag)
+    assert messages[topics.BODY_STATE]
+    assert not {topics.ROBOT_MARKERS, topics.TF, topics.TF_STATIC} & set(messages)
