@@ -36,16 +36,16 @@ def in_process_rate(scenario, strides: int, repeats: int) -> float:
 
 
 def pipeline(scenario_name: str, plant: str, strides: int, body_rate: float,
-             domain: int) -> tuple[float, list[float]]:
+             domain: int, robot_view: bool = True) -> tuple[float, list[float]]:
     """(strides/s, per-stride answer latencies [s]) of one lockstep run through ROS."""
 
 
     with domain_environment(domain) as env:
-        return _pipeline(scenario_name, plant, strides, body_rate, env)
+        return _pipeline(scenario_name, plant, strides, body_rate, env, robot_view)
 
 
 def _pipeline(scenario_name: str, plant: str, strides: int, body_rate: float,
-              env: dict[str, str]) -> tuple[float, list[float]]:
+              env: dict[str, str], robot_view: bool) -> tuple[float, list[float]]:
     import rclpy
     from pronk_msgs.msg import ApexState, LegCommand
 
@@ -70,7 +70,8 @@ def _pipeline(scenario_name: str, plant: str, strides: int, body_rate: float,
                                    *common], env),
         ManagedProcess("sim", [sys.executable, "-m", "pronk_ros.ros.sim_node", *common,
                                "-p", f"plant:={plant}", "-p", f"strides:={strides}",
-                               "-p", "subscribers:=3", "-p", f"body_state_rate:={body_rate}"],
+                               "-p", "subscribers:=3", "-p", f"body_state_rate:={body_rate}",
+                               "-p", f"robot_view:={str(robot_view).lower()}"],
                        env),
     ]
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
@@ -103,6 +104,8 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--strides", type=int, default=600)
     parser.add_argument("--body-state-rate", type=float, default=0.0,
                         help="BodyState rate during the run [Hz simulated] (0 = off)")
+    parser.add_argument("--no-robot-view", action="store_true",
+                        help="no robot markers and TF with the BodyState stream")
     args = parser.parse_args(argv)
     from domain_coordinator import domain_id
 
@@ -110,9 +113,10 @@ def main(argv: list[str]) -> int:
     baseline = in_process_rate(scenario, min(args.strides, 200), repeats=3)
     with domain_id() as domain:
         rate, latency = pipeline(args.scenario, args.plant, args.strides,
-                                 args.body_state_rate, domain)
+                                 args.body_state_rate, domain, not args.no_robot_view)
+    view = "off" if args.no_robot_view or not args.body_state_rate else "on"
     print(f"scenario {args.scenario}, {args.plant} plant, {args.strides} lockstep strides, "
-          f"BodyState {args.body_state_rate:g} Hz")
+          f"BodyState {args.body_state_rate:g} Hz, robot view {view}")
     print(f"in-process runner:  {baseline:10.1f} strides/s")
     print(f"ROS pipeline:       {rate:10.1f} strides/s")
     print(f"apex -> command latency: p50 {percentile(latency, 0.5) * 1e3:.3f} ms, "
