@@ -11,7 +11,8 @@ The ground force on a toe in contact is the force the massless leg passes on to 
 toe to the hip, t = n turned +90 degrees, tau the counter-clockwise motor torque on the leg and
 rho the leg's rest length (the template's r_td before its bottom, r_lo after it). The plants
 hold a toe fixed wherever it is in contact; a toe whose force leaves the friction cone
-|G_y| <= mu G_z (or pulls, G_z < 0) is marked SLIP: there a real toe would slide.
+|G_y| <= mu G_z (or pulls, G_z < 0) is marked SLIP: there a real toe would slide (the honest
+Slimpod contact keeps its toes inside the cone by its torque bounds, or fails the stride).
 """
 
 from __future__ import annotations
@@ -26,8 +27,8 @@ from pronk_ros.core.parameters import SlimpodParams, SlipParams
 from pronk_ros.core.sampling import BodySamples, contact_at
 from pronk_ros.core.states import Command, GaitEvent, Phase, Trajectory
 
-#: Friction coefficient of the SLIP toe marking (physics.md Z: the measured tangential/normal
-#: ratios are quoted against 0.8).
+#: Friction coefficient of the SLIP toe marking for plants without a friction cone of their
+#: own (the SLIP, the bilateral Slimpod): the honest Slimpod contact's mu.
 FRICTION = 0.8
 
 

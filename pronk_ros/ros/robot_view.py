@@ -7,7 +7,13 @@ from rclpy.node import Node
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
 
-from pronk_ros.core.robot_geometry import held_loads, leg_loads, leg_set, robot_poses
+from pronk_ros.core.robot_geometry import (
+    FRICTION,
+    held_loads,
+    leg_loads,
+    leg_set,
+    robot_poses,
+)
 from pronk_ros.core.sampling import BodySamples
 from pronk_ros.core.scenario import Scenario
 from pronk_ros.core.states import Command, StrideResult
@@ -22,6 +28,8 @@ class RobotView:
     def __init__(self, node: Node, scenario: Scenario) -> None:
         self.scenario = scenario
         self.hip_offsets = leg_set(scenario.plant_params(0)).hip_offsets
+        friction = scenario.slimpod_options().friction if scenario.plant == "slimpod" else None
+        self.friction = FRICTION if friction is None else friction
         self.leg_angle = np.zeros(len(self.hip_offsets))  # the last drawn, held in flight
         self.encoder = RobotMessages(len(self.hip_offsets))
         self.marker_pub = node.create_publisher(MarkerArray, topics.ROBOT_MARKERS,
@@ -49,7 +57,8 @@ class RobotView:
         if not len(samples):
             return []
         self.leg_angle = loads.leg_angle[-1]
-        markers, transforms = self.encoder.encode(robot_poses(samples, loads, self.hip_offsets))
+        markers, transforms = self.encoder.encode(robot_poses(samples, loads, self.hip_offsets,
+                                                         self.friction))
         return list(zip(markers, transforms, strict=True))
 
     def publish(self, markers: bytes, transform: bytes) -> None:
