@@ -212,7 +212,7 @@ class RecorderNode(Node):
                  "[bytes]", 0, 2**62, read_only=True),
             Spec("max_bag_duration", 0.0, "start a new storage file after this much log time, "
                  "0 = never [s]", 0.0, 1e9, read_only=True),
-            Spec("queue_depth", 1000, "KEEP_LAST depth of every subscription [messages]",
+            Spec("queue_depth", 5000, "KEEP_LAST depth of every subscription [messages]",
                  1, 1_000_000, read_only=True),
             Spec("gate_topic", topics.APEX, "with expected_topics: subscribed last, once all "
                  "others are subscribed and matched", read_only=True),
