@@ -3,8 +3,8 @@
 Each top-level import (ast, lazy ones included) of every module under pronk_ros/ must come from
 a distribution named in [project.dependencies] of pyproject.toml, or from the ROS 2 meta
 package of the message packages (ros-jazzy-common-interfaces) declared there; a ROS wheel
-``ros-X`` counts as declared through its ``ros-jazzy-X`` wrapper. pronk_msgs is built from
-msgs_schema/ by scripts/setup.sh.
+``ros-X`` counts as declared through its ``ros-jazzy-X`` wrapper. pronk_msgs (msgs_schema/)
+and tf2_msgs (interfaces/tf2_msgs/: no Jazzy wheel exists) are built by scripts/setup.sh.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from pathlib import Path
 import pronk_ros
 
 ROOT = Path(pronk_ros.__file__).parent
-BUILT_HERE = {"pronk_msgs"}
+BUILT_HERE = {"pronk_msgs", "tf2_msgs"}
 MESSAGE_META = "ros-jazzy-common-interfaces"
 
 
