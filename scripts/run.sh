@@ -4,6 +4,8 @@
 # processes), recorded to MCAP in bags/<name>/, with a summary, an offline re-check of the
 # recording and figures in bags/<name>/figures/.
 # Extra arguments go to `pronk launch` (e.g. --no-adapter, --mode realtime, --strides 120).
+# The default scenario runs the SLIP-T (torque) inputs; SCENARIO=stiffness_low_20_radial is the
+# seed-literal radial ablation.
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$ROOT/scripts/setup.sh"

@@ -14,17 +14,28 @@ import numpy as np
 
 from pronk_ros.analysis.results import EXPERIMENTS, PlantResults, SuiteResults
 from pronk_ros.analysis.series import StrideSeries
-from pronk_ros.core.experiments import DeviationSweep, RunSummary, ScenarioComparison
+from pronk_ros.core.experiments import (
+    DeviationSweep,
+    ExperimentSettings,
+    RunSummary,
+    ScenarioComparison,
+)
 
 REPRODUCED, PARTLY, NOT_REPRODUCED = "reproduced", "partly", "not reproduced"
 #: Deviation from which the seed's "large deviations fail to reach a fixed point" is judged.
 LARGE_DEVIATION = 0.3
 #: How the report names each gait-level input set.
 INPUT_SET_LINES = {
-    "radial": "Inputs: the paper's (theta_td, r_td, r_lo) with r_lo = l0.",
-    "torque": "Inputs: ours, SLIP-T's (theta_td, constant stance hip torque) with r_td = r_lo = "
-              "l0 (the paper uses (theta_td, r_td, r_lo)).",
+    "radial": "Inputs: the paper's literal (theta_td, r_td, r_lo) with r_lo = l0.",
+    "torque": "Inputs: SLIP-T's (theta_td, constant stance hip torque) with r_td = r_lo = l0, "
+              "the SLIP -> SLIP-T -> Slimpod chain (the experiments of the paper state the "
+              "radial (theta_td, r_td, r_lo)).",
 }
+
+
+def input_set_lines(settings: ExperimentSettings, plants: tuple[str, ...]) -> str:
+    """Which gait-level inputs each plant's runs used."""
+    return " ".join(f"{plant}: {INPUT_SET_LINES[settings.inputs_of(plant)]}" for plant in plants)
 
 
 @dataclass(frozen=True)
@@ -422,7 +433,7 @@ def report_markdown(suite: SuiteResults, *, command: str = "") -> str:
         f"Er & Ankarali, *Adaptive control of underactuated planar pronking hexapod*. Plants: "
         f"{', '.join(suite.plants)}; experiments: {', '.join(suite.names)}. "
         f"{'Quick (reduced) sizes. ' if suite.quick else ''}"
-        f"{INPUT_SET_LINES[s.input_set]} "
+        f"{input_set_lines(s, tuple(suite.plants))} "
         f"Computed in {suite.seconds:.1f} s" + (f" by `{command}`." if command else "."),
         "",
         "## What does not reproduce",

@@ -121,7 +121,8 @@ def run_suite(names: Iterable[str], out: str | Path, *, plants: Sequence[str] = 
 
 def _plant_results(plant: str, names: tuple[str, ...], settings: ExperimentSettings,
                    executor: Executor | None, progress: bool) -> PlantResults:
-    base = load_scenario("nominal").with_changes(plant=plant, input_set=settings.input_set)
+    base = load_scenario("nominal").with_changes(plant=plant,
+                                                 input_set=settings.inputs_of(plant))
 
     def mapper(what: str) -> Mapper:
         return pool_mapper(executor, f"{plant} {what}", progress)

@@ -32,9 +32,10 @@ def _common(parser: argparse.ArgumentParser) -> None:
     one_line_errors(parser)
     parser.add_argument("--plant", action="append", choices=PLANTS, default=None,
                         help="plant to run on (repeatable; default: slimpod and slip)")
-    parser.add_argument("--input-set", choices=INPUT_SETS, default="radial",
-                        help="gait-level inputs: the paper's (theta_td, r_td, r_lo) (default) "
-                             "or SLIP-T's (theta_td, hip torque)")
+    parser.add_argument("--input-set", choices=INPUT_SETS, default=None,
+                        help="gait-level inputs of every plant: the paper's (theta_td, r_td, "
+                             "r_lo) or SLIP-T's (theta_td, hip torque) (default: each plant's, "
+                             "torque on the Slimpod, radial on SLIP)")
     parser.add_argument("--out", type=Path, default=Path("results"),
                         help="output directory (default results/)")
     parser.add_argument("--quick", action="store_true",
@@ -59,7 +60,7 @@ def _command_line(args: argparse.Namespace, plants: tuple[str, ...]) -> str:
     """The command as a user would type it (quoted in the report)."""
     words = ["pronk", "experiments", args.action, *(args.names if args.action == "run" else [])]
     words += [f"--plant={plant}" for plant in (args.plant and plants) or ()]
-    words += ["--input-set", args.input_set] if args.input_set != "radial" else []
+    words += ["--input-set", args.input_set] if args.input_set is not None else []
     words += ["--out", str(args.out)] + (["--quick"] if args.quick else [])
     return shlex.join(words)
 

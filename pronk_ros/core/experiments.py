@@ -61,6 +61,9 @@ DEVIATION_FIELDS: dict[str, str] = {"stiffness": "map_stiffness_error",
                                     "mass": "map_mass_error",
                                     "damping": "map_damping_error"}
 #: The seed's Table 2 fixed-point region: target heights [m] and speeds [m/s].
+#: Each plant's inputs in the experiments: the SLIP -> SLIP-T -> Slimpod chain on the anchor,
+#: the seed's radial inputs on the SLIP template (which realises them exactly).
+PLANT_INPUT_SETS: dict[str, InputSet] = {"slimpod": "torque", "slip": "radial"}
 TABLE2_HEIGHTS = (0.185, 0.275)
 TABLE2_SPEEDS = (1.3096, 1.9644)
 
@@ -91,9 +94,10 @@ class ExperimentSettings:
         Gains at which the Table 2 grid's |lambda|_max is also computed [-].
     gain : float
         The gain of everything else (the adapter's default).
-    input_set : {"radial", "torque"}
-        Gait-level inputs of every run: the seed's (theta_td, r_td, r_lo), or ours, SLIP-T's
-        (theta_td, hip torque) with r_td = r_lo = l0.
+    input_set : {"radial", "torque"} or None
+        Gait-level inputs of every run: the seed's (theta_td, r_td, r_lo), or SLIP-T's
+        (theta_td, hip torque) with r_td = r_lo = l0; None (the default) takes each plant's
+        own, `PLANT_INPUT_SETS`: SLIP-T on the Slimpod, the seed's on the SLIP plant.
     window, tolerance, band
         Steady-state window [apexes], fixed-point tolerance [-], settling band [-].
     """
@@ -108,7 +112,7 @@ class ExperimentSettings:
     gains: tuple[float, ...] = (0.1, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
     grid_gains: tuple[float, ...] = (0.5, 1.5, 2.5)
     gain: float = 0.5
-    input_set: InputSet = "radial"
+    input_set: InputSet | None = None
     window: int = 10
     tolerance: float = 1e-4
     band: float = 0.01
@@ -124,12 +128,16 @@ class ExperimentSettings:
                                         f"> window, a grid of >= 1 x 1 and some gains, got "
                                         f"{self.sweep_strides!r}, {self.endurance_strides!r}, "
                                         f"{self.grid!r}, {self.gains!r}")
-        if self.input_set not in INPUT_SETS:
+        if self.input_set is not None and self.input_set not in INPUT_SETS:
             raise InvalidParameterError(f"ExperimentSettings.input_set must be one of "
                                         f"{INPUT_SETS}, got {self.input_set!r}")
         if any(g <= 0.0 for g in (*self.gains, *self.grid_gains)) or self.gain <= 0.0:
             raise InvalidParameterError(f"adaptive gains must be > 0, got {self.gains!r}, "
                                         f"{self.gain!r}")
+
+    def inputs_of(self, plant: str) -> InputSet:
+        """The input set of the plant's runs."""
+        return PLANT_INPUT_SETS[plant] if self.input_set is None else self.input_set
 
     @classmethod
     def quick(cls) -> ExperimentSettings:
@@ -331,18 +339,19 @@ def compare_scenario(scenario: Scenario, label: str | None = None, *,
 
 
 def paper_scenario(label: str, plant: str = "slimpod",
-                   input_set: InputSet = "radial") -> Scenario:
+                   input_set: InputSet | None = None) -> Scenario:
     """The shipped scenario of a seed figure or of ours, on the given plant and inputs."""
     names = {**PAPER_SCENARIOS, **OUR_SCENARIOS}
     if label not in names:
         raise InvalidParameterError(f"no scenario experiment {label!r}; known: {sorted(names)}")
-    return load_scenario(names[label]).with_changes(plant=plant, input_set=input_set)
+    return load_scenario(names[label]).with_changes(
+        plant=plant, input_set=PLANT_INPUT_SETS[plant] if input_set is None else input_set)
 
 
 def _comparison_task(task: tuple[str, str, ExperimentSettings]) -> ScenarioComparison:
     label, plant, settings = task
     strides = settings.strides if label in PAPER_SCENARIOS else None
-    return compare_scenario(paper_scenario(label, plant, settings.input_set), label,
+    return compare_scenario(paper_scenario(label, plant, settings.inputs_of(plant)), label,
                             strides=strides, settings=settings)
 
 

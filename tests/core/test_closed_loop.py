@@ -7,7 +7,7 @@ import pytest
 from pronk_ros.core.closed_loop import run_closed_loop, weighted_error
 from pronk_ros.core.scenario import load_scenario
 
-SLIP_S2 = load_scenario("stiffness_low_20").with_changes(plant="slip", strides=40)
+SLIP_S2 = load_scenario("stiffness_low_20_radial").with_changes(plant="slip", strides=40)
 
 
 def test_same_scenario_gives_identical_records() -> None:

@@ -34,10 +34,14 @@ def run_key(scenario: str, plant: str, adaptive: bool) -> str:
     return f"{scenario}/{plant}/{'adaptive' if adaptive else 'fixed'}"
 
 
+#: Scenarios shipped after the recording (not re-recorded: the file pins the behaviour of then).
+ADDED_AFTER_RECORDING = {"stiffness_low_20_radial"}
+
+
 def golden_scenarios() -> dict[str, Scenario]:
     """The runs of the golden file, by key."""
     runs = {}
-    for name in scenario_names():
+    for name in sorted(set(scenario_names()) - ADDED_AFTER_RECORDING):
         base = load_scenario(name).with_changes(strides=STRIDES)
         for plant in ("slip", "slimpod"):
             for adaptive in (False, True):

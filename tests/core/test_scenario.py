@@ -63,8 +63,9 @@ def test_scenario_file_by_path_and_errors(tmp_path) -> None:
         load_scenario("nominal").with_changes(input_set="hips")
 
 
-def test_input_set_defaults_to_radial_and_loads_from_yaml(tmp_path) -> None:
-    assert {load_scenario(name).input_set for name in PAPER} == {"radial"}
+def test_input_set_defaults_to_slip_t_torque_and_loads_from_yaml(tmp_path) -> None:
+    assert {load_scenario(name).input_set for name in PAPER} == {"torque"}
+    assert load_scenario("stiffness_low_20_radial").input_set == "radial"
     path = tmp_path / "slip_t.yaml"
     path.write_text("input_set: torque\nplant: slip\n")
     assert load_scenario(path).input_set == "torque"

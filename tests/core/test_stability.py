@@ -15,9 +15,11 @@ from pronk_ros.core.stability import (
 )
 from pronk_ros.core.stiffness_adapter import AdapterSettings
 
-NOMINAL = load_scenario("nominal")
+#: Pinned to the seed-literal radial inputs (the Slimpod's ablation, SLIP's default), whose
+#: stability these tests document; the SLIP-T default's is in tests/core/test_torque_input.py.
+NOMINAL = load_scenario("nominal").with_changes(input_set="radial")
 SLIP = NOMINAL.with_changes(plant="slip")
-S2 = load_scenario("stiffness_low_20")
+S2 = load_scenario("stiffness_low_20_radial")
 
 
 def with_gain(scenario: Scenario, gain: float) -> Scenario:

@@ -31,14 +31,14 @@ def _radius(scenario: Scenario, adaptive: bool) -> float:
     return closed_loop_stability(ClosedLoopMap(scenario, adaptive)).spectral_radius
 
 
-def test_shipped_torque_scenarios_are_the_paper_ones_with_torque_inputs() -> None:
+def test_shipped_torque_scenarios_are_the_paper_ones_with_torque_inputs_pinned() -> None:
+    """The paper's scenarios take the Slimpod's default, the torque inputs; these pin them."""
     for name, scenario in (("nominal", NOMINAL), ("stiffness_low_20", S2)):
         paper = load_scenario(name)
-        assert scenario.input_set == "torque" and paper.input_set == "radial"
-        assert scenario.with_changes(input_set="radial", name=name,
-                                     description=paper.description) == paper
-        assert command_bounds(scenario).torque_inputs
-        assert not command_bounds(paper).torque_inputs
+        assert scenario.input_set == paper.input_set == "torque"
+        assert scenario.with_changes(name=name, description=paper.description) == paper
+        assert command_bounds(paper).torque_inputs
+        assert not command_bounds(paper.with_changes(input_set="radial")).torque_inputs
 
 
 @pytest.mark.parametrize("plant", ["slimpod", "slip"])
