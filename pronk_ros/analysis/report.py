@@ -24,6 +24,10 @@ from pronk_ros.core.experiments import (
 REPRODUCED, PARTLY, NOT_REPRODUCED = "reproduced", "partly", "not reproduced"
 #: Deviation from which the seed's "large deviations fail to reach a fixed point" is judged.
 LARGE_DEVIATION = 0.3
+#: A swing of k_hat counts as an oscillation only beyond this fraction of the true k.
+OSCILLATION_AMPLITUDE = 1e-3
+#: A dev-sweep error curve "vanishes at zero deviation" if it crosses zero this close to 0.
+ZERO_CROSSING_TOLERANCE = 0.05
 #: How the report names each gait-level input set.
 INPUT_SET_LINES = {
     "radial": "Inputs: the paper's literal (theta_td, r_td, r_lo) with r_lo = l0.",
@@ -72,10 +76,47 @@ def _verdict(ok: bool, partly: bool = False) -> str:
     return REPRODUCED if ok else (PARTLY if partly else NOT_REPRODUCED)
 
 
-def _reversals(values: np.ndarray, scale: float) -> int:
-    steps = np.diff(values[np.isfinite(values)])
-    steps = steps[np.abs(steps) > 1e-6 * scale]
-    return int(np.count_nonzero(np.diff(np.sign(steps)) != 0))
+def _reversals(values: np.ndarray, scale: float,
+               amplitude: float = OSCILLATION_AMPLITUDE) -> int:
+    """Direction changes of a sequence whose swings exceed ``amplitude * scale`` (hysteresis:
+    a reversal counts once the values come back that far from their last extreme)."""
+    values = values[np.isfinite(values)]
+    if not values.size:
+        return 0
+    threshold = amplitude * abs(scale)
+    start = extreme = float(values[0])
+    direction = count = 0
+    for value in map(float, values[1:]):
+        if direction == 0:
+            if abs(value - start) > threshold:
+                direction, extreme = (1 if value > start else -1), value
+        elif direction * (value - extreme) > 0.0:
+            extreme = value
+        elif direction * (extreme - value) > threshold:
+            count, direction, extreme = count + 1, -direction, value
+    return count
+
+
+def zero_crossings(deviations: np.ndarray, values: np.ndarray) -> list[float]:
+    """Deviations where an error curve crosses zero (linear interpolation; NaN points out)."""
+    keep = np.isfinite(values)
+    x, y = deviations[keep], values[keep]
+    out = []
+    for i in range(len(x) - 1):
+        if y[i] == 0.0:
+            out.append(float(x[i]))
+        elif y[i] * y[i + 1] < 0.0:
+            out.append(float(x[i] - y[i] * (x[i + 1] - x[i]) / (y[i + 1] - y[i])))
+    if len(y) and y[-1] == 0.0:
+        out.append(float(x[-1]))
+    return out
+
+
+def _crossings_text(deviations: np.ndarray, values: np.ndarray) -> str:
+    found = zero_crossings(deviations, values)
+    if not found:
+        return (f"none within {100 * deviations.min():+.0f}...{100 * deviations.max():+.0f} %")
+    return ", ".join(f"{100 * x:+.0f} %" for x in found)
 
 
 def _prediction_error(comparison: ScenarioComparison, adaptive: bool, window: int) -> float:
@@ -96,13 +137,16 @@ def _scenario_claims(label: str, c: ScenarioComparison, window: int) -> list[Cla
     claims: list[Claim] = []
     if label == "0":
         claims.append(Claim(label, plant, "adaptation lowers the error with a calibrated map",
-                            _verdict(better), compare))
+                            _verdict(better), f"{compare} (threshold: adaptive norm <= "
+                            f"non-adaptive norm)"))
         reversals = _reversals(np.array([r.stiffness for r in c.adaptive_run.records]),
                                ad.true_stiffness)
         claims.append(Claim(label, plant, "k_hat oscillates (fading oscillation in y_dot)",
                             _verdict(reversals >= 2),
-                            f"k_hat changes direction {reversals} times; settles at "
-                            f"k_hat/k = {ad.final_stiffness / ad.true_stiffness:.3f}"))
+                            f"k_hat changes direction {reversals} times by more than "
+                            f"{OSCILLATION_AMPLITUDE:g} k (threshold: >= 2 such reversals); "
+                            f"settles at k_hat/k = "
+                            f"{ad.final_stiffness / ad.true_stiffness:.3f}"))
     elif label == "s-2":
         claims.append(Claim(label, plant, "non-adaptive: large steady-state error (e_z > 10 %)",
                             _verdict(non.fell or non.error_height > 0.10), compare))
@@ -127,6 +171,8 @@ def _scenario_claims(label: str, c: ScenarioComparison, window: int) -> list[Cla
             p_ad = _prediction_error(c, True, window)
             ok = better and p_ad < p_non
             evidence += (f"; prediction error {_norm(p_non)} -> {_norm(p_ad)}")
+        evidence += (" (threshold: adaptive norm <= non-adaptive norm"
+                     + (", and a smaller prediction error)" if label == "s2d-2" else ")"))
         claims.append(Claim(label, plant, statement, _verdict(ok), evidence))
     elif label in ("bc", "bc+"):
         unstable = non.fell or c.radius_non_adaptive > 1.0 or not non.fixed_point
@@ -135,12 +181,14 @@ def _scenario_claims(label: str, c: ScenarioComparison, window: int) -> list[Cla
                             _verdict(unstable and non.weighted_error > 0.05, unstable),
                             f"{compare}; non-adaptive |lambda|_max = "
                             f"{_radius(c.radius_non_adaptive)}, fixed point: "
-                            f"{non.fixed_point}"))
+                            f"{non.fixed_point} (threshold: fell, |lambda|_max > 1 or no "
+                            f"fixed point, and norm > 5 %)"))
         stable = not ad.fell and c.radius_adaptive < 1.0
         claims.append(Claim(label, plant, "adaptive: compensates and stabilises to some extent",
                             _verdict(better and stable, better),
                             f"{compare}; adaptive |lambda|_max = "
-                            f"{_radius(c.radius_adaptive)}"))
+                            f"{_radius(c.radius_adaptive)} (threshold: adaptive norm <= "
+                            f"non-adaptive norm and |lambda|_max < 1)"))
     return claims
 
 
@@ -178,6 +226,18 @@ def _deviation_claims(results: PlantResults) -> list[Claim]:
             f"at m -{100 * d:.0f} %/+{100 * d:.0f} %: {_pct(_at(m, m.error_height, -d))}/"
             f"{_pct(_at(m, m.error_height, d))}; monotone in z (k, m): {signs}, "
             f"in y_dot: {speed_signs}"))
+    if sweeps:
+        parts, near = [], True
+        for s in sweeps.values():
+            for name, values in (("e_z", s.error_height), ("e_y_dot", s.error_speed)):
+                found = zero_crossings(s.deviations, values)
+                near &= any(abs(x) <= ZERO_CROSSING_TOLERANCE for x in found)
+                parts.append(f"{name}({s.parameter}) at {_crossings_text(s.deviations, values)}")
+        claims.append(Claim(
+            "dev", plant, "the errors vanish at zero deviation (a calibrated map is exact)",
+            _verdict(near),
+            f"zero crossings: {'; '.join(parts)} (threshold: every curve crosses zero "
+            f"within {100 * ZERO_CROSSING_TOLERANCE:.0f} % of zero deviation)"))
     if "damping" in sweeps:
         b = sweeps["damping"]
         low, high = float(b.deviations.min()), float(b.deviations.max())

@@ -94,3 +94,24 @@ def test_json_ready_converts_numpy_complex_and_non_finite() -> None:
                        "e": Path("x/y")})
     assert data == {"a": [1.0, None], "b": [1.0, -2.0], "c": None, "d": [3, True], "e": "x/y"}
     json.dumps(data, allow_nan=False)
+
+
+def test_oscillation_counts_only_swings_beyond_the_amplitude_threshold() -> None:
+    from pronk_ros.analysis.report import OSCILLATION_AMPLITUDE, _reversals
+
+    k = 12000.0
+    small = k * (1.0 + 1e-4 * np.array([0.0, 1.0, -1.0, 1.0, -1.0, 0.5]))  # below 1e-3 k
+    large = k * (1.0 + 5e-3 * np.array([0.0, 1.0, -1.0, 1.0, 0.0]))
+    assert OSCILLATION_AMPLITUDE == 1e-3
+    assert _reversals(small, k) == 0
+    assert _reversals(large, k) == 3
+    assert _reversals(small, k, amplitude=1e-5) == 4
+
+
+def test_zero_crossings_of_an_error_curve_are_interpolated() -> None:
+    from pronk_ros.analysis.report import zero_crossings
+
+    deviations = np.array([-0.5, -0.25, 0.0, 0.25, 0.5])
+    assert zero_crossings(deviations, np.array([0.3, 0.2, 0.1, -0.1, -0.3])) == [0.125]
+    assert zero_crossings(deviations, np.array([0.3, 0.2, 0.1, 0.05, 0.01])) == []
+    assert zero_crossings(deviations, np.array([-1.0, np.nan, 0.0, 1.0, 2.0])) == [0.0]
