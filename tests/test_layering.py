@@ -2,7 +2,8 @@
 
 Bottom to top: ``pronk_ros.errors`` (the base exception), ``core`` (pure numpy/scipy physics and
 control), ``messages`` (ROS message introspection and conversions), ``bag`` (the rosbag2 MCAP
-library: no core, no analysis, no ROS shell), ``analysis`` (figures, reports, the offline
+library: no core, no analysis, no ROS shell), ``sweep`` (the sweep engine and its NetCDF files,
+on the core alone), ``analysis`` (figures, reports, the offline
 re-check of a recording), ``ros`` (the nodes), ``bench``, and ``cli`` on top. A module may import
 its own package and the packages its layer allows, which all lie below it. The core imports no
 ROS and no matplotlib; the bag library imports no ROS but rclpy's serialization; a `pronk` verb
@@ -26,17 +27,18 @@ import pronk_ros
 ROOT = Path(pronk_ros.__file__).parent
 
 #: Layers from the bottom up; a top-level module (pronk_ros/errors.py) is a layer of its own.
-LAYERS = ("errors", "core", "messages", "bag", "analysis", "ros", "bench", "cli")
+LAYERS = ("errors", "core", "messages", "bag", "sweep", "analysis", "ros", "bench", "cli")
 #: What each layer may import besides itself: only layers below it.
 ALLOWED: dict[str, frozenset[str]] = {
     "errors": frozenset(),
     "core": frozenset({"errors"}),
     "messages": frozenset({"errors", "core"}),
     "bag": frozenset({"errors", "messages"}),
-    "analysis": frozenset({"errors", "core", "messages", "bag"}),
-    "ros": frozenset({"errors", "core", "messages", "bag", "analysis"}),
-    "bench": frozenset({"errors", "core", "messages", "bag", "analysis", "ros"}),
-    "cli": frozenset({"errors", "core", "messages", "bag", "analysis", "ros", "bench"}),
+    "sweep": frozenset({"errors", "core"}),
+    "analysis": frozenset({"errors", "core", "messages", "bag", "sweep"}),
+    "ros": frozenset({"errors", "core", "messages", "bag", "sweep", "analysis"}),
+    "bench": frozenset({"errors", "core", "messages", "bag", "sweep", "analysis", "ros"}),
+    "cli": frozenset({"errors", "core", "messages", "bag", "sweep", "analysis", "ros", "bench"}),
 }
 #: The ROS 2 wheels: the middleware, the generated message packages and their tools.
 ROS = ("rclpy", "rpyutils", "rosidl_", "domain_coordinator", "builtin_interfaces", "_msgs")
@@ -45,6 +47,7 @@ FORBIDDEN: dict[str, tuple[str, ...]] = {
     "core": (*ROS, "matplotlib", "mcap", "rosbags", "yaml"),
     "bag": (*ROS, "matplotlib"),
     "messages": ("matplotlib",),
+    "sweep": (*ROS, "matplotlib"),
 }
 #: Allowed despite FORBIDDEN: (layer or module, third-party module). Scenario files are YAML,
 #: read by the core's scenario module; `bag export` decodes messages of an installed type with

@@ -20,6 +20,8 @@ from pronk_ros.core.experiments import (
     RunSummary,
     ScenarioComparison,
 )
+from pronk_ros.sweep.datasets import read_dataset
+from pronk_ros.sweep.studies import study_summary
 
 REPRODUCED, PARTLY, NOT_REPRODUCED = "reproduced", "partly", "not reproduced"
 #: Deviation from which the seed's "large deviations fail to reach a fixed point" is judged.
@@ -468,6 +470,13 @@ def _stability_lines(suite: SuiteResults) -> list[str]:
     return lines
 
 
+def _study_lines(suite: SuiteResults) -> list[str]:
+    return [f"- **{name}, {plant}** (`{path.relative_to(suite.out).as_posix()}`): "
+            f"{study_summary(read_dataset(path))}."
+            for name in suite.names for plant, results in suite.plants.items()
+            if (path := results.studies.get(name)) is not None]
+
+
 def _figure_lines(suite: SuiteResults) -> list[str]:
     lines: list[str] = []
     for name in suite.names:
@@ -476,7 +485,8 @@ def _figure_lines(suite: SuiteResults) -> list[str]:
             path = results.figures.get(name)
             if path is not None:
                 relative = path.relative_to(suite.out).as_posix()
-                lines += [f"**{plant}** ([data]({Path(relative).with_suffix('.json')}))", "",
+                data = results.files[name].relative_to(suite.out).as_posix()
+                lines += [f"**{plant}** ([data]({data}))", "",
                           f"![{name} on {plant}]({relative})", ""]
     return lines
 
@@ -521,6 +531,9 @@ def report_markdown(suite: SuiteResults, *, command: str = "") -> str:
     stability = _stability_lines(suite)
     if stability:
         lines += ["", "## Stability band of the adaptive gain", ""] + stability
+    studies = _study_lines(suite)
+    if studies:
+        lines += ["", "## Studies (ours, from their sweep files)", ""] + studies
     lines += ["", "## Figures", ""] + _figure_lines(suite)
     lines += ["## Sizes", "",
               f"Scenario strides: {s.strides or 'each scenario its own'}; sweep runs "

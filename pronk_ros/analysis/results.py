@@ -19,6 +19,8 @@ from pronk_ros.core.experiments import (
     ScenarioComparison,
     StepResponse,
 )
+from pronk_ros.core.studies import StudySettings
+from pronk_ros.sweep.studies import STUDIES
 
 #: Experiment name -> one-line description, in report order.
 EXPERIMENTS: dict[str, str] = {
@@ -35,6 +37,7 @@ EXPERIMENTS: dict[str, str] = {
     "eigval_stiffness": "Fig eigval_stiffness: |lambda|_max over true stiffness x adaptive gain",
     "drift": "Ours: plant stiffness -30 % over 200 strides; lag of k_hat",
     "payload": "Ours: +20 % body mass at stride 40",
+    **STUDIES,
 }
 
 
@@ -50,6 +53,7 @@ class PlantResults:
     gains: GainStiffnessGrid | None = None
     drift: DriftTracking | None = None
     payload: StepResponse | None = None
+    studies: dict[str, Path] = field(default_factory=dict)
     figures: dict[str, Path] = field(default_factory=dict)
     files: dict[str, Path] = field(default_factory=dict)
 
@@ -65,6 +69,7 @@ class SuiteResults:
     out: Path
     seconds: float
     report: Path | None = None
+    study: StudySettings = field(default_factory=StudySettings)
 
 
 def experiment_names(names: Iterable[str]) -> tuple[str, ...]:

@@ -1,9 +1,11 @@
 """The experiment suite: compute the named experiments per plant, write figures, JSON, report.
 
 Output layout under ``out``: ``<plant>/<experiment>.png`` and ``<plant>/<experiment>.json``
-for every experiment and plant, and ``report.md`` on top. Independent runs of a sweep are
-spread over an optional executor (a `concurrent.futures` pool); results come back in task
-order, so the output does not depend on the number of workers.
+for the seed's experiments and ours, ``<plant>/<study>.nc`` (a NetCDF sweep file, `sweep.datasets`)
+and its PNG for the studies, and ``report.md`` on top. Independent runs of a sweep are spread
+over an optional sweep engine (`sweep.engine`); results come back in task order, so the output
+does not depend on the engine or the number of workers. Finished chunks of every sweep are kept
+under ``<out>/.sweeps/`` until it completes: an interrupted suite resumes where it stopped.
 """
 
 from __future__ import annotations
@@ -12,7 +14,6 @@ import json
 import math
 import time
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import Executor
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -23,6 +24,7 @@ from pronk_ros.analysis import figures
 from pronk_ros.analysis.report import write_report
 from pronk_ros.analysis.results import EXPERIMENTS, PlantResults, SuiteResults, experiment_names
 from pronk_ros.analysis.series import COLUMNS, StrideSeries
+from pronk_ros.analysis.study_figures import study_figure
 from pronk_ros.core.closed_loop import ClosedLoopRun
 from pronk_ros.core.errors import InvalidParameterError
 from pronk_ros.core.experiments import (
@@ -39,29 +41,26 @@ from pronk_ros.core.experiments import (
     step_response,
 )
 from pronk_ros.core.scenario import PLANTS, load_scenario
+from pronk_ros.core.studies import StudySettings
+from pronk_ros.sweep.engine import SweepEngine
+from pronk_ros.sweep.studies import SLIMPOD_STUDIES, STUDIES, run_study
 
 SCENARIO_EXPERIMENTS: tuple[str, ...] = (*PAPER_SCENARIOS, *OUR_SCENARIOS)
+#: Where the suite keeps finished chunks of interrupted sweeps, under its output directory.
+CHECKPOINTS = ".sweeps"
 
 
-def pool_mapper(executor: Executor | None, description: str, progress: bool) -> Mapper:
-    """An order-preserving map over the executor (or in process), with an optional tqdm bar."""
-
-    def mapper(function: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
-        results = (map(function, items) if executor is None
-                   else executor.map(function, items))
-        if progress:
-            from tqdm import tqdm
-
-            results = tqdm(results, total=len(items), desc=description, unit="run",
-                           leave=False)
-        return list(results)
-
-    return mapper
+def engine_mapper(engine: SweepEngine | None, description: str,
+                  checkpoint: Path | None = None) -> Mapper:
+    """An order-preserving map on the engine (or in process, without progress or checkpoint)."""
+    if engine is None:
+        return lambda function, items: list(map(function, items))
+    return engine.mapper(description, checkpoint)
 
 
 def run_suite(names: Iterable[str], out: str | Path, *, plants: Sequence[str] = PLANTS,
               settings: ExperimentSettings | None = None, quick: bool = False,
-              executor: Executor | None = None, progress: bool = False,
+              study: StudySettings | None = None, engine: SweepEngine | None = None,
               report: bool = True, command: str = "") -> SuiteResults:
     """Compute the named experiments on each plant, write PNG + JSON each, and the report.
 
@@ -77,10 +76,12 @@ def run_suite(names: Iterable[str], out: str | Path, *, plants: Sequence[str] = 
         Sizes (default: the full ones, or `ExperimentSettings.quick()` with ``quick``).
     quick : bool
         Reduced grids and strides.
-    executor : concurrent.futures.Executor, optional
-        Where the independent runs of each sweep go (None: in process).
-    progress : bool
-        Show tqdm bars on stderr.
+    study : StudySettings, optional
+        Sizes of the studies (default: the full ones, or `StudySettings.quick()` with
+        ``quick``).
+    engine : SweepEngine, optional
+        Where the independent runs of each sweep go, with its progress bars (None: in
+        process).
     report : bool
         Also write ``report.md``.
     command : str
@@ -92,6 +93,7 @@ def run_suite(names: Iterable[str], out: str | Path, *, plants: Sequence[str] = 
         The results, the files written and the wall time.
     """
     settings = settings or (ExperimentSettings.quick() if quick else ExperimentSettings())
+    study = study or (StudySettings.quick() if quick else StudySettings())
     selected = experiment_names(names)
     unknown = sorted(set(plants) - set(PLANTS))
     if unknown or not plants:
@@ -99,33 +101,39 @@ def run_suite(names: Iterable[str], out: str | Path, *, plants: Sequence[str] = 
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    results = {plant: _plant_results(plant, selected, settings, executor, progress)
-               for plant in plants}
-    jobs = [(plant, name, _figure_job(results[plant], name, root / plant / f"{name}.png"))
-            for plant in plants for name in selected]
     for plant in plants:
         (root / plant).mkdir(exist_ok=True)
-    paths = pool_mapper(executor, "figures", progress)(_draw, [job for _, _, job in jobs])
+    results = {plant: _plant_results(plant, selected, settings, study, engine, root, command)
+               for plant in plants}
+    jobs = [(plant, name, _figure_job(results[plant], name, root / plant / f"{name}.png"))
+            for plant in plants for name in selected
+            if name not in STUDIES or name in results[plant].studies]
+    # Figures are files of this machine: drawn on the engine only when its workers are local.
+    drawer = engine if engine is not None and engine.local else None
+    paths = engine_mapper(drawer, "figures")(_draw, [job for _, _, job in jobs])
     for plant in plants:
         drawn = {name: path for (owner, name, _), path in zip(jobs, paths, strict=True)
                  if owner == plant}
-        files = {name: _write_json(_payload(results[plant], name),
-                                   root / plant / f"{name}.json") for name in selected}
+        files = {name: results[plant].studies[name] if name in STUDIES else
+                 _write_json(_payload(results[plant], name), root / plant / f"{name}.json")
+                 for name in selected if name not in STUDIES or name in results[plant].studies}
         results[plant] = replace(results[plant], figures=drawn, files=files)
     suite = SuiteResults(selected, results, settings, quick, root,
-                         time.perf_counter() - start)
+                         time.perf_counter() - start, study=study)
     if report:
         suite = replace(suite, report=write_report(suite, command=command))
     return suite
 
 
 def _plant_results(plant: str, names: tuple[str, ...], settings: ExperimentSettings,
-                   executor: Executor | None, progress: bool) -> PlantResults:
+                   study: StudySettings, engine: SweepEngine | None, root: Path,
+                   command: str) -> PlantResults:
     base = load_scenario("nominal").with_changes(plant=plant,
                                                  input_set=settings.inputs_of(plant))
+    checkpoint = root / CHECKPOINTS
 
     def mapper(what: str) -> Mapper:
-        return pool_mapper(executor, f"{plant} {what}", progress)
+        return engine_mapper(engine, f"{plant} {what}", checkpoint)
 
     labels = [name for name in names if name in SCENARIO_EXPERIMENTS]
     comparisons = {c.label: c for c in scenario_comparisons(
@@ -141,8 +149,13 @@ def _plant_results(plant: str, names: tuple[str, ...], settings: ExperimentSetti
             if {"fixed_pts", "eigval"} & set(names) else None)
     gains = (gain_stiffness_grid(base, settings=settings, mapper=mapper("stiffness x gain"))
              if "eigval_stiffness" in names else None)
+    studies = {name: run_study(name, engine or SweepEngine("serial", 1), base,
+                               root / plant / f"{name}.nc", settings=settings, study=study,
+                               checkpoint=checkpoint, command=command)
+               for name in names
+               if name in STUDIES and (plant == "slimpod" or name not in SLIMPOD_STUDIES)}
     return PlantResults(plant, comparisons, deviation, adaptive_deviation, grid, gains, drift,
-                        payload)
+                        payload, studies)
 
 
 #: A figure to draw: a function of `figures`, its arguments and keyword arguments.
@@ -156,6 +169,8 @@ def _draw(job: FigureJob) -> Path:
 
 def _figure_job(results: PlantResults, name: str, path: Path) -> FigureJob:
     title = {"title": f"{results.plant}: {EXPERIMENTS[name]}"}
+    if name in STUDIES:
+        return study_figure, (results.studies[name], path), title
     if name in results.comparisons:
         series = _series(results.comparisons[name])
         if name == "drift" and results.drift is not None:

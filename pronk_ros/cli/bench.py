@@ -13,6 +13,7 @@ BENCHMARKS: dict[str, str] = {
     "record": "record",
     "ros": "ros",
     "play": "play",
+    "sweep": "sweep",
 }
 
 

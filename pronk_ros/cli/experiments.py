@@ -2,27 +2,30 @@
 
   pronk experiments list
   pronk experiments run NAME... [--plant slimpod|slip] [--input-set radial|torque] [--out DIR]
-                        [--quick] [--workers N]
-  pronk experiments all [--plant slimpod|slip] [--input-set radial|torque] [--out DIR]
-                        [--quick] [--workers N]
+                        [--quick] [--engine serial|processes|dask] [--workers N]
+                        [--scheduler tcp://HOST:PORT] [--dashboard]
+  pronk experiments all [same options]
 
-Every experiment runs on both plants unless --plant picks one (repeatable). Output:
-DIR/<plant>/<experiment>.png and .json, and DIR/report.md. Sweeps use all cores (a process
-pool); results do not depend on the number of workers. Unknown names exit with code 2.
+Every experiment runs on both plants unless --plant picks one (repeatable; the Slimpod's
+torque_limit and friction studies run on the Slimpod only). Output: DIR/<plant>/<experiment>.png
+and .json (the studies: .png and a NetCDF sweep file .nc), and DIR/report.md. Sweeps use all
+cores (a process pool; --engine dask for a local Dask cluster, --scheduler for an existing one);
+results do not depend on the engine or the number of workers. An interrupted run (Ctrl-C) keeps
+its finished chunks in DIR/.sweeps/: the same command resumes from them. Unknown names exit
+with code 2.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import shlex
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
 from pronk_ros.cli.arguments import UsageError, one_line_errors
+from pronk_ros.cli.sweep_options import add_engine_arguments, engine_options
 from pronk_ros.core.deadbeat import INPUT_SETS
 from pronk_ros.core.errors import InvalidParameterError
 from pronk_ros.core.scenario import PLANTS
@@ -40,9 +43,8 @@ def _common(parser: argparse.ArgumentParser) -> None:
                         help="output directory (default results/)")
     parser.add_argument("--quick", action="store_true",
                         help="reduced grids and strides (about a tenth of the work)")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
-                        help="worker processes (default: all cores; 1: in process)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_engine_arguments(parser)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -68,8 +70,9 @@ def _command_line(args: argparse.Namespace, plants: tuple[str, ...]) -> str:
 def run(args: argparse.Namespace) -> int:
     # The experiments (scipy, numba, matplotlib) load only when this verb runs.
     from pronk_ros.analysis.results import EXPERIMENTS, experiment_names
-    from pronk_ros.analysis.suite import run_suite
+    from pronk_ros.analysis.suite import CHECKPOINTS, run_suite
     from pronk_ros.core.experiments import ExperimentSettings
+    from pronk_ros.sweep.engine import open_engine
 
     if args.action == "list":
         width = max(len(name) for name in EXPERIMENTS)
@@ -78,8 +81,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     try:
         names = experiment_names(args.names if args.action == "run" else EXPERIMENTS)
-        if args.workers < 1:
-            raise InvalidParameterError(f"--workers must be >= 1, got {args.workers}")
+        options = engine_options(args)
     except InvalidParameterError as exc:
         raise UsageError(str(exc)) from None
     plants = tuple(dict.fromkeys(args.plant or PLANTS))
@@ -88,19 +90,28 @@ def run(args: argparse.Namespace) -> int:
     sizes = ExperimentSettings.quick() if args.quick else ExperimentSettings()
     settings = replace(sizes, input_set=args.input_set)
     start = time.perf_counter()
-    if args.workers > 1:
-        with ProcessPoolExecutor(max_workers=args.workers) as executor:
+    try:
+        with open_engine(options, progress=progress) as engine:
             suite = run_suite(names, args.out, plants=plants, settings=settings,
-                              quick=args.quick, executor=executor, progress=progress,
-                              command=command)
-    else:
-        suite = run_suite(names, args.out, plants=plants, settings=settings,
-                          quick=args.quick, progress=progress, command=command)
+                              quick=args.quick, engine=engine, command=command)
+    except KeyboardInterrupt:
+        print(f"pronk experiments: interrupted; finished chunks are kept in "
+              f"{args.out / CHECKPOINTS}: the same command resumes from them", file=sys.stderr)
+        return 130
     elapsed = time.perf_counter() - start
     for plant, results in suite.plants.items():
         for name in names:
-            print(f"{plant:<8} {name:<17} {results.figures[name]}  {results.files[name]}")
+            if name in results.files:  # the Slimpod's studies do not run on SLIP
+                print(f"{plant:<8} {name:<18} {results.figures[name]}  {results.files[name]}")
     print(f"report: {suite.report}")
+    for summary in engine.summaries:
+        if summary.resumed or summary.rerun_chunks:
+            print(summary.line())
+    tasks = sum(s.tasks for s in engine.summaries)
+    chunks = sum(s.chunks for s in engine.summaries)
+    rerun = engine.rerun_chunks()
+    print(f"sweeps: {tasks} tasks in {chunks} chunks"
+          + (f", {rerun} chunks re-run after a worker died" if rerun else ""))
     print(f"{len(names)} experiments on {', '.join(plants)} in {elapsed:.1f} s "
-          f"({args.workers} worker{'s' if args.workers > 1 else ''})")
+          f"({engine.workers} worker{'s' if engine.workers > 1 else ''}) on {engine.engine}")
     return 0

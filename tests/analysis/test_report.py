@@ -8,12 +8,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import xarray as xr
 
 from pronk_ros.analysis.report import NOT_REPRODUCED, REPRODUCED, plant_claims
 from pronk_ros.analysis.results import EXPERIMENTS, SuiteResults, experiment_names
 from pronk_ros.analysis.suite import json_ready, run_suite
 from pronk_ros.core.errors import InvalidParameterError
 from pronk_ros.core.experiments import ExperimentSettings
+from pronk_ros.core.studies import StudySettings
+from pronk_ros.sweep.studies import SLIMPOD_STUDIES, STUDIES
 
 
 @pytest.fixture(scope="module")
@@ -21,16 +24,26 @@ def suite(tmp_path_factory: pytest.TempPathFactory) -> SuiteResults:
     settings = ExperimentSettings(strides=40, endurance_strides=80, sweep_strides=40,
                                   deviations=(-0.4, -0.2, 0.0, 0.2, 0.4), grid=(2, 2),
                                   stiffnesses=(10000.0, 14000.0), gains=(0.5, 2.5))
+    study = StudySettings(region=(2, 2), samples=2, stiffnesses=(10000.0, 14000.0),
+                          gains=(0.5, 2.5))
     return run_suite(EXPERIMENTS, tmp_path_factory.mktemp("results"), plants=("slip",),
-                     settings=settings, quick=True, command="pronk experiments all --quick")
+                     settings=settings, study=study, quick=True,
+                     command="pronk experiments all --quick")
 
 
-def test_every_experiment_writes_a_png_and_json(suite: SuiteResults) -> None:
+def test_every_experiment_writes_a_png_and_json_or_a_sweep_file(suite: SuiteResults) -> None:
     results = suite.plants["slip"]
     assert suite.names == tuple(EXPERIMENTS)
-    for name in EXPERIMENTS:
+    for name in SLIMPOD_STUDIES:  # a Slimpod property: not on SLIP
+        assert name not in results.files and not (suite.out / "slip" / f"{name}.nc").exists()
+    for name in (n for n in EXPERIMENTS if n not in SLIMPOD_STUDIES):
         assert results.figures[name] == suite.out / "slip" / f"{name}.png"
         assert results.figures[name].read_bytes()[:4] == b"\x89PNG"
+        if name in STUDIES:
+            assert results.files[name] == suite.out / "slip" / f"{name}.nc"
+            with xr.open_dataset(results.files[name]) as dataset:
+                assert dataset.attrs["study"] == name and dataset.attrs["plant"] == "slip"
+            continue
         data = json.loads(results.files[name].read_text())
         assert data["experiment"] == name and data["plant"] == "slip"
 
@@ -56,9 +69,12 @@ def test_report_has_tables_verdicts_and_every_figure(suite: SuiteResults) -> Non
     assert suite.report == suite.out / "report.md"
     text = suite.report.read_text()
     assert "`pronk experiments all --quick`" in text
-    for name in EXPERIMENTS:
+    for name in (n for n in EXPERIMENTS if n not in SLIMPOD_STUDIES):
         assert f"](slip/{name}.png)" in text
-        assert f"](slip/{name}.json)" in text
+        assert f"](slip/{name}.{'nc' if name in STUDIES else 'json'})" in text
+    studies = text.split("## Studies (ours, from their sweep files)")[1].split("## Figures")[0]
+    assert "- **monte_carlo, slip** (`slip/monte_carlo.nc`): non-adaptive: fixed point in" in (
+        studies)
     for label in ("0", "s-2", "d-1", "s2d-2", "bc", "bc+", "drift", "payload"):
         assert f"\n| {label} | slip | " in text
     gaps = text.split("## What does not reproduce")[1].split("## Scenarios")[0]

@@ -1,14 +1,21 @@
-"""`pronk experiments list | run | all`: output files, exit codes, worker independence."""
+"""`pronk experiments list | run | all`: output files, exit codes, worker independence,
+resuming after Ctrl-C."""
 
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
+import xarray as xr
 
 from pronk_ros.analysis.results import EXPERIMENTS
 from pronk_ros.cli import main
+from pronk_ros.sweep.studies import STUDIES
 
 
 def exit_code(argv: list[str]) -> int:
@@ -71,3 +78,49 @@ def test_torque_input_set_runs_every_stride_on_slip_t_commands(tmp_path: Path) -
     report = (tmp_path / "report.md").read_text()
     assert "SLIP-T's (theta_td, constant stance hip torque)" in report
     assert f"--plant=slip --input-set torque --out {tmp_path} --quick`" in report
+
+
+def test_an_interrupted_study_resumes_from_what_it_wrote(tmp_path: Path) -> None:
+    """A real Ctrl-C (SIGINT) to `pronk experiments run` after its first chunk, then the same
+    command again: it computes only the rest and writes the same file as an uninterrupted run."""
+    def command(out: Path) -> list[str]:
+        return [sys.executable, "-m", "pronk_ros.cli", "experiments", "run", "monte_carlo",
+                "--plant", "slimpod", "--quick", "--engine", "serial", "--no-progress",
+                "--out", str(out)]
+
+    out = tmp_path / "interrupted"
+    process = subprocess.Popen(command(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True)
+    deadline = time.monotonic() + 120.0
+    while not list((out / ".sweeps").rglob("chunk-*.pkl")):
+        assert process.poll() is None and time.monotonic() < deadline, process.communicate()
+        time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130, err
+    assert "interrupted; finished chunks are kept in" in err
+    assert not (out / "slimpod" / "monte_carlo.nc").exists()
+    resumed = subprocess.run(command(out), capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0, resumed.stderr
+    assert "resumed from the checkpoint" in resumed.stdout
+    assert not (out / ".sweeps").exists()
+    fresh = subprocess.run(command(tmp_path / "fresh"), capture_output=True, text=True,
+                           timeout=300)
+    assert fresh.returncode == 0, fresh.stderr
+    with xr.open_dataset(out / "slimpod" / "monte_carlo.nc") as a, \
+            xr.open_dataset(tmp_path / "fresh" / "slimpod" / "monte_carlo.nc") as b:
+        assert all(a[v].values.tobytes() == b[v].values.tobytes() for v in a.variables)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(6 * 3600)
+def test_the_full_studies_on_the_slimpod(tmp_path: Path) -> None:
+    """The full studies (25 x 25 region, 200 Monte Carlo draws, 25 x 40 gamma x k, 8 torque
+    limits and 7 friction coefficients at 5 targets): hours on one core."""
+    assert exit_code(["experiments", "run", *STUDIES, "--plant", "slimpod", "--out",
+                      str(tmp_path), "--no-progress"]) == 0
+    with xr.open_dataset(tmp_path / "slimpod" / "region_map.nc") as region:
+        assert region.radius.shape == (2, 25, 25)
+    with xr.open_dataset(tmp_path / "slimpod" / "monte_carlo.nc") as monte_carlo:
+        assert monte_carlo.sample.size == 200
+        assert float(monte_carlo.fixed_point.sel(mode="adaptive").mean()) > 0.0

@@ -1,0 +1,194 @@
+"""Sweep throughput: strides/s on 1 worker, the local process pool and a 2-worker Dask cluster.
+
+The workload is the Monte Carlo study's own task (one miscalibrated closed-loop run on the
+Slimpod, `core.studies.miscalibration_task`), ``--tasks`` of them of ``--strides`` strides. All
+three engines are started first and warmed up (their workers import and JIT-compile on a few
+tasks, not timed); the timed sweep then goes through `SweepEngine.map` with the engines' own
+chunking, ``--repeats`` times round-robin (serial, pool, Dask, serial, ...) so that a change of
+the machine's load hits all three alike, and the best time of each is kept. The baseline is the
+serial engine in this process, in the same run; parallel efficiency = serial time / (workers x
+parallel time). Scheduling overhead per task is the wall time per task of a sweep of
+no-op tasks submitted one per scheduling unit (one ``submit`` each). The projection of the full
+Monte Carlo study (`StudySettings()`: 2 x samples runs of the full sweep length) uses the
+measured cost per stride and the Dask overhead per chunk, with the engine's chunking rule:
+wall(W) = ceil(chunks / W) x (chunk x run cost + overhead). The load average is printed
+beside: the machine may be shared.
+
+``--suite NAME...`` instead runs those experiments (`pronk experiments run NAME... --quick`, on
+``--plant``) through the serial engine, the process pool and a Dask LocalCluster at the same
+worker count, and prints each one's wall time with and without starting the engine, Dask's cost
+over the pool, and whether every result file (JSON, NetCDF variables) equals the serial run's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from pronk_ros.core.experiments import ExperimentSettings
+from pronk_ros.core.scenario import load_scenario
+from pronk_ros.core.studies import (
+    RUN_FIELDS,
+    StudySettings,
+    miscalibration_task,
+    miscalibration_tasks,
+)
+from pronk_ros.sweep.engine import (
+    EngineOptions,
+    SweepEngine,
+    chunk_size,
+    identical,
+    open_engine,
+)
+
+STRIDES = RUN_FIELDS.index("strides")
+
+
+def noop(task: int) -> int:
+    """A task that does nothing (the overhead measurement)."""
+    return task
+
+
+def _timed(engine: SweepEngine, tasks: list[Any]) -> tuple[float, list[Any]]:
+    start = time.perf_counter()
+    results = engine.map(miscalibration_task, tasks, description="timed")
+    return time.perf_counter() - start, results
+
+
+def _overhead(submit: Callable[[int], Any], collect: Callable[[list[Any]], Any],
+              count: int) -> float:
+    collect([submit(i) for i in range(min(count, 20))])
+    start = time.perf_counter()
+    collect([submit(i) for i in range(count)])
+    return (time.perf_counter() - start) / count
+
+
+def _result_files(root: Path) -> dict[str, bytes]:
+    """Every result of a suite's output: JSON text and each NetCDF variable's bytes."""
+    from pronk_ros.sweep.datasets import read_dataset
+
+    found: dict[str, bytes] = {}
+    for path in sorted(root.rglob("*.json")):
+        found[str(path.relative_to(root))] = path.read_bytes()
+    for path in sorted(root.rglob("*.nc")):
+        dataset = read_dataset(path)
+        for name in dataset.variables:
+            found[f"{path.relative_to(root)}:{name}"] = dataset[name].values.tobytes()
+    return found
+
+
+def suite_comparison(names: list[str], plant: str, workers: int) -> int:
+    """Time the quick suite on every engine at ``workers`` workers; compare the results."""
+    from pronk_ros.analysis.results import experiment_names
+    from pronk_ros.analysis.suite import run_suite
+
+    selected = experiment_names(names)
+    print(f"suite bench: pronk experiments run {' '.join(selected)} --quick --plant {plant}; "
+          f"{workers} workers, load average {os.getloadavg()[0]:.1f} at the start")
+    times: dict[str, tuple[float, float]] = {}
+    files: dict[str, dict[str, bytes]] = {}
+    with tempfile.TemporaryDirectory(prefix="pronk-bench-suite-") as scratch:
+        for engine in ("serial", "processes", "dask"):
+            out = Path(scratch) / engine
+            start = time.perf_counter()
+            with open_engine(EngineOptions(engine, 1 if engine == "serial" else workers)) as e:
+                opened = time.perf_counter()
+                run_suite(selected, out, plants=(plant,), quick=True, engine=e, report=False)
+                done = time.perf_counter()
+            times[engine] = (done - opened, time.perf_counter() - start)
+            files[engine] = _result_files(out)
+    for engine, (run, total) in times.items():
+        same = "identical to serial" if files[engine] == files["serial"] else "DIFFERENT"
+        print(f"  {engine:<10} {run:7.1f} s running, {total:7.1f} s with engine start-up and "
+              f"shutdown; {len(files[engine])} results {same}")
+    (pool, pool_total), (dask, dask_total) = times["processes"], times["dask"]
+    print(f"  dask over the process pool: {100 * (dask / pool - 1):+.1f} % running, "
+          f"{100 * (dask_total / pool_total - 1):+.1f} % with start-up; load average "
+          f"{os.getloadavg()[0]:.1f} at the end")
+    return 0 if all(f == files["serial"] for f in files.values()) else 1
+
+
+def main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="pronk bench sweep", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--tasks", type=int, default=32, help="timed runs (default 32)")
+    parser.add_argument("--strides", type=int, default=60, help="strides per run (default 60)")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="round-robin repetitions, best kept (default 3)")
+    parser.add_argument("--plant", choices=("slimpod", "slip"), default="slimpod")
+    parser.add_argument("--overhead-tasks", type=int, default=200,
+                        help="no-op tasks of the overhead measurement (default 200)")
+    parser.add_argument("--suite", nargs="+", metavar="NAME",
+                        help="compare the engines on these experiments instead (see above)")
+    args = parser.parse_args(argv)
+    if args.suite:
+        return suite_comparison(args.suite, args.plant, os.cpu_count() or 1)
+    if args.tasks < 2 or args.strides < 12 or args.overhead_tasks < 1 or args.repeats < 1:
+        parser.error("needs --tasks >= 2, --strides >= 12, --overhead-tasks >= 1 and "
+                     "--repeats >= 1")
+    workers = os.cpu_count() or 1
+    settings = ExperimentSettings(sweep_strides=args.strides)
+    base = load_scenario("nominal").with_changes(plant=args.plant)
+    draws = StudySettings(samples=math.ceil(args.tasks / 2) + 2 * workers, seed=5)
+    every = miscalibration_tasks(base, settings, draws)
+    tasks, warm = every[:args.tasks], every[args.tasks:args.tasks + 4 * workers]
+    load = os.getloadavg()[0]
+    print(f"sweep bench: {args.tasks} Monte Carlo runs on {args.plant}, <= {args.strides} "
+          f"strides each; {workers} cores, load average {load:.1f} at the start")
+
+    start = time.perf_counter()
+    with open_engine(EngineOptions("serial", 1)) as serial, \
+            open_engine(EngineOptions("processes", workers)) as pool, \
+            open_engine(EngineOptions("dask", 2)) as dask:
+        startup = time.perf_counter() - start
+        engines = {"serial, 1 worker": (serial, 1), f"processes, {workers} workers":
+                   (pool, workers), "dask LocalCluster, 2 workers": (dask, 2)}
+        for engine, _ in engines.values():
+            engine.map(miscalibration_task, warm, description="warm-up")
+        best = {label: math.inf for label in engines}
+        reference = None
+        for _ in range(args.repeats):
+            for label, (engine, _) in engines.items():
+                seconds, results = _timed(engine, tasks)
+                best[label] = min(best[label], seconds)
+                reference = results if reference is None else reference
+                assert identical(results, reference), f"{label}: results differ from serial"
+        overhead = {
+            f"processes, {workers} workers": _overhead(
+                lambda i: pool.executor.submit(noop, i),  # type: ignore[union-attr]
+                lambda fs: [f.result() for f in fs], args.overhead_tasks),
+            "dask LocalCluster, 2 workers": _overhead(
+                lambda i: dask.client.submit(noop, i, pure=False), dask.client.gather,
+                args.overhead_tasks)}
+    assert reference is not None
+    strides = sum(int(r[STRIDES]) for r in reference)
+    t1 = best["serial, 1 worker"]
+    for label, (_, count) in engines.items():
+        seconds = best[label]
+        extra = (f"  speed-up {t1 / seconds:.2f}x  efficiency {t1 / (count * seconds):.2f}  "
+                 f"overhead {1e3 * overhead[label]:.2f} ms/task" if label in overhead
+                 else "  (baseline)")
+        print(f"  {label + ':':<30}{seconds:7.2f} s  {strides / seconds:8.1f} strides/s{extra}")
+    print(f"  best of {args.repeats}; start-up of the pool and the Dask cluster {startup:.1f} s "
+          f"(not timed); results identical to serial on every engine; load average "
+          f"{os.getloadavg()[0]:.1f} at the end")
+    overhead_dask = overhead["dask LocalCluster, 2 workers"]
+    full = StudySettings()
+    runs = 2 * full.samples
+    run_cost = t1 / strides * ExperimentSettings().sweep_strides
+    print(f"  projection, full Monte Carlo ({runs} runs x {ExperimentSettings().sweep_strides} "
+          f"strides, {1e3 * run_cost:.0f} ms/run measured serially, "
+          f"{1e3 * overhead_dask:.2f} ms/chunk on Dask):")
+    for count in (1, 8, 64):
+        size = chunk_size(runs, count)
+        chunks = math.ceil(runs / size)
+        wall = math.ceil(chunks / count) * (size * run_cost + overhead_dask)
+        print(f"    {count:>2} worker{'s' if count > 1 else ' '}: {chunks:>3} chunks of <= "
+              f"{size:>2} runs, {wall:8.1f} s")
+    return 0

@@ -1,0 +1,316 @@
+"""Where a sweep's independent tasks run: one option for every sweep verb.
+
+Engines (`EngineOptions.engine`):
+
+* ``serial`` — in this process, chunk after chunk;
+* ``processes`` — a local `concurrent.futures` process pool of ``workers`` processes;
+* ``dask`` — `dask.distributed`: a `LocalCluster` of ``workers`` single-threaded processes,
+  every socket on 127.0.0.1 (the dashboard only when asked for), or the existing cluster at
+  ``scheduler`` (``tcp://HOST:PORT``; also read from ``DASK_SCHEDULER_ADDRESS``).
+
+A sweep is a task function of picklable data and a list of tasks. Tasks are batched into
+chunks (`chunk_size`: about `CHUNKS_PER_WORKER` chunks per worker, at most `MAX_CHUNK` tasks) so
+that one scheduling round trip carries several closed-loop runs, and results are put back in
+task order: a sweep gives the same bits on every engine and worker count, since every task is a
+deterministic function of its own data. With a checkpoint directory every finished chunk is
+stored (`checkpoint.ChunkStore`), and the same sweep started again computes only what is
+missing. On Dask, a chunk whose worker dies is re-run elsewhere by the scheduler (its
+``distributed.scheduler.allowed-failures`` retries); the summary counts those chunks.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import struct
+import sys
+import time
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from contextlib import contextmanager
+from dataclasses import dataclass, field, fields, is_dataclass
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+
+from pronk_ros.core.errors import InvalidParameterError
+from pronk_ros.sweep.checkpoint import ChunkStore, sweep_fingerprint
+
+ENGINES: tuple[str, ...] = ("serial", "processes", "dask")
+LOOPBACK = "127.0.0.1"
+#: The environment variable Dask itself reads for a scheduler address.
+SCHEDULER_VARIABLE = "DASK_SCHEDULER_ADDRESS"
+#: Chunks per worker: enough for load balance and a short tail, few round trips.
+CHUNKS_PER_WORKER = 4
+#: At most this many tasks per chunk: bounds what a Ctrl-C or a lost worker throws away.
+MAX_CHUNK = 16
+
+
+@dataclass(frozen=True)
+class EngineOptions:
+    """Which engine, how many local workers, and which existing Dask cluster.
+
+    ``scheduler`` implies the Dask engine; ``workers`` is ignored on a remote cluster (its
+    workers are counted when it is reached). ``dashboard`` starts the local cluster's dashboard
+    on 127.0.0.1 (a free port).
+    """
+
+    engine: str = "processes"
+    workers: int = os.cpu_count() or 1
+    scheduler: str | None = None
+    dashboard: bool = False
+
+    def __post_init__(self) -> None:
+        if self.engine not in ENGINES:
+            raise InvalidParameterError(f"engine must be one of {ENGINES}, got {self.engine!r}")
+        if self.workers < 1:
+            raise InvalidParameterError(f"workers must be >= 1, got {self.workers!r}")
+        if self.scheduler is not None and self.engine != "dask":
+            raise InvalidParameterError(f"a scheduler address needs the dask engine, "
+                                        f"not {self.engine!r}")
+
+    @classmethod
+    def from_arguments(cls, engine: str | None, workers: int | None,
+                       scheduler: str | None, dashboard: bool = False) -> EngineOptions:
+        """Options from command-line values: a scheduler (given, or from the environment when
+        no engine is named) selects Dask; ``workers`` 1 without an engine is serial."""
+        if scheduler is None and engine in (None, "dask"):
+            scheduler = os.environ.get(SCHEDULER_VARIABLE) or None
+        if engine is None:
+            engine = ("dask" if scheduler is not None
+                      else "serial" if workers == 1 else "processes")
+        return cls(engine, (os.cpu_count() or 1) if workers is None else workers, scheduler,
+                   dashboard)
+
+
+def chunk_size(tasks: int, workers: int) -> int:
+    """Tasks per chunk for ``tasks`` tasks on ``workers`` workers (module docstring)."""
+    return max(1, min(MAX_CHUNK, math.ceil(tasks / (workers * CHUNKS_PER_WORKER))))
+
+
+def identical(a: Any, b: Any) -> bool:
+    """Bit-for-bit equal results: floats and arrays by their bytes (NaN equals the same NaN),
+    containers and dataclasses item by item, anything else by ``==``."""
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, float):
+        return struct.pack("<d", a) == struct.pack("<d", b)
+    if isinstance(a, (np.ndarray, np.generic)):
+        return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+    if isinstance(a, (list, tuple)):
+        return len(a) == len(b) and all(identical(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(identical(a[k], b[k]) for k in a)
+    if is_dataclass(a):
+        return all(identical(getattr(a, f.name), getattr(b, f.name)) for f in fields(a))
+    return bool(a == b)
+
+
+def run_chunk(function: Callable[[Any], Any], tasks: Sequence[Any]) -> list[Any]:
+    """The task function over one chunk, in order (what a worker runs)."""
+    return [function(task) for task in tasks]
+
+
+@dataclass(frozen=True)
+class SweepSummary:
+    """What one sweep did: tasks, chunking, what came from a checkpoint, what was re-run."""
+
+    description: str
+    engine: str
+    workers: int
+    tasks: int
+    chunk: int
+    chunks: int
+    resumed: int
+    rerun_chunks: int
+    seconds: float
+
+    def line(self) -> str:
+        resumed = f", {self.resumed} resumed from the checkpoint" if self.resumed else ""
+        rerun = (f", {self.rerun_chunks} chunk{'s' if self.rerun_chunks != 1 else ''} re-run "
+                 f"after a worker died" if self.rerun_chunks else "")
+        return (f"{self.description}: {self.tasks} tasks in {self.chunks} chunks of <= "
+                f"{self.chunk} on {self.engine} ({self.workers} worker"
+                f"{'s' if self.workers != 1 else ''}) in {self.seconds:.1f} s{resumed}{rerun}")
+
+
+@dataclass
+class SweepEngine:
+    """An open engine: `map` runs sweeps on it, `summaries` records every sweep it ran.
+
+    ``local``: the workers share this machine's files (False on a cluster by address)."""
+
+    engine: str
+    workers: int
+    progress: bool = False
+    executor: ProcessPoolExecutor | None = None
+    client: Any = None
+    dashboard: str | None = None
+    local: bool = True
+    summaries: list[SweepSummary] = field(default_factory=list)
+
+    def map(self, function: Callable[[Any], Any], tasks: Sequence[Any], *,
+            description: str = "sweep", checkpoint: Path | None = None) -> list[Any]:
+        """``[function(t) for t in tasks]`` on the engine, in task order.
+
+        Parameters
+        ----------
+        function : callable
+            A module-level function of one task (picklable, deterministic).
+        tasks : sequence
+            Picklable task data.
+        description : str
+            The progress bar's and the summary's label.
+        checkpoint : Path, optional
+            Directory to keep finished chunks in until the sweep completes; a rerun of the
+            same sweep loads them and computes only the rest.
+
+        Returns
+        -------
+        list
+            One result per task, in the order of ``tasks``.
+        """
+        start = time.perf_counter()
+        tasks = list(tasks)
+        store = (None if checkpoint is None
+                 else ChunkStore(checkpoint, sweep_fingerprint(function, tasks)))
+        done = {} if store is None else store.load()
+        missing = [i for i in range(len(tasks)) if i not in done]
+        size = chunk_size(len(missing), self.workers)
+        chunks = [missing[i:i + size] for i in range(0, len(missing), size)]
+        resumed = len(done)
+        rerun = 0
+        bar = _bar(len(tasks), resumed, description, self.progress)
+        try:
+            def finished(indices: list[int], results: list[Any]) -> None:
+                chunk = dict(zip(indices, results, strict=True))
+                if store is not None:
+                    store.save(chunk)
+                done.update(chunk)
+                if bar is not None:
+                    bar.update(len(indices))
+
+            if self.client is not None:
+                rerun = _dask_chunks(self.client, function, tasks, chunks, description,
+                                     finished)
+            elif self.executor is not None:
+                _pool_chunks(self.executor, function, tasks, chunks, finished)
+            else:
+                for indices in chunks:
+                    finished(indices, run_chunk(function, [tasks[i] for i in indices]))
+        finally:
+            if bar is not None:
+                bar.close()
+        if store is not None:
+            store.clear()
+        self.summaries.append(SweepSummary(description, self.engine, self.workers, len(tasks),
+                                           size, len(chunks), resumed, rerun,
+                                           time.perf_counter() - start))
+        return [done[i] for i in range(len(tasks))]
+
+    def mapper(self, description: str, checkpoint: Path | None = None
+               ) -> Callable[[Callable[[Any], Any], Sequence[Any]], list[Any]]:
+        """A ``map``-like callable for the core's sweeps (their ``mapper`` argument)."""
+
+        def mapper(function: Callable[[Any], Any], tasks: Sequence[Any]) -> list[Any]:
+            return self.map(function, tasks, description=description, checkpoint=checkpoint)
+
+        return mapper
+
+    def rerun_chunks(self) -> int:
+        """Chunks re-run after a worker died, over every sweep so far."""
+        return sum(s.rerun_chunks for s in self.summaries)
+
+
+@contextmanager
+def open_engine(options: EngineOptions, *, progress: bool = False,
+                log: TextIO = sys.stderr) -> Iterator[SweepEngine]:
+    """Start (or connect to) the engine; stop what was started on exit.
+
+    Prints the Dask dashboard link to ``log`` when the cluster has a dashboard.
+    """
+    if options.engine == "serial":
+        yield SweepEngine("serial", 1, progress)
+    elif options.engine == "processes":
+        with ProcessPoolExecutor(max_workers=options.workers) as executor:
+            yield SweepEngine("processes", options.workers, progress, executor=executor)
+    else:
+        with _dask_client(options) as client:
+            workers = len(client.scheduler_info()["workers"]) or options.workers
+            link = (client.dashboard_link
+                    if options.dashboard or options.scheduler is not None else None)
+            if link is not None:
+                print(f"dask dashboard: {link}", file=log)
+            where = "dask" if options.scheduler is None else f"dask {options.scheduler}"
+            yield SweepEngine(where, workers, progress, client=client, dashboard=link,
+                              local=options.scheduler is None)
+
+
+@contextmanager
+def _dask_client(options: EngineOptions) -> Iterator[Any]:
+    from distributed import Client, LocalCluster
+
+    if options.scheduler is not None:
+        with Client(options.scheduler, set_as_default=False) as client:
+            yield client
+        return
+    # The scheduler's HTTP server (health, metrics; the dashboard when asked for) listens even
+    # without a dashboard, on 0.0.0.0:8787 unless told otherwise: a free loopback port.
+    with LocalCluster(n_workers=options.workers, threads_per_worker=1, processes=True,
+                      host=LOOPBACK, dashboard_address=f"{LOOPBACK}:0",
+                      scheduler_kwargs={"dashboard": options.dashboard},
+                      worker_dashboard_address=None) as cluster, \
+            Client(cluster, set_as_default=False) as client:
+        yield client
+
+
+def _bar(total: int, initial: int, description: str, progress: bool) -> Any:
+    if not progress:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, desc=description, unit="task", leave=False,
+                file=sys.stderr)
+
+
+Finished = Callable[[list[int], list[Any]], None]
+
+
+def _pool_chunks(executor: ProcessPoolExecutor, function: Callable[[Any], Any],
+                 tasks: list[Any], chunks: list[list[int]], finished: Finished) -> None:
+    pending: dict[Future[list[Any]], list[int]] = {
+        executor.submit(run_chunk, function, [tasks[i] for i in indices]): indices
+        for indices in chunks}
+    try:
+        while pending:
+            complete, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in complete:
+                finished(pending.pop(future), future.result())
+    finally:
+        for future in pending:
+            future.cancel()
+
+
+def _dask_chunks(client: Any, function: Callable[[Any], Any], tasks: list[Any],
+                 chunks: list[list[int]], description: str, finished: Finished) -> int:
+    from distributed import as_completed
+
+    label = "".join(c if c.isalnum() else "-" for c in description)
+    stamp = f"{os.getpid()}-{time.monotonic_ns()}"
+    futures = {client.submit(run_chunk, function, [tasks[i] for i in indices],
+                             key=f"pronk-{label}-{stamp}-{indices[0]}", pure=False): indices
+               for indices in chunks}
+    try:
+        for future in as_completed(futures, loop=client.loop):
+            finished(futures[future], future.result())
+        counts = client.run_on_scheduler(_suspicious_counts, keys=[f.key for f in futures])
+        return sum(1 for count in counts.values() if count > 0)
+    finally:
+        client.cancel(list(futures))
+
+
+def _suspicious_counts(dask_scheduler: Any, keys: list[str]) -> dict[str, int]:
+    """Per task key, how often the scheduler re-ran it after its worker died."""
+    return {key: dask_scheduler.tasks[key].suspicious for key in keys
+            if key in dask_scheduler.tasks}

@@ -1,0 +1,130 @@
+"""The sweep engine: identical bits on every engine, chunking, checkpoints and resume."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import psutil
+import pytest
+
+from pronk_ros.core.errors import InvalidParameterError
+from pronk_ros.core.experiments import ExperimentSettings
+from pronk_ros.core.scenario import load_scenario
+from pronk_ros.core.studies import StudySettings, miscalibration_task, miscalibration_tasks
+from pronk_ros.sweep.engine import (
+    MAX_CHUNK,
+    SCHEDULER_VARIABLE,
+    EngineOptions,
+    chunk_size,
+    identical,
+    open_engine,
+)
+
+#: Ten short miscalibrated SLIP runs (about a second in all).
+TASKS = miscalibration_tasks(load_scenario("nominal").with_changes(plant="slip"),
+                             ExperimentSettings(sweep_strides=15, window=5),
+                             StudySettings(samples=5, seed=3))
+
+
+@pytest.fixture(scope="module")
+def serial_results() -> list[tuple[float, ...]]:
+    with open_engine(EngineOptions("serial", 1)) as engine:
+        return engine.map(miscalibration_task, TASKS)
+
+
+@pytest.mark.parametrize("options", [EngineOptions("processes", 2), EngineOptions("dask", 2)],
+                         ids=["processes", "dask-local"])
+def test_every_engine_gives_the_serial_bits(options: EngineOptions,
+                                            serial_results: list[tuple[float, ...]]) -> None:
+    with open_engine(options) as engine:
+        results = engine.map(miscalibration_task, TASKS, description="t")
+        assert engine.workers == 2
+    assert identical(results, serial_results)
+    summary = engine.summaries[-1]
+    assert (summary.tasks, summary.chunk, summary.resumed, summary.rerun_chunks) == (
+        len(TASKS), chunk_size(len(TASKS), 2), 0, 0)
+
+
+@pytest.mark.parametrize("dashboard", [False, True])
+def test_the_local_cluster_listens_on_loopback_only(dashboard: bool) -> None:
+    with open_engine(EngineOptions("dask", 2, dashboard=dashboard)) as engine:
+        me = psutil.Process()
+        listening = {c.laddr.ip for p in (me, *me.children(recursive=True))
+                     for c in p.net_connections(kind="inet") if c.status == psutil.CONN_LISTEN}
+        assert listening == {"127.0.0.1"}
+        assert (engine.dashboard is not None) == dashboard
+        if dashboard:
+            assert engine.dashboard.startswith("http://127.0.0.1:")
+
+
+def test_identical_is_bitwise() -> None:
+    assert identical((1.0, math.nan, [np.arange(3.0)]), (1.0, math.nan, [np.arange(3.0)]))
+    assert not identical((0.0,), (-0.0,))
+    assert not identical(np.array([1.0]), np.array([1.0 + 2**-52]))
+    assert not identical([1.0], (1.0,))
+
+
+def test_chunks_are_coarse_but_bounded() -> None:
+    assert chunk_size(10, 2) == 2
+    assert chunk_size(625, 2) == MAX_CHUNK
+    assert chunk_size(400, 64) == 2
+    assert chunk_size(1, 8) == 1
+
+
+CALLS: list[int] = []
+INTERRUPT_AT: list[int] = []
+
+
+def interrupting_task(task: int) -> float:
+    """Counts its calls; raises KeyboardInterrupt (a Ctrl-C) at the call INTERRUPT_AT[0]."""
+    CALLS.append(task)
+    if INTERRUPT_AT and len(CALLS) == INTERRUPT_AT[0]:
+        raise KeyboardInterrupt
+    return math.sqrt(task) / 7.0
+
+
+def test_an_interrupted_sweep_resumes_from_its_checkpoint(tmp_path: Path) -> None:
+    tasks = list(range(40))
+    CALLS.clear()
+    INTERRUPT_AT[:] = [23]
+    with open_engine(EngineOptions("serial", 1)) as engine:
+        with pytest.raises(KeyboardInterrupt):
+            engine.map(interrupting_task, tasks, checkpoint=tmp_path / "ck")
+        # 40 tasks on one worker: chunks of 10; two finished before the Ctrl-C.
+        assert len(list((tmp_path / "ck").rglob("chunk-*.pkl"))) == 2
+        CALLS.clear()
+        INTERRUPT_AT.clear()
+        resumed = engine.map(interrupting_task, tasks, checkpoint=tmp_path / "ck")
+    assert sorted(CALLS) == tasks[20:]
+    assert identical(resumed, [interrupting_task(t) for t in tasks])
+    assert engine.summaries[-1].resumed == 20
+    assert "20 resumed from the checkpoint" in engine.summaries[-1].line()
+    assert not (tmp_path / "ck").exists()
+
+
+def test_a_changed_sweep_does_not_reuse_another_checkpoint(tmp_path: Path) -> None:
+    CALLS.clear()
+    INTERRUPT_AT[:] = [11]
+    with open_engine(EngineOptions("serial", 1)) as engine:
+        with pytest.raises(KeyboardInterrupt):
+            engine.map(interrupting_task, list(range(40)), checkpoint=tmp_path)
+        CALLS.clear()
+        INTERRUPT_AT.clear()
+        engine.map(interrupting_task, list(range(1, 41)), checkpoint=tmp_path)
+    assert sorted(CALLS) == list(range(1, 41))
+
+
+def test_options_from_the_command_line(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv(SCHEDULER_VARIABLE, raising=False)
+    assert EngineOptions.from_arguments(None, 1, None).engine == "serial"
+    assert EngineOptions.from_arguments(None, 2, None).engine == "processes"
+    assert EngineOptions.from_arguments(None, None, "tcp://127.0.0.1:1").engine == "dask"
+    monkeypatch.setenv(SCHEDULER_VARIABLE, "tcp://127.0.0.1:2")
+    assert EngineOptions.from_arguments(None, None, None).scheduler == "tcp://127.0.0.1:2"
+    assert EngineOptions.from_arguments("processes", 2, None).scheduler is None
+    for engine, workers, scheduler in (("serial", 1, "tcp://127.0.0.1:1"), ("threads", 1, None),
+                                       (None, 0, None)):
+        with pytest.raises(InvalidParameterError):
+            EngineOptions.from_arguments(engine, workers, scheduler)
