@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pronk_ros.bag.errors import BagError, BagExistsError
+from pronk_ros.bag.protection import refuse_output_in_bag
 from pronk_ros.bag.reader import (
     BagSummary,
     TopicSummary,
@@ -27,6 +28,10 @@ from pronk_ros.bag.reader import (
     unknown_names,
 )
 from pronk_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter
+
+#: The smallest split size: below it each storage file would hold a message or two (rosbag2
+#: has a minimum too).
+MIN_SPLIT_SIZE_BYTES = 16 * 1024
 
 
 class ConvertError(BagError, ValueError):
@@ -66,6 +71,9 @@ class ConvertOptions:
             value = getattr(self, name)
             if value is not None and value < 0:
                 raise ConvertError(f"{name} must be >= 0; got {value}")
+        if self.split_size_bytes is not None and self.split_size_bytes < MIN_SPLIT_SIZE_BYTES:
+            raise ConvertError(f"the split size must be at least {MIN_SPLIT_SIZE_BYTES} bytes "
+                               f"(0 = no split); got {self.split_size_bytes}")
         if self.duration_ns is not None and self.duration_ns <= 0:
             raise ConvertError(f"duration must be > 0; got {self.duration_ns} ns")
         if self.start_ns is not None and self.end_ns is not None and self.end_ns < self.start_ns:
@@ -141,6 +149,7 @@ def convert_bag(source: Path, target: Path, options: ConvertOptions) -> ConvertR
     """Write the messages of `source` (a bag directory or `.mcap` file) that `options` keep
     into the new bag directory `target` (which must not exist or be empty)."""
     source, target = Path(source), Path(target)
+    refuse_output_in_bag(source, target, directory=True)
     _check_target(target)
     summary = read_bag_summary(source)
     topics = selected_topics(summary, options)

@@ -31,3 +31,7 @@ class UnknownTopicError(BagError, KeyError):
     def __str__(self) -> str:
         # KeyError.__str__ would quote the message.
         return str(self.args[0]) if self.args else ""
+
+
+class BagOutputError(BagError, ValueError):
+    """An output path would overwrite or land among the files of an input bag."""

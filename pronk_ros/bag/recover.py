@@ -1,19 +1,25 @@
 """Recover a bag whose writer died (SIGKILL, power cut): rebuild what its files lost.
 
 A killed writer leaves each open storage file without summary and footer, and the bag without
-`metadata.yaml`. Recovery streams every damaged file record by record, keeps each intact chunk
-(decompressed to its declared size, CRC checked when present) and every schema, channel, message
-and `rosbag2` metadata record in it, and rewrites the file with chunk and message indexes,
-summary and footer (the original is kept as `<file>.orig`). The rewritten file is read back
-before it replaces the original. Then `metadata.yaml` is rebuilt from all storage files
-(`storage_identifier` set, counts taken from the files).
+`metadata.yaml`; a flipped bit leaves a chunk whose CRC no longer matches behind an intact
+summary. Every file's chunks are therefore checked (decompressed to the declared size, CRC
+compared when present) even when its summary reads. A damaged file is streamed record by record:
+every schema, channel, message and `rosbag2` metadata record of each intact chunk is kept, and
+inside a damaged chunk every record that still parses (in order up to the first that does not,
+then each message its message index points to; a chunk with a bad CRC keeps its messages, which
+are counted as unverified). The file is rewritten with chunk and message indexes, summary and
+footer (the original is kept as `<file>.orig`), read back, and only then replaces the original.
+Then `metadata.yaml` is rebuilt from all storage files (`storage_identifier` set, counts taken
+from the files).
 
-A file is *partial* when a chunk or message was cut off or corrupt (messages lost); a cut-off
-message index or metadata record loses no messages, so that file counts as fully recovered.
+A file is *partial* when a chunk or message was cut off or corrupt (messages lost or kept
+unverified); a cut-off message index or metadata record loses no messages, so that file counts
+as fully recovered.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import struct
 import zlib
@@ -27,7 +33,7 @@ import zstandard
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import EndOfFile
 from mcap.opcode import Opcode
-from mcap.records import Channel, Chunk, Message, Metadata, Schema
+from mcap.records import Channel, Chunk, Message, MessageIndex, Metadata, Schema
 
 from pronk_ros.bag.errors import BagError, BagExistsError, BagFormatError, BagNotFoundError
 from pronk_ros.bag.metadata import (
@@ -75,6 +81,89 @@ def _stream_of(body: bytes) -> _StrictStream:
     return _StrictStream(BytesIO(body))
 
 
+_DECOMPRESSORS = {"zstd": lambda: zstandard.ZstdDecompressor().decompressobj(),
+                  "lz4": lambda: lz4.frame.LZ4FrameDecompressor()}
+_SALVAGE_STEP = 4096  # bytes of compressed input fed at a time into a damaged chunk
+
+
+def _chunk_data(chunk: Chunk) -> bytes:
+    """The chunk's records, decompressed; BagFormatError if its size or CRC does not match."""
+    if chunk.compression == "zstd":
+        data = zstandard.ZstdDecompressor().decompress(
+            chunk.data, max_output_size=chunk.uncompressed_size)
+    elif chunk.compression == "lz4":
+        data = lz4.frame.decompress(chunk.data)
+    elif chunk.compression == "":
+        data = chunk.data
+    else:
+        raise BagFormatError(f"unknown chunk compression {chunk.compression!r}")
+    if len(data) != chunk.uncompressed_size:
+        raise BagFormatError("chunk size mismatch")
+    if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
+        raise BagFormatError("chunk CRC mismatch")
+    return data
+
+
+def _readable_prefix(chunk: Chunk) -> bytes:
+    """As much of a damaged chunk's records as still decompresses."""
+    if chunk.compression not in _DECOMPRESSORS:
+        return chunk.data[:chunk.uncompressed_size]
+    decompressor = _DECOMPRESSORS[chunk.compression]()
+    out = []
+    for start in range(0, len(chunk.data), _SALVAGE_STEP):
+        try:
+            out.append(decompressor.decompress(chunk.data[start:start + _SALVAGE_STEP]))
+        except (zstandard.ZstdError, RuntimeError, EOFError):
+            break
+    return b"".join(out)[:chunk.uncompressed_size]
+
+
+def _record_at(data: bytes, offset: int) -> tuple[Schema | Channel | Message | None, int]:
+    """The schema, channel or message record at ``offset`` of chunk data (None for another
+    kind) and the offset after it; ValueError if it does not parse."""
+    if offset + _RECORD_HEAD.size > len(data):
+        raise ValueError("record header overruns the chunk")
+    opcode, length = _RECORD_HEAD.unpack_from(data, offset)
+    start = offset + _RECORD_HEAD.size
+    if opcode not in _VALID_OPCODES or start + length > len(data):
+        raise ValueError("unparsable record")
+    inner = data[start:start + length]
+    try:
+        if opcode == Opcode.SCHEMA:
+            record: Schema | Channel | Message | None = Schema.read(_stream_of(inner))
+        elif opcode == Opcode.CHANNEL:
+            record = Channel.read(_stream_of(inner))
+        elif opcode == Opcode.MESSAGE:
+            record = Message.read(_stream_of(inner), length)
+        else:
+            record = None
+    except (EndOfFile, struct.error, UnicodeDecodeError) as exc:
+        raise ValueError(f"unparsable record: {exc}") from None
+    return record, start + length
+
+
+def chunks_intact(path: Path) -> bool:
+    """True if every chunk of the storage file decompresses to its size with a matching CRC."""
+    with path.open("rb") as stream:
+        if stream.read(len(MAGIC)) != MAGIC:
+            return False
+        while head := stream.read(_RECORD_HEAD.size):
+            if len(head) < _RECORD_HEAD.size:
+                return False
+            opcode, length = _RECORD_HEAD.unpack(head)
+            if opcode in (Opcode.DATA_END, Opcode.FOOTER):
+                return True
+            if opcode != Opcode.CHUNK:
+                stream.seek(length, os.SEEK_CUR)
+                continue
+            body = stream.read(length)
+            try:
+                _chunk_data(Chunk.read(_stream_of(body)))
+            except (BagFormatError, EndOfFile, struct.error, zstandard.ZstdError, RuntimeError):
+                return False
+    return False
+
+
 @dataclass(frozen=True)
 class FileRecovery:
     """What recovery did with one storage file."""
@@ -89,6 +178,8 @@ class FileRecovery:
     discarded_bytes: int = 0
     orphaned_messages: int = 0
     sequence_gaps: int = 0
+    #: Messages kept from chunks whose CRC did not match: they parse, their bytes are unchecked.
+    unverified_messages: int = 0
     note: str = ""
 
 
@@ -152,6 +243,13 @@ class _Salvage:
         self.orphaned = 0
         self.gaps = 0
         self.messages_lost = False
+        self.unverified = 0
+        #: A damaged chunk waiting for its message indexes: its data and the records parsed so
+        #: far by offset; None when no damaged chunk is open.
+        self.damaged: tuple[bytes, dict[int, Schema | Channel | Message]] | None = None
+        self.damaged_chunks = 0
+        self.indexed: set[int] = set()  # message offsets the open damaged chunk's indexes name
+        self.unreadable = 0  # indexed messages of damaged chunks that did not parse
         self.note = ""
 
     # -- output ----------------------------------------------------------------------------
@@ -221,36 +319,63 @@ class _Salvage:
 
     def _chunk_records(self, body: bytes) -> list[Schema | Channel | Message]:
         chunk = Chunk.read(_stream_of(body))
-        if chunk.compression == "zstd":
-            data = zstandard.ZstdDecompressor().decompress(
-                chunk.data, max_output_size=chunk.uncompressed_size)
-        elif chunk.compression == "lz4":
-            data = lz4.frame.decompress(chunk.data)
-        elif chunk.compression == "":
-            data = chunk.data
-        else:
-            raise BagFormatError(f"unknown chunk compression {chunk.compression!r}")
-        if len(data) != chunk.uncompressed_size:
-            raise BagFormatError("chunk size mismatch")
-        if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
-            raise BagFormatError("chunk CRC mismatch")
         self.compression = {"": "none"}.get(chunk.compression, chunk.compression)
+        data = _chunk_data(chunk)
         records: list[Schema | Channel | Message] = []
         offset = 0
         while offset < len(data):
-            opcode, length = _RECORD_HEAD.unpack_from(data, offset)
-            offset += _RECORD_HEAD.size
-            if offset + length > len(data):
-                raise BagFormatError("record overruns its chunk")
-            inner = data[offset:offset + length]
-            offset += length
-            if opcode == Opcode.SCHEMA:
-                records.append(Schema.read(_stream_of(inner)))
-            elif opcode == Opcode.CHANNEL:
-                records.append(Channel.read(_stream_of(inner)))
-            elif opcode == Opcode.MESSAGE:
-                records.append(Message.read(_stream_of(inner), length))
+            try:
+                record, offset = _record_at(data, offset)
+            except ValueError as exc:
+                raise BagFormatError(str(exc)) from None
+            if record is not None:
+                records.append(record)
         return records
+
+    def _open_damaged(self, body: bytes) -> None:
+        """Keep the records of a damaged chunk that parse, in order, up to the first that does
+        not; its message indexes (the records after it) may point past that one."""
+        try:
+            chunk = Chunk.read(_stream_of(body))
+        except (EndOfFile, struct.error, UnicodeDecodeError):
+            return
+        self.compression = {"": "none"}.get(chunk.compression, chunk.compression)
+        data = _readable_prefix(chunk)
+        parsed: dict[int, Schema | Channel | Message] = {}
+        offset = 0
+        with contextlib.suppress(ValueError):
+            while offset < len(data):
+                record, after = _record_at(data, offset)
+                if record is not None:
+                    parsed[offset] = record
+                offset = after
+        self.damaged = (data, parsed)
+        self.damaged_chunks += 1
+
+    def _index_damaged(self, body: bytes) -> None:
+        assert self.damaged is not None
+        data, parsed = self.damaged
+        with contextlib.suppress(EndOfFile, struct.error):
+            index = MessageIndex.read(_stream_of(body))
+            for _, offset in index.records:
+                self.indexed.add(offset)
+                if offset not in parsed:
+                    with contextlib.suppress(ValueError):
+                        record, _ = _record_at(data, offset)
+                        if isinstance(record, Message):
+                            parsed[offset] = record
+
+    def _close_damaged(self) -> None:
+        if self.damaged is None:
+            return
+        _, parsed = self.damaged
+        self.damaged = None
+        self.unreadable += len(self.indexed - parsed.keys())
+        self.indexed = set()
+        before = self.writer.message_count if self.writer else 0
+        for offset in sorted(parsed):
+            self._dispatch(parsed[offset])
+        self.unverified += (self.writer.message_count if self.writer else 0) - before
 
     def _dispatch(self, record: Schema | Channel | Message) -> None:
         if isinstance(record, Schema):
@@ -273,6 +398,7 @@ class _Salvage:
                 return FileRecovery(self.source, "unreadable", 0,
                                     note="not an MCAP file (bad start magic); left out")
             self._scan(stream, size)
+            self._close_damaged()
         writer = self._writer()  # an empty but valid file if nothing was salvaged
         writer.close(self._metadata())
         lost = [f"{n} corrupt {kind} record(s) discarded" for kind, n in self.corrupt.items()]
@@ -280,15 +406,20 @@ class _Salvage:
             lost.append(self.note)
         if self.orphaned:
             lost.append(f"{self.orphaned} message(s) without a channel dropped")
+        if self.damaged_chunks:
+            lost.append(f"{self.unverified} message(s) kept record by record from "
+                        f"{self.damaged_chunks} damaged chunk(s) (bytes unverified), "
+                        f"{self.unreadable} indexed message(s) there unreadable")
         return FileRecovery(
             self.source,
             status="partial" if self.messages_lost or self.orphaned else "recovered",
             message_count=writer.message_count,
             chunks_kept=self.chunks_kept,
-            chunks_lost=self.corrupt.get("chunk", 0),
+            chunks_lost=self.damaged_chunks,
             discarded_bytes=self.discarded_bytes,
             orphaned_messages=self.orphaned,
             sequence_gaps=self.gaps,
+            unverified_messages=self.unverified,
             note="; ".join(lost))
 
     def _scan(self, stream: BinaryIO, size: int) -> None:
@@ -310,12 +441,21 @@ class _Salvage:
                 return
             body = stream.read(length)
             offset += _RECORD_HEAD.size + length
+            if self.damaged is not None:
+                if opcode == Opcode.MESSAGE_INDEX:
+                    self._index_damaged(body)
+                    continue
+                self._close_damaged()
             if opcode in (Opcode.DATA_END, Opcode.FOOTER):
                 return  # the data section ended: the summary is rebuilt, not read
             try:
                 records = self._records(opcode, body)
             except (ValueError, EndOfFile, struct.error, zstandard.ZstdError, RuntimeError):
                 # The framing is intact, so the next record can still be read.
+                self.messages_lost |= opcode in _MESSAGE_BEARING
+                if opcode == Opcode.CHUNK:
+                    self._open_damaged(body)
+                    continue
                 self.corrupt[_name(opcode)] = self.corrupt.get(_name(opcode), 0) + 1
                 self.discarded_bytes += _RECORD_HEAD.size + length
                 self.messages_lost |= opcode in _MESSAGE_BEARING
@@ -372,6 +512,8 @@ def recover_bag(path: Path) -> RecoveryResult:
     else:
         raise BagNotFoundError(f"{path} does not exist")
     summaries = {p: _summary_or_none(p) for p in sources}
+    summaries = {p: s if s is not None and chunks_intact(p) else None
+                 for p, s in summaries.items()}
     damaged = [p for p, s in summaries.items() if s is None]
     for source in damaged:
         backup = source.with_name(source.name + ".orig")

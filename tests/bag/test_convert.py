@@ -27,7 +27,7 @@ from mcap.reader import make_reader
 from test_export import write_probe_bag
 
 from pronk_ros.bag.convert import ConvertError, ConvertOptions, convert_bag
-from pronk_ros.bag.errors import BagExistsError, BagFormatError, BagNotFoundError
+from pronk_ros.bag.errors import BagExistsError, BagFormatError, BagNotFoundError, BagOutputError
 from pronk_ros.bag.metadata import read_metadata_file
 
 COUNT = 401
@@ -189,7 +189,7 @@ def test_existing_output_is_refused_and_empty_directory_accepted(source: Path,
     (tmp_path / "full" / "x").write_text("mine")
     with pytest.raises(BagExistsError, match="already exists"):
         convert_bag(source, tmp_path / "full", ConvertOptions())
-    with pytest.raises(BagExistsError):
+    with pytest.raises(BagOutputError, match="would write into the input bag"):
         convert_bag(source, source, ConvertOptions())
     (tmp_path / "file").write_text("mine")
     with pytest.raises(BagExistsError):

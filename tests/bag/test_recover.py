@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import shutil
 import signal
+import struct
 import subprocess
 import sys
 from collections import Counter
@@ -34,7 +35,7 @@ from rosbags.rosbag2 import ReaderError
 
 from pronk_ros.bag.errors import BagExistsError, BagFormatError
 from pronk_ros.bag.metadata import parse_metadata_yaml
-from pronk_ros.bag.reader import read_bag_summary
+from pronk_ros.bag.reader import read_bag_summary, read_messages
 from pronk_ros.bag.recover import EXIT_FULL, EXIT_NOTHING, EXIT_PARTIAL, recover_bag
 
 CRASH_WRITER = Path(__file__).with_name("crash_writer.py")
@@ -194,20 +195,85 @@ def test_cut_in_message_index_is_full(finished_bag: Path) -> None:
     _check_prefix(finished_bag, count)
 
 
-def test_corrupt_middle_chunk_is_skipped(finished_bag: Path) -> None:
+def _message_offsets(mcap_file: Path, chunk_start: int) -> list[int]:
+    """File offsets of the message records of the uncompressed chunk at ``chunk_start``."""
+    data = mcap_file.read_bytes()
+    compression_length = struct.unpack_from("<I", data, chunk_start + 1 + 8 + 28)[0]
+    assert compression_length == 0  # an uncompressed chunk
+    records = chunk_start + 1 + 8 + 28 + 4 + 8
+    (end,) = struct.unpack_from("<Q", data, records - 8)
+    offsets, offset = [], records
+    while offset < records + end:
+        opcode, length = struct.unpack_from("<BQ", data, offset)
+        if opcode == 0x05:
+            offsets.append(offset)
+        offset += 9 + length
+    return offsets
+
+
+def _flip(path: Path, offset: int, mask: int = 0xFF) -> None:
+    data = bytearray(path.read_bytes())
+    data[offset] ^= mask
+    path.write_bytes(bytes(data))
+
+
+def test_corrupt_chunk_is_salvaged_record_by_record(finished_bag: Path) -> None:
+    """Before: the whole chunk of 70-odd messages was dropped for one flipped payload byte."""
     mcap_file = finished_bag / "run_0.mcap"
     chunks = _chunk_ends(mcap_file)
-    start, _, _ = chunks[1]
-    data = bytearray(mcap_file.read_bytes())
-    data[start + 200] ^= 0xFF  # inside the 2nd chunk's data: its CRC no longer matches
-    mcap_file.write_bytes(bytes(data[:chunks[-1][1]]))  # and drop the summary and footer
+    messages = _message_offsets(mcap_file, chunks[1][0])
+    _flip(mcap_file, messages[5] + 9 + 22 + 3)  # a payload byte: the chunk CRC breaks
+    _truncate(mcap_file, chunks[-1][1])  # and drop the summary and footer
     result = recover_bag(finished_bag)
     assert result.exit_code == EXIT_PARTIAL
-    lost = chunks[1][2] - chunks[0][2]
-    assert result.message_count == chunks[-1][2] - lost
+    assert result.message_count == 600
     (file,) = result.files
-    assert file.chunks_lost == 1 and file.sequence_gaps > 0
-    assert "corrupt chunk" in result.account()
+    assert file.chunks_lost == 1 and file.unverified_messages == len(messages)
+    assert "kept record by record from 1 damaged chunk" in result.account()
+    assert sum(1 for _ in read_anyreader(finished_bag)) == 600
+
+
+def test_crc_damage_behind_an_intact_summary_is_found(finished_bag: Path) -> None:
+    """Before: "kept 600 messages ... nothing lost on disk" (exit 0) for a bag whose chunk
+    CRC was broken; every CRC-checking reader (export, convert, analyze, play) then failed."""
+    mcap_file = finished_bag / "run_0.mcap"
+    chunks = _chunk_ends(mcap_file)
+    messages = _message_offsets(mcap_file, chunks[2][0])
+    _flip(mcap_file, messages[-1] + 9 + 22 + 1)
+    with pytest.raises(BagFormatError):
+        list(read_messages(mcap_file))
+    result = recover_bag(finished_bag)
+    assert result.exit_code == EXIT_PARTIAL and result.changed
+    assert result.files[0].unverified_messages == len(messages)
+    assert len(list(read_messages(finished_bag))) == 600
+
+
+def test_a_broken_record_loses_only_itself(finished_bag: Path) -> None:
+    """A broken record header inside a chunk: the messages after it are found through the
+    chunk's message indexes."""
+    mcap_file = finished_bag / "run_0.mcap"
+    chunks = _chunk_ends(mcap_file)
+    messages = _message_offsets(mcap_file, chunks[1][0])
+    _flip(mcap_file, messages[2], 0xEE)  # opcode 0x05 -> 0xeb: not a record
+    result = recover_bag(finished_bag)
+    assert result.exit_code == EXIT_PARTIAL
+    assert result.message_count == 599
+    assert "1 indexed message(s) there unreadable" in result.account()
+    (file,) = result.files
+    assert file.sequence_gaps == 1
+    assert sum(1 for _ in read_anyreader(finished_bag)) == 599
+
+
+def test_damaged_compressed_chunk_keeps_what_decompresses(tmp_path: Path) -> None:
+    bag = write_sample_bag(tmp_path / "run", 600, chunk_size=8192, flush_interval_s=None,
+                           compression="zstd")
+    mcap_file = bag / "run_0.mcap"
+    chunks = _chunk_ends(mcap_file)
+    _flip(mcap_file, chunks[1][0] + 200)
+    result = recover_bag(bag)
+    assert result.exit_code == EXIT_PARTIAL
+    assert chunks[-1][2] - (chunks[1][2] - chunks[0][2]) <= result.message_count <= 600
+    assert len(list(read_messages(bag))) == result.message_count
 
 
 def test_nothing_to_recover_leaves_the_bag_alone(finished_bag: Path) -> None:

@@ -14,6 +14,7 @@ import argparse
 import math
 from pathlib import Path
 
+from pronk_ros.cli.arguments import non_negative_float
 from pronk_ros.core.errors import PronkError
 from pronk_ros.core.scenario import load_scenario
 
@@ -25,7 +26,7 @@ REFERENCE_TOLERANCE = 1e-6
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("bag", type=Path, help="bag directory or .mcap file")
     parser.add_argument("--scenario", help="scenario the run used (default: from the bag)")
-    parser.add_argument("--tolerance", type=float, default=1e-9,
+    parser.add_argument("--tolerance", type=non_negative_float, default=1e-9,
                         help="relative difference counted as a divergence")
     parser.add_argument("--strides", action="store_true", help="print every stride's row")
     parser.add_argument("--figures", type=Path, metavar="DIR",
@@ -35,6 +36,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from pronk_ros.bag.recorded_run import SCENARIO_KEY, read_recorded_run, reanalyse
 
+    if args.figures is not None:
+        from pronk_ros.bag.protection import refuse_output_in_bag
+
+        refuse_output_in_bag(args.bag, args.figures, directory=True)
     recorded = read_recorded_run(args.bag)
     name = args.scenario or recorded.custom_data.get(SCENARIO_KEY)
     if name is None:

@@ -32,7 +32,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from pronk_ros.bag.export import WRITERS, topic_export
+    from pronk_ros.bag.protection import refuse_output_in_bag
 
+    if args.output is not None:
+        refuse_output_in_bag(args.bag, args.output)
     export = topic_export(args.bag, args.topic, args.field)
     write = WRITERS[args.format]
     topic = export.topic.metadata

@@ -93,3 +93,20 @@ def test_unknown_format_is_a_usage_error(bag: Path) -> None:
     with pytest.raises(SystemExit) as raised:
         main(["bag", "export", str(bag), "--topic", "/header", "--format", "xml"])
     assert raised.value.code == 2
+
+
+@pytest.mark.parametrize("target", ["run_0.mcap", "metadata.yaml", "new.csv", "."])
+def test_export_into_the_bag_is_refused_and_the_bag_unchanged(
+        tmp_path: Path, target: str, capsys: pytest.CaptureFixture[str]) -> None:
+    """Before: `-o BAG/run_0.mcap` replaced the recording with CSV, exit 0."""
+    bag = write_sample_bag(tmp_path / "run", 40)
+    before = {p.name: p.read_bytes() for p in bag.iterdir()}
+    for source in (bag, bag / "run_0.mcap"):
+        assert main(["bag", "export", str(source), "--topic", "/header",
+                     "-o", str(bag / target)]) == 1
+        assert "would write into the input bag" in one_line_error(capsys)
+    link = tmp_path / "link.csv"
+    link.hardlink_to(bag / "metadata.yaml")  # another name for a file of the bag
+    assert main(["bag", "export", str(bag), "--topic", "/header", "-o", str(link)]) == 1
+    one_line_error(capsys)
+    assert {p.name: p.read_bytes() for p in bag.iterdir()} == before
