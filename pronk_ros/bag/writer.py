@@ -15,6 +15,7 @@ indexes, summary, footer and `metadata.yaml` from what reached the file.
 
 from __future__ import annotations
 
+import errno
 import re
 import struct
 import threading
@@ -367,6 +368,28 @@ class _Topic:
         self.message_count = 0  # all files; the next message's sequence number, mod 2**32
 
 
+def describe_failure(exc: BaseException) -> str:
+    """An exception as one line; an OSError with its errno name (``... (ENOSPC)``)."""
+    if isinstance(exc, OSError) and exc.errno is not None:
+        return f"{exc.strerror or exc} ({errno.errorcode.get(exc.errno, exc.errno)})"
+    return str(exc) or type(exc).__name__
+
+
+def create_bag_directory(path: Path) -> None:
+    """Create the directory of a new bag (or accept an empty one); BagExistsError if it holds
+    anything, BagError with the reason if it cannot be created or written."""
+    path = Path(path)
+    if path.exists() and (not path.is_dir() or any(path.iterdir())):
+        raise BagExistsError(f"{path} already exists and is not an empty directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / ".pronk_write_probe"
+        probe.touch()
+        probe.unlink()
+    except OSError as exc:
+        raise BagError(f"cannot write a bag at {path}: {exc.strerror or exc}") from None
+
+
 class BagWriter:
     """Record serialized CDR messages into a new rosbag2-convention bag directory.
 
@@ -407,9 +430,7 @@ class BagWriter:
             if value is not None and not value > 0:
                 raise BagError(f"{name} must be > 0; got {value!r}")
         path = Path(path)
-        if path.exists() and (not path.is_dir() or any(path.iterdir())):
-            raise BagExistsError(f"{path} already exists and is not an empty directory")
-        path.mkdir(parents=True, exist_ok=True)
+        create_bag_directory(path)
         self.path = path
         self.compression = compression
         self.chunk_size = chunk_size
@@ -534,7 +555,8 @@ class BagWriter:
 
     def _check_usable(self) -> None:
         if self._failure is not None:
-            raise BagError(f"bag writer failed earlier: {self._failure!r}") from self._failure
+            raise BagError(f"the bag writer failed earlier: {describe_failure(self._failure)}"
+                           ) from self._failure
         if self._closed:
             raise BagError(f"bag {self.path} is closed")
 

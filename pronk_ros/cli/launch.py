@@ -10,8 +10,25 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from pronk_ros.cli.arguments import (
+    non_negative_float,
+    non_negative_int,
+    positive_float,
+    positive_int,
+)
 from pronk_ros.core.errors import PronkError
 from pronk_ros.core.scenario import load_scenario, scenario_names
+
+#: ROS_DOMAIN_IDs whose RTPS ports fit in 16 bits (7400 + 250 * 232 + 249 < 65536).
+DOMAIN_IDS = range(0, 233)
+
+
+def domain_id(text: str) -> int:
+    """argparse type: a ROS_DOMAIN_ID."""
+    value = non_negative_int(text)
+    if value not in DOMAIN_IDS:
+        raise argparse.ArgumentTypeError(f"must lie in 0..{DOMAIN_IDS.stop - 1}, got {text}")
+    return value
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -20,10 +37,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-adapter", action="store_true",
                         help="run without the stiffness adapter (non-adaptive)")
     parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
-    parser.add_argument("--strides", type=int, help="override the scenario's stride count")
-    parser.add_argument("--rate-factor", type=float, default=1.0,
+    parser.add_argument("--strides", type=positive_int,
+                        help="override the scenario's stride count")
+    parser.add_argument("--rate-factor", type=positive_float, default=1.0,
                         help="realtime mode: simulated seconds per wall second")
-    parser.add_argument("--body-state-rate", type=float, default=100.0,
+    parser.add_argument("--body-state-rate", type=non_negative_float, default=100.0,
                         help="BodyState rate in simulated time [Hz], 0 = off")
     parser.add_argument("--no-robot-view", action="store_true",
                         help="no robot markers and TF with the BodyState stream")
@@ -31,9 +49,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="parameter override for one node (repeatable)")
     parser.add_argument("--respawn", action="append", default=[], metavar="NODE",
                         help="respawn NODE if it dies (repeatable)")
-    parser.add_argument("--respawn-delay", type=float, default=1.0)
-    parser.add_argument("--respawn-limit", type=int, default=3)
-    parser.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: a free one)")
+    parser.add_argument("--respawn-delay", type=non_negative_float, default=1.0)
+    parser.add_argument("--respawn-limit", type=non_negative_int, default=3)
+    parser.add_argument("--domain-id", type=domain_id,
+                        help="ROS_DOMAIN_ID, 0..232 (default: a free one in 1..100)")
     parser.add_argument("--no-colour", action="store_true", help="plain prefixed output")
     parser.add_argument("--bag", metavar="NAME",
                         help="bag directory (default bags/<scenario>_<UTC timestamp>)")
@@ -52,9 +71,11 @@ def run(args: argparse.Namespace) -> int:
         raise PronkError(str(exc)) from None
     bag, extra_nodes = None, ()
     if not args.no_record:
+        from pronk_ros.bag.writer import create_bag_directory
         from pronk_ros.ros.recorder_node import recorder_spec, timestamped_name
 
         bag = Path(args.bag or Path("bags") / timestamped_name(scenario.name)).absolute()
+        create_bag_directory(bag)  # a bag that cannot be written stops the launch here
         robot_view = not args.no_robot_view and args.body_state_rate > 0.0
         extra_nodes = (recorder_spec(bag, adapter=not args.no_adapter, robot_view=robot_view,
                                      compression=args.compression, scenario=args.scenario),)

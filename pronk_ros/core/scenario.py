@@ -211,13 +211,18 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     """A shipped scenario by name, or a scenario YAML file by path."""
     path = Path(name_or_path)
     if path.suffix in (".yaml", ".yml") and path.exists():
-        text = path.read_text()
+        source = path
     elif str(name_or_path) in scenario_names():
-        text = (SCENARIO_DIR / f"{name_or_path}.yaml").read_text()
+        source = SCENARIO_DIR / f"{name_or_path}.yaml"
     else:
         raise InvalidParameterError(f"no scenario {str(name_or_path)!r}: not a YAML file and "
                                     f"not one of {scenario_names()}")
-    data = yaml.safe_load(text)
+    try:
+        data = yaml.safe_load(source.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        reason = " ".join(str(exc).split())
+        raise InvalidParameterError(f"scenario {str(name_or_path)!r} cannot be read: "
+                                    f"{reason}") from None
     if not isinstance(data, dict):
         raise InvalidParameterError(f"scenario {str(name_or_path)!r} is not a YAML mapping")
     data.setdefault("name", path.stem if path.suffix else str(name_or_path))

@@ -10,19 +10,23 @@ stopping everything with SIGINT -> SIGTERM -> SIGKILL escalation; Ctrl-C does th
 from __future__ import annotations
 
 import contextlib
+import math
 import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from pronk_ros.core.closed_loop import weighted_error
+from pronk_ros.core.errors import PronkError
 from pronk_ros.core.scenario import Scenario
 from pronk_ros.core.states import Apex
-from pronk_ros.ros.environment import domain_environment
+from pronk_ros.ros.environment import domain_environment, reserved_domain
 from pronk_ros.ros.processes import ManagedProcess, StopReport
 
+#: Spellings of non-finite numbers that YAML or rcl would turn into NaN or infinity.
+NOT_FINITE = {"nan", "inf", "infinity"}
 COLOURS = ("\033[36m", "\033[33m", "\033[35m", "\033[32m", "\033[34m")
 RESET = "\033[0m"
 POLL = 0.05  # s
@@ -93,6 +97,7 @@ def node_specs(options: LaunchOptions, scenario: Scenario) -> list[NodeSpec]:
         specs.append(NodeSpec("pronk_adapter", "pronk_ros.ros.adapter_node",
                               {**common, "enabled": True}))
     specs += list(options.extra_nodes)
+    check_override_nodes(options.overrides, [spec.name for spec in specs])
     out = []
     for spec in specs:
         parameters = {**spec.parameters, **options.overrides.get(spec.name, {})}
@@ -220,17 +225,6 @@ def printer(colour: bool) -> Callable[[str, str], None]:
     return emit
 
 
-@contextlib.contextmanager
-def reserved_domain(domain_id: int | None) -> Iterator[int]:
-    if domain_id is not None:
-        yield domain_id
-        return
-    from domain_coordinator import domain_id as reserve
-
-    with reserve() as reserved:
-        yield reserved
-
-
 def launch(options: LaunchOptions, scenario: Scenario,
            on_ready: Callable[[int], None] | None = None) -> LaunchSummary:
     """Run the suite until the simulator finishes or a node dies; return what happened."""
@@ -291,7 +285,7 @@ def launch(options: LaunchOptions, scenario: Scenario,
 
 
 def parse_overrides(items: Sequence[str]) -> dict[str, dict[str, object]]:
-    """``node:name:=value`` items (values as YAML scalars) by node name."""
+    """``node:name:=value`` items (values as YAML scalars, finite numbers) by node name."""
     import yaml
 
     out: dict[str, dict[str, object]] = {}
@@ -300,5 +294,20 @@ def parse_overrides(items: Sequence[str]) -> dict[str, dict[str, object]]:
         node, colon, name = head.partition(":")
         if not sep or not colon or not node or not name:
             raise ValueError(f"parameter override {item!r} is not NODE:NAME:=VALUE")
-        out.setdefault(node, {})[name] = yaml.safe_load(value)
+        try:
+            parsed = yaml.safe_load(value)
+        except yaml.YAMLError:
+            raise ValueError(f"parameter override {item!r}: {value!r} is not a YAML "
+                             f"scalar") from None
+        spelled = value.strip().lower().lstrip("+-.")
+        if (isinstance(parsed, float) and not math.isfinite(parsed)) or spelled in NOT_FINITE:
+            raise ValueError(f"parameter override {item!r}: the value must be finite")
+        out.setdefault(node, {})[name] = parsed
     return out
+
+
+def check_override_nodes(overrides: Mapping[str, object], nodes: Sequence[str]) -> None:
+    """Raise PronkError naming an override for a node that is not launched."""
+    if unknown := sorted(set(overrides) - set(nodes)):
+        raise PronkError(f"--param names unknown node{'s' if len(unknown) > 1 else ''} "
+                         f"{', '.join(unknown)} (the nodes are {', '.join(nodes)})")

@@ -47,8 +47,9 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from pronk_ros.bag.errors import BagError
 from pronk_ros.bag.qos import QosProfile
-from pronk_ros.bag.writer import COMPRESSIONS, TYPE_HASH_PATTERN, BagWriter
+from pronk_ros.bag.writer import COMPRESSIONS, TYPE_HASH_PATTERN, BagWriter, describe_failure
 from pronk_ros.core.errors import PronkError
 from pronk_ros.ros import topics
 from pronk_ros.ros.diagnostics import NodeDiagnostics
@@ -385,11 +386,18 @@ class RecorderNode(Node):
                 return
             seen = self.message_count
 
-    def close(self) -> None:
-        """Finalise the bag: last chunk, summary, footer, metadata.yaml."""
-        if not self.closed:
-            self.closed = True
+    def close(self) -> str | None:
+        """Finalise the bag: last chunk, summary, footer, metadata.yaml; or why it could not."""
+        if self.closed:
+            return None
+        self.closed = True
+        try:
             self.writer.close()
+        except (OSError, BagError) as exc:
+            cause = exc.__cause__ if isinstance(exc, BagError) and exc.__cause__ else exc
+            return (f"the bag could not be finished: {describe_failure(cause)}; what reached "
+                    f"the disk is kept: `pronk bag recover {self.path}` rebuilds its index")
+        return None
 
     def summary(self) -> str:
         recordings = sorted(self.recordings.values(), key=lambda r: r.name)
@@ -424,7 +432,10 @@ def main(args: list[str] | None = None) -> int:
         code = 1
     finally:
         if node is not None:
-            node.close()
+            problem = node.close()
+            if problem is not None:
+                print(f"{NAME}: error: {problem}", file=sys.stderr)
+                code = 1
             print(node.summary(), file=sys.stderr, flush=True)
             node.destroy_node()
         executor.shutdown()

@@ -15,11 +15,14 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from pronk_ros.bag.errors import BagExistsError
+from pronk_ros.bag.protection import refuse_output_in_bag
 from pronk_ros.bag.reader import read_messages
 from pronk_ros.bag.recorded_run import APEX_TYPE, RecordedRun, read_recorded_run
+from pronk_ros.core.errors import PronkError
 from pronk_ros.ros import topics
-from pronk_ros.ros.environment import domain_environment
-from pronk_ros.ros.launch import NodeSpec, reserved_domain
+from pronk_ros.ros.environment import domain_environment, reserved_domain
+from pronk_ros.ros.launch import NodeSpec, check_override_nodes
 from pronk_ros.ros.processes import ManagedProcess, StopReport
 
 REPLAYED = (topics.APEX, topics.LEG_COMMAND, topics.STIFFNESS)
@@ -73,6 +76,23 @@ class RerunResult:
     reports: list[StopReport]
 
 
+def wait_for_nodes(node, processes: list[ManagedProcess], timeout: float) -> None:
+    """Wait until every process subscribes to the apexes; PronkError at once if one exits."""
+    from pronk_ros.ros.graph import wait_for_subscribers
+
+    deadline = time.monotonic() + timeout
+    while not wait_for_subscribers(node, topics.APEX, len(processes), timeout=0.2):
+        for process in processes:
+            if not process.running():
+                process.wait(1.0)
+                last = process.output.strip().splitlines()[-1:] or ["no output"]
+                raise PronkError(f"{process.name} exited with {process.popen.returncode} "
+                                 f"before the re-run started: {last[0]}")
+        if time.monotonic() > deadline:
+            raise PronkError(f"the controller, adapter and recorder did not come up in "
+                             f"{timeout:.0f} s")
+
+
 def rerun(bag: Path, output: Path, scenario: str, overrides: dict[str, dict[str, object]],
           *, adapter: bool = True, answer_timeout: float = 5.0,
           domain_id: int | None = None) -> RerunResult:
@@ -81,8 +101,10 @@ def rerun(bag: Path, output: Path, scenario: str, overrides: dict[str, dict[str,
     from pronk_msgs.msg import ApexState, LegCommand
     from rclpy.serialization import deserialize_message
 
-    from pronk_ros.ros.graph import wait_for_subscribers
-
+    output = Path(output)
+    refuse_output_in_bag(bag, output, directory=True)
+    if output.exists():
+        raise BagExistsError(f"{output} already exists; the re-run writes a new bag")
     original = read_recorded_run(bag)
     apexes = [(deserialize_message(m.data, ApexState).stride, m.data)
               for m in read_messages(bag, topics=[topics.APEX]) if m.type_name == APEX_TYPE]
@@ -95,6 +117,7 @@ def rerun(bag: Path, output: Path, scenario: str, overrides: dict[str, dict[str,
     specs.append(NodeSpec("pronk_recorder", "pronk_ros.ros.recorder_node",
                           {"output": str(output), "topics": replayed,
                            "expected_topics": replayed}))
+    check_override_nodes(overrides, [s.name for s in specs])
     specs = [NodeSpec(s.name, s.module, {**s.parameters, **overrides.get(s.name, {})})
              for s in specs]
     answered: set[int] = set()
@@ -112,9 +135,7 @@ def rerun(bag: Path, output: Path, scenario: str, overrides: dict[str, dict[str,
             publisher = node.create_publisher(ApexState, topics.APEX, topics.GAIT_QOS)
             node.create_subscription(LegCommand, topics.LEG_COMMAND,
                                      lambda m: answered.add(m.stride), topics.GAIT_QOS)
-            listeners = len(specs)
-            if not wait_for_subscribers(node, topics.APEX, listeners, timeout=60.0):
-                raise RuntimeError("the controller, adapter and recorder did not come up")
+            wait_for_nodes(node, processes, timeout=60.0)
             for stride, data in apexes:
                 publisher.publish(data)
                 deadline = time.monotonic() + answer_timeout

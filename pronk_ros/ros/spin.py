@@ -16,11 +16,20 @@ from pronk_ros.core.errors import PronkError
 from pronk_ros.ros.environment import enforce_localhost
 
 
+def refuse_unknown_overrides(node: Node) -> None:
+    """PronkError if --ros-args set a parameter the node never declared (rclpy ignores it)."""
+    declared = node._parameters  # rclpy has no public view of either
+    if unknown := sorted(set(node._parameter_overrides) - set(declared)):
+        raise PronkError(f"unknown parameter{'s' if len(unknown) > 1 else ''} "
+                         f"{', '.join(unknown)} (the parameters of {node.get_name()} are "
+                         f"{', '.join(sorted(declared))})")
+
+
 def spin_node(factory: Callable[[], Node], name: str, args: list[str] | None = None) -> int:
     """Build the node and spin it until Ctrl-C, SIGTERM or ``node.finished``; 0 on success.
 
-    A node ends its own run by setting its ``finished`` attribute to an exit code. Invalid
-    parameters exit with 1 and a one-line reason; ``node.summary()`` is logged at the end.
+    A node ends its own run by setting its ``finished`` attribute to an exit code. Invalid or
+    unknown parameters exit with 1 and a one-line reason; ``node.summary()`` is logged at the end.
     """
     enforce_localhost()
     rclpy.init(args=args)
@@ -28,6 +37,7 @@ def spin_node(factory: Callable[[], Node], name: str, args: list[str] | None = N
     code = 0
     try:
         node = factory()
+        refuse_unknown_overrides(node)
         executor = EventsExecutor()
         executor.add_node(node)
         while rclpy.ok() and getattr(node, "finished", None) is None:

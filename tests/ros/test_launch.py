@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
+from pronk_ros.cli import main
 from pronk_ros.ros.environment import ros_environment
 from pronk_ros.ros.launch import format_value, parse_overrides
 
@@ -91,3 +94,113 @@ def test_override_parsing_and_parameter_spelling() -> None:
     with pytest.raises(ValueError, match="NODE:NAME:=VALUE"):
         parse_overrides(["gain:=0.8"])
     assert format_value(True) == "true" and format_value(0.1 + 0.2) == "0.30000000000000004"
+
+
+@pytest.mark.parametrize("item", ["pronk_adapter:gain:=.nan", "pronk_adapter:gain:=-.inf",
+                                  "pronk_adapter:gain:=nan", "pronk_adapter:gain:=[1,"])
+def test_overrides_that_are_not_finite_scalars_are_refused(item: str) -> None:
+    with pytest.raises(ValueError, match="pronk_adapter:gain"):
+        parse_overrides([item])
+
+
+@pytest.mark.parametrize("argv", [
+    ["--rate-factor", "0"], ["--rate-factor", "-2"], ["--rate-factor", "nan"],
+    ["--domain-id", "999"], ["--domain-id", "-1"], ["--strides", "0"],
+    ["--respawn-delay", "inf"], ["--body-state-rate", "-1"],
+])
+def test_launch_numbers_out_of_range_are_usage_errors(argv: list[str], capsys) -> None:
+    """Before: --rate-factor 0 and --domain-id 999 ended in tracebacks."""
+    with pytest.raises(SystemExit) as raised:
+        main(["launch", *argv])
+    assert raised.value.code == 2
+    err = capsys.readouterr().err
+    assert argv[0] in err and "Traceback" not in err
+
+
+def scenario_cases(tmp_path: Path) -> dict[str, Path]:
+    (tmp_path / "malformed.yaml").write_text("strides: [1, 2\nplant: :")
+    (tmp_path / "latin1.yaml").write_bytes("description: Schrödinger\n".encode("latin-1"))
+    (tmp_path / "folder.yaml").mkdir()
+    (tmp_path / "list.yaml").write_text("- 1\n- 2\n")
+    return {p.stem: p for p in tmp_path.iterdir()}
+
+
+@pytest.mark.parametrize(("case", "says"), [
+    ("malformed", "cannot be read: while parsing"), ("latin1", "'utf-8' codec can't decode"),
+    ("folder", "Is a directory"), ("list", "is not a YAML mapping")])
+def test_unreadable_scenarios_are_one_line_errors(tmp_path: Path, case: str, says: str,
+                                                  capsys) -> None:
+    scenario = scenario_cases(tmp_path)[case]
+    assert main(["launch", "--scenario", str(scenario), "--no-record"]) == 1
+    out, err = capsys.readouterr()
+    assert err.count("\n") == 1 and err.startswith("pronk launch: error:") and says in err, err
+
+
+def test_a_bag_that_cannot_be_written_stops_the_launch_before_it_starts(tmp_path: Path,
+                                                                        capsys) -> None:
+    """Before: the recorder died on it after every node had started, then a traceback."""
+    (tmp_path / "file").write_text("not a directory")
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "x").write_text("mine")
+    for bag, says in ((tmp_path / "file" / "bag", "cannot write a bag at"),
+                      (tmp_path / "full", "already exists")):
+        assert main(["launch", "--bag", str(bag), "--strides", "2"]) == 1
+        out, err = capsys.readouterr()
+        assert err.count("\n") == 1 and says in err and "started" not in out, err
+    assert (tmp_path / "full" / "x").read_text() == "mine"
+
+
+def test_unknown_nodes_and_parameters_in_param_are_refused(ros_domain: int, capsys) -> None:
+    """Before: both were silently ignored and the run went ahead without the override."""
+    assert main(["launch", "--no-record", "--param", "pronk_simulator:plant:=slip"]) == 1
+    err = capsys.readouterr().err
+    assert err.strip() == ("pronk launch: error: --param names unknown node pronk_simulator "
+                           "(the nodes are pronk_sim, pronk_controller, pronk_adapter)")
+    launcher = start_launcher(ros_domain, "--param", "pronk_sim:plnt:=slip", "--strides", "3")
+    output, _ = launcher.communicate(timeout=120)
+    assert launcher.returncode == 1, output
+    assert ("pronk_sim: error: unknown parameter plnt (the parameters of pronk_sim are "
+            in output), output
+
+
+@pytest.fixture
+def small_disk(tmp_path: Path):
+    """A 256 KiB tmpfs (needs root and mount(8)); skipped with the reason otherwise."""
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    if os.geteuid() != 0 or shutil.which("mount") is None:
+        pytest.skip("a full disk needs a small tmpfs: mount(8) as root is not available")
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(disk)],
+                             capture_output=True, text=True)
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.strip()}")
+    try:
+        yield disk
+    finally:
+        subprocess.run(["umount", "-l", str(disk)], check=False)
+
+
+def test_a_full_disk_gives_one_clear_line_and_an_orderly_stop(small_disk: Path, tmp_path: Path,
+                                                              ros_domain: int) -> None:
+    """Before: the ENOSPC line, then a traceback from the recorder's close."""
+    result = subprocess.run(
+        [sys.executable, "-m", "pronk_ros.cli", "launch", "--param", "pronk_sim:plant:=slip",
+         "--strides", "400", "--no-colour", "--bag", str(small_disk / "bag"),
+         "--domain-id", str(ros_domain)],
+        env=ros_environment(domain_id=ros_domain), capture_output=True, text=True, timeout=300)
+    output = result.stdout + result.stderr
+    assert result.returncode == 1, output
+    recorder = [line for line in output.splitlines() if line.startswith("[pronk_recorder]")]
+    assert any("No space left on device (ENOSPC)" in line for line in recorder), output
+    assert any("pronk bag recover" in line for line in recorder), output
+    assert not any("Traceback" in line for line in recorder), output
+    assert "died:             pronk_recorder exited with 1" in output
+    assert len(re.findall(r"process: +pronk_\w+: returncode", output)) == 4, output
+    copy = tmp_path / "copy"
+    shutil.copytree(small_disk / "bag", copy)
+    recovered = subprocess.run([sys.executable, "-m", "pronk_ros.cli", "bag", "recover",
+                                str(copy)], capture_output=True, text=True, timeout=120)
+    assert recovered.returncode in (0, 3), recovered.stdout + recovered.stderr
+    kept = int(re.search(r"kept (\d+) messages", recovered.stdout).group(1))
+    print(f"full disk: the bag keeps {kept} messages after recover")
+    assert kept > 0

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from pronk_ros.cli.arguments import positive_float
 from pronk_ros.core.errors import PronkError
 
 
@@ -20,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
                         help="parameter override for the controller or adapter (repeatable)")
     parser.add_argument("--no-adapter", action="store_true", help="re-run without adaptation")
-    parser.add_argument("--answer-timeout", type=float, default=5.0,
+    parser.add_argument("--answer-timeout", type=positive_float, default=5.0,
                         help="longest wait for each command [s]")
 
 
