@@ -26,7 +26,7 @@ import zlib
 from dataclasses import dataclass, field
 from io import BytesIO
 from pathlib import Path
-from typing import BinaryIO
+from typing import BinaryIO, Protocol
 
 import lz4.frame
 import zstandard
@@ -81,8 +81,17 @@ def _stream_of(body: bytes) -> _StrictStream:
     return _StrictStream(BytesIO(body))
 
 
-_DECOMPRESSORS = {"zstd": lambda: zstandard.ZstdDecompressor().decompressobj(),
-                  "lz4": lambda: lz4.frame.LZ4FrameDecompressor()}
+class _Decompressor(Protocol):
+    def decompress(self, data: bytes) -> bytes: ...
+
+
+def _decompressor(compression: str) -> _Decompressor:
+    if compression == "zstd":
+        return zstandard.ZstdDecompressor().decompressobj()
+    decompressor: _Decompressor = lz4.frame.LZ4FrameDecompressor()
+    return decompressor
+
+
 _SALVAGE_STEP = 4096  # bytes of compressed input fed at a time into a damaged chunk
 
 
@@ -106,9 +115,9 @@ def _chunk_data(chunk: Chunk) -> bytes:
 
 def _readable_prefix(chunk: Chunk) -> bytes:
     """As much of a damaged chunk's records as still decompresses."""
-    if chunk.compression not in _DECOMPRESSORS:
+    if chunk.compression not in ("zstd", "lz4"):
         return chunk.data[:chunk.uncompressed_size]
-    decompressor = _DECOMPRESSORS[chunk.compression]()
+    decompressor = _decompressor(chunk.compression)
     out = []
     for start in range(0, len(chunk.data), _SALVAGE_STEP):
         try:

@@ -9,7 +9,6 @@ stopping everything with SIGINT -> SIGTERM -> SIGKILL escalation; Ctrl-C does th
 
 from __future__ import annotations
 
-import contextlib
 import math
 import signal
 import sys
@@ -179,17 +178,34 @@ class Monitor:
         self.thread.start()
 
     def spin(self) -> None:
-        with contextlib.suppress(Exception):
-            while self.context.ok():
+        while self.context.ok():
+            try:
                 self.executor.spin_once(timeout_sec=0.1)
+            except Exception:  # a bad message must not blind the summary
+                if not self.context.ok():
+                    return
+                self.count("monitor.callback_error")
+
+    def count(self, key: str) -> None:
+        self.summary.misses[key] = self.summary.misses.get(key, 0) + 1
 
     def on_apex(self, message) -> None:
-        apex = Apex(message.height, message.speed, message.pitch, message.pitch_rate)
+        try:
+            apex = Apex(message.height, message.speed, message.pitch, message.pitch_rate)
+            error = weighted_error(apex, self.target)
+        except (PronkError, ArithmeticError):
+            error = math.nan
+        if not math.isfinite(error):  # NaN, a non-positive height, or absurdly far off
+            self.count("monitor.rejected_apex")
+            return
         self.summary.strides = max(self.summary.strides, message.stride)
         self.summary.final_apex = apex
-        self.summary.final_error = weighted_error(apex, self.target)
+        self.summary.final_error = error
 
     def on_estimate(self, message) -> None:
+        if not (math.isfinite(message.stiffness) and message.stiffness > 0.0):
+            self.count("monitor.rejected_estimate")
+            return
         self.summary.final_stiffness = message.stiffness
 
     def on_event(self, message) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import shutil
@@ -204,3 +205,38 @@ def test_a_full_disk_gives_one_clear_line_and_an_orderly_stop(small_disk: Path, 
     kept = int(re.search(r"kept (\d+) messages", recovered.stdout).group(1))
     print(f"full disk: the bag keeps {kept} messages after recover")
     assert kept > 0
+
+
+def test_hostile_apexes_neither_blind_nor_fool_the_summary(ros_domain: int) -> None:
+    """Before: the first NaN apex killed the monitor thread; the summary stayed at the
+    strides seen until then ("misses: none")."""
+    import rclpy
+    from pronk_msgs.msg import ApexState
+
+    from pronk_ros.ros import topics
+
+    launcher = start_launcher(ros_domain, "--mode", "realtime", "--rate-factor", "2",
+                              "--strides", "40")
+    lines: list[str] = []
+    read_until(launcher, r"plant, scenario", lines)
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context)
+    try:
+        node = rclpy.create_node("hostile_apex", context=context)
+        publisher = node.create_publisher(ApexState, topics.APEX, topics.GAIT_QOS)
+        deadline = time.monotonic() + 30
+        while publisher.get_subscription_count() < 3 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        for bad in (ApexState(stride=2, height=math.nan, speed=1.6),
+                    ApexState(stride=3, height=-1.0, speed=1.6),
+                    ApexState(stride=4, height=0.2, speed=math.inf)):
+            publisher.publish(bad)
+        time.sleep(1.0)
+        node.destroy_node()
+    finally:
+        context.try_shutdown()
+    rest, _ = launcher.communicate(timeout=120)
+    output = "".join(lines) + rest
+    assert re.search(r"strides: +40\n", output), output
+    assert "monitor.rejected_apex 3" in output, output
+    assert re.search(r"final error: .*norm \d+\.\d+%", output), output
