@@ -16,6 +16,12 @@ deterministic function of its own data. With a checkpoint directory every finish
 stored (`checkpoint.ChunkStore`), and the same sweep started again computes only what is
 missing. On Dask, a chunk whose worker dies is re-run elsewhere by the scheduler (its
 ``distributed.scheduler.allowed-failures`` retries); the summary counts those chunks.
+
+The local default is the process pool, not a `LocalCluster`: measured with `pronk bench sweep`
+on this 2-core machine, the pool schedules a task in ~0.2 ms against Dask's ~8-26 ms (load
+average 5-12) and starts in a fraction of a second against seconds for the cluster, and both
+reach the same throughput on coarse chunks; Dask is for its retries of lost workers, its
+dashboard and clusters beyond this machine.
 """
 
 from __future__ import annotations
