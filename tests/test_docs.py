@@ -22,7 +22,9 @@ FILESYSTEM_ROOTS = ("work", "home", "tmp", "usr", "opt", "etc", "var", "root", "
                     "proc", "sys", "dev", "bin", "sbin", "lib", "media", "run", "snap", "Users")
 _ABSOLUTE = re.compile(rf"(?<![\w.~/-])/(?:{'|'.join(FILESYSTEM_ROOTS)})(?=/|\b)[^\s`)\]'\"]*")
 _HOME = re.compile(r"(?<![\w/])~/[^\s`)\]'\"]*")
-_URL = re.compile(r"\b(?:[a-z][a-z0-9+.-]*)://[^\s)>\]]*|\bmailto:[^\s)>\]]*", re.IGNORECASE)
+#: Web and file addresses (a Dask scheduler's tcp://HOST:PORT is an option value, not a link).
+_URL = re.compile(r"\b(?:https?|ftp|file)://[^\s)>\]`]*|\bmailto:[^\s)>\]`]*|\bwww\.[\w-]+\.\w+",
+                  re.IGNORECASE)
 _PARENT = re.compile(r"(?<![\w.])(?:\.\./)+[^\s`)\]'\"#]*")
 _FENCE = re.compile(r"^(```|~~~).*?^\1", re.MULTILINE | re.DOTALL)
 _CODE = re.compile(r"(`+)(.+?)\1", re.DOTALL)
@@ -117,6 +119,7 @@ def test_readme_links_every_docs_page() -> None:
     ("[root](/README.md)", "absolute link"),
     ("kept in ~/pronk/bags", "home-relative path"),
     ("the [rosbag2 docs](https://github.com/ros2/rosbag2)", "URL outside the repository"),
+    ("see www.example.org or file:///etc/hosts", "URL outside the repository"),
     ("[gone](docs/missing.md)", "link to a missing file"),
     ("[bad anchor](docs/README.md#no-such-heading)", "link to a missing heading"),
     ("[up](../../README.md)", "link outside the repository"),
@@ -132,6 +135,7 @@ def test_the_check_finds_what_points_outside(text: str, expected: str) -> None:
     "[self](#pronk_ros) and a code span `[not a link](nowhere.md)`",
     "```\n[not a link](nowhere.md)\n```",
     "the module pronk_ros/ros/run.py, bags/<name>/metadata.yaml, 1.6 m/s, 12000 N/m",
+    "a Dask scheduler `--scheduler tcp://HOST:PORT`",
 ])
 def test_the_check_accepts_what_stays_inside(text: str) -> None:
     assert problems(text, ROOT / "README.md") == []
