@@ -28,6 +28,7 @@ VERBS: dict[str, str] = {
     "launch": "launch",
     "bag": "bag",
     "topic": "topic",
+    "param": "param",
     "experiments": "experiments",
 }
 
