@@ -2,7 +2,8 @@
 
 Every node runs as its own process in a fresh ROS_DOMAIN_ID with loopback-only discovery.
 Parameter overrides: --param NODE:NAME:=VALUE (e.g. pronk_adapter:gain:=0.8).
-Every topic is recorded by pronk_recorder into bags/<scenario>_<UTC time>/ unless --no-record.
+Every topic is recorded by pronk_recorder into bags/<scenario>_<UTC time>/ unless --no-record;
+--foxglove [PORT] also serves it live to Foxglove (ws://127.0.0.1:PORT, default 8765).
 """
 
 from __future__ import annotations
@@ -13,11 +14,13 @@ from pathlib import Path
 from pronk_ros.cli.arguments import (
     non_negative_float,
     non_negative_int,
+    port_number,
     positive_float,
     positive_int,
 )
 from pronk_ros.core.errors import PronkError
 from pronk_ros.core.scenario import load_scenario, scenario_names
+from pronk_ros.ros.foxglove_live import DEFAULT_PORT
 
 #: ROS_DOMAIN_IDs whose RTPS ports fit in 16 bits (7400 + 250 * 232 + 249 < 65536).
 DOMAIN_IDS = range(0, 233)
@@ -59,6 +62,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-record", action="store_true", help="do not record the run")
     parser.add_argument("--compression", choices=("none", "zstd", "lz4"), default="none",
                         help="MCAP chunk compression of the bag")
+    parser.add_argument("--foxglove", nargs="?", type=port_number, const=DEFAULT_PORT,
+                        metavar="PORT", help="serve the recorded topics live to Foxglove on "
+                        f"ws://127.0.0.1:PORT (default {DEFAULT_PORT})")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -69,6 +75,8 @@ def run(args: argparse.Namespace) -> int:
         overrides = parse_overrides(args.param)
     except ValueError as exc:
         raise PronkError(str(exc)) from None
+    if args.foxglove and args.no_record:
+        raise PronkError("--foxglove serves what the recorder records: drop --no-record")
     bag, extra_nodes = None, ()
     if not args.no_record:
         from pronk_ros.bag.writer import create_bag_directory
@@ -78,7 +86,8 @@ def run(args: argparse.Namespace) -> int:
         create_bag_directory(bag)  # a bag that cannot be written stops the launch here
         robot_view = not args.no_robot_view and args.body_state_rate > 0.0
         extra_nodes = (recorder_spec(bag, adapter=not args.no_adapter, robot_view=robot_view,
-                                     compression=args.compression, scenario=args.scenario),)
+                                     compression=args.compression, scenario=args.scenario,
+                                     foxglove_port=args.foxglove or 0),)
     options = LaunchOptions(scenario=args.scenario, adapter=not args.no_adapter,
                             mode=args.mode, strides=args.strides, rate_factor=args.rate_factor,
                             body_state_rate=args.body_state_rate,

@@ -46,6 +46,7 @@ from pronk_ros.bag.reader import TopicSummary, read_bag_summary
 from pronk_ros.bag.schema import type_hash
 from pronk_ros.ros import topics
 from pronk_ros.ros.environment import enforce_localhost
+from pronk_ros.ros.foxglove_live import FoxgloveLive
 from pronk_ros.ros.introspection import UnknownTypeError, message_class
 
 NAME = "pronk_player"
@@ -98,8 +99,10 @@ class PlayerNode(Node):
     """Publishers for the played topics, the /clock publisher and the pause service."""
 
     def __init__(self, plan: PlaybackPlan, *, context: Context | None = None,
-                 on_pause: Callable[[bool, int], None] | None = None) -> None:
+                 on_pause: Callable[[bool, int], None] | None = None,
+                 live: FoxgloveLive | None = None) -> None:
         super().__init__(NAME, context=context)
+        self.live = live
         self._outputs = {
             output: self.create_publisher(message_class(topic.type_name), output,
                                           rclpy_qos(topic.qos))
@@ -113,6 +116,8 @@ class PlayerNode(Node):
 
     def publish(self, output: str, data: bytes) -> None:
         self._outputs[output].publish(data)
+        if self.live is not None:
+            self.live.log(output, data, self.player.bag_time_ns())
 
     def publish_clock(self, bag_ns: int) -> None:
         assert self._clock_publisher is not None
@@ -143,20 +148,29 @@ def play_bag(bag: Path, options: PlaybackOptions, *,
              controls: Callable[[Player], AbstractContextManager[object]] = (
                  lambda player: nullcontext()),
              on_pause: Callable[[bool, int], None] | None = None,
-             on_start: Callable[[PlaybackPlan], None] | None = None) -> PlaybackResult:
+             on_start: Callable[[PlaybackPlan], None] | None = None,
+             foxglove_port: int | None = None) -> PlaybackResult:
     """Play a bag onto the live graph until done, stopped by SIGINT/SIGTERM, or failed.
 
     Bag and option errors are raised before DDS starts. `warn` gets one line per skipped
     topic and per topic whose readers did not acknowledge everything; `controls(player)` runs
-    around playback (e.g. keyboard pause).
+    around playback (e.g. keyboard pause). With `foxglove_port`, what is played also goes to
+    Foxglove clients on ws://127.0.0.1:PORT, with the bag's schemas.
     """
-    plan = playback_plan(read_bag_summary(bag), options, unplayable_reason)
+    summary = read_bag_summary(bag)
+    plan = playback_plan(summary, options, unplayable_reason)
     for name, reason in plan.skipped:
         warn(f"not playing {name}: {reason}")
     enforce_localhost()
+    live = None
+    if foxglove_port is not None:
+        live = FoxgloveLive(foxglove_port)
+        definitions = {t.metadata.name: t.definition for t in summary.topics}
+        for output, topic in plan.outputs.items():
+            live.add_topic(output, topic.type_name, definitions[topic.name])
     context = Context()
     rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
-    node = PlayerNode(plan, context=context, on_pause=on_pause)
+    node = PlayerNode(plan, context=context, on_pause=on_pause, live=live)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     done = threading.Event()
@@ -187,3 +201,5 @@ def play_bag(bag: Path, options: PlaybackOptions, *,
         executor.shutdown()
         node.destroy_node()
         context.try_shutdown()
+        if live is not None:
+            live.close()

@@ -21,6 +21,8 @@ What `ros2 bag record` does, on the project's own storage library (`pronk_ros.ba
   lose what is still queued); the node then keeps taking messages until the graph is quiet for
   ``QUIET`` (at most ``MAX_DRAIN``), finalises the bag (last chunk, summary, footer,
   metadata.yaml), prints what it recorded per topic and exits with 0.
+* Live view: with ``foxglove_port``, every recorded message also goes to Foxglove clients over
+  a WebSocket server on 127.0.0.1 (`foxglove_live`), with the bag's channels and schemas.
 """
 
 from __future__ import annotations
@@ -54,6 +56,7 @@ from pronk_ros.core.errors import PronkError
 from pronk_ros.ros import topics
 from pronk_ros.ros.diagnostics import NodeDiagnostics
 from pronk_ros.ros.environment import enforce_localhost
+from pronk_ros.ros.foxglove_live import LOOPBACK, FoxgloveLive, LiveViewError
 from pronk_ros.ros.introspection import message_class
 from pronk_ros.ros.launch import NodeSpec
 from pronk_ros.ros.node_parameters import Spec, declare_parameters
@@ -154,7 +157,8 @@ def suite_topics(adapter: bool, robot_view: bool = False) -> tuple[str, ...]:
 
 
 def recorder_spec(output: Path, *, adapter: bool, robot_view: bool = False,
-                  compression: str = "none", scenario: str = "") -> NodeSpec:
+                  compression: str = "none", scenario: str = "",
+                  foxglove_port: int = 0) -> NodeSpec:
     """The recorder process of a launch: every topic, the suite's topics expected before start,
     and the scenario in the bag's custom data (``pronk bag analyze`` and ``rerun`` read it)."""
     parameters: dict[str, object] = {"output": str(output), "all": True,
@@ -162,6 +166,8 @@ def recorder_spec(output: Path, *, adapter: bool, robot_view: bool = False,
                                       "expected_topics": list(suite_topics(adapter, robot_view))}
     if scenario:
         parameters["custom_data"] = [f"pronk.scenario={scenario}"]
+    if foxglove_port:
+        parameters["foxglove_port"] = foxglove_port
     return NodeSpec(NAME, "pronk_ros.ros.recorder_node", parameters)
 
 
@@ -187,6 +193,18 @@ def _string_array(node: Node, name: str, description: str) -> list[str]:
     value = node.declare_parameter(name, Parameter.Type.STRING_ARRAY, ParameterDescriptor(
         name=name, description=description, read_only=True)).value
     return list(value or [])
+
+
+def live_server(node: Node, port: int) -> FoxgloveLive | None:
+    """The Foxglove server on ``port`` (None when 0, or when it cannot start: then the
+    recording goes on without it)."""
+    if not port:
+        return None
+    try:
+        return FoxgloveLive(port)
+    except LiveViewError as exc:
+        node.get_logger().error(f"no live view: {exc}")
+        return None
 
 
 class RecorderNode(Node):
@@ -219,6 +237,8 @@ class RecorderNode(Node):
                  "others are subscribed and matched", read_only=True),
             Spec("expected_timeout", 30.0, "longest wait for the expected topics before "
                  "subscribing to gate_topic anyway [s, wall]", 0.0, 3600.0, read_only=True),
+            Spec("foxglove_port", 0, "also serve what is recorded live to Foxglove on "
+                 "ws://127.0.0.1:PORT, 0 = off", 0, 65535, read_only=True),
         ]
         values = declare_parameters(self, specs)
         listed = _string_array(self, "topics", "topics to record")
@@ -244,6 +264,7 @@ class RecorderNode(Node):
             split_duration_s=values["max_bag_duration"] or None,
             custom_data={"recorder": NAME, **dict(item.partition("=")[::2] for item in custom)})
         self.diagnostics = NodeDiagnostics(self)
+        self.live = live_server(self, values["foxglove_port"])
         self.recordings: dict[str, Recording] = {}
         self.skipped: set[str] = set()
         self.started = time.monotonic()
@@ -253,6 +274,8 @@ class RecorderNode(Node):
         self.create_timer(DISCOVERY_PERIOD, self.discover,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording to {self.path} ({values['compression']})")
+        if self.live is not None:
+            self.get_logger().info(f"serving live to Foxglove on ws://{LOOPBACK}:{self.live.port}")
         self.discover()
 
     # -- discovery ------------------------------------------------------------------------
@@ -310,6 +333,8 @@ class RecorderNode(Node):
             message_type = message_class(type_name)
             self.writer.add_topic(name, type_name, offered,
                                   agreed_type_hash(p.topic_type_hash for p in publishers))
+            if self.live is not None:
+                self.live.add_topic(name, type_name)
         except PronkError as exc:
             self.skip(name, str(exc))
             return
@@ -340,6 +365,7 @@ class RecorderNode(Node):
         key = f"recorded {name}"
         clock = self.get_clock()
         sim_time = self.sim_time
+        live = self.live
 
         def record(data: bytes, info: dict[str, Any]) -> None:
             sequence = info["publication_sequence_number"]
@@ -350,6 +376,8 @@ class RecorderNode(Node):
             recording.last_sequence = sequence if recording.single_publisher else None
             log_time = clock.now().nanoseconds if sim_time else info["received_timestamp"]
             write(name, data, log_time, info["source_timestamp"])
+            if live is not None:
+                live.log(name, data, log_time)
             recording.count += 1
             counts[key] += 1
 
@@ -397,6 +425,9 @@ class RecorderNode(Node):
             cause = exc.__cause__ if isinstance(exc, BagError) and exc.__cause__ else exc
             return (f"the bag could not be finished: {describe_failure(cause)}; what reached "
                     f"the disk is kept: `pronk bag recover {self.path}` rebuilds its index")
+        finally:
+            if self.live is not None:
+                self.live.close()
         return None
 
     def summary(self) -> str:

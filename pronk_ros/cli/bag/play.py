@@ -27,8 +27,9 @@ from pronk_ros.bag.player import (
     PlaybackResult,
     parse_remap,
 )
-from pronk_ros.cli.arguments import non_negative_float, positive_float, positive_int
+from pronk_ros.cli.arguments import non_negative_float, port_number, positive_float, positive_int
 from pronk_ros.core.errors import PronkError
+from pronk_ros.ros.foxglove_live import DEFAULT_PORT
 
 if TYPE_CHECKING:
     from pronk_ros.bag.player import Player
@@ -62,6 +63,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"messages read ahead of playback (default {DEFAULT_READ_AHEAD})")
     parser.add_argument("-d", "--delay", type=non_negative_float, default=0.0, metavar="S",
                         help="wait S wall seconds before playing (for discovery)")
+    parser.add_argument("--foxglove", nargs="?", type=port_number, const=DEFAULT_PORT,
+                        metavar="PORT", help="also serve what is played live to Foxglove on "
+                        f"ws://127.0.0.1:PORT (default {DEFAULT_PORT})")
 
 
 def playback_options(args: argparse.Namespace) -> PlaybackOptions:
@@ -156,7 +160,7 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         result = play_bag(args.bag, options, warn=warn, controls=keyboard_controls,
-                          on_pause=_on_pause, on_start=_announce)
+                          on_pause=_on_pause, on_start=_announce, foxglove_port=args.foxglove)
     except RCLError as exc:  # e.g. an invalid ROS_DOMAIN_ID
         raise PronkError(f"ROS: {str(exc).splitlines()[0]}") from None
     print(result_text(result), flush=True)

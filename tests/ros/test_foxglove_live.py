@@ -1,0 +1,193 @@
+"""Foxglove live view: a real WebSocket client speaking the Foxglove protocol to a launch and
+to a bag being played; the server listens on 127.0.0.1 only."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import socket
+import struct
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import websockets
+from mcap.records import Schema
+from mcap_ros2.decoder import DecoderFactory
+
+from pronk_ros.bag.reader import read_bag_summary, read_messages
+from pronk_ros.ros import topics
+from pronk_ros.ros.environment import ros_environment
+from pronk_ros.ros.robot_markers import BODY, TOES
+
+SUBPROTOCOL = "foxglove.sdk.v1"
+MESSAGE_DATA = 0x01  # server binary opcode: subscription id (u32), log time (u64), payload
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+async def _receive(port: int, topic: str, count: int, timeout: float):
+    """Connect, wait for ``topic`` to be advertised, subscribe, take ``count`` messages."""
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            connection = await websockets.connect(f"ws://127.0.0.1:{port}",
+                                                  subprotocols=[SUBPROTOCOL], max_size=None)
+            break
+        except OSError:
+            if time.monotonic() > deadline:
+                raise
+            await asyncio.sleep(0.1)
+    async with connection:
+        assert connection.subprotocol == SUBPROTOCOL
+        channels: dict[str, dict] = {}
+        payloads: list[tuple[int, bytes]] = []
+        subscribed = False
+        while len(payloads) < count:
+            left = deadline - time.monotonic()
+            frame = await asyncio.wait_for(connection.recv(), timeout=max(left, 0.01))
+            if isinstance(frame, str):
+                message = json.loads(frame)
+                if message["op"] == "advertise":
+                    channels.update({c["topic"]: c for c in message["channels"]})
+                if topic in channels and not subscribed:
+                    await connection.send(json.dumps({"op": "subscribe", "subscriptions": [
+                        {"id": 7, "channelId": channels[topic]["id"]}]}))
+                    subscribed = True
+                continue
+            opcode, subscription, log_time = struct.unpack_from("<BIQ", frame)
+            assert (opcode, subscription) == (MESSAGE_DATA, 7)
+            payloads.append((log_time, bytes(frame[13:])))
+        return channels, payloads
+
+
+def receive(port: int, topic: str, count: int, timeout: float = 60.0):
+    return asyncio.run(_receive(port, topic, count, timeout))
+
+
+def decoder(channel: dict):
+    schema = Schema(id=1, name=channel["schemaName"], encoding=channel["schemaEncoding"],
+                    data=channel["schema"].encode())
+    return DecoderFactory().decoder_for(channel["encoding"], schema)
+
+
+def listening_addresses(pid: int) -> set[tuple[str, int]]:
+    """(address, port) of every listening TCP socket of process ``pid`` (/proc/net/tcp*)."""
+    inodes = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        target = os.readlink(fd) if fd.is_symlink() else ""
+        if target.startswith("socket:["):
+            inodes.add(target[8:-1])
+    found = set()
+    for table in ("tcp", "tcp6"):
+        for line in Path(f"/proc/net/{table}").read_text().splitlines()[1:]:
+            fields = line.split()
+            local, state, inode = fields[1], fields[3], fields[9]
+            if state == "0A" and inode in inodes:  # LISTEN
+                address, port = local.split(":")
+                found.add((address, int(port, 16)))
+    return found
+
+
+def pid_of(*needles: str) -> int:
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                argv = (entry / "cmdline").read_bytes().split(b"\0")
+            except OSError:
+                continue
+            if all(any(n.encode() in a for a in argv) for n in needles):
+                return int(entry.name)
+    raise AssertionError(f"no process with {needles} in its command line")
+
+
+def bag_schemas(bag: Path) -> dict[str, tuple[str, str, str]]:
+    return {t.metadata.name: (t.metadata.type, t.definition.encoding, t.definition.text)
+            for t in read_bag_summary(bag).topics}
+
+
+def check_markers(channel: dict, payloads: list[tuple[int, bytes]]) -> None:
+    decode = decoder(channel)
+    for _, data in payloads:
+        array = decode(data)
+        by_key = {(m.ns, m.id): m for m in array.markers}
+        assert by_key[(BODY, 0)].header.frame_id == "world"
+        assert 0.05 < by_key[(BODY, 0)].pose.position.z < 0.5
+        assert {(TOES, i) for i in range(3)} <= set(by_key)
+
+
+@pytest.mark.ros
+def test_a_launch_serves_the_recorded_channels_live_on_loopback(tmp_path: Path,
+                                                                ros_domain: int) -> None:
+    port, bag = free_port(), tmp_path / "live"
+    launch = subprocess.Popen(
+        [sys.executable, "-m", "pronk_ros.cli", "launch", "--scenario", "stiffness_low_20",
+         "--mode", "realtime", "--strides", "25", "--bag", str(bag), "--no-colour",
+         "--domain-id", str(ros_domain), "--foxglove", str(port)],
+        env=ros_environment(domain_id=ros_domain), stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT, text=True)
+    try:
+        channels, payloads = receive(port, topics.ROBOT_MARKERS, 20)
+        recorder = pid_of("pronk_ros.ros.recorder_node", str(bag))
+        listening = listening_addresses(recorder)
+        assert ("0100007F", port) in listening  # 127.0.0.1, little-endian hex
+        assert all(address == "0100007F" for address, _ in listening), listening
+        output, _ = launch.communicate(timeout=120)
+    finally:
+        if launch.poll() is None:
+            launch.kill()
+            launch.communicate()
+    assert launch.returncode == 0, output
+    check_markers(channels[topics.ROBOT_MARKERS], payloads)
+    stamps = [t for t, _ in payloads]
+    assert stamps == sorted(stamps)
+    recorded = bag_schemas(bag)
+    for topic in (topics.ROBOT_MARKERS, topics.TF, topics.BODY_STATE, topics.APEX):
+        channel = channels[topic]
+        assert (channel["schemaName"], channel["schemaEncoding"],
+                channel["schema"]) == recorded[topic]
+        assert channel["encoding"] == "cdr"
+    bag_data = {m.data for m in read_messages(bag, topics=[topics.ROBOT_MARKERS])}
+    assert {data for _, data in payloads} <= bag_data  # the very bytes the bag holds
+
+
+@pytest.mark.ros
+def test_bag_play_serves_the_bag_live(tmp_path: Path, ros_domain: int) -> None:
+    bag = tmp_path / "played"
+    recorded = subprocess.run(
+        [sys.executable, "-m", "pronk_ros.cli", "launch", "--scenario", "stiffness_low_20",
+         "--strides", "6", "--bag", str(bag), "--no-colour", "--domain-id", str(ros_domain)],
+        env=ros_environment(domain_id=ros_domain), capture_output=True, text=True, timeout=240)
+    assert recorded.returncode == 0, recorded.stdout + recorded.stderr
+    port = free_port()
+    play = subprocess.Popen(
+        [sys.executable, "-m", "pronk_ros.cli", "bag", "play", str(bag), "--foxglove",
+         str(port), "--delay", "4", "--rate", "0.5"],
+        env=ros_environment(domain_id=ros_domain), stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT, text=True)
+    try:
+        channels, payloads = receive(port, topics.ROBOT_MARKERS, 10)
+        listening = listening_addresses(play.pid)
+        assert listening and all(address == "0100007F" for address, _ in listening)
+        output, _ = play.communicate(timeout=120)
+    finally:
+        if play.poll() is None:
+            play.kill()
+            play.communicate()
+    assert play.returncode == 0, output
+    check_markers(channels[topics.ROBOT_MARKERS], payloads)
+    schemas = bag_schemas(bag)
+    for topic, channel in channels.items():
+        assert (channel["schemaName"], channel["schemaEncoding"],
+                channel["schema"]) == schemas[topic]
+    in_bag = [m.data for m in read_messages(bag, topics=[topics.ROBOT_MARKERS])]
+    received = [data for _, data in payloads]
+    start = in_bag.index(received[0])
+    assert in_bag[start:start + len(received)] == received  # in order, none lost
