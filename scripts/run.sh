@@ -2,7 +2,7 @@
 # The main job: set up (idempotent), then a closed-loop pronking run with adaptation through the
 # ROS node suite (simulator, dead-beat controller, stiffness adapter, recorder as separate
 # processes), recorded to MCAP in bags/<name>/, with a summary, an offline re-check of the
-# recording and figures in bags/<name>/figures/.
+# recording and figures in bags/<name>/figures/, with a short GIF of the robot (run.gif).
 # Extra arguments go to `pronk launch` (e.g. --no-adapter, --mode realtime, --strides 120).
 # The default scenario runs the SLIP-T (torque) inputs; SCENARIO=stiffness_low_20_radial is the
 # seed-literal radial ablation.
@@ -18,3 +18,5 @@ echo
 .venv/bin/pronk bag info "$BAG"
 echo
 .venv/bin/pronk bag analyze "$BAG" --scenario "$SCENARIO" --figures "$BAG/figures"
+echo
+.venv/bin/pronk bag animate "$BAG" -o "$BAG/figures/run.gif" --start 1 --duration 2

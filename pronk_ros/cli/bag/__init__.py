@@ -16,6 +16,7 @@ SUBVERBS: dict[str, str] = {
     "record": "bag.record",
     "analyze": "bag.analyze",
     "rerun": "bag.rerun",
+    "animate": "bag.animate",
 }
 
 
