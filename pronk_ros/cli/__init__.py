@@ -29,6 +29,9 @@ VERBS: dict[str, str] = {
     "bag": "bag",
     "topic": "topic",
     "param": "param",
+    "node": "node",
+    "service": "service",
+    "interface": "interface",
     "experiments": "experiments",
 }
 
