@@ -69,6 +69,11 @@ KNOWN_UPWARD: frozenset[tuple[str, str]] = frozenset({
     ("pronk_ros.bag.recorded_run", "pronk_ros.core.dimensionless"),
     ("pronk_ros.bag.recorded_run", "pronk_ros.analysis.series"),
     ("pronk_ros.bag.recorded_run", "pronk_ros.ros.introspection"),
+    # TEMPORARY, noticed when the animation landed (issue 16, "viz"): the animation decodes the
+    # recorded robot markers with the ROS shell's marker layout; the layout belongs below
+    # analysis (core or messages).
+    ("pronk_ros.analysis.animation", "pronk_ros.ros.introspection"),
+    ("pronk_ros.analysis.animation", "pronk_ros.ros.robot_markers"),
 })
 
 
@@ -97,9 +102,10 @@ def imports(path: Path) -> Iterator[tuple[str, int]]:
             if node.level:
                 anchor = package.rsplit(".", node.level - 1)[0] if node.level > 1 else package
                 base = f"{anchor}.{base}" if base else anchor
-            for alias in node.names:
-                candidate = f"{base}.{alias.name}"
-                yield (candidate if is_module(candidate) else base), node.lineno
+            targets = {f"{base}.{alias.name}" if is_module(f"{base}.{alias.name}") else base
+                       for alias in node.names}
+            for target in sorted(targets):
+                yield target, node.lineno
 
 
 def is_module(name: str) -> bool:

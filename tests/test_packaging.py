@@ -79,7 +79,9 @@ def test_every_imported_package_is_a_declared_dependency() -> None:
     for module, where in sorted(third_party_imports().items()):
         if module in BUILT_HERE:
             continue
-        dists = {canonical(d) for d in providers.get(module, [])}
+        # Not installed here (a partial set-up): the declared name must then start with it.
+        dists = ({canonical(d) for d in providers.get(module, [])}
+                 or {d for d in wanted if d.startswith(canonical(module))})
         ros = {f"ros-jazzy-{d.removeprefix('ros-')}" for d in dists if d.startswith("ros-")}
         if not (dists | ros) & (wanted | messages):
             undeclared.append(f"{module} (imported by {where}; from {sorted(dists)})")
