@@ -1,5 +1,7 @@
-# Gait-level command u_n = (touchdown angle, touchdown length, lift-off length) answering apex n,
-# with the dead-beat solve's prediction of apex n+1 and its diagnostics.
+# Gait-level command u_n answering apex n, with the dead-beat solve's prediction of apex n+1 and
+# its diagnostics. input_set says which inputs the solve chose: "torque" (SLIP-T: touchdown angle
+# and hip torque, touchdown_length = liftoff_length = l0) or "radial" (the seed's touchdown angle
+# and lengths, hip_torque = 0).
 
 std_msgs/Header header      # stamp: simulated time of the apex this command answers
 uint32 stride               # index n of the ApexState this command answers
@@ -7,6 +9,7 @@ float64 touchdown_angle     # theta_td: virtual leg angle from vertical at touch
 float64 touchdown_length    # r_td: virtual leg length at touchdown, rest length until bottom [m]
 float64 liftoff_length      # r_lo: virtual leg length at lift-off, rest length after bottom [m]
 float64 hip_torque          # constant stance hip torque of a SLIP-T template, forward + [N m]
+string input_set            # "torque" or "radial": the inputs the solve chose (see above)
 float64 predicted_height    # height of apex n+1 the approximate map predicts for this command [m]
 float64 predicted_speed     # forward speed of apex n+1 the map predicts [m/s]
 float64 map_stiffness       # template stiffness k_hat the map used for this solve [N/m]

@@ -153,6 +153,7 @@ class ControllerNode(Node):
         reply = LegCommand(stride=message.stride, touchdown_angle=command.angle,
                            touchdown_length=command.r_td, liftoff_length=command.r_lo,
                            hip_torque=command.torque,
+                           input_set=self.controller.bounds.input_set,
                            predicted_height=predicted.height if predicted else math.nan,
                            predicted_speed=predicted.speed if predicted else math.nan,
                            map_stiffness=k_hat, feasible=solution.feasible,

@@ -55,6 +55,7 @@ def test_lockstep_nodes_equal_the_in_process_runner(plant, ros_processes,
         assert apex.pitch == pytest.approx(record.apex.pitch, abs=1e-9)
         u = record.solution.command
         assert command.touchdown_angle == pytest.approx(u.angle, abs=1e-9)
+        assert command.input_set == scenario.input_set == "torque"
         assert command.touchdown_length == pytest.approx(u.r_td, abs=1e-9)
         assert command.liftoff_length == pytest.approx(u.r_lo, abs=1e-9)
         assert command.map_stiffness == pytest.approx(record.stiffness, abs=1e-9)

@@ -148,8 +148,8 @@ def check_complete(run: RecordedRun, strides: int, rate: float) -> None:
 
 APEX_FIELDS = ("stride", "height", "speed", "pitch", "pitch_rate", "position")
 COMMAND_FIELDS = ("stride", "touchdown_angle", "touchdown_length", "liftoff_length",
-                  "hip_torque", "predicted_height", "predicted_speed", "map_stiffness",
-                  "feasible", "residual", "solve_time")
+                  "hip_torque", "input_set", "predicted_height", "predicted_speed",
+                  "map_stiffness", "feasible", "residual", "solve_time")
 BODY_FIELDS = ("stride", "y", "z", "pitch", "y_dot", "z_dot", "pitch_rate", "phase")
 
 
