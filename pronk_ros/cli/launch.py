@@ -1,6 +1,8 @@
 """Launch the node suite (simulator, controller, adapter) on a scenario and summarise the run.
 
-Every node runs as its own process in a fresh ROS_DOMAIN_ID with loopback-only discovery.
+Every node runs as its own process with loopback-only discovery, in ROS_DOMAIN_ID when it is
+set (or --domain-id), else in a free domain; the launch prints how to reach the run from another
+shell (`ROS_DOMAIN_ID=N pronk topic list`).
 Parameter overrides: --param NODE:NAME:=VALUE (e.g. pronk_adapter:gain:=0.8).
 Every topic is recorded by pronk_recorder into bags/<scenario>_<UTC time>/ unless --no-record;
 --foxglove [PORT] also serves it live to Foxglove (ws://127.0.0.1:PORT, default 8765).
@@ -9,9 +11,11 @@ Every topic is recorded by pronk_recorder into bags/<scenario>_<UTC time>/ unles
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 
 from pronk_ros.cli.arguments import (
+    UsageError,
     non_negative_float,
     non_negative_int,
     port_number,
@@ -32,6 +36,19 @@ def domain_id(text: str) -> int:
     if value not in DOMAIN_IDS:
         raise argparse.ArgumentTypeError(f"must lie in 0..{DOMAIN_IDS.stop - 1}, got {text}")
     return value
+
+
+def environment_domain() -> int | None:
+    """ROS_DOMAIN_ID of the environment, None if unset or empty; UsageError if invalid."""
+    text = os.environ.get("ROS_DOMAIN_ID", "").strip()
+    if not text:
+        return None
+    try:
+        return domain_id(text)
+    except (argparse.ArgumentTypeError, ValueError) as exc:
+        reason = exc if isinstance(exc, argparse.ArgumentTypeError) else "not an integer"
+        raise UsageError(f"ROS_DOMAIN_ID={text!r}: {reason} (unset it for a free "
+                         "domain)") from None
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -55,7 +72,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--respawn-delay", type=non_negative_float, default=1.0)
     parser.add_argument("--respawn-limit", type=non_negative_int, default=3)
     parser.add_argument("--domain-id", type=domain_id,
-                        help="ROS_DOMAIN_ID, 0..232 (default: a free one in 1..100)")
+                        help="ROS_DOMAIN_ID, 0..232 (default: $ROS_DOMAIN_ID if set, else a free "
+                             "one in 1..100)")
     parser.add_argument("--no-colour", action="store_true", help="plain prefixed output")
     parser.add_argument("--bag", metavar="NAME",
                         help="bag directory (default bags/<scenario>_<UTC timestamp>)")
@@ -71,6 +89,7 @@ def run(args: argparse.Namespace) -> int:
     from pronk_ros.ros.launch import LaunchOptions, launch, parse_overrides
 
     scenario = load_scenario(args.scenario)
+    domain = args.domain_id if args.domain_id is not None else environment_domain()
     try:
         overrides = parse_overrides(args.param)
     except ValueError as exc:
@@ -93,12 +112,24 @@ def run(args: argparse.Namespace) -> int:
                             body_state_rate=args.body_state_rate,
                             robot_view=not args.no_robot_view, overrides=overrides,
                             respawn=tuple(args.respawn), respawn_delay=args.respawn_delay,
-                            respawn_limit=args.respawn_limit, domain_id=args.domain_id,
+                            respawn_limit=args.respawn_limit, domain_id=domain,
                             colour=not args.no_colour,
                             extra_nodes=extra_nodes)
-    summary = launch(options, scenario)
+    used: list[int] = []
+
+    def reachable(chosen: int) -> None:
+        used.append(chosen)
+        print(f"reach the run from another shell: {reach(chosen)}", flush=True)
+
+    summary = launch(options, scenario, on_ready=reachable)
     print(f"\n=== pronk launch: {scenario.name} ({scenario.description}) ===")
     print(summary.text(scenario.target))
+    if used:
+        print(f"domain:           {used[0]} ({reach(used[0])})")
     if bag is not None:
         print(f"bag:              {bag}")
     return 0 if summary.ok else 1
+
+
+def reach(domain: int) -> str:
+    return f"ROS_DOMAIN_ID={domain} pronk topic list"
