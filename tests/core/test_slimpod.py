@@ -385,13 +385,8 @@ def _assert_honest_contact(strides: list[tuple[Apex, StrideResult]], mu: float) 
 
 
 @pytest.mark.parametrize("input_set", ["torque", "radial"])
-def test_honest_contact_extremes_over_a_reduced_table2_grid(input_set: str) -> None:
-    _assert_honest_contact(_table2_strides(3, input_set, SlimpodOptions()), 0.8)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("input_set", ["torque", "radial"])
 def test_honest_contact_extremes_over_the_table2_grid(input_set: str) -> None:
+    """All 49 targets (a few seconds, so in the default suite)."""
     _assert_honest_contact(_table2_strides(7, input_set, SlimpodOptions()), 0.8)
 
 
