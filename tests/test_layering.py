@@ -69,11 +69,6 @@ KNOWN_UPWARD: frozenset[tuple[str, str]] = frozenset({
     ("pronk_ros.bag.recorded_run", "pronk_ros.core.dimensionless"),
     ("pronk_ros.bag.recorded_run", "pronk_ros.analysis.series"),
     ("pronk_ros.bag.recorded_run", "pronk_ros.ros.introspection"),
-    # TEMPORARY, noticed when the animation landed (issue 16, "viz"): the animation decodes the
-    # recorded robot markers with the ROS shell's marker layout; the layout belongs below
-    # analysis (core or messages).
-    ("pronk_ros.analysis.animation", "pronk_ros.ros.introspection"),
-    ("pronk_ros.analysis.animation", "pronk_ros.ros.robot_markers"),
 })
 
 

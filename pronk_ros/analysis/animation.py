@@ -27,6 +27,13 @@ from matplotlib.patches import Polygon  # noqa: E402
 
 from pronk_ros.bag.reader import read_bag_summary, read_messages  # noqa: E402
 from pronk_ros.core.errors import PronkError  # noqa: E402
+from pronk_ros.core.robot_geometry import (  # noqa: E402
+    BODY,
+    FORCES,
+    LEGS,
+    TOES,
+    pitch_from_quaternion,
+)
 from pronk_ros.core.states import Apex  # noqa: E402
 
 MARKER_TYPE = "visualization_msgs/msg/MarkerArray"
@@ -69,10 +76,9 @@ def _stamp(header) -> int:
 
 def read_recorded_gait(bag: Path, target: Apex | None = None) -> RecordedGait:
     """Decode a bag's robot markers and apexes (`AnimationError` when it has no markers)."""
+    from pronk_msgs.msg import ApexState
     from rclpy.serialization import deserialize_message
-
-    from pronk_ros.ros.introspection import message_class
-    from pronk_ros.ros.robot_markers import BODY, FORCES, LEGS, TOES, pitch_of
+    from visualization_msgs.msg import MarkerArray
 
     summary = read_bag_summary(bag)
     names = {t.metadata.type: t.metadata.name for t in summary.topics if t.message_count}
@@ -83,7 +89,7 @@ def read_recorded_gait(bag: Path, target: Apex | None = None) -> RecordedGait:
     rows: list[tuple[int, list]] = []
     apexes: list[tuple[int, int, float, float]] = []
     size = (0.0, 0.0)
-    classes = {t: message_class(t) for t in (MARKER_TYPE, APEX_TYPE)}
+    classes = {MARKER_TYPE: MarkerArray, APEX_TYPE: ApexState}
     for message in read_messages(bag, topics=wanted):
         decoded = deserialize_message(message.data, classes[message.type_name])
         if message.type_name == APEX_TYPE:
@@ -98,7 +104,8 @@ def read_recorded_gait(bag: Path, target: Apex | None = None) -> RecordedGait:
         toe_colours = [by_id[(TOES, i)].color for i in legs]
         arrows = [by_id.get((FORCES, i)) for i in legs]
         rows.append((_stamp(body.header), [
-            (body.pose.position.x, body.pose.position.z, pitch_of(body.pose.orientation)),
+            (body.pose.position.x, body.pose.position.z,
+             pitch_from_quaternion(body.pose.orientation.y, body.pose.orientation.w)),
             [((a.x, a.z), (b.x, b.z)) for a, b in leg_lines],
             [(c.r, c.g, c.b, c.a) for c in toe_colours],
             [(a.points[1].x, a.points[1].z) if a is not None and a.action == a.ADD

@@ -18,6 +18,7 @@ Slimpod contact keeps its toes inside the cone by its torque bounds, or fails th
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +27,9 @@ import numpy.typing as npt
 from pronk_ros.core.parameters import SlimpodParams, SlipParams
 from pronk_ros.core.sampling import BodySamples, contact_at
 from pronk_ros.core.states import Command, GaitEvent, Phase, Trajectory
+
+#: The drawn parts, as the robot's marker namespaces name them (`pronk_ros.ros.robot_markers`).
+BODY, LEGS, TOES, GROUND, FORCES = "body", "legs", "toes", "ground", "ground_force"
 
 #: Friction coefficient of the SLIP toe marking for plants without a friction cone of their
 #: own (the SLIP, the bilateral Slimpod): the honest Slimpod contact's mu.
@@ -225,3 +229,9 @@ def robot_poses(samples: BodySamples, loads: LegLoads, hip_offsets: npt.NDArray[
     states = toe_states(samples.leg_in_contact, loads.ground_force, friction)
     return RobotPoses(samples.time.copy(), body, hips, toes, r.copy(), states,
                       loads.ground_force.copy())
+
+
+def pitch_from_quaternion(y: float, w: float) -> float:
+    """The nose-up pitch alpha [rad] of a rotation about the y axis (REP 103: x forward, z up),
+    from its quaternion's y and w; the rotation by alpha has y = -sin(alpha / 2)."""
+    return -2.0 * math.atan2(y, w)

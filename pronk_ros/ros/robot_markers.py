@@ -27,7 +27,16 @@ from std_msgs.msg import ColorRGBA, Header
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
-from pronk_ros.core.robot_geometry import RobotPoses, ToeState
+from pronk_ros.core.robot_geometry import (
+    BODY,
+    FORCES,
+    GROUND,
+    LEGS,
+    TOES,
+    RobotPoses,
+    ToeState,
+    pitch_from_quaternion,
+)
 from pronk_ros.ros.conversions import FRAME_ID
 
 BODY_FRAME = "body"
@@ -44,8 +53,6 @@ BODY_COLOUR = (0.2, 0.35, 0.8, 0.9)
 LEG_COLOUR = (0.1, 0.1, 0.1, 1.0)
 GROUND_COLOUR = (0.45, 0.3, 0.15, 1.0)
 FORCE_COLOUR = (0.95, 0.55, 0.0, 1.0)
-# Marker namespaces.
-BODY, LEGS, TOES, GROUND, FORCES = "body", "legs", "toes", "ground", "ground_force"
 
 
 def hip_frame(leg: int) -> str:
@@ -59,7 +66,7 @@ def pitch_quaternion(pitch: float) -> Quaternion:
 
 def pitch_of(quaternion: Quaternion) -> float:
     """The nose-up pitch [rad] of a rotation about the y axis."""
-    return -2.0 * math.atan2(quaternion.y, quaternion.w)
+    return pitch_from_quaternion(quaternion.y, quaternion.w)
 
 
 class SerializedTemplate:
