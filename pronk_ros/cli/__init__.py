@@ -54,17 +54,20 @@ def add_verbs(parser: argparse.ArgumentParser, verbs: dict[str, str], *, dest: s
             sub.set_defaults(_run=module.run)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(verb: str | None = None) -> argparse.ArgumentParser:
+    """The `pronk` parser: every verb, or only ``verb`` (a known one), so that a verb starts
+    without importing the modules of the others (numba, matplotlib, the bag library)."""
     parser = argparse.ArgumentParser(
         prog="pronk",
         description="Adaptive dead-beat control of the planar pronking hexapod (Slimpod).")
-    add_verbs(parser, VERBS, dest="verb")
+    add_verbs(parser, VERBS if verb is None else {verb: VERBS[verb]}, dest="verb")
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `pronk` console script."""
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(argv[0] if argv and argv[0] in VERBS else None)
     prog = parser.prog
     try:
         args = parser.parse_args(argv)
