@@ -16,7 +16,8 @@ beside: the machine may be shared.
 
 ``--suite NAME...`` instead runs those experiments (`pronk experiments run NAME... --quick`, on
 ``--plant``) through the serial engine, the process pool and a Dask LocalCluster at the same
-worker count, and prints each one's wall time with and without starting the engine, Dask's cost
+worker count (one after the other, in ``--order``: run both orders to see the load's drift),
+and prints each one's wall time with and without starting the engine, Dask's cost
 over the pool, and whether every result file (JSON, NetCDF variables) equals the serial run's.
 """
 
@@ -40,6 +41,7 @@ from pronk_ros.core.studies import (
     miscalibration_tasks,
 )
 from pronk_ros.sweep.engine import (
+    ENGINES,
     EngineOptions,
     SweepEngine,
     chunk_size,
@@ -83,7 +85,8 @@ def _result_files(root: Path) -> dict[str, bytes]:
     return found
 
 
-def suite_comparison(names: list[str], plant: str, workers: int) -> int:
+def suite_comparison(names: list[str], plant: str, workers: int,
+                     engines: tuple[str, ...] = ("serial", "processes", "dask")) -> int:
     """Time the quick suite on every engine at ``workers`` workers; compare the results."""
     from pronk_ros.analysis.results import experiment_names
     from pronk_ros.analysis.suite import run_suite
@@ -94,7 +97,7 @@ def suite_comparison(names: list[str], plant: str, workers: int) -> int:
     times: dict[str, tuple[float, float]] = {}
     files: dict[str, dict[str, bytes]] = {}
     with tempfile.TemporaryDirectory(prefix="pronk-bench-suite-") as scratch:
-        for engine in ("serial", "processes", "dask"):
+        for engine in engines:
             out = Path(scratch) / engine
             start = time.perf_counter()
             with open_engine(EngineOptions(engine, 1 if engine == "serial" else workers)) as e:
@@ -126,9 +129,14 @@ def main(argv: list[str]) -> int:
                         help="no-op tasks of the overhead measurement (default 200)")
     parser.add_argument("--suite", nargs="+", metavar="NAME",
                         help="compare the engines on these experiments instead (see above)")
+    parser.add_argument("--order", nargs=3, choices=ENGINES, default=list(ENGINES),
+                        metavar="ENGINE", help="the order --suite runs the engines in "
+                                               "(default: serial processes dask)")
     args = parser.parse_args(argv)
     if args.suite:
-        return suite_comparison(args.suite, args.plant, os.cpu_count() or 1)
+        if sorted(args.order) != sorted(ENGINES):
+            parser.error(f"--order needs each of {ENGINES} once")
+        return suite_comparison(args.suite, args.plant, os.cpu_count() or 1, tuple(args.order))
     if args.tasks < 2 or args.strides < 12 or args.overhead_tasks < 1 or args.repeats < 1:
         parser.error("needs --tasks >= 2, --strides >= 12, --overhead-tasks >= 1 and "
                      "--repeats >= 1")
