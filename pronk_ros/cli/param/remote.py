@@ -1,9 +1,9 @@
 """One live node's parameters through rclpy's AsyncParameterClient, answers awaited with resends.
 
 Discovery can announce a node's parameter services before their response writers have matched
-this tool's readers; the RMW then drops the response. Every request here leaves the node in
-the same state however often it arrives (a list, a get, setting the same values), so it is sent
-again every RESEND_PERIOD until one answer arrives or the deadline passes.
+this tool's readers; the RMW then drops the response. A request that leaves the node in the same
+state however often it arrives (a list, a get, setting the same values) is sent again every
+RESEND_PERIOD until one answer arrives or the deadline passes; a delete is sent once.
 """
 
 from __future__ import annotations
@@ -60,14 +60,16 @@ class RemoteParameters:
         """True once every parameter service of the node is available (False at the deadline)."""
         return self.tool.spin_until(self.client.services_are_ready, self.remaining())
 
-    def answer(self, send: Callable[[], Future]) -> Any:
-        """The response to the request ``send()`` makes, sent again while unanswered."""
+    def answer(self, send: Callable[[], Future], *, resend: bool = True) -> Any:
+        """The response to the request ``send()`` makes, sent again while unanswered if
+        ``resend``."""
         if not self.has_services():
             raise ParameterServiceError(f"node {self.name!r} offers no parameter services "
                                         f"(none after {self.timeout:g} s)")
         sent: list[Future] = []
         while True:
-            sent.append(send())
+            if resend or not sent:
+                sent.append(send())
             if self.tool.spin_until(lambda: any(f.done() for f in sent),
                                     min(RESEND_PERIOD, self.remaining())):
                 return next(f for f in sent if f.done()).result()
@@ -92,7 +94,8 @@ class RemoteParameters:
         return list(self.answer(lambda: self.client.set_parameters(parameters)).results)
 
     def delete(self, names: list[str]) -> list[Any]:
-        return list(self.answer(lambda: self.client.delete_parameters(names)).results)
+        return list(self.answer(lambda: self.client.delete_parameters(names),
+                                resend=False).results)
 
 
 @contextmanager
