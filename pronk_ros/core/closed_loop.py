@@ -1,11 +1,11 @@
 """The in-process closed loop: plant + dead-beat controller + optional stiffness adapter.
 
-Stride n, in the order the ROS nodes follow it too (the node-suite equivalence test holds them
-to the same numbers):
+Each stride is `pronk_ros.core.exchange.closed_loop_step`, in the order the ROS nodes follow
+too (the node-suite equivalence test holds them to the same numbers):
 
-1. the adapter turns the error of the previous prediction, X_n - X_hat_n, into k_hat_n;
-2. the controller solves u_n on the map with k_hat_n, warm-started from u_{n-1};
-3. the plant (with its parameters of stride n) runs u_n from X_n to X_{n+1}, or fails.
+1. the controller solves u_n on the map with k_hat_n, warm-started from u_{n-1};
+2. the plant (with its parameters of stride n) runs u_n from X_n to X_{n+1}, or fails;
+3. the adapter turns the prediction error X_{n+1} - X_hat_{n+1} into k_hat_{n+1}.
 """
 
 from __future__ import annotations
@@ -15,11 +15,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from pronk_ros.core import slimpod, slip
-from pronk_ros.core.approximate_map import ApproximateMap
-from pronk_ros.core.deadbeat import CommandBounds, DeadbeatController, DeadbeatSolution
+from pronk_ros.core.deadbeat import DeadbeatSolution
+from pronk_ros.core.exchange import AdapterStep, ApexSample, ControllerStep, closed_loop_step
+from pronk_ros.core.parameters import SlimpodParams
 from pronk_ros.core.scenario import Scenario
 from pronk_ros.core.states import Apex, Command, FailureKind, StrideResult
-from pronk_ros.core.stiffness_adapter import StiffnessUpdate, updated_stiffness
+from pronk_ros.core.stiffness_adapter import StiffnessUpdate
 
 
 @dataclass(frozen=True)
@@ -79,22 +80,11 @@ class ClosedLoopRun:
         return out
 
 
-def map_with_stiffness(approximate_map: ApproximateMap, stiffness: float) -> ApproximateMap:
-    """The same map with another k_hat [N/m] (what the controller installs every stride)."""
-    return approximate_map.with_params(approximate_map.params.with_changes(stiffness=stiffness))
-
-
-def command_bounds(scenario: Scenario) -> CommandBounds:
-    """Bounds of physics.md E for the scenario's leg and input set (radial or hip torque)."""
-    return CommandBounds.for_leg(scenario.map_params().rest_length,
-                                 input_set=scenario.input_set)
-
-
 def plant_stride(scenario: Scenario, apex: Apex, command: Command, stride: int, *,
                  trajectory: bool = False) -> StrideResult:
     """Stride ``stride`` of the scenario's plant with its parameters at that stride."""
     params = scenario.plant_params(stride)
-    if scenario.plant == "slimpod":
+    if isinstance(params, SlimpodParams):
         return slimpod.simulate_stride(apex, command, params, trajectory=trajectory,
                                        options=scenario.slimpod_options())
     return slip.simulate_stride(apex, command, params, trajectory=trajectory)
@@ -128,32 +118,29 @@ def run_closed_loop(scenario: Scenario, *, adaptive: bool | None = None,
     """
     adaptive = scenario.adaptive if adaptive is None else adaptive
     count = scenario.strides if strides is None else strides
-    base_map = scenario.approximate_map()
-    reference = base_map.params.stiffness
-    target = scenario.target
-    controller = DeadbeatController(base_map, target, bounds=command_bounds(scenario))
-    k_hat = reference
+    controller = ControllerStep(scenario)
+    adapter = AdapterStep.of(scenario) if adaptive else None
+
+    def plant(apex: Apex, command: Command, stride: int) -> StrideResult:
+        return plant_stride(scenario, apex, command, stride)
+
+    k_hat = controller.initial_stiffness
     apex = scenario.initial
+    warm: Command | None = None
+    update: StiffnessUpdate | None = None
     records: list[StrideRecord] = []
-    previous: StrideRecord | None = None
     for n in range(count):
-        update = None
-        if adaptive and previous is not None:
-            update = updated_stiffness(map_with_stiffness(base_map, previous.stiffness),
-                                       previous.apex, previous.solution.command,
-                                       previous.solution.predicted_apex, apex, target,
-                                       reference, scenario.adapter)
-            k_hat = update.stiffness
-        controller.return_map = map_with_stiffness(base_map, k_hat)
-        solution = controller.command(apex)
-        result = plant_stride(scenario, apex, solution.command, n)
-        record = StrideRecord(n, apex, k_hat, update, solution, result)
+        step = closed_loop_step(controller, adapter, plant, ApexSample(n, apex), k_hat, warm)
+        record = StrideRecord(n, apex, k_hat, update, step.answer.solution, step.result)
         records.append(record)
         if on_stride is not None:
             on_stride(record)
-        if result.next_apex is None:
+        if step.result.next_apex is None:
             break
-        previous, apex = record, result.next_apex
+        apex, warm = step.result.next_apex, step.answer.command
+        if step.estimate is not None:
+            update = step.estimate.update
+            k_hat = update.stiffness
     return ClosedLoopRun(scenario, adaptive, tuple(records))
 
 

@@ -6,6 +6,7 @@ paper's experiments are YAML files in ``pronk_ros/scenarios/`` loaded by `load_s
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, fields, replace
 from importlib import resources
@@ -15,7 +16,7 @@ from typing import Any, Literal
 import yaml
 
 from pronk_ros.core.approximate_map import VARIANTS, ApproximateMap, Variant
-from pronk_ros.core.deadbeat import INPUT_SETS, InputSet
+from pronk_ros.core.deadbeat import INPUT_SETS, CommandBounds, InputSet, deadbeat_command
 from pronk_ros.core.errors import InvalidParameterError
 from pronk_ros.core.parameters import (
     LEGS_PER_PLANAR_LEG,
@@ -25,7 +26,7 @@ from pronk_ros.core.parameters import (
     nominal_slimpod,
 )
 from pronk_ros.core.slimpod import CONTACT_MODELS, SlimpodOptions
-from pronk_ros.core.states import Apex
+from pronk_ros.core.states import Apex, Command
 from pronk_ros.core.stiffness_adapter import AdapterSettings
 
 PlantKind = Literal["slimpod", "slip"]
@@ -162,17 +163,37 @@ class Scenario:
         slimpod = self.slimpod_params(stride)
         return slimpod if self.plant == "slimpod" else slimpod.template()
 
+    @functools.cached_property
+    def _nominal_template(self) -> SlipParams:
+        return nominal_slimpod(self.reading).template()
+
     def map_params(self) -> SlipParams:
         """The map's initial (miscalibrated) model: the nominal template with the errors."""
-        true = nominal_slimpod(self.reading).template()
+        true = self._nominal_template
         return true.with_changes(stiffness=true.stiffness * (1.0 + self.map_stiffness_error),
                                  damping=true.damping * (1.0 + self.map_damping_error),
                                  mass=true.mass * (1.0 + self.map_mass_error))
 
-    def approximate_map(self) -> ApproximateMap:
-        """The controller's initial map, output bias included."""
-        return ApproximateMap(self.map_params(), self.variant).with_output_bias(
-            self.map_output_bias, self.target)
+    def approximate_map(self, stiffness: float | None = None) -> ApproximateMap:
+        """The controller's map, output bias included, with the map stiffness k_hat [N/m]
+        (default: the initial, miscalibrated one); the one place a map is built from the
+        scenario."""
+        params = self.map_params()
+        if stiffness is not None:
+            params = params.with_changes(stiffness=stiffness)
+        return ApproximateMap(params, self.variant).with_output_bias(self.map_output_bias,
+                                                                     self.target)
+
+    def command_bounds(self) -> CommandBounds:
+        """Bounds of physics.md E for the scenario's leg and input set (radial or hip torque)."""
+        return CommandBounds.for_leg(self.map_params().rest_length, input_set=self.input_set)
+
+    def fallback_command(self) -> Command:
+        """What the plant runs before any controller answered: the dead-beat command from the
+        initial apex to the target on the plant's true template (no miscalibration)."""
+        true_map = ApproximateMap(self.slimpod_params().template())
+        return deadbeat_command(self.initial, self.target, true_map,
+                                bounds=self.command_bounds()).command
 
     def with_changes(self, **changes: Any) -> Scenario:
         return replace(self, **changes)

@@ -7,8 +7,8 @@ prediction error into k_hat_{n+1}. The state is
 * SLIP plant: xi = (z, y_dot, k_hat) adaptive, (z, y_dot) non-adaptive;
 * Slimpod plant: pitch alpha and pitch rate alpha_dot at apex appended.
 
-G is composed of the same functions `run_closed_loop` calls (`deadbeat_command`, `plant_stride`,
-`updated_stiffness`), so iterating G reproduces the runner's records exactly. A fixed point
+G is `pronk_ros.core.exchange.closed_loop_step`, the stride `run_closed_loop` takes too, so
+iterating G reproduces the runner's records exactly. A fixed point
 xi* = G(xi*) is found by iterating G and polishing by Newton on G(xi) - xi (which also finds
 fixed points the loop does not converge to), and the Jacobian dG/dxi(xi*) by central
 differences; the loop is locally exponentially stable when max |eig| < 1.
@@ -22,13 +22,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from pronk_ros.core.approximate_map import ApproximateMap
-from pronk_ros.core.closed_loop import command_bounds, map_with_stiffness, plant_stride
-from pronk_ros.core.deadbeat import CommandBounds, DeadbeatSolution, deadbeat_command
+from pronk_ros.core.closed_loop import plant_stride
+from pronk_ros.core.deadbeat import DeadbeatSolution
 from pronk_ros.core.errors import InvalidParameterError, InvalidStateError
+from pronk_ros.core.exchange import AdapterStep, ApexSample, ControllerStep, closed_loop_step
 from pronk_ros.core.scenario import Scenario
 from pronk_ros.core.states import Apex, Command, StrideResult
-from pronk_ros.core.stiffness_adapter import StiffnessUpdate, updated_stiffness
+from pronk_ros.core.stiffness_adapter import StiffnessUpdate
 
 Vector = npt.NDArray[np.float64]
 
@@ -64,12 +64,13 @@ class ClosedLoopMap:
     scenario: Scenario
     adaptive: bool = True
     stride: int = 0
-    _map: ApproximateMap = field(init=False, repr=False, compare=False)
-    _bounds: CommandBounds = field(init=False, repr=False, compare=False)
+    _controller: ControllerStep = field(init=False, repr=False, compare=False)
+    _adapter: AdapterStep | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "_map", self.scenario.approximate_map())
-        object.__setattr__(self, "_bounds", command_bounds(self.scenario))
+        object.__setattr__(self, "_controller", ControllerStep(self.scenario))
+        object.__setattr__(self, "_adapter",
+                           AdapterStep.of(self.scenario) if self.adaptive else None)
 
     @property
     def coordinates(self) -> tuple[str, ...]:
@@ -80,12 +81,12 @@ class ClosedLoopMap:
     @property
     def reference_stiffness(self) -> float:
         """The map's initial stiffness k_hat_0 [N/m] (the adapter's band reference)."""
-        return self._map.params.stiffness
+        return self._controller.initial_stiffness
 
     @property
     def scales(self) -> Vector:
         """Typical magnitude of each coordinate: z*, y_dot*, k_hat_0, 1 rad, 1 rad per T."""
-        template = self._map.params
+        template = self.scenario.map_params()
         per_time = math.sqrt(template.gravity / template.rest_length)
         units = {"height": self.scenario.target_height, "speed": self.scenario.target_speed,
                  "stiffness": self.reference_stiffness, "pitch": 1.0, "pitch_rate": per_time}
@@ -119,24 +120,21 @@ class ClosedLoopMap:
             The plant's stride fails from this state (the robot falls).
         """
         apex, k_hat = self.apex(state), self.stiffness(state)
-        scenario = self.scenario
-        current = map_with_stiffness(self._map, k_hat)
-        solution = deadbeat_command(apex, scenario.target, current, bounds=self._bounds,
-                                    initial=warm, reference=warm)
-        result = plant_stride(scenario, apex, solution.command, self.stride)
+
+        def plant(apex: Apex, command: Command, stride: int) -> StrideResult:
+            return plant_stride(self.scenario, apex, command, stride)
+
+        step = closed_loop_step(self._controller, self._adapter, plant,
+                                ApexSample(self.stride, apex), k_hat, warm)
+        result = step.result
         if result.next_apex is None:
             assert result.failure is not None
             raise InvalidStateError(f"the closed loop falls ({result.failure.value}) from "
                                     f"{dict(zip(self.coordinates, state.tolist(), strict=True))}")
-        update = None
-        next_k = k_hat
-        if self.adaptive:
-            update = updated_stiffness(current, apex, solution.command, solution.predicted_apex,
-                                       result.next_apex, scenario.target,
-                                       self.reference_stiffness, scenario.adapter)
-            next_k = update.stiffness
-        return ClosedLoopStep(state, self.state(result.next_apex, next_k), solution, result,
-                              update)
+        update = None if step.estimate is None else step.estimate.update
+        next_k = k_hat if update is None else update.stiffness
+        return ClosedLoopStep(state, self.state(result.next_apex, next_k), step.answer.solution,
+                              result, update)
 
     def __call__(self, state: Vector, warm: Command | None = None) -> Vector:
         return self.step(state, warm).next_state
@@ -257,9 +255,9 @@ def closed_loop_fixed_point(loop: ClosedLoopMap, start: Vector | None = None, *,
         if _scaled_residual(step, scales) <= tolerance:
             break
         jac = _scaled_jacobian(loop, step.state, step.solution.command, relative_step)
-        residual = (step.next_state - step.state) / scales
+        offset = (step.next_state - step.state) / scales
         try:
-            delta = np.linalg.solve(jac - np.eye(len(scales)), -residual)
+            delta = np.linalg.solve(jac - np.eye(len(scales)), -offset)
         except np.linalg.LinAlgError:
             break
         # Newton is local: a step beyond a few % of the state's scale leaves the region where

@@ -19,12 +19,13 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
-from pronk_ros.core.approximate_map import ApproximateMap, stiffness_sensitivity
-from pronk_ros.core.errors import InvalidParameterError, InvalidStateError
-from pronk_ros.core.states import Apex, Command
+from pronk_ros.core.errors import InvalidParameterError
+from pronk_ros.core.states import Apex
 
 AdaptationLaw = Literal["mit", "literal"]
 LAWS: tuple[str, ...] = ("mit", "literal")
+#: The map parameters the adapter estimates, in the order of every sensitivity vector.
+ADAPTED: tuple[str, ...] = ("stiffness",)
 
 
 @dataclass(frozen=True)
@@ -72,6 +73,24 @@ class AdapterSettings:
 
 
 @dataclass(frozen=True)
+class PredictionSensitivity:
+    """d X_hat_{n+1} / d p at (X_n, u_n, p_n), one entry per adapted parameter (`ADAPTED`).
+
+    ``height`` [m per unit of p] and ``speed`` [(m/s) per unit of p]; for the stiffness,
+    per N/m.
+    """
+
+    height: tuple[float, ...]
+    speed: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        if not len(self.height) == len(self.speed) == len(ADAPTED):
+            raise InvalidParameterError(f"a sensitivity needs one height and one speed entry "
+                                        f"per adapted parameter {ADAPTED}, got "
+                                        f"{len(self.height)} and {len(self.speed)}")
+
+
+@dataclass(frozen=True)
 class StiffnessUpdate:
     """One adaptation step: the new estimate and what produced it (SI units).
 
@@ -86,22 +105,23 @@ class StiffnessUpdate:
     reason: str = ""
 
 
-def updated_stiffness(approximate_map: ApproximateMap, apex: Apex, command: Command,
-                      predicted: Apex | None, measured: Apex | None, target: Apex,
-                      reference_stiffness: float,
+def updated_stiffness(stiffness: float, apex: Apex, predicted: Apex | None,
+                      sensitivity: PredictionSensitivity | None, measured: Apex | None,
+                      target: Apex, reference_stiffness: float,
                       settings: AdapterSettings = AdapterSettings()) -> StiffnessUpdate:
     """The next map stiffness estimate k_hat_{n+1} from the prediction error of stride n.
 
     Parameters
     ----------
-    approximate_map : ApproximateMap
-        The map the controller used for stride n; its params.stiffness is k_hat_n [N/m].
+    stiffness : float
+        k_hat_n, the map stiffness the command of stride n was solved with [N/m].
     apex : Apex
         Measured apex X_n the command answered.
-    command : Command
-        Command u_n applied in stride n.
     predicted : Apex or None
         The map's prediction X_hat_{n+1} for (X_n, u_n, k_hat_n); None when it predicted none.
+    sensitivity : PredictionSensitivity or None
+        d X_hat_{n+1} / d k_hat at (X_n, u_n, k_hat_n) (the MIT rule's S); None when the map
+        gave none.
     measured : Apex or None
         Measured apex X_{n+1}; None when the stride failed.
     target : Apex
@@ -121,7 +141,7 @@ def updated_stiffness(approximate_map: ApproximateMap, apex: Apex, command: Comm
     Er & Ankarali, "Adaptive control of underactuated planar pronking hexapod", MIT rule and
     update p_{n+1} = p_n - K_e X_n e; physics.md section F.
     """
-    k = approximate_map.params.stiffness
+    k = stiffness
     if measured is None:
         return StiffnessUpdate(k, k, math.nan, math.nan, False, "the stride failed")
     if predicted is None:
@@ -141,13 +161,13 @@ def updated_stiffness(approximate_map: ApproximateMap, apex: Apex, command: Comm
     if settings.law == "literal":
         step = -settings.literal_gain * (apex.height * e_z + apex.speed * e_v)
     else:
-        try:
-            s = stiffness_sensitivity(approximate_map, apex, command)
-        except InvalidStateError as exc:
-            return rejected(f"no sensitivity: {exc}")
+        if sensitivity is None:
+            return rejected("no sensitivity: the map predicts no completed stride at "
+                            "k_hat +- its difference step")
+        (s_z,), (s_v,) = sensitivity.height, sensitivity.speed
         w_z, w_v = 1.0 / target.height**2, 1.0 / target.speed**2
-        numerator = w_z * s.height * e_z + w_v * s.speed * e_v
-        denominator = settings.epsilon + w_z * s.height**2 + w_v * s.speed**2
+        numerator = w_z * s_z * e_z + w_v * s_v * e_v
+        denominator = settings.epsilon + w_z * s_z**2 + w_v * s_v**2
         step = settings.gain * numerator / denominator
     low, high = settings.band
     new_k = min(max(k + step, low * reference_stiffness), high * reference_stiffness)

@@ -5,9 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pronk_ros.core.approximate_map import ApproximateMap
-from pronk_ros.core.closed_loop import command_bounds, plant_stride
-from pronk_ros.core.deadbeat import deadbeat_command
+from pronk_ros.core.closed_loop import plant_stride
 from pronk_ros.core.robot_geometry import (
     LegLoads,
     ToeState,
@@ -23,9 +21,7 @@ from pronk_ros.core.scenario import load_scenario
 
 def stride(plant: str):
     scenario = load_scenario("stiffness_low_20").with_changes(plant=plant)
-    template = scenario.slimpod_params().template()
-    command = deadbeat_command(scenario.initial, scenario.target, ApproximateMap(template),
-                               bounds=command_bounds(scenario)).command
+    command = scenario.fallback_command()  # dead-beat on the true template
     result = plant_stride(scenario, scenario.initial, command, 0, trajectory=True)
     assert result.ok and result.trajectory is not None
     return scenario, command, result

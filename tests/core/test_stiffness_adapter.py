@@ -6,11 +6,15 @@ import math
 
 import pytest
 
-from pronk_ros.core.approximate_map import ApproximateMap
+from pronk_ros.core.approximate_map import ApproximateMap, stiffness_sensitivity
 from pronk_ros.core.errors import InvalidParameterError
 from pronk_ros.core.parameters import nominal_slip
 from pronk_ros.core.states import Apex, Command
-from pronk_ros.core.stiffness_adapter import AdapterSettings, updated_stiffness
+from pronk_ros.core.stiffness_adapter import (
+    AdapterSettings,
+    PredictionSensitivity,
+    updated_stiffness,
+)
 
 TRUE = nominal_slip()
 TARGET = Apex(0.195, 1.6)
@@ -21,13 +25,18 @@ def map_with(stiffness: float) -> ApproximateMap:
     return ApproximateMap(TRUE.with_changes(stiffness=stiffness))
 
 
+def sensitivity(approximate_map: ApproximateMap) -> PredictionSensitivity:
+    s = stiffness_sensitivity(approximate_map, TARGET, COMMAND)
+    return PredictionSensitivity((s.height,), (s.speed,))
+
+
 def adapt(k_hat: float, settings: AdapterSettings, reference: float) -> float:
     """One update where the 'plant' is the map with the true stiffness."""
     believed = map_with(k_hat)
     predicted = believed.predict(TARGET, COMMAND).next_apex
     measured = map_with(TRUE.stiffness).predict(TARGET, COMMAND).next_apex
-    update = updated_stiffness(believed, TARGET, COMMAND, predicted, measured, TARGET,
-                               reference, settings)
+    update = updated_stiffness(k_hat, TARGET, predicted, sensitivity(believed), measured,
+                               TARGET, reference, settings)
     assert update.accepted, update.reason
     assert update.previous_stiffness == k_hat
     assert update.error_height == pytest.approx(measured.height - predicted.height, abs=0)
@@ -70,7 +79,7 @@ def test_untrustworthy_errors_leave_the_estimate_unchanged(measured, reason: str
     k = 0.8 * TRUE.stiffness
     believed = map_with(k)
     predicted = believed.predict(TARGET, COMMAND).next_apex
-    update = updated_stiffness(believed, TARGET, COMMAND, predicted, measured, TARGET, k)
+    update = updated_stiffness(k, TARGET, predicted, sensitivity(believed), measured, TARGET, k)
     assert not update.accepted and reason in update.reason
     assert update.stiffness == update.previous_stiffness == k
 
@@ -81,9 +90,26 @@ def test_non_finite_prediction_is_rejected() -> None:
     nan_prediction = Apex.__new__(Apex)
     object.__setattr__(nan_prediction, "height", math.nan)
     object.__setattr__(nan_prediction, "speed", 1.6)
-    update = updated_stiffness(believed, TARGET, COMMAND, nan_prediction, TARGET, TARGET, k)
+    update = updated_stiffness(k, TARGET, nan_prediction, sensitivity(believed), TARGET,
+                               TARGET, k)
     assert not update.accepted and "not finite" in update.reason
     assert update.stiffness == k
+
+
+def test_only_the_mit_rule_needs_the_sensitivity() -> None:
+    k = 0.9 * TRUE.stiffness
+    predicted = map_with(k).predict(TARGET, COMMAND).next_apex
+    measured = map_with(TRUE.stiffness).predict(TARGET, COMMAND).next_apex
+    mit = updated_stiffness(k, TARGET, predicted, None, measured, TARGET, k)
+    assert not mit.accepted and "no sensitivity" in mit.reason and mit.stiffness == k
+    literal = updated_stiffness(k, TARGET, predicted, None, measured, TARGET, k,
+                                AdapterSettings(law="literal"))
+    assert literal.accepted and literal.stiffness > k
+
+
+def test_a_sensitivity_has_one_entry_per_adapted_parameter() -> None:
+    with pytest.raises(InvalidParameterError, match="per adapted parameter"):
+        PredictionSensitivity((1e-5, 2e-5), (3e-5, 4e-5))
 
 
 @pytest.mark.parametrize("changes", [{"law": "lms"}, {"gain": -0.1}, {"gain": math.nan},

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pronk_ros.core.closed_loop import command_bounds, run_closed_loop
+from pronk_ros.core.closed_loop import run_closed_loop
 from pronk_ros.core.experiments import RunSummary, run_summary
 from pronk_ros.core.scenario import Scenario, load_scenario
 from pronk_ros.core.stability import ClosedLoopMap, closed_loop_stability
@@ -37,15 +37,15 @@ def test_shipped_torque_scenarios_are_the_paper_ones_with_torque_inputs_pinned()
         paper = load_scenario(name)
         assert scenario.input_set == paper.input_set == "torque"
         assert scenario.with_changes(name=name, description=paper.description) == paper
-        assert command_bounds(paper).torque_inputs
-        assert not command_bounds(paper.with_changes(input_set="radial")).torque_inputs
+        assert paper.command_bounds().torque_inputs
+        assert not paper.with_changes(input_set="radial").command_bounds().torque_inputs
 
 
 @pytest.mark.parametrize("plant", ["slimpod", "slip"])
 def test_every_command_is_a_slip_t_command_and_g_reproduces_the_runner(plant: str) -> None:
     scenario = S2.with_changes(plant=plant, strides=15)
     run = run_closed_loop(scenario)
-    bounds = command_bounds(scenario)
+    bounds = scenario.command_bounds()
     loop = ClosedLoopMap(scenario)
     state, warm = loop.state(scenario.initial), None
     for record in run.records:

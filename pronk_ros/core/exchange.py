@@ -1,0 +1,196 @@
+"""The stride exchange, apex -> command -> prediction error -> k_hat, in core terms.
+
+The nodes exchange messages; these are their core twins and the two steps that answer them:
+
+* `ControllerStep.answer` (apex X_n, k_hat_n) -> `CommandAnswer`: the dead-beat command u_n
+  solved on the scenario's map with stiffness k_hat_n, the map's prediction X_hat_{n+1}, and
+  the sensitivity of that prediction to the adapted parameters at (X_n, u_n, k_hat_n), which is
+  all the adapter needs of the map;
+* `AdapterStep.answer` (the command answer of stride n, X_n, X_{n+1}) -> `StiffnessAnswer`
+  k_hat_{n+1}.
+
+`closed_loop_step` composes one stride of the loop from them and a plant. It is the one place the
+exchange is written: the in-process closed loop, the Poincare map of the stability analysis and
+the offline re-check of a recording all call it (the nodes call the two steps it composes).
+
+k_hat is an argument of the controller step, never a field of a map kept between strides; a
+second adapted parameter grows `ADAPTED`, the sensitivity vector and the adapter step only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from pronk_ros.core.approximate_map import ApproximateMap, stiffness_sensitivity
+from pronk_ros.core.deadbeat import CommandBounds, DeadbeatSolution, deadbeat_command
+from pronk_ros.core.errors import InvalidStateError
+from pronk_ros.core.scenario import Scenario
+from pronk_ros.core.states import Apex, Command, StrideResult
+from pronk_ros.core.stiffness_adapter import (
+    AdapterSettings,
+    PredictionSensitivity,
+    StiffnessUpdate,
+    updated_stiffness,
+)
+
+#: A plant stride: (apex X_n, command u_n, stride n) -> X_{n+1} or a failure.
+Plant = Callable[[Apex, Command, int], StrideResult]
+
+
+@dataclass(frozen=True)
+class ApexSample:
+    """Apex X_n of stride n (the twin of ApexState)."""
+
+    stride: int
+    apex: Apex
+
+
+@dataclass(frozen=True)
+class CommandAnswer:
+    """The controller's answer to apex n (the twin of LegCommand).
+
+    Attributes
+    ----------
+    stride : int
+        n, the apex answered.
+    solution : DeadbeatSolution
+        Command u_n, prediction X_hat_{n+1}, feasibility and residual (a decoded message has no
+        solver statistics: iterations and evaluations 0).
+    stiffness : float
+        Map stiffness k_hat_n the command was solved with [N/m].
+    sensitivity : PredictionSensitivity or None
+        d X_hat_{n+1} / d p at (X_n, u_n, k_hat_n) for the parameters in `ADAPTED`; None when
+        the map predicts no completed stride there, or a recording predates the field.
+    """
+
+    stride: int
+    solution: DeadbeatSolution
+    stiffness: float
+    sensitivity: PredictionSensitivity | None
+
+    @property
+    def command(self) -> Command:
+        return self.solution.command
+
+    @property
+    def predicted(self) -> Apex | None:
+        return self.solution.predicted_apex
+
+
+@dataclass(frozen=True)
+class StiffnessAnswer:
+    """The adapter's estimate for the solve answering apex ``stride`` (the twin of
+    StiffnessEstimate)."""
+
+    stride: int
+    update: StiffnessUpdate
+
+    @property
+    def stiffness(self) -> float:
+        return self.update.stiffness
+
+
+@dataclass(frozen=True)
+class ControllerStep:
+    """The dead-beat controller of a scenario: its map, target and command bounds."""
+
+    scenario: Scenario
+    _bounds: CommandBounds = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_bounds", self.scenario.command_bounds())
+
+    @property
+    def initial_stiffness(self) -> float:
+        """k_hat_0, the map's stiffness before any adaptation [N/m]."""
+        return self.scenario.map_params().stiffness
+
+    def answer(self, apex: ApexSample, stiffness: float,
+               warm: Command | None = None) -> CommandAnswer:
+        """Solve u_n for X_n on the map with k_hat_n = ``stiffness`` [N/m], warm-started from
+        ``warm`` (the previous command)."""
+        approximate_map = self.scenario.approximate_map(stiffness)
+        solution = deadbeat_command(apex.apex, self.scenario.target, approximate_map,
+                                    bounds=self._bounds, initial=warm, reference=warm)
+        return CommandAnswer(apex.stride, solution, stiffness,
+                             _sensitivity(approximate_map, apex.apex, solution.command))
+
+    def sensitivity(self, apex: Apex, command: Command,
+                    stiffness: float) -> PredictionSensitivity | None:
+        """d X_hat / d p at (X_n, u_n, k_hat_n); None where the map predicts no stride."""
+        return _sensitivity(self.scenario.approximate_map(stiffness), apex, command)
+
+
+def _sensitivity(approximate_map: ApproximateMap, apex: Apex,
+                 command: Command) -> PredictionSensitivity | None:
+    try:
+        s = stiffness_sensitivity(approximate_map, apex, command)
+    except InvalidStateError:
+        return None
+    return PredictionSensitivity((s.height,), (s.speed,))
+
+
+@dataclass(frozen=True)
+class AdapterStep:
+    """The stiffness adapter: target (error weights), band reference and law settings."""
+
+    target: Apex
+    reference_stiffness: float
+    settings: AdapterSettings = AdapterSettings()
+
+    @classmethod
+    def of(cls, scenario: Scenario, settings: AdapterSettings | None = None) -> AdapterStep:
+        """The scenario's adapter (its settings unless others are given)."""
+        return cls(scenario.target, scenario.map_params().stiffness,
+                   scenario.adapter if settings is None else settings)
+
+    def answer(self, previous: CommandAnswer, apex: Apex,
+               measured: Apex | None) -> StiffnessAnswer:
+        """k_hat_{n+1} from the answer to apex n, X_n and the measured X_{n+1} (None: the
+        stride failed)."""
+        update = updated_stiffness(previous.stiffness, apex, previous.predicted,
+                                   previous.sensitivity, measured, self.target,
+                                   self.reference_stiffness, self.settings)
+        return StiffnessAnswer(previous.stride + 1, update)
+
+
+@dataclass(frozen=True)
+class ExchangedStride:
+    """One stride of the closed loop: the command answer, the plant's stride, the estimate
+    made from its error (None without an adapter)."""
+
+    answer: CommandAnswer
+    result: StrideResult
+    estimate: StiffnessAnswer | None
+
+
+def closed_loop_step(controller: ControllerStep, adapter: AdapterStep | None, plant: Plant,
+                     apex: ApexSample, stiffness: float,
+                     warm: Command | None = None) -> ExchangedStride:
+    """Stride n of the loop: u_n answers X_n with k_hat_n, the plant runs it, the adapter turns
+    the prediction error into k_hat_{n+1}.
+
+    Parameters
+    ----------
+    controller, adapter : ControllerStep, AdapterStep or None
+        The steps (no adapter: a non-adaptive loop, k_hat stays where it is).
+    plant : Plant
+        The plant's stride (a simulated one, or a recording's next apex).
+    apex : ApexSample
+        X_n and n.
+    stiffness : float
+        k_hat_n [N/m].
+    warm : Command, optional
+        u_{n-1}, the dead-beat solve's warm start.
+
+    References
+    ----------
+    Er & Ankarali, "Adaptive control of underactuated planar pronking hexapod" (the indirect
+    adaptive scheme); physics.md sections E and F.
+    """
+    answer = controller.answer(apex, stiffness, warm)
+    result = plant(apex.apex, answer.command, apex.stride)
+    estimate = None if adapter is None else adapter.answer(answer, apex.apex, result.next_apex)
+    return ExchangedStride(answer, result, estimate)
+
