@@ -55,21 +55,9 @@ FORBIDDEN: dict[str, tuple[str, ...]] = {
 THIRD_PARTY_EXCEPTIONS = frozenset({("pronk_ros.core.scenario", "yaml"),
                                     ("bag", "rclpy.serialization")})
 
-#: TEMPORARY, until the "exchange" work of issue 11 reaches main: the messages wing
-#: (ros/introspection.py -> messages/) and the offline re-check (bag/recorded_run.py ->
-#: analysis/). (importing module, imported module or third-party package). The test warns
-#: about an entry whose import is gone: delete it then.
-KNOWN_UPWARD: frozenset[tuple[str, str]] = frozenset({
-    ("pronk_ros.bag.export", "pronk_ros.ros.introspection"),
-    ("pronk_ros.bag.recorded_run", "pronk_ros.core.closed_loop"),
-    ("pronk_ros.bag.recorded_run", "pronk_ros.core.deadbeat"),
-    ("pronk_ros.bag.recorded_run", "pronk_ros.core.scenario"),
-    ("pronk_ros.bag.recorded_run", "pronk_ros.core.states"),
-    ("pronk_ros.bag.recorded_run", "pronk_ros.core.stiffness_adapter"),
-    ("pronk_ros.bag.recorded_run", "pronk_ros.core.dimensionless"),
-    ("pronk_ros.bag.recorded_run", "pronk_ros.analysis.series"),
-    ("pronk_ros.bag.recorded_run", "pronk_ros.ros.introspection"),
-})
+#: Known upward imports, (importing module, imported module or third-party package), each to
+#: be removed with its import; the test warns about an entry whose import is gone.
+KNOWN_UPWARD: frozenset[tuple[str, str]] = frozenset()
 
 
 def module_name(path: Path) -> str:

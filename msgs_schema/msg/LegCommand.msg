@@ -16,3 +16,8 @@ float64 map_stiffness       # template stiffness k_hat the map used for this sol
 bool feasible               # true: dead-beat (the map reaches the target within the bounds)
 float64 residual            # relative residual |f_hat(X_n, u_n) - X*| / |X*| of the solve [-]
 float64 solve_time          # wall-clock time the solve took [s]
+# Sensitivity S = d X_hat_{n+1} / d p of the prediction to each adapted map parameter p at
+# (X_n, u_n, p_n), one entry per parameter (today one: the stiffness k_hat, per N/m). The adapter
+# needs no map of its own with it. Empty: the map predicts no completed stride there.
+float64[] sensitivity_height  # d z_hat_{n+1} / d p [m per unit of p]
+float64[] sensitivity_speed   # d ydot_hat_{n+1} / d p [(m/s) per unit of p]

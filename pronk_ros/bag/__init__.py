@@ -5,8 +5,8 @@ Modules: `writer` (BagWriter), `reader` (summaries, messages), `info` (the `pron
 text), `recover` (after a SIGKILL), `reindex` (metadata.yaml from the storage files),
 `convert` (rewrite with other compression, topics, window, splits), `schema` (message
 definitions and type hashes), `qos` (offered QoS profiles), `metadata` (metadata.yaml and the
-`rosbag2` record), `player` (timed replay), `export` (CSV / JSON Lines), `recorded_run` (a
-launched run's strides), `errors`.
+`rosbag2` record), `player` (timed replay), `export` (CSV / JSON Lines), `errors`. Messages
+are decoded by `pronk_ros.messages`; `pronk_ros.analysis` reads a launched run's strides.
 """
 
 from pronk_ros.bag.errors import (

@@ -1,7 +1,7 @@
 """Decoded messages of one bag topic as CSV or JSON Lines rows, without a ROS graph.
 
 Decoding: a type installed here (with the recorded type hash, when the bag has one) is
-deserialized by rclpy into its generated class and rendered by `pronk_ros.ros.introspection`;
+deserialized by rclpy into its generated class and rendered by `pronk_ros.messages.introspection`;
 any other type (a bag from another machine or tool) is decoded from the bag's own schema
 (`ros2msg` or `ros2idl` text) with `rosbags.typesys`, rendered in the same plain-data
 convention (nested dicts in field order, lists, octets as integers 0-255, chars as strings).
@@ -25,7 +25,7 @@ from typing import Any, Protocol, TextIO
 from pronk_ros.bag.errors import BagError, BagFormatError, DefinitionNotFoundError
 from pronk_ros.bag.reader import BagSummary, TopicSummary, read_bag_summary, read_messages
 from pronk_ros.bag.schema import MessageDefinition, type_hash
-from pronk_ros.ros.introspection import (
+from pronk_ros.messages.introspection import (
     FieldPathError,
     UnknownTypeError,
     csv_row,

@@ -44,10 +44,11 @@ from pronk_ros.bag.player import (
 from pronk_ros.bag.qos import INFINITE_NS, QosProfile
 from pronk_ros.bag.reader import TopicSummary, read_bag_summary
 from pronk_ros.bag.schema import type_hash
+from pronk_ros.messages.introspection import UnknownTypeError, message_class
 from pronk_ros.ros import topics
 from pronk_ros.ros.environment import enforce_localhost
 from pronk_ros.ros.foxglove_live import FoxgloveLive
-from pronk_ros.ros.introspection import UnknownTypeError, message_class
+from pronk_ros.messages.introspection import UnknownTypeError, message_class
 
 NAME = "pronk_player"
 #: Longest wait at the end for reliable readers to acknowledge everything [s, wall].

@@ -28,7 +28,7 @@ from pronk_ros.bag.qos import QosProfile
 from pronk_ros.bag.reader import read_bag_summary
 from pronk_ros.bag.schema import MessageDefinition, package_share_directory
 from pronk_ros.bag.writer import BagWriter
-from pronk_ros.ros.introspection import FieldPathError, flattened, message_to_data
+from pronk_ros.messages.introspection import FieldPathError, flattened, message_to_data
 from tests.bag.bag_samples import (
     LATENCY_NS,
     TOPIC_NAMES,

@@ -6,9 +6,9 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+from pronk_ros.analysis.recorded_run import read_recorded_run
 from pronk_ros.bag.convert import ConvertOptions, convert_bag
 from pronk_ros.bag.metadata import read_metadata_file
-from pronk_ros.bag.recorded_run import read_recorded_run
 from pronk_ros.bag.reindex import reindex_bag
 from tests.bag.bag_samples import mcap_records
 

@@ -6,7 +6,7 @@ import time
 
 import pytest
 
-from pronk_ros.bag.recorded_run import read_recorded_run
+from pronk_ros.analysis.recorded_run import read_recorded_run
 from pronk_ros.cli import main
 from pronk_ros.ros.rerun import rerun
 from tests.conftest import RECORDED_SCENARIO

@@ -34,7 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pronk_ros.bag.recorded_run import SCENARIO_KEY, read_recorded_run, reanalyse
+    from pronk_ros.analysis.recorded_run import SCENARIO_KEY, read_recorded_run, reanalyse
 
     if args.figures is not None:
         from pronk_ros.bag.protection import refuse_output_in_bag
@@ -65,8 +65,8 @@ def run(args: argparse.Namespace) -> int:
                 f"{'-':>17}" if math.isnan(v) else f"{v:17.3e}" for v in cells))
     if args.figures is not None:
         from pronk_ros.analysis.figures import stride_response_figure
+        from pronk_ros.analysis.recorded_run import in_process_reference, recorded_series
         from pronk_ros.analysis.series import StrideSeries
-        from pronk_ros.bag.recorded_run import in_process_reference, recorded_series
 
         args.figures.mkdir(parents=True, exist_ok=True)
         reference = in_process_reference(recorded, scenario)

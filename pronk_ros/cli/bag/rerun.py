@@ -26,7 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pronk_ros.bag.recorded_run import SCENARIO_KEY, read_recorded_run
+    from pronk_ros.analysis.recorded_run import SCENARIO_KEY, read_recorded_run
     from pronk_ros.core.scenario import load_scenario
     from pronk_ros.ros.launch import parse_overrides
     from pronk_ros.ros.rerun import rerun

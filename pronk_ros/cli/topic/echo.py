@@ -46,7 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from pronk_ros.cli.topic.graph import GraphTimeoutError, ToolNode
-    from pronk_ros.ros.introspection import FieldIndexError, field_path_steps
+    from pronk_ros.messages.introspection import FieldIndexError, field_path_steps
 
     for text in args.field:  # the spelling, before waiting for the graph
         field_path_steps(text)
@@ -93,7 +93,7 @@ def renderer(message_type: type, args: argparse.Namespace) -> Callable[[Any], st
 
     Raises FieldIndexError naming every --field a message is too short for.
     """
-    from pronk_ros.ros.introspection import (
+    from pronk_ros.messages.introspection import (
         DataOptions,
         FieldIndexError,
         csv_row,

@@ -20,7 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from pronk_ros.cli.topic.graph import watched_topics
-    from pronk_ros.ros.introspection import canonical_type_name, message_class
+    from pronk_ros.messages.introspection import canonical_type_name, message_class
 
     wanted = canonical_type_name(args.message_type)  # a misspelt name fails before the watch
     names = [name for name, types in watched_topics(args, "find").items() if wanted in types]

@@ -20,7 +20,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from pronk_ros.core.errors import PronkError
 from pronk_ros.ros.environment import enforce_localhost
-from pronk_ros.ros.introspection import message_class
+from pronk_ros.messages.introspection import message_class
 
 POLL_PERIOD = 0.05  # s: longest single wait of the executor, bounds the reaction to deadlines
 SETTLE_TIME = 0.25  # s: after a topic appears, time for the rest of its endpoints to show

@@ -40,7 +40,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pronk_ros.ros.introspection import message_class, message_from_data, parse_yaml_values
+    from pronk_ros.messages.introspection import (
+        message_class,
+        message_from_data,
+        parse_yaml_values,
+    )
 
     # Everything the user typed is checked before any DDS traffic.
     message_type = message_class(args.message_type)
@@ -56,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
 
     from pronk_ros.cli.topic.graph import GraphTimeoutError, ToolNode, qos_profile
     from pronk_ros.core.errors import PronkError
-    from pronk_ros.ros.introspection import message_type_name
+    from pronk_ros.messages.introspection import message_type_name
 
     with ToolNode("pub") as tool:
         topic = tool.resolve(args.topic)

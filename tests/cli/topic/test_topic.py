@@ -58,7 +58,7 @@ def test_echo_no_arr_and_no_str() -> None:
 
 
 def test_echo_rejects_an_unknown_field_before_subscribing() -> None:
-    from pronk_ros.ros.introspection import FieldPathError
+    from pronk_ros.messages.introspection import FieldPathError
 
     with pytest.raises(FieldPathError, match="has no field 'hieght'"):
         render("--field", "hieght")

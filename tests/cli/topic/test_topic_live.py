@@ -16,8 +16,8 @@ import yaml
 from pronk_msgs.msg import ApexState
 
 from pronk_ros.core.scenario import load_scenario
+from pronk_ros.messages.conversions import FRAME_ID
 from pronk_ros.ros import topics
-from pronk_ros.ros.conversions import FRAME_ID
 from pronk_ros.ros.environment import ros_environment
 from tests.cli.topic.topic_cli import DEADLINE, ONE_STRIDE, SIM, one_error_line, run_cli
 

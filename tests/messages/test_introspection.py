@@ -22,7 +22,7 @@ from std_msgs.msg import (
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from pronk_ros.core.errors import PronkError
-from pronk_ros.ros.introspection import (
+from pronk_ros.messages.introspection import (
     DataOptions,
     FieldIndexError,
     FieldPathError,

@@ -1,13 +1,15 @@
 """A recorded closed-loop run, read back from its bag and re-checked offline.
 
-`read_recorded_run` decodes the gait-level topics (ApexState, LegCommand, StiffnessEstimate)
-of a bag into per-stride rows. `reanalyse` recomputes, stride by stride and with no ROS graph,
-what the adapter and the controller should have published from the recorded apexes and
-commands, using the same core functions the nodes call, and reports where the recording
-differs. An unmodified run differs by zero; an altered record shows the stride where the
-recording stops being self-consistent. `in_process_reference` runs the recorded scenario with
-the in-process runner, in the recording's mode (which a lockstep recording of the unmodified
-scenario equals) and in the other one (adaptive <-> non-adaptive), for the figures.
+`read_recorded_run` decodes the gait-level topics (ApexState, LegCommand, StiffnessEstimate,
+GaitEvent) of a bag into per-stride rows, through `pronk_ros.messages.conversions`; a bag
+recorded before a message gained fields (LegCommand's sensitivities) is decoded from its own
+schema. `reanalyse` recomputes, stride by stride and with no ROS graph, what the controller and
+the adapter should have published, by `pronk_ros.core.exchange.closed_loop_step` with the
+recording as the plant (the stride the in-process loop and the stability map take), and reports
+where the recording differs. An unmodified run differs by zero; an altered record shows the
+stride where the recording stops being self-consistent. `in_process_reference` runs the recorded
+scenario with the in-process runner, in the recording's mode (which a lockstep recording of the
+unmodified scenario equals) and in the other one (adaptive <-> non-adaptive), for the figures.
 """
 
 from __future__ import annotations
@@ -16,17 +18,29 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
+from pronk_ros.analysis.series import StrideSeries
+from pronk_ros.bag.export import topic_decoder
 from pronk_ros.bag.reader import read_bag_summary, read_messages
-from pronk_ros.core.closed_loop import (
-    ClosedLoopRun,
-    command_bounds,
-    map_with_stiffness,
-    run_closed_loop,
+from pronk_ros.core.closed_loop import ClosedLoopRun, run_closed_loop
+from pronk_ros.core.dimensionless import Scales
+from pronk_ros.core.exchange import (
+    AdapterStep,
+    ApexSample,
+    CommandAnswer,
+    ControllerStep,
+    closed_loop_step,
 )
-from pronk_ros.core.deadbeat import deadbeat_command
 from pronk_ros.core.scenario import Scenario
-from pronk_ros.core.states import Apex, Command
-from pronk_ros.core.stiffness_adapter import updated_stiffness
+from pronk_ros.core.states import Apex, Command, StrideResult
+from pronk_ros.messages.conversions import (
+    apex_from_msg,
+    command_answer_from_msg,
+    estimate_from_msg,
+    fall_from_msg,
+)
+from pronk_ros.messages.introspection import message_class, message_from_data
 
 APEX_TYPE = "pronk_msgs/msg/ApexState"
 COMMAND_TYPE = "pronk_msgs/msg/LegCommand"
@@ -43,12 +57,25 @@ class RecordedStride:
 
     stride: int
     apex: Apex
-    command: Command | None
-    predicted: Apex | None
-    map_stiffness: float | None
+    answer: CommandAnswer | None
     estimate: float | None
-    feasible: bool = False
     failure: str = ""  # the GaitEvent FALL detail of this stride
+
+    @property
+    def command(self) -> Command | None:
+        return self.answer.command if self.answer is not None else None
+
+    @property
+    def predicted(self) -> Apex | None:
+        return self.answer.predicted if self.answer is not None else None
+
+    @property
+    def map_stiffness(self) -> float | None:
+        return self.answer.stiffness if self.answer is not None else None
+
+    @property
+    def feasible(self) -> bool:
+        return self.answer is not None and self.answer.solution.feasible
 
 
 @dataclass(frozen=True)
@@ -60,46 +87,32 @@ class RecordedRun:
     custom_data: dict[str, str]
 
 
-def _decode(type_name: str, data: bytes):
-    from rclpy.serialization import deserialize_message
-
-    from pronk_ros.ros.introspection import message_class
-
-    return deserialize_message(data, message_class(type_name))
-
-
 def read_recorded_run(path: Path) -> RecordedRun:
-    """Decode a bag's ApexState, LegCommand and StiffnessEstimate messages by stride."""
+    """Decode a bag's ApexState, LegCommand, StiffnessEstimate and GaitEvent messages by stride
+    (the first of each per stride)."""
     summary = read_bag_summary(Path(path))
-    by_type = {t.metadata.type: t.metadata.name for t in summary.topics}
-    wanted = [by_type[t] for t in GAIT_TYPES if t in by_type]
-    apexes, commands, estimates, falls = {}, {}, {}, {}
-    for message in read_messages(Path(path), topics=wanted):
-        decoded = _decode(message.type_name, message.data)
+    topics = {t.metadata.name: (message_class(t.metadata.type), topic_decoder(t))
+              for t in summary.topics if t.metadata.type in GAIT_TYPES}
+    apexes: dict[int, Apex] = {}
+    answers: dict[int, CommandAnswer] = {}
+    estimates: dict[int, float] = {}
+    falls: dict[int, str] = {}
+    for message in read_messages(Path(path), topics=list(topics)):
+        message_type, decoder = topics[message.topic]
+        decoded = message_from_data(message_type, decoder.message_data(message.data))
         if message.type_name == APEX_TYPE:
-            apexes.setdefault(decoded.stride, decoded)
+            sample = apex_from_msg(decoded)
+            apexes.setdefault(sample.stride, sample.apex)
         elif message.type_name == COMMAND_TYPE:
-            commands.setdefault(decoded.stride, decoded)
+            answer = command_answer_from_msg(decoded)
+            answers.setdefault(answer.stride, answer)
         elif message.type_name == ESTIMATE_TYPE:
-            estimates.setdefault(decoded.stride, decoded)
-        elif decoded.kind == decoded.FALL:
-            falls.setdefault(decoded.stride, decoded.detail or "fall")
-    rows = []
-    for n in sorted(apexes):
-        a, c, e = apexes[n], commands.get(n), estimates.get(n)
-        apex = Apex(a.height, a.speed, a.pitch, a.pitch_rate, a.position,
-                    a.header.stamp.sec + 1e-9 * a.header.stamp.nanosec)
-        command = predicted = None
-        if c is not None:
-            command = Command(c.touchdown_angle, c.touchdown_length, c.liftoff_length,
-                              c.hip_torque)
-            if math.isfinite(c.predicted_height) and math.isfinite(c.predicted_speed):
-                predicted = Apex(c.predicted_height, c.predicted_speed)
-        rows.append(RecordedStride(n, apex, command, predicted,
-                                   c.map_stiffness if c is not None else None,
-                                   e.stiffness if e is not None else None,
-                                   bool(c is not None and c.feasible), falls.get(n, "")))
-    return RecordedRun(Path(path), tuple(rows), dict(summary.metadata.custom_data))
+            estimates.setdefault(decoded.stride, estimate_from_msg(decoded).stiffness)
+        elif (fall := fall_from_msg(decoded)) is not None:
+            falls.setdefault(decoded.stride, fall)
+    rows = tuple(RecordedStride(n, apexes[n], answers.get(n), estimates.get(n), falls.get(n, ""))
+                 for n in sorted(apexes))
+    return RecordedRun(Path(path), rows, dict(summary.metadata.custom_data))
 
 
 @dataclass(frozen=True)
@@ -140,40 +153,42 @@ class ReplayReport:
 
 
 def reanalyse(run: RecordedRun, scenario: Scenario, *, tolerance: float = 1e-9) -> ReplayReport:
-    """Recompute each stride's adapter update and dead-beat solve from the recording.
+    """Recompute each stride's dead-beat solve and adapter update from the recording.
 
-    The controller's warm start is the recorded previous command, so an unmodified recording
-    is reproduced to rounding; its map is the scenario's map with the recorded k_hat.
+    Stride n is `closed_loop_step` from the recorded X_n with the recorded k_hat_n, warm-started
+    from the recorded u_{n-1}, with the recorded X_{n+1} as the plant's answer: an unmodified
+    recording is reproduced exactly. A recording without the commands' sensitivities (recorded
+    before LegCommand carried them) is re-checked alike: the controller step computes them.
     """
-    base_map = scenario.approximate_map()
-    reference = base_map.params.stiffness
-    target = scenario.target
-    bounds = command_bounds(scenario)
+    controller = ControllerStep(scenario)
+    adapter = AdapterStep.of(scenario)
+    by_stride = {row.stride: row for row in run.strides}
+    recomputed: dict[int, float] = {}  # stride -> estimate recomputed from the stride before
     nan = math.nan
     checks = []
     previous = None
     for row in run.strides:
-        d_estimate = d_used = nan
-        if previous is not None and previous.command is not None and row.estimate is not None \
-                and previous.map_stiffness is not None:
-            update = updated_stiffness(map_with_stiffness(base_map, previous.map_stiffness),
-                                       previous.apex, previous.command, previous.predicted,
-                                       row.apex, target, reference, scenario.adapter)
-            d_estimate = row.estimate - update.stiffness
-        if row.estimate is not None and row.map_stiffness is not None:
-            d_used = row.map_stiffness - row.estimate
         d_angle = d_rtd = d_z = d_v = nan
         comparable = previous is not None or row.stride == 0  # a known warm start
-        if row.command is not None and row.map_stiffness is not None and comparable:
-            solution = deadbeat_command(
-                row.apex, target, map_with_stiffness(base_map, row.map_stiffness), bounds=bounds,
-                initial=previous.command if previous is not None else None,
-                reference=previous.command if previous is not None else None)
-            d_angle = row.command.angle - solution.command.angle
-            d_rtd = row.command.r_td - solution.command.r_td
-            if row.predicted is not None and solution.predicted_apex is not None:
-                d_z = row.predicted.height - solution.predicted_apex.height
-                d_v = row.predicted.speed - solution.predicted_apex.speed
+        if row.answer is not None and comparable:
+            after = by_stride.get(row.stride + 1)
+            recorded = StrideResult(after.apex if after is not None else None, None)
+            step = closed_loop_step(controller, adapter, lambda *_, answer=recorded: answer,
+                                    ApexSample(row.stride, row.apex), row.answer.stiffness,
+                                    previous.command if previous is not None else None)
+            if after is not None and step.estimate is not None:
+                recomputed[after.stride] = step.estimate.stiffness
+            solved = step.answer
+            d_angle = row.answer.command.angle - solved.command.angle
+            d_rtd = row.answer.command.r_td - solved.command.r_td
+            if row.predicted is not None and solved.predicted is not None:
+                d_z = row.predicted.height - solved.predicted.height
+                d_v = row.predicted.speed - solved.predicted.speed
+        d_estimate = d_used = nan
+        if row.estimate is not None and row.stride in recomputed:
+            d_estimate = row.estimate - recomputed[row.stride]
+        if row.estimate is not None and row.map_stiffness is not None:
+            d_used = row.map_stiffness - row.estimate
         checks.append(StrideCheck(row.stride, d_estimate, d_used, d_angle, d_rtd, d_z, d_v))
         previous = row
     return ReplayReport(tuple(checks), tolerance)
@@ -207,13 +222,9 @@ def in_process_reference(run: RecordedRun, scenario: Scenario) -> InProcessRefer
     return InProcessReference(same, other, difference)
 
 
-def recorded_series(run: RecordedRun, scenario: Scenario, label: str = "recorded"):
+def recorded_series(run: RecordedRun, scenario: Scenario,
+                    label: str = "recorded") -> StrideSeries:
     """The run as a `StrideSeries`, so the experiments' figures can be drawn from a bag."""
-    import numpy as np
-
-    from pronk_ros.analysis.series import StrideSeries
-    from pronk_ros.core.dimensionless import Scales
-
     rows = run.strides
     nan = math.nan
 

@@ -1,4 +1,6 @@
-"""Offline re-check of a recorded launch: zero differences, and the stride of a tampered record."""
+"""Offline re-check of a recorded launch: zero differences, and the stride of a tampered record;
+a recording made before LegCommand carried the prediction's sensitivity still reads, exports
+and re-checks."""
 
 from __future__ import annotations
 
@@ -8,12 +10,18 @@ import pytest
 from pronk_msgs.msg import StiffnessEstimate
 from rclpy.serialization import deserialize_message, serialize_message
 
+from pronk_ros.analysis.recorded_run import in_process_reference, read_recorded_run, reanalyse
 from pronk_ros.bag.reader import read_bag_summary, read_messages
-from pronk_ros.bag.recorded_run import in_process_reference, read_recorded_run, reanalyse
 from pronk_ros.bag.writer import BagWriter
 from pronk_ros.cli import main
 from pronk_ros.core.scenario import load_scenario
 from tests.conftest import RECORDED_SCENARIO as SCENARIO
+
+#: 8 SLIP strides of stiffness_low_20 launched (lockstep, adaptive) before LegCommand had the
+#: sensitivity fields (commit fa2b9bf), gait topics only: its LegCommand schema is the old one.
+OLD_BAG = Path(__file__).parent / "data" / "legcommand_without_sensitivity"
+#: The scenario settings the old bag was recorded with, pinned against later default changes.
+OLD_SCENARIO = load_scenario("stiffness_low_20").with_changes(plant="slip", input_set="radial")
 
 
 def tampered_copy(source: Path, target: Path, stride: int, delta: float) -> None:
@@ -44,6 +52,33 @@ def test_unmodified_recording_is_reproduced_exactly(recorded_run_bag: Path) -> N
     compared = [c for c in report.checks if c.stride > 0]
     assert all(c.estimate == 0.0 and c.angle == 0.0 for c in compared)
     assert report.max_abs("predicted_height") <= 1e-12
+    commands = [s for s in run.strides if s.answer is not None]
+    assert commands and all(s.answer.sensitivity is not None for s in commands)
+
+
+def test_a_recording_without_sensitivities_reads_and_is_reproduced_exactly() -> None:
+    run = read_recorded_run(OLD_BAG)
+    assert [s.stride for s in run.strides] == list(range(9))
+    assert all(s.answer is not None and s.answer.sensitivity is None for s in run.strides)
+    report = reanalyse(run, OLD_SCENARIO)
+    assert report.first_divergence is None
+    compared = [c for c in report.checks if c.stride > 0]
+    assert len(compared) == 8
+    assert all(c.estimate == 0.0 and c.used_stiffness == 0.0 and c.angle == 0.0
+               and c.r_td == 0.0 for c in compared)
+
+
+def test_a_recording_without_sensitivities_analyses_and_exports(tmp_path: Path,
+                                                                 capsys) -> None:
+    scenario = tmp_path / "old.yaml"
+    scenario.write_text("map_stiffness_error: -0.2\ninput_set: radial\n")
+    assert main(["bag", "analyze", str(OLD_BAG), "--scenario", str(scenario)]) == 0
+    assert "consistent: every recorded update and command is reproduced" in capsys.readouterr().out
+    out = tmp_path / "commands.csv"
+    assert main(["bag", "export", str(OLD_BAG), "--topic", "/pronk/leg_command", "-o",
+                 str(out)]) == 0
+    header, *rows = out.read_text().splitlines()
+    assert "map_stiffness" in header and "sensitivity" not in header and len(rows) == 9
 
 
 @pytest.mark.ros

@@ -1,0 +1,150 @@
+"""pronk_msgs messages <-> their core twins, both ways; incoming fields validated once.
+
+Every decoder raises a `PronkError` (InvalidStateError) naming the bad field, so a node rejects
+a message with one line and keeps the decoded twin for everything after.
+"""
+
+from __future__ import annotations
+
+import math
+
+from builtin_interfaces.msg import Time
+from pronk_msgs.msg import ApexState, BodyState, GaitEvent, LegCommand, StiffnessEstimate
+
+from pronk_ros.core.deadbeat import DeadbeatSolution
+from pronk_ros.core.errors import InvalidStateError, PronkError
+from pronk_ros.core.exchange import ApexSample, CommandAnswer, StiffnessAnswer
+from pronk_ros.core.sampling import BodySamples
+from pronk_ros.core.states import Apex, Command, FailureKind
+from pronk_ros.core.states import GaitEvent as CoreGaitEvent
+from pronk_ros.core.stiffness_adapter import PredictionSensitivity, StiffnessUpdate
+
+FRAME_ID = "world"
+EVENT_KINDS = {"touchdown": GaitEvent.TOUCHDOWN, "bottom": GaitEvent.BOTTOM,
+               "liftoff": GaitEvent.LIFTOFF, "apex": GaitEvent.APEX, "fall": GaitEvent.FALL}
+
+
+def time_msg(seconds: float) -> Time:
+    """A builtin_interfaces/Time for a simulated time [s] (nanosecond resolution)."""
+    nanoseconds = max(0, round(seconds * 1e9))
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def seconds(stamp: Time) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _stamped(message, stamp: Time):
+    message.header.stamp = stamp
+    message.header.frame_id = FRAME_ID
+    return message
+
+
+# -- ApexState ----------------------------------------------------------------------------
+def apex_msg(sample: ApexSample) -> ApexState:
+    apex = sample.apex
+    return _stamped(ApexState(stride=sample.stride, height=apex.height, speed=apex.speed,
+                              pitch=apex.pitch, pitch_rate=apex.pitch_rate,
+                              position=apex.position), time_msg(apex.time))
+
+
+def apex_from_msg(message: ApexState) -> ApexSample:
+    """The apex a message carries; InvalidStateError for NaN/inf or a non-positive height."""
+    return ApexSample(message.stride,
+                      Apex(height=message.height, speed=message.speed, pitch=message.pitch,
+                           pitch_rate=message.pitch_rate, position=message.position,
+                           time=seconds(message.header.stamp)))
+
+
+# -- LegCommand ---------------------------------------------------------------------------
+def command_msg(answer: CommandAnswer, stamp: Time, solve_time: float = 0.0) -> LegCommand:
+    """The LegCommand of an answer, stamped with the answered apex's time; ``solve_time`` [s]."""
+    command, predicted, sensitivity = answer.command, answer.predicted, answer.sensitivity
+    return _stamped(LegCommand(
+        stride=answer.stride, touchdown_angle=command.angle, touchdown_length=command.r_td,
+        liftoff_length=command.r_lo, hip_torque=command.torque,
+        predicted_height=predicted.height if predicted else math.nan,
+        predicted_speed=predicted.speed if predicted else math.nan,
+        map_stiffness=answer.stiffness, feasible=answer.solution.feasible,
+        residual=answer.solution.residual, solve_time=solve_time,
+        sensitivity_height=list(sensitivity.height) if sensitivity else [],
+        sensitivity_speed=list(sensitivity.speed) if sensitivity else []), stamp)
+
+
+def command_answer_from_msg(message: LegCommand) -> CommandAnswer:
+    """The answer a LegCommand carries: a NaN prediction is none, empty sensitivities (or a
+    recording older than them) are none; InvalidStateError for an impossible command, a
+    map stiffness that is not finite and > 0, or sensitivities of the wrong length."""
+    command = Command(angle=message.touchdown_angle, r_td=message.touchdown_length,
+                      r_lo=message.liftoff_length, torque=message.hip_torque)
+    predicted = None
+    if not (math.isnan(message.predicted_height) and math.isnan(message.predicted_speed)):
+        predicted = Apex(height=message.predicted_height, speed=message.predicted_speed)
+    stiffness = _stiffness(message.map_stiffness, "LegCommand.map_stiffness")
+    heights, speeds = tuple(message.sensitivity_height), tuple(message.sensitivity_speed)
+    sensitivity = None
+    if heights or speeds:
+        if not all(math.isfinite(v) for v in heights + speeds):
+            raise InvalidStateError("LegCommand sensitivities must be finite")
+        try:
+            sensitivity = PredictionSensitivity(heights, speeds)
+        except PronkError as exc:
+            raise InvalidStateError(f"LegCommand: {exc}") from None
+    solution = DeadbeatSolution(command, predicted, bool(message.feasible), message.residual,
+                                iterations=0, evaluations=0)
+    return CommandAnswer(message.stride, solution, stiffness, sensitivity)
+
+
+# -- StiffnessEstimate --------------------------------------------------------------------
+def estimate_msg(answer: StiffnessAnswer, stamp: Time, gain: float) -> StiffnessEstimate:
+    update = answer.update
+    return _stamped(StiffnessEstimate(stride=answer.stride, stiffness=update.stiffness,
+                                      previous_stiffness=update.previous_stiffness,
+                                      error_height=update.error_height,
+                                      error_speed=update.error_speed, gain=gain,
+                                      accepted=update.accepted, reason=update.reason), stamp)
+
+
+def estimate_from_msg(message: StiffnessEstimate) -> StiffnessAnswer:
+    """The estimate a message carries; InvalidStateError unless its stiffness is finite and
+    > 0 N/m."""
+    stiffness = _stiffness(message.stiffness, "StiffnessEstimate.stiffness")
+    return StiffnessAnswer(message.stride, StiffnessUpdate(
+        stiffness, message.previous_stiffness, message.error_height, message.error_speed,
+        bool(message.accepted), message.reason))
+
+
+def _stiffness(value: float, name: str) -> float:
+    if not (math.isfinite(value) and value > 0.0):
+        raise InvalidStateError(f"{name} must be finite and > 0 N/m, got {value!r}")
+    return value
+
+
+# -- GaitEvent and BodyState --------------------------------------------------------------
+def gait_event_msg(event: CoreGaitEvent, stride: int,
+                   failure: FailureKind | None = None) -> GaitEvent:
+    """A gait event of stride ``stride``; a fall carries its failure kind as the detail."""
+    detail = failure.value if event.kind == "fall" and failure is not None else ""
+    return _stamped(GaitEvent(kind=EVENT_KINDS[event.kind], stride=stride,
+                              leg=-1 if event.leg is None else event.leg, detail=detail),
+                    time_msg(event.time))
+
+
+def fall_from_msg(message: GaitEvent) -> str | None:
+    """The failure a FALL event names ("fall" when it names none); None for other events."""
+    if message.kind != GaitEvent.FALL:
+        return None
+    return message.detail or "fall"
+
+
+def body_state_msgs(samples: BodySamples, stride: int) -> list[BodyState]:
+    """One BodyState per sample of stride ``stride``."""
+    return [_stamped(BodyState(stride=stride, y=samples.y[i], z=samples.z[i],
+                               pitch=samples.pitch[i], y_dot=samples.y_dot[i],
+                               z_dot=samples.z_dot[i], pitch_rate=samples.pitch_rate[i],
+                               phase=int(samples.phase[i]),
+                               leg_length=samples.leg_length[i].tolist(),
+                               hip_torque=samples.hip_torque[i].tolist(),
+                               leg_in_contact=samples.leg_in_contact[i].tolist()),
+                     time_msg(samples.time[i]))
+            for i in range(len(samples))]
