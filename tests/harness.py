@@ -61,32 +61,17 @@ class TopicCollector:
     """
 
     def __init__(self, topics: dict[str, type], qos=None) -> None:
-        import threading
-
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-
+        from pronk_ros.ros.spin import OwnNode
         from pronk_ros.ros.topics import ANSWER_QOS, TOPIC_QOS
 
-        self.context = rclpy.Context()
-        rclpy.init(args=[], context=self.context)
-        self.node = rclpy.create_node("test_collector", context=self.context)
+        self.own = OwnNode("test_collector")
+        self.node = self.own.node
         self.messages: dict[str, list] = {topic: [] for topic in topics}
         for topic, message_type in topics.items():
             profile = qos or TOPIC_QOS.get(topic, ANSWER_QOS)
             self.node.create_subscription(message_type, topic, self.messages[topic].append,
                                           profile)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
-
-    def _spin(self) -> None:
-        try:
-            while self.context.ok():
-                self.executor.spin_once(timeout_sec=0.05)
-        except Exception:  # the context was shut down under us
-            pass
+        self.own.spin_in_background()
 
     def wait_for(self, topic: str, count: int, timeout: float) -> bool:
         import time
@@ -97,9 +82,7 @@ class TopicCollector:
         return len(self.messages[topic]) >= count
 
     def close(self) -> None:
-        self.context.try_shutdown()
-        self.thread.join(timeout=2.0)
-        self.node.destroy_node()
+        self.own.close()
 
 
 def answered(send: Callable[[], object], timeout: float = 30.0, attempt: float = 3.0):

@@ -46,14 +46,13 @@ def pipeline(scenario_name: str, plant: str, strides: int, body_rate: float,
 
 def _pipeline(scenario_name: str, plant: str, strides: int, body_rate: float,
               env: dict[str, str], robot_view: bool) -> tuple[float, list[float]]:
-    import rclpy
     from pronk_msgs.msg import ApexState, LegCommand
 
     from pronk_ros.ros import topics
+    from pronk_ros.ros.spin import OwnNode
 
-    context = rclpy.Context()
-    rclpy.init(args=[], context=context)
-    node = rclpy.create_node("bench_probe", context=context)
+    probe = OwnNode("bench_probe")
+    node = probe.node
     apex_at: dict[int, float] = {}
     command_at: dict[int, float] = {}
     node.create_subscription(ApexState, topics.APEX,
@@ -74,19 +73,13 @@ def _pipeline(scenario_name: str, plant: str, strides: int, body_rate: float,
                                "-p", f"robot_view:={str(robot_view).lower()}"],
                        env),
     ]
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
     try:
-        deadline = time.monotonic() + 120.0
-        while processes[-1].running() and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.01)
-        end = time.monotonic() + 1.0
-        while len(command_at) <= strides and time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.01)
+        probe.spin_until(lambda: not processes[-1].running(), 120.0)
+        probe.spin_until(lambda: len(command_at) > strides, 1.0)
     finally:
         for process in reversed(processes):
             process.stop()
-        context.try_shutdown()
+        probe.close()
     if len(apex_at) < strides + 1:
         print(f"probe received {len(apex_at)} apexes, {len(command_at)} commands", file=sys.stderr)
         raise RuntimeError(f"the pipeline delivered {len(apex_at)} of {strides + 1} apexes:\n"

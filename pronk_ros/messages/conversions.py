@@ -57,12 +57,14 @@ def apex_from_msg(message: ApexState) -> ApexSample:
 
 
 # -- LegCommand ---------------------------------------------------------------------------
-def command_msg(answer: CommandAnswer, stamp: Time, solve_time: float = 0.0) -> LegCommand:
-    """The LegCommand of an answer, stamped with the answered apex's time; ``solve_time`` [s]."""
+def command_msg(answer: CommandAnswer, stamp: Time, input_set: str,
+                solve_time: float = 0.0) -> LegCommand:
+    """The LegCommand of an answer, stamped with the answered apex's time, naming the inputs
+    the solve chose ("torque" or "radial"); ``solve_time`` [s]."""
     command, predicted, sensitivity = answer.command, answer.predicted, answer.sensitivity
     return _stamped(LegCommand(
         stride=answer.stride, touchdown_angle=command.angle, touchdown_length=command.r_td,
-        liftoff_length=command.r_lo, hip_torque=command.torque,
+        liftoff_length=command.r_lo, hip_torque=command.torque, input_set=input_set,
         predicted_height=predicted.height if predicted else math.nan,
         predicted_speed=predicted.speed if predicted else math.nan,
         map_stiffness=answer.stiffness, feasible=answer.solution.feasible,

@@ -1,4 +1,4 @@
-"""pronk_controller: answers every ApexState with the dead-beat LegCommand on its own map.
+"""pronk_controller: answers every ApexState with the dead-beat LegCommand of its scenario's map.
 
 With an adapter in the graph, the solve for apex n waits for the StiffnessEstimate of apex n
 (bounded by ``estimate_timeout``, after which it proceeds on its last estimate and counts a
@@ -7,52 +7,61 @@ miss); when the adapter disappears it stops waiting and runs on its last estimat
 
 from __future__ import annotations
 
-import math
 import sys
 import time
+from dataclasses import dataclass
 
+from builtin_interfaces.msg import Time
 from pronk_msgs.msg import ApexState, LegCommand, StiffnessEstimate
-from rclpy.node import Node
 
-from pronk_ros.core.closed_loop import command_bounds
-from pronk_ros.core.deadbeat import DeadbeatController
 from pronk_ros.core.errors import PronkError
+from pronk_ros.core.exchange import ApexSample, ControllerStep
+from pronk_ros.core.states import Command
+from pronk_ros.messages.conversions import apex_from_msg, command_msg, estimate_from_msg
 from pronk_ros.ros import topics
-from pronk_ros.ros.conversions import FRAME_ID, apex_from_msg, stiffness_from_msg
 from pronk_ros.ros.diagnostics import NodeDiagnostics
 from pronk_ros.ros.node_parameters import (
     Spec,
     declare_parameters,
-    map_from_values,
     map_specs,
     scenario_parameter,
-    target_from_values,
+    settings_from,
+    with_scenario_values,
 )
-from pronk_ros.ros.spin import spin_node
+from pronk_ros.ros.spin import SuiteNode, spin_node
 
 POLL_PERIOD = 0.005  # s, wall clock: how often a waiting solve checks its timeout
 
 
-class ControllerNode(Node):
+@dataclass(frozen=True)
+class ControllerSettings:
+    """The controller's own parameters (its map and target are the scenario's)."""
+
+    wait_for_estimate: bool = True  # lockstep: wait for the adapter's estimate of each apex
+    estimate_timeout: float = 5.0  # longest wait for an estimate [s, wall clock]
+
+
+class ControllerNode(SuiteNode):
     """Subscribes to ApexState and StiffnessEstimate, publishes LegCommand."""
 
     def __init__(self) -> None:
         super().__init__("pronk_controller")
-        self.scenario = scenario_parameter(self)
-        specs = map_specs(self.scenario) + [
-            Spec("wait_for_estimate", self.scenario.adaptive, "lockstep: wait for the "
+        scenario = scenario_parameter(self)
+        defaults = ControllerSettings(wait_for_estimate=scenario.adaptive)
+        specs = map_specs(scenario) + [
+            Spec("wait_for_estimate", defaults.wait_for_estimate, "lockstep: wait for the "
                  "adapter's estimate of each apex before solving"),
-            Spec("estimate_timeout", 5.0, "longest wait for an estimate [s, wall clock]",
-                 0.001, 60.0),
+            Spec("estimate_timeout", defaults.estimate_timeout, "longest wait for an estimate "
+                 "[s, wall clock]", 0.001, 60.0),
         ]
-        self.values = declare_parameters(self, specs, on_change=self.values_changed)
+        values = declare_parameters(self, specs, on_change=self.values_changed)
+        self.step = ControllerStep(with_scenario_values(scenario, values))
+        self.settings = settings_from(defaults, values)
         self.diagnostics = NodeDiagnostics(self)
-        self.k_hat = self.values["map_stiffness"]
-        self.controller = DeadbeatController(map_from_values(self.values, self.scenario),
-                                             target_from_values(self.values),
-                                             bounds=command_bounds(self.scenario))
+        self.k_hat = self.step.initial_stiffness
+        self.warm: Command | None = None
         self.estimates: dict[int, float] = {}
-        self.pending: ApexState | None = None
+        self.pending: tuple[ApexSample, Time] | None = None
         self.pending_since = 0.0
         self.adapter_seen = False
         self.adapter_present = False
@@ -64,43 +73,41 @@ class ControllerNode(Node):
         self.create_timer(POLL_PERIOD, self.check_timeout)
 
     def values_changed(self, changes: dict) -> str | None:
-        merged = {**self.values, **changes}
         try:
-            map_from_values(merged, self.scenario, self.k_hat)
-            target = target_from_values(merged)
+            step = ControllerStep(with_scenario_values(self.step.scenario, changes))
+            settings = settings_from(self.settings, changes)
         except PronkError as exc:
             return str(exc)
-        if "map_stiffness" in changes:
-            self.k_hat = changes["map_stiffness"]
-        self.values = merged
-        self.controller.target = target
+        if "map_stiffness_error" in changes:
+            self.k_hat = step.initial_stiffness
+        self.step, self.settings = step, settings
         self.get_logger().info(f"parameters changed: {changes}")
         return None
 
     def on_apex(self, message: ApexState) -> None:
         try:
-            apex_from_msg(message)
+            sample = apex_from_msg(message)
         except PronkError as exc:
             self.diagnostics.count("rejected_apex", f"rejected ApexState {message.stride}: {exc}")
             return
         if self.pending is not None:
-            self.diagnostics.count("missed_estimate", f"apex {message.stride} arrived before "
-                                   f"apex {self.pending.stride} was answered")
-            self.solve(self.pending, self.k_hat)
-        self.pending, self.pending_since = message, time.monotonic()
+            self.diagnostics.count("missed_estimate", f"apex {sample.stride} arrived before "
+                                   f"apex {self.pending[0].stride} was answered")
+            self.solve(self.k_hat)
+        self.pending, self.pending_since = (sample, message.header.stamp), time.monotonic()
         self.try_solve()
 
     def on_estimate(self, message: StiffnessEstimate) -> None:
         try:
-            k = stiffness_from_msg(message)
+            estimate = estimate_from_msg(message)
         except PronkError as exc:
             self.diagnostics.count("rejected_estimate",
                                    f"rejected StiffnessEstimate {message.stride}: {exc}")
             return
         self.adapter_seen = True
         self.adapter_responsive = True
-        self.estimates[message.stride] = k
-        for old in [s for s in self.estimates if s < message.stride - 8]:
+        self.estimates[estimate.stride] = estimate.stiffness
+        for old in [s for s in self.estimates if s < estimate.stride - 8]:
             del self.estimates[old]
         self.try_solve()
 
@@ -108,7 +115,7 @@ class ControllerNode(Node):
         """Lockstep waits while an adapter is expected: before it first appears and while it
         answers; not after it vanished from the graph or let an estimate time out (a killed
         process stays in the graph until its lease expires)."""
-        if not self.values["wait_for_estimate"]:
+        if not self.settings.wait_for_estimate:
             return False
         if self.count_publishers(topics.STIFFNESS) > 0:
             self.adapter_present = True
@@ -120,49 +127,40 @@ class ControllerNode(Node):
         return not self.adapter_seen
 
     def try_solve(self) -> None:
-        message = self.pending
-        if message is None:
+        if self.pending is None:
             return
-        if message.stride in self.estimates:
-            self.solve(message, self.estimates[message.stride])
-        elif message.stride == 0 or not self.waiting_for_adapter():
-            self.solve(message, self.k_hat)
+        stride = self.pending[0].stride
+        if stride in self.estimates:
+            self.solve(self.estimates[stride])
+        elif stride == 0 or not self.waiting_for_adapter():
+            self.solve(self.k_hat)
 
     def check_timeout(self) -> None:
         if self.pending is None:
             return
         if not self.waiting_for_adapter():
             self.try_solve()
-        elif time.monotonic() - self.pending_since > self.values["estimate_timeout"]:
+        elif time.monotonic() - self.pending_since > self.settings.estimate_timeout:
             self.diagnostics.count("missed_estimate", f"no estimate for apex "
-                                   f"{self.pending.stride} within "
-                                   f"{self.values['estimate_timeout']} s: k_hat = "
+                                   f"{self.pending[0].stride} within "
+                                   f"{self.settings.estimate_timeout} s: k_hat = "
                                    f"{self.k_hat:.6g} N/m; not waiting until it answers")
             self.adapter_responsive = False
-            self.solve(self.pending, self.k_hat)
+            self.solve(self.k_hat)
 
-    def solve(self, message: ApexState, k_hat: float) -> None:
-        self.pending = None
+    def solve(self, k_hat: float) -> None:
+        """Answer the pending apex on the map with ``k_hat`` [N/m]."""
+        assert self.pending is not None
+        (sample, stamp), self.pending = self.pending, None
         self.k_hat = k_hat
-        self.controller.return_map = map_from_values(self.values, self.scenario, k_hat)
         start = time.perf_counter()
-        solution = self.controller.command(apex_from_msg(message))
+        answer = self.step.answer(sample, k_hat, self.warm)
         elapsed = time.perf_counter() - start
-        predicted = solution.predicted_apex
-        command = solution.command
-        reply = LegCommand(stride=message.stride, touchdown_angle=command.angle,
-                           touchdown_length=command.r_td, liftoff_length=command.r_lo,
-                           hip_torque=command.torque,
-                           input_set=self.controller.bounds.input_set,
-                           predicted_height=predicted.height if predicted else math.nan,
-                           predicted_speed=predicted.speed if predicted else math.nan,
-                           map_stiffness=k_hat, feasible=solution.feasible,
-                           residual=solution.residual, solve_time=elapsed)
-        reply.header.stamp = message.header.stamp
-        reply.header.frame_id = FRAME_ID
-        self.publisher.publish(reply)
+        self.warm = answer.command
+        self.publisher.publish(command_msg(answer, stamp, self.step.scenario.input_set,
+                                           elapsed))
         self.diagnostics.count("solves")
-        if not solution.feasible:
+        if not answer.solution.feasible:
             self.diagnostics.count("not_deadbeat")
         worst = self.diagnostics.values.get("solve_time_max", 0.0)
         self.diagnostics.values["solve_time_max"] = max(worst, elapsed)

@@ -1,11 +1,16 @@
-"""Declared, validated node parameters: descriptors with ranges, live-change vetoes."""
+"""Declared, validated node parameters: descriptors with ranges, live-change vetoes.
+
+A node's parameters are either fields of its `Scenario` (same name, e.g. ``target_height``;
+`with_scenario_values` applies them) or fields of its own typed settings dataclass
+(`settings_from`); no node reads a parameter out of a string-keyed dict after start-up.
+"""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, fields, replace
+from typing import Any, TypeVar
 
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -16,11 +21,10 @@ from rcl_interfaces.msg import (
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from pronk_ros.core.approximate_map import ApproximateMap
 from pronk_ros.core.errors import PronkError
-from pronk_ros.core.parameters import SlipParams
 from pronk_ros.core.scenario import Scenario, load_scenario
-from pronk_ros.core.states import Apex
+
+Settings = TypeVar("Settings")
 
 
 @dataclass(frozen=True)
@@ -109,14 +113,15 @@ def declare_parameters(node: Node, specs: Sequence[Spec],
 
 
 def map_specs(scenario: Scenario) -> list[Spec]:
-    """The approximate map and target, shared by the controller and the adapter."""
-    params = scenario.map_params()
+    """The controller's approximate map and target: Scenario fields of the same names."""
     return [
-        Spec("map_stiffness", params.stiffness, "initial template stiffness k_hat of the "
-             "map [N/m]", 1.0, 1e6),
-        Spec("map_damping", params.damping, "template damping b_hat of the map [N s/m]",
-             0.0, 1e4),
-        Spec("map_mass", params.mass, "body mass m_hat of the map [kg]", 0.1, 1000.0),
+        Spec("map_stiffness_error", scenario.map_stiffness_error, "initial map stiffness "
+             "k_hat relative to the plant's template, as a fraction (-0.2: 20 % low) [-]",
+             -0.9, 5.0),
+        Spec("map_damping_error", scenario.map_damping_error, "map damping b_hat relative to "
+             "the plant's template, as a fraction [-]", -0.9, 5.0),
+        Spec("map_mass_error", scenario.map_mass_error, "map body mass m_hat relative to the "
+             "plant's, as a fraction [-]", -0.9, 5.0),
         Spec("variant", scenario.variant, "closed-form map variant", choices=("v0", "v1", "v3")),
         Spec("map_output_bias", scenario.map_output_bias, "constant offset of every "
              "prediction as a fraction of the target apex [-]", -0.5, 0.5),
@@ -126,17 +131,14 @@ def map_specs(scenario: Scenario) -> list[Spec]:
     ]
 
 
-def map_from_values(values: dict[str, Any], scenario: Scenario,
-                    stiffness: float | None = None) -> ApproximateMap:
-    """The map the parameter values describe, optionally with another stiffness [N/m]."""
-    base = scenario.map_params()
-    params = SlipParams(mass=values["map_mass"],
-                        stiffness=values["map_stiffness"] if stiffness is None else stiffness,
-                        damping=values["map_damping"], rest_length=base.rest_length,
-                        gravity=base.gravity)
-    return ApproximateMap(params, values["variant"]).with_output_bias(
-        values["map_output_bias"], target_from_values(values))
+def with_scenario_values(scenario: Scenario, values: Mapping[str, Any]) -> Scenario:
+    """The scenario with the values of parameters that name its fields (others are ignored);
+    InvalidParameterError (a PronkError) when the result is not a valid scenario."""
+    names = {f.name for f in fields(Scenario)}
+    return scenario.with_changes(**{k: v for k, v in values.items() if k in names})
 
 
-def target_from_values(values: dict[str, Any]) -> Apex:
-    return Apex(values["target_height"], values["target_speed"])
+def settings_from(settings: Settings, values: Mapping[str, Any]) -> Settings:
+    """``settings`` (a dataclass) with the values of parameters that name its fields."""
+    names = {f.name for f in fields(settings)}  # type: ignore[arg-type]
+    return replace(settings, **{k: v for k, v in values.items() if k in names})  # type: ignore[type-var]

@@ -48,7 +48,6 @@ from pronk_ros.messages.introspection import UnknownTypeError, message_class
 from pronk_ros.ros import topics
 from pronk_ros.ros.environment import enforce_localhost
 from pronk_ros.ros.foxglove_live import FoxgloveLive
-from pronk_ros.messages.introspection import UnknownTypeError, message_class
 
 NAME = "pronk_player"
 #: Longest wait at the end for reliable readers to acknowledge everything [s, wall].

@@ -58,7 +58,6 @@ from pronk_ros.ros import topics
 from pronk_ros.ros.diagnostics import NodeDiagnostics
 from pronk_ros.ros.environment import enforce_localhost
 from pronk_ros.ros.foxglove_live import LOOPBACK, FoxgloveLive, LiveViewError
-from pronk_ros.messages.introspection import message_class
 from pronk_ros.ros.launch import NodeSpec
 from pronk_ros.ros.node_parameters import Spec, declare_parameters
 

@@ -15,10 +15,10 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from pronk_ros.analysis.recorded_run import APEX_TYPE, RecordedRun, read_recorded_run
 from pronk_ros.bag.errors import BagExistsError
 from pronk_ros.bag.protection import refuse_output_in_bag
 from pronk_ros.bag.reader import read_messages
-from pronk_ros.bag.recorded_run import APEX_TYPE, RecordedRun, read_recorded_run
 from pronk_ros.core.errors import PronkError
 from pronk_ros.ros import topics
 from pronk_ros.ros.environment import domain_environment, reserved_domain
@@ -97,9 +97,10 @@ def rerun(bag: Path, output: Path, scenario: str, overrides: dict[str, dict[str,
           *, adapter: bool = True, answer_timeout: float = 5.0,
           domain_id: int | None = None) -> RerunResult:
     """Play ``bag``'s apexes into a fresh controller/adapter pair and record their answers."""
-    import rclpy
     from pronk_msgs.msg import ApexState, LegCommand
     from rclpy.serialization import deserialize_message
+
+    from pronk_ros.ros.spin import OwnNode
 
     output = Path(output)
     refuse_output_in_bag(bag, output, directory=True)
@@ -126,26 +127,18 @@ def rerun(bag: Path, output: Path, scenario: str, overrides: dict[str, dict[str,
                                     on_line=lambda n, line: print(f"[{n}] {line}",
                                                                   file=sys.stderr))
                      for s in specs]
-        context = rclpy.Context()
-        rclpy.init(args=[], context=context)
-        node = rclpy.create_node("pronk_rerun", context=context)
-        executor = rclpy.executors.SingleThreadedExecutor(context=context)
-        executor.add_node(node)
+        own = OwnNode("pronk_rerun")
         try:
-            publisher = node.create_publisher(ApexState, topics.APEX, topics.GAIT_QOS)
-            node.create_subscription(LegCommand, topics.LEG_COMMAND,
-                                     lambda m: answered.add(m.stride), topics.GAIT_QOS)
-            wait_for_nodes(node, processes, timeout=60.0)
+            publisher = own.node.create_publisher(ApexState, topics.APEX, topics.GAIT_QOS)
+            own.node.create_subscription(LegCommand, topics.LEG_COMMAND,
+                                         lambda m: answered.add(m.stride), topics.GAIT_QOS)
+            wait_for_nodes(own.node, processes, timeout=60.0)
             for stride, data in apexes:
                 publisher.publish(data)
-                deadline = time.monotonic() + answer_timeout
-                while stride not in answered and time.monotonic() < deadline:
-                    executor.spin_once(timeout_sec=0.01)
-            settle = time.monotonic() + 1.0
-            while time.monotonic() < settle:
-                executor.spin_once(timeout_sec=0.05)
+                own.spin_until(lambda stride=stride: stride in answered, answer_timeout)
+            own.spin_for(1.0)
         finally:
             reports = [p.stop() for p in processes]
-            context.try_shutdown()
+            own.close()
     difference = compare_commands(original, read_recorded_run(output))
     return RerunResult(output, len(answered), difference, reports)

@@ -37,7 +37,7 @@ from pronk_ros.core.robot_geometry import (
     ToeState,
     pitch_from_quaternion,
 )
-from pronk_ros.ros.conversions import FRAME_ID
+from pronk_ros.messages.conversions import FRAME_ID
 
 BODY_FRAME = "body"
 BODY_SIZE = (0.5, 0.25, 0.1)  # m: length, width, height of the drawn body (the plant's L, H)

@@ -17,8 +17,8 @@ from pronk_ros.core.robot_geometry import (
 from pronk_ros.core.sampling import BodySamples
 from pronk_ros.core.scenario import Scenario
 from pronk_ros.core.states import Command, StrideResult
+from pronk_ros.messages.conversions import time_msg
 from pronk_ros.ros import topics
-from pronk_ros.ros.conversions import time_msg
 from pronk_ros.ros.robot_markers import RobotMessages, hip_transforms
 
 

@@ -14,37 +14,71 @@ applies the LegCommand answering each apex. Two timing modes:
 from __future__ import annotations
 
 import bisect
+import enum
 import math
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from pronk_msgs.msg import ApexState, BodyState, GaitEvent, LegCommand
 from rclpy.duration import Duration
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from pronk_ros.core.approximate_map import ApproximateMap
-from pronk_ros.core.closed_loop import command_bounds, plant_stride
-from pronk_ros.core.deadbeat import deadbeat_command
+from pronk_ros.core.closed_loop import plant_stride
 from pronk_ros.core.errors import PronkError
+from pronk_ros.core.exchange import ApexSample
 from pronk_ros.core.sampling import BodySamples, ballistic_samples, resample, sample_times
 from pronk_ros.core.scenario import PLANTS
 from pronk_ros.core.states import Apex, Command, StrideResult
+from pronk_ros.messages.conversions import (
+    apex_msg,
+    body_state_msgs,
+    command_answer_from_msg,
+    gait_event_msg,
+    time_msg,
+)
 from pronk_ros.ros import topics
-from pronk_ros.ros.conversions import FRAME_ID, apex_msg, command_from_msg, time_msg
 from pronk_ros.ros.diagnostics import NodeDiagnostics
-from pronk_ros.ros.node_parameters import Spec, declare_parameters, scenario_parameter
+from pronk_ros.ros.node_parameters import (
+    Spec,
+    declare_parameters,
+    scenario_parameter,
+    settings_from,
+    with_scenario_values,
+)
 from pronk_ros.ros.robot_view import RobotView
-from pronk_ros.ros.spin import spin_node
+from pronk_ros.ros.spin import SuiteNode, spin_node
 
 TICK = 0.002  # s, wall clock
 DRAIN_TIMEOUT = 1.0  # s, wall clock: longest wait for the answer to the final apex
 ACK_TIMEOUT = 5.0  # s, wall clock: longest wait for the readers' acknowledgements at the end
 OVERRUN_SLACK = 0.002  # s, wall clock: how far the simulator may lag before it slips its clock
-EVENT_KINDS = {"touchdown": GaitEvent.TOUCHDOWN, "bottom": GaitEvent.BOTTOM,
-               "liftoff": GaitEvent.LIFTOFF, "apex": GaitEvent.APEX, "fall": GaitEvent.FALL}
+
+
+class SimState(enum.Enum):
+    """Where the simulator is in a stride."""
+
+    STARTING = "starting"  # waiting for the ApexState subscribers before the first apex
+    WAITING = "waiting"  # lockstep (and a realtime run's first apex): waiting for the command
+    FLIGHT = "flight"  # realtime: flying towards the command deadline
+    PLAYING = "playing"  # the stride is decided; its messages are being played out
+    DRAINING = "draining"  # finished: waiting for the answer to the final apex
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """The simulator's own parameters (plant, strides and initial apex are the scenario's)."""
+
+    mode: str = "lockstep"
+    rate_factor: float = 1.0
+    body_state_rate: float = 100.0
+    robot_view: bool = True
+    command_timeout: float = 5.0
+    startup_timeout: float = 30.0
+    subscribers: int = 1
+    on_fall: str = "stop"
 
 
 @dataclass
@@ -52,16 +86,16 @@ class Outgoing:
     """A message due at simulated time ``time`` (realtime mode plays them at wall pace)."""
 
     time: float
-    publish: object  # a zero-argument callable
+    publish: Callable[[], None]
 
 
-class SimNode(Node):
+class SimNode(SuiteNode):
     """The simulator: plant in the loop, apex out, command in."""
 
     def __init__(self) -> None:
         super().__init__("pronk_sim")
-        self.scenario = scenario_parameter(self)
-        s = self.scenario
+        s = scenario_parameter(self)
+        d = SimSettings()
         specs = [
             Spec("plant", s.plant, "plant model", choices=PLANTS, read_only=True),
             Spec("strides", s.strides, "strides to run before finishing [-]", 1, 100000),
@@ -69,41 +103,39 @@ class SimNode(Node):
                  read_only=True),
             Spec("initial_speed", s.initial.speed, "initial apex forward speed [m/s]",
                  0.05, 10.0, read_only=True),
-            Spec("mode", "lockstep", "timing mode", choices=("lockstep", "realtime"),
+            Spec("mode", d.mode, "timing mode", choices=("lockstep", "realtime"),
                  read_only=True),
-            Spec("rate_factor", 1.0, "realtime: simulated seconds per wall second [-]",
-                 0.01, 100.0),
-            Spec("body_state_rate", 100.0, "BodyState sample rate in simulated time, 0 = off "
-                 "[Hz]", 0.0, 10000.0, read_only=True),
-            Spec("robot_view", True, "publish the robot's markers and TF with every BodyState",
-                 read_only=True),
-            Spec("command_timeout", 5.0, "lockstep: longest wait for a command [s, wall]",
-                 0.001, 600.0),
-            Spec("startup_timeout", 30.0, "longest wait for the subscribers before starting "
-                 "[s, wall]", 0.0, 600.0, read_only=True),
-            Spec("subscribers", 1, "ApexState subscribers to wait for before starting [-]",
-                 0, 32, read_only=True),
-            Spec("on_fall", "stop", "after a fall: stop the run or reset to the initial apex",
+            Spec("rate_factor", d.rate_factor, "realtime: simulated seconds per wall second "
+                 "[-]", 0.01, 100.0),
+            Spec("body_state_rate", d.body_state_rate, "BodyState sample rate in simulated "
+                 "time, 0 = off [Hz]", 0.0, 10000.0, read_only=True),
+            Spec("robot_view", d.robot_view, "publish the robot's markers and TF with every "
+                 "BodyState", read_only=True),
+            Spec("command_timeout", d.command_timeout, "lockstep: longest wait for a command "
+                 "[s, wall]", 0.001, 600.0),
+            Spec("startup_timeout", d.startup_timeout, "longest wait for the subscribers "
+                 "before starting [s, wall]", 0.0, 600.0, read_only=True),
+            Spec("subscribers", d.subscribers, "ApexState subscribers to wait for before "
+                 "starting [-]", 0, 32, read_only=True),
+            Spec("on_fall", d.on_fall, "after a fall: stop the run or reset to the initial apex",
                  choices=("stop", "reset")),
         ]
-        self.values = declare_parameters(self, specs, on_change=self.values_changed)
-        self.scenario = s = s.with_changes(plant=self.values["plant"],
-                                           strides=self.values["strides"],
-                                           initial_height=self.values["initial_height"],
-                                           initial_speed=self.values["initial_speed"])
+        values = declare_parameters(self, specs, on_change=self.values_changed)
+        self.scenario = s = with_scenario_values(s, values)
+        self.settings = settings_from(d, values)
         self.diagnostics = NodeDiagnostics(self)
-        self.realtime = self.values["mode"] == "realtime"
-        self.body_rate = self.values["body_state_rate"]
+        self.realtime = self.settings.mode == "realtime"
+        self.body_rate = self.settings.body_state_rate
         self.gravity = s.map_params().gravity
         self.rest_length = s.map_params().rest_length
         self.apex = s.initial
         self.stride = 0
         self.falls = 0
-        self.last_command = self.built_in_command()
+        self.last_command = s.fallback_command()
         plant_stride(s, self.apex, self.last_command, 0)  # compile/load the plant before timing
         self.legs = np.full(3 if s.plant == "slimpod" else 1, self.rest_length)
         self.received: dict[int, Command] = {}
-        self.state = "starting"
+        self.state = SimState.STARTING
         self.since = time.monotonic()
         self.controller_seen = False
         self.queue: list[Outgoing] = []
@@ -115,68 +147,67 @@ class SimNode(Node):
         self.event_pub = self.create_publisher(GaitEvent, topics.GAIT_EVENT, topics.GAIT_QOS)
         self.body_pub = self.create_publisher(BodyState, topics.BODY_STATE, topics.STREAM_QOS)
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
-        self.view = (RobotView(self, s) if self.values["robot_view"] and self.body_rate > 0.0
+        self.view = (RobotView(self, s) if self.settings.robot_view and self.body_rate > 0.0
                      else None)
         self.create_subscription(LegCommand, topics.LEG_COMMAND, self.on_command,
                                  topics.RECENT_ANSWER_QOS)
         self.create_timer(TICK, self.tick)
         self.get_logger().info(f"{s.plant} plant, scenario {s.name}, {s.strides} strides, "
-                               f"{self.values['mode']} mode")
+                               f"{self.settings.mode} mode")
 
     def values_changed(self, changes: dict) -> str | None:
-        self.values = {**self.values, **changes}
+        try:
+            scenario = with_scenario_values(self.scenario, changes)
+            settings = settings_from(self.settings, changes)
+        except PronkError as exc:
+            return str(exc)
+        self.scenario, self.settings = scenario, settings
         return None
-
-    def built_in_command(self) -> Command:
-        """The fallback before any command arrived: dead-beat on the true template."""
-        template = self.scenario.slimpod_params().template()
-        solution = deadbeat_command(self.scenario.initial, self.scenario.target,
-                                    ApproximateMap(template), bounds=command_bounds(self.scenario))
-        return solution.command
 
     # -- inputs ---------------------------------------------------------------------------
     def on_command(self, message: LegCommand) -> None:
         try:
-            command = command_from_msg(message)
+            answer = command_answer_from_msg(message)
         except PronkError as exc:
             self.diagnostics.count("rejected_command",
                                    f"rejected LegCommand {message.stride}: {exc}")
             return
         self.controller_seen = True
-        if self.state == "draining":
+        if self.state is SimState.DRAINING:
             self.finished = 0
             return
-        if message.stride != self.stride or self.state not in ("waiting", "flight"):
+        if answer.stride != self.stride or self.state not in (SimState.WAITING, SimState.FLIGHT):
             self.diagnostics.count("late_command")
             return
-        self.received[message.stride] = command
-        if self.state == "waiting":
+        command = answer.command
+        self.received[answer.stride] = command
+        if self.state is SimState.WAITING:
             self.start_clock()
             self.run_stride(command)
 
     # -- the clock ------------------------------------------------------------------------
     def tick(self) -> None:
         now = time.monotonic()
-        if self.state == "starting":
+        if self.state is SimState.STARTING:
             # Matched readers of our own publisher, not just graph entries: a reader in the graph
             # may not be matched yet, and would miss what is published before.
-            ready = self.apex_pub.get_subscription_count() >= self.values["subscribers"]
-            if ready or now - self.since > self.values["startup_timeout"]:
+            ready = self.apex_pub.get_subscription_count() >= self.settings.subscribers
+            if ready or now - self.since > self.settings.startup_timeout:
                 if not ready:
                     self.diagnostics.count("missed_startup", "starting without all subscribers")
                 self.publish_apex()
             return
-        if self.state == "waiting":
+        if self.state is SimState.WAITING:
             gone = self.controller_seen and self.count_publishers(topics.LEG_COMMAND) == 0
-            if gone or now - self.since > self.values["command_timeout"]:
+            if gone or now - self.since > self.settings.command_timeout:
                 self.diagnostics.count("missed_command", f"no command for apex {self.stride}: "
                                        "applying the previous one")
                 self.start_clock()
                 self.run_stride(self.last_command)
             return
-        if self.state in ("flight", "playing"):
+        if self.state in (SimState.FLIGHT, SimState.PLAYING):
             self.play(self.sim_now(now))
-        elif self.state == "draining" and (now - self.since > DRAIN_TIMEOUT
+        elif self.state is SimState.DRAINING and (now - self.since > DRAIN_TIMEOUT
                                            or self.count_publishers(topics.LEG_COMMAND) == 0):
             self.finished = 0
 
@@ -187,12 +218,12 @@ class SimNode(Node):
             self.deadline = self.apex.time
 
     def sim_now(self, wall: float) -> float:
-        return self.sim0 + (wall - self.wall0) * self.values["rate_factor"]
+        return self.sim0 + (wall - self.wall0) * self.settings.rate_factor
 
     def play(self, sim_time: float) -> None:
         """Realtime: publish what is due; take the command decision at the deadline."""
         self.clock_pub.publish(Clock(clock=time_msg(sim_time)))
-        if self.state == "flight" and sim_time >= self.deadline:
+        if self.state is SimState.FLIGHT and sim_time >= self.deadline:
             command = self.received.get(self.stride)
             if command is None:
                 self.diagnostics.count("missed_deadline", f"no command for apex {self.stride} "
@@ -204,16 +235,16 @@ class SimNode(Node):
 
     # -- the plant ------------------------------------------------------------------------
     def publish_apex(self) -> None:
-        self.apex_pub.publish(apex_msg(self.apex, self.stride))
+        self.apex_pub.publish(apex_msg(ApexSample(self.stride, self.apex)))
         self.since = time.monotonic()
         if not self.realtime or self.stride == 0:
             # Lockstep, and the first stride of a realtime run: the robot starts once the
             # controller has answered (the wall clock starts with that stride).
             self.clock_pub.publish(Clock(clock=time_msg(self.apex.time)))
-            self.state = "waiting"
+            self.state = SimState.WAITING
             return
         lag = self.sim_now(time.monotonic()) - self.apex.time
-        if lag > OVERRUN_SLACK * self.values["rate_factor"]:
+        if lag > OVERRUN_SLACK * self.settings.rate_factor:
             # The simulator itself fell behind the wall clock (not the controller): slip the
             # clock so the controller still gets its whole flight window, and count it.
             self.diagnostics.count("sim_overrun")
@@ -224,7 +255,7 @@ class SimNode(Node):
             times = sample_times(self.apex.time, self.deadline, self.body_rate)
             samples = ballistic_samples(self.apex, self.gravity, times, self.legs)
             self.enqueue_samples(samples, self.view and self.view.messages(samples, self.stride))
-        self.state = "flight"
+        self.state = SimState.FLIGHT
 
     def run_stride(self, command: Command) -> None:
         start = self.apex
@@ -247,7 +278,7 @@ class SimNode(Node):
             self.enqueue(end, lambda: self.after_fall(result))
         else:
             self.enqueue(end, lambda: self.next_apex(result.next_apex))
-        self.state = "playing"
+        self.state = SimState.PLAYING
         if not self.realtime:
             self.flush()
 
@@ -259,7 +290,7 @@ class SimNode(Node):
         self.apex = apex
         self.stride += 1
         if self.stride >= self.scenario.strides:
-            self.apex_pub.publish(apex_msg(self.apex, self.stride))
+            self.apex_pub.publish(apex_msg(ApexSample(self.stride, self.apex)))
             self.finish()
         else:
             self.publish_apex()
@@ -268,7 +299,7 @@ class SimNode(Node):
         self.falls += 1
         assert result.failure is not None
         self.get_logger().error(f"fall in stride {self.stride}: {result.failure.value}")
-        if self.values["on_fall"] == "stop":
+        if self.settings.on_fall == "stop":
             self.finish()
             return
         fall_time = result.events[-1].time
@@ -295,45 +326,30 @@ class SimNode(Node):
                 if not publisher.wait_for_all_acked(Duration(seconds=left)):
                     self.diagnostics.count("unacknowledged", f"{publisher.topic_name}: not "
                                            "every reader acknowledged the final messages")
-        self.state = "draining"
+        self.state = SimState.DRAINING
         self.since = time.monotonic()
 
     # -- messages -------------------------------------------------------------------------
-    def enqueue(self, sim_time: float, publish: object) -> None:
+    def enqueue(self, sim_time: float, publish: Callable[[], None]) -> None:
         bisect.insort(self.queue, Outgoing(sim_time, publish), key=lambda item: item.time)
 
-    def event_publisher(self, event, result: StrideResult):
-        message = GaitEvent(kind=EVENT_KINDS[event.kind], stride=self.stride,
-                            leg=-1 if event.leg is None else event.leg,
-                            detail=result.failure.value if event.kind == "fall"
-                            and result.failure else "")
-        message.header.stamp = time_msg(event.time)
-        message.header.frame_id = FRAME_ID
+    def event_publisher(self, event, result: StrideResult) -> Callable[[], None]:
+        message = gait_event_msg(event, self.stride, result.failure)
         return lambda: self.event_pub.publish(message)
 
     def enqueue_samples(self, samples: BodySamples, views: list | None = None) -> None:
-        stride = self.stride
-        for i in range(len(samples)):
-            message = BodyState(stride=stride, y=samples.y[i], z=samples.z[i],
-                                pitch=samples.pitch[i], y_dot=samples.y_dot[i],
-                                z_dot=samples.z_dot[i], pitch_rate=samples.pitch_rate[i],
-                                phase=int(samples.phase[i]),
-                                leg_length=samples.leg_length[i].tolist(),
-                                hip_torque=samples.hip_torque[i].tolist(),
-                                leg_in_contact=samples.leg_in_contact[i].tolist())
-            stamp = time_msg(samples.time[i])
-            message.header.stamp = stamp
-            message.header.frame_id = FRAME_ID
-            self.enqueue(samples.time[i], self.sample_publisher(message, stamp,
-                                                                views and views[i]))
+        for i, message in enumerate(body_state_msgs(samples, self.stride)):
+            self.enqueue(float(samples.time[i]),
+                         self.sample_publisher(message, views[i] if views else None))
 
-    def sample_publisher(self, message: BodyState, stamp, view: tuple[bytes, bytes] | None):
+    def sample_publisher(self, message: BodyState,
+                         view: tuple[bytes, bytes] | None) -> Callable[[], None]:
         def publish() -> None:
             self.body_pub.publish(message)
             if view:
                 self.view.publish(*view)
             if not self.realtime:
-                self.clock_pub.publish(Clock(clock=stamp))
+                self.clock_pub.publish(Clock(clock=message.header.stamp))
         return publish
 
     def summary(self) -> str:

@@ -1,20 +1,30 @@
-"""The life of a node process: loopback-only DDS, init, spin, clean shutdown, exit code."""
+"""The life of a node: a suite node's process (`spin_node`), or a node of its own in a process
+shared with others (`OwnNode`: tools, the launcher's monitor, rerun, benchmarks, tests).
+
+Both run loopback-only DDS. A suite node declares `SuiteNode`: it ends its own run by setting
+``finished`` to an exit code, and `summary()` is logged when it stops.
+"""
 
 from __future__ import annotations
 
 import sys
+import threading
+import time
 from collections.abc import Callable
+from types import TracebackType
+from typing import Self
 
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
 from pronk_ros.core.errors import PronkError
 from pronk_ros.ros.environment import enforce_localhost
 
+SPIN_PERIOD = 0.01  # s: longest wait of one spin while polling a condition
 
 def refuse_unknown_overrides(node: Node) -> None:
     """PronkError if --ros-args set a parameter the node never declared (rclpy ignores it)."""
@@ -25,11 +35,23 @@ def refuse_unknown_overrides(node: Node) -> None:
                          f"{', '.join(sorted(declared))})")
 
 
-def spin_node(factory: Callable[[], Node], name: str, args: list[str] | None = None) -> int:
+class SuiteNode(Node):
+    """The contract of a node run by `spin_node`."""
+
+    #: None while running; the process's exit code once the node finished its run.
+    finished: int | None = None
+
+    def summary(self) -> str:
+        """One line on what the node did (counts, misses), logged when it stops."""
+        raise NotImplementedError
+
+
+def spin_node(factory: Callable[[], SuiteNode], name: str,
+              args: list[str] | None = None) -> int:
     """Build the node and spin it until Ctrl-C, SIGTERM or ``node.finished``; 0 on success.
 
-    A node ends its own run by setting its ``finished`` attribute to an exit code. Invalid or
-    unknown parameters exit with 1 and a one-line reason; ``node.summary()`` is logged at the end.
+    Invalid or unknown parameters exit with 1 and a one-line reason; ``node.summary()`` is
+    logged at the end.
     """
     enforce_localhost()
     rclpy.init(args=args)
@@ -40,14 +62,14 @@ def spin_node(factory: Callable[[], Node], name: str, args: list[str] | None = N
         refuse_unknown_overrides(node)
         executor = EventsExecutor()
         executor.add_node(node)
-        while rclpy.ok() and getattr(node, "finished", None) is None:
+        while rclpy.ok() and node.finished is None:
             try:
                 executor.spin_once(timeout_sec=0.1)
             except RCLError:
                 if rclpy.ok():
                     raise
                 break  # SIGINT shut the context down under the executor: a normal stop
-        code = int(getattr(node, "finished", None) or 0)
+        code = int(node.finished or 0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (PronkError, InvalidParameterValueException, ParameterException) as exc:
@@ -55,9 +77,81 @@ def spin_node(factory: Callable[[], Node], name: str, args: list[str] | None = N
         code = 1
     finally:
         if node is not None:
-            summary = getattr(node, "summary", None)
-            if summary is not None:
-                print(summary(), file=sys.stderr, flush=True)
+            print(node.summary(), file=sys.stderr, flush=True)
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+class OwnNode:
+    """A node in an rclpy context and executor of its own, in a process shared with others.
+
+    Spun by the caller (`spin_until`, `spin_for`) or in a background thread
+    (`spin_in_background`); use as a context manager or call `close`. ``hidden`` makes a tool's
+    node: no rosout, no parameter services. ``period`` [s] is the longest single wait of a spin,
+    which bounds the reaction to a deadline or a condition.
+    """
+
+    def __init__(self, name: str, *, hidden: bool = False, period: float = SPIN_PERIOD) -> None:
+        self.period = period
+        enforce_localhost()
+        self.context = rclpy.Context()
+        rclpy.init(args=[], context=self.context)
+        self.node = rclpy.create_node(name, context=self.context, enable_rosout=not hidden,
+                                      start_parameter_services=not hidden)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._thread: threading.Thread | None = None
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
+                 traceback: TracebackType | None) -> None:
+        self.close()
+
+    def spin_until(self, done: Callable[[], bool], timeout: float | None) -> bool:
+        """Spin until ``done()`` (True) or ``timeout`` seconds pass (False); None: no deadline.
+
+        Ctrl-C that shut the context down under the executor raises KeyboardInterrupt.
+        """
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while not done():
+            remaining = self.period if deadline is None else deadline - time.monotonic()
+            if remaining <= 0.0:
+                return False
+            try:
+                self.executor.spin_once(timeout_sec=min(self.period, remaining))
+            except RCLError:
+                if self.context.ok():
+                    raise
+                raise KeyboardInterrupt from None
+        return True
+
+    def spin_for(self, seconds: float) -> None:
+        """Spin (serving callbacks and discovery) for ``seconds``."""
+        self.spin_until(lambda: False, seconds)
+
+    def spin_in_background(self) -> None:
+        """Spin in a daemon thread until `close`."""
+        self._thread = threading.Thread(target=self._spin, name=self.node.get_name(),
+                                        daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            while self.context.ok():
+                self.executor.spin_once(timeout_sec=0.05)
+        except Exception:  # noqa: BLE001  (the context was shut down under the executor)
+            pass
+
+    def close(self) -> None:
+        """Leave the graph at once (a later run must not count this node's endpoints)."""
+        if self._thread is not None:
+            self.context.try_shutdown()
+            self._thread.join(timeout=2.0)
+            self.node.destroy_node()
+        else:
+            self.executor.shutdown(timeout_sec=1.0)
+            self.node.destroy_node()
+            self.context.try_shutdown()

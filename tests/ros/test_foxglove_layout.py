@@ -5,8 +5,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from pronk_ros.messages.introspection import message_class
 from pronk_ros.ros import topics
-from pronk_ros.ros.introspection import message_class
 
 LAYOUT = Path(__file__).parents[2] / "docs" / "foxglove" / "pronk_layout.json"
 TYPES = {topics.APEX: "pronk_msgs/msg/ApexState", topics.LEG_COMMAND: "pronk_msgs/msg/LegCommand",

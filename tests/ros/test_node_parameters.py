@@ -16,8 +16,10 @@ pytestmark = pytest.mark.ros
 
 @pytest.mark.parametrize(("node", "module", "name", "value", "reason"), [
     ("pronk_controller", "pronk_ros.ros.controller_node", "target_height", -0.1, "out of range"),
-    ("pronk_controller", "pronk_ros.ros.controller_node", "map_stiffness", math.nan, "value: nan"),
-    ("pronk_controller", "pronk_ros.ros.controller_node", "map_stiffness", -100.0, "out of range"),
+    ("pronk_controller", "pronk_ros.ros.controller_node", "map_stiffness_error", math.nan,
+     "value: nan"),
+    ("pronk_controller", "pronk_ros.ros.controller_node", "map_stiffness_error", -5.0,
+     "out of range"),
     ("pronk_adapter", "pronk_ros.ros.adapter_node", "gain", 5.0, "out of range"),
     ("pronk_adapter", "pronk_ros.ros.adapter_node", "law", "kalman", "one of"),
 ])
@@ -54,3 +56,20 @@ def test_params_file_and_bad_overrides_at_start_up(tmp_path, ros_processes,
     ros_processes.allow_abnormal_exit("bad")
     assert bad.wait(60) == 1
     assert "gain" in bad.output and "Traceback" not in bad.output
+
+
+def test_only_the_controller_declares_the_map(ros_processes, collector_factory) -> None:
+    """The adapter takes the sensitivity with each command: no map parameters of its own."""
+    ros_processes.start_module("pronk_controller", "pronk_ros.ros.controller_node")
+    ros_processes.start_module("pronk_adapter", "pronk_ros.ros.adapter_node")
+    collector = collector_factory({})
+    declared = {}
+    for node in ("pronk_controller", "pronk_adapter"):
+        client = AsyncParameterClient(collector.node, node)
+        assert client.wait_for_services(timeout_sec=60)
+        declared[node] = set(answered(lambda c=client: c.list_parameters()).result.names)
+    map_names = {"map_stiffness_error", "map_damping_error", "map_mass_error", "variant",
+                 "map_output_bias", "target_height", "target_speed"}
+    assert map_names <= declared["pronk_controller"]
+    assert not map_names & declared["pronk_adapter"]
+    assert {"gain", "law", "band_low", "band_high"} <= declared["pronk_adapter"]

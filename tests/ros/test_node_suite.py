@@ -8,6 +8,7 @@ import pytest
 from pronk_msgs.msg import ApexState, LegCommand, StiffnessEstimate
 
 from pronk_ros.core.closed_loop import run_closed_loop
+from pronk_ros.core.exchange import ControllerStep
 from pronk_ros.core.scenario import load_scenario
 from pronk_ros.ros import topics
 
@@ -31,15 +32,18 @@ def start_suite(ros_processes, plant: str, strides: int, *, listeners: int,
                                *sim_args)
 
 
+@pytest.mark.parametrize("adaptive", [True, False], ids=["adaptive", "fixed"])
 @pytest.mark.parametrize("plant", ["slip", "slimpod"])
-def test_lockstep_nodes_equal_the_in_process_runner(plant, ros_processes,
+def test_lockstep_nodes_equal_the_in_process_runner(plant, adaptive, ros_processes,
                                                     collector_factory) -> None:
     strides = 25
     scenario = load_scenario("stiffness_low_20").with_changes(plant=plant, strides=strides)
-    expected = run_closed_loop(scenario)
+    expected = run_closed_loop(scenario, adaptive=adaptive)
     assert expected.failure is None, "the reference run must complete"
+    controller = ControllerStep(scenario)
     collector = collector_factory(TOPICS)
-    start_suite(ros_processes, plant, strides, listeners=3)
+    start_suite(ros_processes, plant, strides, listeners=3 if adaptive else 2,
+                adapter=adaptive)
     sim = ros_processes.processes[-1]
     assert sim.wait(120) == 0, sim.output
     assert collector.wait_for(topics.LEG_COMMAND, strides + 1, timeout=10)
@@ -61,9 +65,13 @@ def test_lockstep_nodes_equal_the_in_process_runner(plant, ros_processes,
         assert command.map_stiffness == pytest.approx(record.stiffness, abs=1e-9)
         assert command.predicted_height == pytest.approx(record.solution.predicted_apex.height,
                                                          abs=1e-9)
-        if n > 0:
+        sensitivity = controller.sensitivity(record.apex, u, record.stiffness)
+        assert list(command.sensitivity_height) == pytest.approx(sensitivity.height, rel=1e-9)
+        assert list(command.sensitivity_speed) == pytest.approx(sensitivity.speed, rel=1e-9)
+        if n > 0 and adaptive:
             assert estimates[n].stiffness == pytest.approx(record.update.stiffness, abs=1e-9)
             assert estimates[n].accepted == record.update.accepted
+    assert bool(estimates) == adaptive
     final = expected.apexes[-1]
     assert apexes[strides].height == pytest.approx(final.height, abs=1e-9)
     assert not math.isnan(commands[strides].predicted_height)

@@ -12,7 +12,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from pronk_ros.core.robot_geometry import ToeState, leg_loads, leg_set, robot_poses
 from pronk_ros.core.sampling import resample, sample_times
-from pronk_ros.ros.conversions import time_msg
+from pronk_ros.messages.conversions import time_msg
 from pronk_ros.ros.robot_markers import (
     BODY,
     BODY_SIZE,

@@ -43,8 +43,8 @@ def run(args: argparse.Namespace) -> int:
         frame_times,
         read_recorded_gait,
     )
+    from pronk_ros.analysis.recorded_run import SCENARIO_KEY
     from pronk_ros.bag.reader import read_bag_summary
-    from pronk_ros.bag.recorded_run import SCENARIO_KEY
 
     writer = check_output(args.output, args.bag)
     name = args.scenario or read_bag_summary(args.bag).metadata.custom_data.get(SCENARIO_KEY)

@@ -30,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
 
     from pronk_ros.cli.service.graph import service_class, wait_for_service
     from pronk_ros.cli.topic.graph import SETTLE_TIME, GraphTimeoutError, ToolNode
-    from pronk_ros.ros.introspection import message_from_data, parse_yaml_values
+    from pronk_ros.messages.introspection import message_from_data, parse_yaml_values
 
     # Everything the user typed is checked before any DDS traffic.
     service_type = service_class(args.service_type)

@@ -9,18 +9,12 @@ from __future__ import annotations
 import argparse
 import os
 import re
-import time
-from collections.abc import Callable
-from types import TracebackType
 
-import rclpy
-from rclpy._rclpy_pybind11 import RCLError
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from pronk_ros.core.errors import PronkError
-from pronk_ros.ros.environment import enforce_localhost
 from pronk_ros.messages.introspection import message_class
+from pronk_ros.ros.spin import OwnNode
 
 POLL_PERIOD = 0.05  # s: longest single wait of the executor, bounds the reaction to deadlines
 SETTLE_TIME = 0.25  # s: after a topic appears, time for the rest of its endpoints to show
@@ -36,49 +30,11 @@ class GraphTimeoutError(PronkError, TimeoutError):
     """Nothing arrived (messages, subscribers) before the deadline."""
 
 
-class ToolNode:
+class ToolNode(OwnNode):
     """A hidden node and its executor for one CLI verb; use as a context manager."""
 
     def __init__(self, verb: str) -> None:
-        enforce_localhost()
-        self.context = rclpy.Context()
-        rclpy.init(args=[], context=self.context)
-        self.node = rclpy.create_node(f"_pronk_topic_{verb}_{os.getpid()}",
-                                      context=self.context, enable_rosout=False,
-                                      start_parameter_services=False)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-
-    def __enter__(self) -> ToolNode:
-        return self
-
-    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
-                 traceback: TracebackType | None) -> None:
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        self.context.try_shutdown()
-
-    # -- spinning -------------------------------------------------------------------------
-    def spin_until(self, done: Callable[[], bool], timeout: float | None) -> bool:
-        """Spin until ``done()`` (True) or ``timeout`` seconds pass (False); None: no deadline."""
-        deadline = None if timeout is None else time.monotonic() + timeout
-        while not done():
-            remaining = POLL_PERIOD if deadline is None else deadline - time.monotonic()
-            if remaining <= 0.0:
-                return False
-            try:
-                self.executor.spin_once(timeout_sec=min(POLL_PERIOD, remaining))
-            except RCLError:
-                if self.context.ok():
-                    raise
-                # Ctrl-C shut the context down under the executor before KeyboardInterrupt
-                # arrived: the same request to stop.
-                raise KeyboardInterrupt from None
-        return True
-
-    def spin_for(self, seconds: float) -> None:
-        """Spin (serving callbacks and discovery) for ``seconds``."""
-        self.spin_until(lambda: False, seconds)
+        super().__init__(f"_pronk_topic_{verb}_{os.getpid()}", hidden=True, period=POLL_PERIOD)
 
     # -- the graph ------------------------------------------------------------------------
     def resolve(self, topic: str) -> str:
