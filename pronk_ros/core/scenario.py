@@ -10,6 +10,7 @@ import functools
 import math
 from dataclasses import dataclass, field, fields, replace
 from importlib import resources
+from importlib.resources.abc import Traversable
 from pathlib import Path
 from typing import Any, Literal
 
@@ -231,6 +232,7 @@ def scenario_names() -> list[str]:
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """A shipped scenario by name, or a scenario YAML file by path."""
     path = Path(name_or_path)
+    source: Path | Traversable
     if path.suffix in (".yaml", ".yml") and path.exists():
         source = path
     elif str(name_or_path) in scenario_names():
