@@ -1,9 +1,11 @@
-"""The repository's documentation stays inside the repository.
+"""The repository's documentation stays inside the repository, and names what exists.
 
 README.md and docs/*.md must not link or point to anything outside this repository: no paths
 that climb out of it (``../``), no absolute filesystem paths (``/work/...``, ``/home/...``), no
 home-relative paths, no URLs; every relative link must name a file or directory that exists,
-and an anchor must name a heading of the linked page (GitHub's heading slugs).
+and an anchor must name a heading of the linked page (GitHub's heading slugs). A module the docs
+name in code (``pronk_ros/ros/topics.py``, ``core/slip.py``) must exist, and ``module.py: name``
+must name a function, class or constant of it, so a module move or a rename updates the docs.
 """
 
 from __future__ import annotations
@@ -152,3 +154,64 @@ def test_heading_slugs_follow_github() -> None:
     assert slug("`pronk bag analyze`: the offline re-check") == (
         "pronk-bag-analyze-the-offline-re-check")
     assert anchors("# A\n## A\n```\n# not a heading\n```\n") == {"a", "a-1"}
+
+
+#: Package folders that docs name relative to pronk_ros/ (``core/slip.py``).
+PACKAGES = tuple(sorted(p.name for p in (ROOT / "pronk_ros").iterdir() if p.is_dir()
+                        and not p.name.startswith(("_", "."))))
+#: Top-level folders that docs name from the repository root.
+TOP_LEVEL = ("pronk_ros", "tests", "scripts", "msgs_schema", "docs")
+_NAMED = re.compile(r"`((?:pronk_ros/)?[\w/]+\.py): (\w+)")
+
+
+def code_paths(text: str) -> list[str]:
+    """Repository paths named in code spans (``pronk_ros/ros/topics.py``, ``core/slip.py``);
+    placeholders (``<name>``) and globs are left out."""
+    found = []
+    for match in _CODE.finditer(_FENCE.sub("", text)):
+        for word in re.split(r"[\s,;()]+", match.group(2)):
+            word = word.split(":")[0].rstrip(".")
+            first = word.split("/")[0]
+            if ("/" in word and re.fullmatch(r"[\w./-]+", word)
+                    and (first in TOP_LEVEL or first in PACKAGES)):
+                found.append(word)
+    return found
+
+
+def in_repository(path: str) -> Path:
+    return ROOT / path if path.split("/")[0] in TOP_LEVEL else ROOT / "pronk_ros" / path
+
+
+@pytest.mark.parametrize("document", DOCUMENTS, ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_named_files_exist(document: Path) -> None:
+    """A module the docs name in code exists (a move must update the docs)."""
+    missing = [p for p in code_paths(document.read_text()) if not in_repository(p).exists()]
+    assert missing == []
+
+
+def missing_names(text: str) -> list[str]:
+    """``module.py: name`` references whose module lacks a function, class or constant name."""
+    missing = []
+    for path, name in _NAMED.findall(text):
+        source = in_repository(path)
+        pattern = rf"^\s*(?:def|class)\s+{name}\b|^\s*{name}\s*[:=]"
+        if not source.is_file() or not re.search(pattern, source.read_text(), re.MULTILINE):
+            missing.append(f"{path}: {name}")
+    return missing
+
+
+@pytest.mark.parametrize("document", DOCUMENTS, ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_named_functions_exist(document: Path) -> None:
+    """``module.py: name`` in the docs names a function, class or constant of that module."""
+    assert missing_names(document.read_text()) == []
+
+
+def test_the_name_checks_can_fail() -> None:
+    assert code_paths("`core/no_such_module.py` and `pronk_ros/ros/topics.py`") == [
+        "core/no_such_module.py", "pronk_ros/ros/topics.py"]
+    assert not in_repository("core/no_such_module.py").exists()
+    assert in_repository("pronk_ros/ros/topics.py").exists()
+    assert code_paths("`bags/<name>/metadata.yaml`, `m/s`, `N/m`") == []
+    assert missing_names("`core/slip.py: simulate_stride` and `core/slip.py: no_such_name`, "
+                         "`embedding.py: touchdown_leg_angle`") == [
+        "core/slip.py: no_such_name", "embedding.py: touchdown_leg_angle"]
