@@ -97,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print(f"pronk experiments: interrupted; finished chunks are kept in "
               f"{args.out / CHECKPOINTS}: the same command resumes from them", file=sys.stderr)
-        return 130
+        raise  # exit code 130, from cli.main
     elapsed = time.perf_counter() - start
     for plant, results in suite.plants.items():
         for name in names:
