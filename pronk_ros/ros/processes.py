@@ -17,6 +17,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 _PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h)
+_SIG_DFL = 0  # signal.h: the default disposition
 
 #: The escalation ladder and how long each rung waits for the process to exit [s].
 ESCALATION: tuple[tuple[signal.Signals, float], ...] = (
@@ -27,10 +28,16 @@ ESCALATION: tuple[tuple[signal.Signals, float], ...] = (
 )
 
 
-def _die_with_parent() -> None:
-    """In the child, before exec: get SIGTERM when the supervisor dies, even by SIGKILL."""
+def _prepare_child() -> None:
+    """In the child, before exec: SIGINT back to its default, SIGTERM when the supervisor dies.
+
+    A supervisor started in the background by a non-interactive shell (`cmd &`) inherits SIGINT
+    ignored, and so would every child: Ctrl-C must stop a node however the run was started. libc's
+    signal(), not Python's, because Popen may be called from a thread other than the main one.
+    """
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.signal(signal.SIGINT, _SIG_DFL)
     if sys.platform.startswith("linux"):
-        libc = ctypes.CDLL(None, use_errno=True)
         libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
@@ -70,7 +77,7 @@ class ManagedProcess:
         self.popen = subprocess.Popen(
             self.argv, env=dict(env), stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT, text=True, bufsize=1, start_new_session=True,
-            preexec_fn=_die_with_parent)
+            preexec_fn=_prepare_child)
         self._reader = threading.Thread(target=self._read, name=f"{name}-output", daemon=True)
         self._reader.start()
 

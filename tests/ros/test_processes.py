@@ -102,3 +102,15 @@ def test_children_die_when_their_supervisor_is_killed() -> None:
     while alive(child) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not alive(child), "a supervised child outlived its SIGKILLed supervisor"
+
+
+def test_a_child_stops_at_sigint_even_when_the_supervisor_ignores_it() -> None:
+    # A supervisor started by `cmd &` in a non-interactive shell inherits SIGINT ignored.
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        process = start("import time\nprint('ready', flush=True)\ntime.sleep(60)\n")
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    report = process.stop(SHORT_LADDER)
+    assert report.signals == ("SIGINT",)
+    assert report.returncode == -signal.SIGINT
