@@ -15,8 +15,13 @@ SCENARIO=${SCENARIO:-stiffness_low_20}
 BAG="bags/${SCENARIO}_$(date -u +%Y_%m_%d-%H_%M_%S)"
 .venv/bin/pronk launch --scenario "$SCENARIO" --bag "$BAG" "$@"
 echo
-.venv/bin/pronk bag info "$BAG"
+info=$(.venv/bin/pronk bag info "$BAG")
+echo "$info"
 echo
 .venv/bin/pronk bag analyze "$BAG" --scenario "$SCENARIO" --figures "$BAG/figures"
 echo
-.venv/bin/pronk bag animate "$BAG" -o "$BAG/figures/run.gif" --start 1 --duration 2
+if grep -q "/pronk/robot_markers" <<<"$info"; then
+  .venv/bin/pronk bag animate "$BAG" -o "$BAG/figures/run.gif" --start 1 --duration 2
+else
+  echo "no robot view in the bag (--no-robot-view or --body-state-rate 0): no run.gif"
+fi
