@@ -15,7 +15,6 @@ from types import TracebackType
 from typing import Self
 
 import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
@@ -65,7 +64,7 @@ def spin_node(factory: Callable[[], SuiteNode], name: str,
         while rclpy.ok() and node.finished is None:
             try:
                 executor.spin_once(timeout_sec=0.1)
-            except RCLError:
+            except RuntimeError:  # RCLError, or a pybind11 cast error of a half-torn-down wait
                 if rclpy.ok():
                     raise
                 break  # SIGINT shut the context down under the executor: a normal stop
@@ -122,7 +121,7 @@ class OwnNode:
                 return False
             try:
                 self.executor.spin_once(timeout_sec=min(self.period, remaining))
-            except RCLError:
+            except RuntimeError:  # RCLError, or a pybind11 cast error of a half-torn-down wait
                 if self.context.ok():
                     raise
                 raise KeyboardInterrupt from None
