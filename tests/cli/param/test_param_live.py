@@ -19,6 +19,7 @@ pytestmark = pytest.mark.ros
 
 ADAPTER = "pronk_ros.ros.adapter_node"
 DEADLINE = "30"  # s: generous discovery and answer deadline on a loaded 2-core machine
+GRAPH_WATCH = "10"  # s: a fixed watch of the graph (why 10: tests/cli/node/test_node_live.py)
 
 
 def run_cli(capfd, *argv: str) -> tuple[int, str, str]:
@@ -87,17 +88,19 @@ def test_list_describe_dump_load_and_delete_on_a_live_adapter(ros_processes, cap
     assert code == 0, err
     names = [line.removeprefix("  ") for line in out.splitlines()]
     assert out.startswith("  ") and names == sorted(names)
-    assert {"gain", "law", "band_low", "map_stiffness", "scenario", "use_sim_time"} <= set(names)
+    assert {"enabled", "gain", "law", "literal_gain", "band_low", "band_high", "scenario",
+            "use_sim_time"} <= set(names)
+    assert not any(name.startswith(("map_", "target_")) for name in names)  # the controller's
 
     code, out, err = run_cli(capfd, "list", "/pronk_adapter", "--param-type", "--filter",
                              "gain|law$")
     assert (code, out) == (0, "  gain (type: double)\n  law (type: string)\n"), err
 
-    # Every node: a header per node, both suite nodes after discovery.
-    code, out, err = run_cli(capfd, "list", "--spin-time", "5", "--param-prefixes",
-                             "target_height", "use_sim_time")
+    # Every node: a header per node, both suite nodes after discovery, each with its own set.
+    code, out, err = run_cli(capfd, "list", "--spin-time", GRAPH_WATCH, "--param-prefixes",
+                             "map_stiffness_error", "target_height", "use_sim_time")
     assert code == 0, err
-    assert ("/pronk_adapter:\n  target_height\n  use_sim_time\n/pronk_controller:\n"
+    assert ("/pronk_adapter:\n  use_sim_time\n/pronk_controller:\n  map_stiffness_error\n"
             "  target_height\n  use_sim_time\n") in out
 
     code, out, err = run_cli(capfd, "describe", "/pronk_adapter", "gain", "law", "scenario")
