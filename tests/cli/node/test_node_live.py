@@ -9,6 +9,10 @@ from pronk_ros.cli import main
 pytestmark = pytest.mark.ros
 
 DEADLINE = "30"  # s: generous discovery deadline on a loaded 2-core machine
+# s: a fixed watch of a fresh participant must outlast a missed first discovery exchange (Fast DDS
+# then waits for the next periodic participant announcement, 3 s apart): at load 3, a listing
+# after 1 s missed a running node in 7 of 12 tries, and one watcher saw both only after 2.3 s.
+GRAPH_WATCH = "10"
 
 
 def run_cli(capfd, *argv: str) -> tuple[int, str, str]:
@@ -39,12 +43,12 @@ def test_list_and_info_show_the_suite_nodes_and_their_endpoints(ros_processes, c
     assert "    /pronk_controller/set_parameters: rcl_interfaces/srv/SetParameters" in lines
     assert "    /pronk_controller/get_parameters: rcl_interfaces/srv/GetParameters" in lines
 
-    code, out, err = run_cli(capfd, "list", "--spin-time", "3")
+    code, out, err = run_cli(capfd, "list", "--spin-time", GRAPH_WATCH)
     assert code == 0, err
     names = out.splitlines()
     assert {"/pronk_adapter", "/pronk_controller"} <= set(names) and names == sorted(names)
     assert not any(name.rsplit("/", 1)[-1].startswith("_") for name in names)
-    code, out, err = run_cli(capfd, "list", "-a", "-c", "--spin-time", "3")
+    code, out, err = run_cli(capfd, "list", "-a", "-c", "--spin-time", GRAPH_WATCH)
     assert code == 0 and int(out) >= 3, (out, err)  # the tool's own hidden node counts too
 
 
