@@ -11,6 +11,7 @@ import struct
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -33,8 +34,10 @@ def free_port() -> int:
         return probe.getsockname()[1]
 
 
-async def _receive(port: int, topic: str, count: int, timeout: float):
-    """Connect, wait for ``topic`` to be advertised, subscribe, take ``count`` messages."""
+async def _receive(port: int, topic: str, count: int, timeout: float,
+                   on_connect: Callable[[], None]):
+    """Connect, call ``on_connect`` (the server is up then), wait for ``topic`` to be
+    advertised, subscribe, take ``count`` messages."""
     deadline = time.monotonic() + timeout
     while True:
         try:
@@ -45,6 +48,7 @@ async def _receive(port: int, topic: str, count: int, timeout: float):
             if time.monotonic() > deadline:
                 raise
             await asyncio.sleep(0.1)
+    on_connect()
     async with connection:
         assert connection.subprotocol == SUBPROTOCOL
         channels: dict[str, dict] = {}
@@ -68,8 +72,9 @@ async def _receive(port: int, topic: str, count: int, timeout: float):
         return channels, payloads
 
 
-def receive(port: int, topic: str, count: int, timeout: float = 60.0):
-    return asyncio.run(_receive(port, topic, count, timeout))
+def receive(port: int, topic: str, count: int, timeout: float = 60.0,
+            on_connect: Callable[[], None] = lambda: None):
+    return asyncio.run(_receive(port, topic, count, timeout, on_connect))
 
 
 def decoder(channel: dict):
@@ -133,10 +138,11 @@ def test_a_launch_serves_the_recorded_channels_live_on_loopback(tmp_path: Path,
          "--domain-id", str(ros_domain), "--foxglove", str(port)],
         env=ros_environment(domain_id=ros_domain), stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT, text=True)
+    listening: set[tuple[str, int]] = set()
     try:
-        channels, payloads = receive(port, topics.ROBOT_MARKERS, 20)
-        recorder = pid_of("pronk_ros.ros.recorder_node", str(bag))
-        listening = listening_addresses(recorder)
+        channels, payloads = receive(port, topics.ROBOT_MARKERS, 20, on_connect=lambda:
+                                     listening.update(listening_addresses(
+                                         pid_of("pronk_ros.ros.recorder_node", str(bag)))))
         assert ("0100007F", port) in listening  # 127.0.0.1, little-endian hex
         assert all(address == "0100007F" for address, _ in listening), listening
         output, _ = launch.communicate(timeout=120)
@@ -172,10 +178,15 @@ def test_bag_play_serves_the_bag_live(tmp_path: Path, ros_domain: int) -> None:
          str(port), "--delay", "4", "--rate", "0.5"],
         env=ros_environment(domain_id=ros_domain), stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT, text=True)
+    listening: set[tuple[str, int]] = set()
     try:
-        channels, payloads = receive(port, topics.ROBOT_MARKERS, 10)
-        listening = listening_addresses(play.pid)
-        assert listening and all(address == "0100007F" for address, _ in listening)
+        # Read while the server has just accepted us and --delay holds playback: receive returns
+        # only after the close handshake, which the server leaves to websockets' 10 s timeout,
+        # and the player may have exited by then.
+        channels, payloads = receive(port, topics.ROBOT_MARKERS, 10, on_connect=lambda:
+                                     listening.update(listening_addresses(play.pid)))
+        assert ("0100007F", port) in listening, listening  # 127.0.0.1, little-endian hex
+        assert all(address == "0100007F" for address, _ in listening), listening
         output, _ = play.communicate(timeout=120)
     finally:
         if play.poll() is None:
