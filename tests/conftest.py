@@ -14,7 +14,10 @@ run to hunt for new counterexamples (add any found as an ``@example``).
 from __future__ import annotations
 
 import os
+import shutil
+import subprocess
 from collections.abc import Iterator
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import pytest
@@ -77,7 +80,6 @@ RECORDED_SCENARIO = "stiffness_low_20"
 @pytest.fixture(scope="session")
 def recorded_run_bag(tmp_path_factory, ros_domain: int):
     """A real recording: `pronk launch` of 15 SLIP strides of RECORDED_SCENARIO, with bag."""
-    import subprocess
     import sys
 
     from pronk_ros.ros.environment import ros_environment
@@ -90,3 +92,20 @@ def recorded_run_bag(tmp_path_factory, ros_domain: int):
         env=ros_environment(domain_id=ros_domain), capture_output=True, text=True, timeout=180)
     assert result.returncode == 0, result.stdout + result.stderr
     return bag
+
+
+@pytest.fixture
+def small_disk(tmp_path: Path):
+    """A 256 KiB tmpfs (needs root and mount(8)); skipped with the reason otherwise."""
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    if os.geteuid() != 0 or shutil.which("mount") is None:
+        pytest.skip("a full disk needs a small tmpfs: mount(8) as root is not available")
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(disk)],
+                             capture_output=True, text=True)
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.strip()}")
+    try:
+        yield disk
+    finally:
+        subprocess.run(["umount", "-l", str(disk)], check=False)

@@ -15,6 +15,7 @@ indexes, summary, footer and `metadata.yaml` from what reached the file.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import re
 import struct
@@ -310,6 +311,12 @@ class StorageFileWriter:
         finally:
             self._stream.close()
 
+    def abandon(self) -> None:
+        """Close the file as it is, after a failed write (`pronk bag recover` rebuilds it)."""
+        self.closed = True
+        with contextlib.suppress(OSError):  # the write that failed is the error reported
+            self._stream.close()
+
     def _finish(self) -> None:
         """Data end, the summary (as the mcap library's `Writer.finish` lays it out), footer."""
         stream = self._stream
@@ -496,11 +503,15 @@ class BagWriter:
             except KeyError:
                 raise UnknownTopicError(f"topic {topic!r} was not added to the bag") from None
             file = self._file
-            if self._splitting and file.message_count and self._split_due(
-                    file, len(serialized_cdr), receive_time_ns):
-                file = self._roll_over()
-            file.write(state.channel_id, serialized_cdr, receive_time_ns, publish_time_ns,
-                       state.message_count & _U32_MASK)
+            try:
+                if self._splitting and file.message_count and self._split_due(
+                        file, len(serialized_cdr), receive_time_ns):
+                    file = self._roll_over()
+                file.write(state.channel_id, serialized_cdr, receive_time_ns, publish_time_ns,
+                           state.message_count & _U32_MASK)
+            except OSError as exc:  # a full chunk is written here, not only by the flusher
+                self._failure = exc
+                raise BagError(f"the bag writer failed: {describe_failure(exc)}") from exc
             state.message_count += 1
 
     def flush(self) -> None:
@@ -519,6 +530,10 @@ class BagWriter:
             if self._closed:
                 return
             self._closed = True
+            if self._failure is not None:
+                # The file ends in a partly written chunk: finishing it would index garbage.
+                self._file.abandon()
+                self._check_usable()
             self._close_file()
             write_metadata_file(self.path, self._metadata(include_open_file=False))
 
@@ -528,6 +543,11 @@ class BagWriter:
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  traceback: TracebackType | None) -> None:
         self.close()
+
+    @property
+    def failure(self) -> BaseException | None:
+        """The error that stopped writing (a full disk, ...), or None."""
+        return self._failure
 
     @property
     def message_count(self) -> int:

@@ -459,7 +459,8 @@ def main(args: list[str] | None = None) -> int:
             executor.spin_once(timeout_sec=0.1)
         node.drain(executor)
     except (PronkError, ParameterException) as exc:
-        print(f"{NAME}: error: {exc}", file=sys.stderr)
+        if node is None or node.writer.failure is None:  # else close() reports it, once
+            print(f"{NAME}: error: {exc}", file=sys.stderr)
         code = 1
     finally:
         if node is not None:

@@ -6,6 +6,7 @@ rosbags' MCAP storage on each bare file, and the mcap library with mcap-ros2-sup
 
 from __future__ import annotations
 
+import errno
 import io
 import subprocess
 import sys
@@ -289,6 +290,22 @@ def test_chunks_close_at_chunk_size_without_timer(tmp_path: Path) -> None:
     assert 0 < writer.flushed_message_count < 503
     writer.close()
     assert writer.flushed_message_count == 503
+
+
+def test_a_full_disk_while_writing_a_chunk_stops_the_writer_with_the_cause(
+        small_disk: Path) -> None:
+    """Before: the OSError of a chunk written by write() escaped raw and close() then wrote
+    the same chunk again behind the partial one."""
+    writer = BagWriter(small_disk / "run", flush_interval_s=None, chunk_size=16384)
+    add_sample_topics(writer)
+    with pytest.raises(BagError, match=r"No space left on device \(ENOSPC\)") as raised:
+        write_samples(writer, 100_000)
+    assert isinstance(writer.failure, OSError) and writer.failure.errno == errno.ENOSPC
+    assert raised.value.__cause__ is writer.failure
+    with pytest.raises(BagError, match="failed earlier") as closing:
+        writer.close()
+    assert closing.value.__cause__ is writer.failure
+    assert [p.name for p in (small_disk / "run").iterdir()] == ["run_0.mcap"]
 
 
 def test_concurrent_writers(tmp_path: Path) -> None:

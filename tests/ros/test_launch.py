@@ -164,23 +164,6 @@ def test_unknown_nodes_and_parameters_in_param_are_refused(ros_domain: int, caps
             in output), output
 
 
-@pytest.fixture
-def small_disk(tmp_path: Path):
-    """A 256 KiB tmpfs (needs root and mount(8)); skipped with the reason otherwise."""
-    disk = tmp_path / "disk"
-    disk.mkdir()
-    if os.geteuid() != 0 or shutil.which("mount") is None:
-        pytest.skip("a full disk needs a small tmpfs: mount(8) as root is not available")
-    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(disk)],
-                             capture_output=True, text=True)
-    if mounted.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.strip()}")
-    try:
-        yield disk
-    finally:
-        subprocess.run(["umount", "-l", str(disk)], check=False)
-
-
 def test_a_full_disk_gives_one_clear_line_and_an_orderly_stop(small_disk: Path, tmp_path: Path,
                                                               ros_domain: int) -> None:
     """Before: the ENOSPC line, then a traceback from the recorder's close."""
