@@ -17,14 +17,19 @@ def test_a_launch_in_the_environments_domain_is_seen_by_node_list(ros_processes,
     # The harness gives the launcher the session's ROS_DOMAIN_ID and no --domain-id.
     launcher = ros_processes.start("launch", [
         sys.executable, "-m", "pronk_ros.cli", "launch", "--param", "pronk_sim:plant:=slip",
-        "--strides", "150", "--no-record", "--no-colour"])
+        "--mode", "realtime", "--strides", "60", "--no-record", "--no-colour"])
     reach = f"ROS_DOMAIN_ID={ros_domain} pronk topic list"
     assert launcher.wait_for_output(f"reach the run from another shell: {reach}", 120), \
         launcher.output
     assert f"domain {ros_domain}: started" in launcher.output
-    assert main(["node", "list", "--spin-time", "5"]) == 0  # this process: the same domain
-    listed = capfd.readouterr().out.splitlines()
-    assert {"/pronk_sim", "/pronk_controller", "/pronk_adapter"} <= set(listed), listed
+    # This process, the same domain; a new participant can miss a node's first announcement.
+    suite, listed = {"/pronk_sim", "/pronk_controller", "/pronk_adapter"}, set()
+    for _ in range(4):
+        assert main(["node", "list", "--spin-time", "5"]) == 0
+        listed |= set(capfd.readouterr().out.splitlines())
+        if suite <= listed:
+            break
+    assert suite <= listed, listed
     assert launcher.wait(240) == 0, launcher.output
     assert f"domain:           {ros_domain} ({reach})" in launcher.output
 
