@@ -96,12 +96,12 @@ def recorded_run_bag(tmp_path_factory, ros_domain: int):
 
 @pytest.fixture
 def small_disk(tmp_path: Path):
-    """A 256 KiB tmpfs (needs root and mount(8)); skipped with the reason otherwise."""
+    """A 4 MiB tmpfs, room for a few bag chunks (needs root and mount(8)); skipped otherwise."""
     disk = tmp_path / "disk"
     disk.mkdir()
     if os.geteuid() != 0 or shutil.which("mount") is None:
         pytest.skip("a full disk needs a small tmpfs: mount(8) as root is not available")
-    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(disk)],
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4m", "tmpfs", str(disk)],
                              capture_output=True, text=True)
     if mounted.returncode != 0:
         pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.strip()}")

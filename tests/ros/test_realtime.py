@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import os
 import re
+import signal
+import time
 
 import pytest
+from pronk_msgs.msg import ApexState
+
+from pronk_ros.ros import topics
 
 from tests.ros.test_node_suite import start_suite
 
@@ -25,13 +31,21 @@ def test_rate_factor_one_meets_every_deadline(ros_processes) -> None:
     assert misses(sim.output) == 0, sim.output
 
 
-def test_overloaded_rate_factor_counts_misses_and_completes(ros_processes) -> None:
+def test_a_stalled_controller_costs_deadlines_not_the_run(ros_processes, collector_factory) -> None:
     """Commands that miss their deadline leave the robot open-loop; it may fall, and with
-    on_fall=reset the run still completes every stride."""
-    start_suite(ros_processes, "slip", 200, listeners=2,
-                sim_args=("-p", "mode:=realtime", "-p", "rate_factor:=100.0",
+    on_fall=reset the run still completes every stride. The controller is frozen (SIGSTOP) for
+    a second of wall time mid-run: a fast machine meets a 100x rate factor, a frozen node never."""
+    collector = collector_factory({topics.APEX: ApexState})
+    start_suite(ros_processes, "slip", 300, listeners=2,
+                sim_args=("-p", "mode:=realtime", "-p", "rate_factor:=10.0",
                           "-p", "on_fall:=reset"))
-    sim = ros_processes.processes[-1]
+    controller, sim = ros_processes.processes[0], ros_processes.processes[-1]
+    assert collector.wait_for(topics.APEX, 5, timeout=60), sim.output
+    os.kill(controller.pid, signal.SIGSTOP)
+    try:
+        time.sleep(1.0)
+    finally:
+        os.kill(controller.pid, signal.SIGCONT)
     assert sim.wait(120) == 0, sim.output
-    assert "pronk_sim: 200 strides" in sim.output
+    assert "pronk_sim: 300 strides" in sim.output
     assert misses(sim.output) > 0, sim.output
