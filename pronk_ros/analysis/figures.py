@@ -21,10 +21,12 @@ from matplotlib.colors import TwoSlopeNorm  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
 from pronk_ros.analysis.series import StrideSeries  # noqa: E402
-from pronk_ros.core.controllable_region import ControllableRegion  # noqa: E402
-from pronk_ros.core.experiments import (  # noqa: E402
+from pronk_ros.core.controllable_region import (  # noqa: E402
     TABLE2_HEIGHTS,
     TABLE2_SPEEDS,
+    ControllableRegion,
+)
+from pronk_ros.core.experiments import (  # noqa: E402
     DeviationSweep,
     DriftTracking,
     FixedPointGrid,

@@ -34,6 +34,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pronk_ros.core.closed_loop import ClosedLoopRun, run_closed_loop
+from pronk_ros.core.controllable_region import TABLE2_HEIGHTS, TABLE2_SPEEDS
 from pronk_ros.core.deadbeat import INPUT_SETS, InputSet
 from pronk_ros.core.errors import InvalidParameterError, PronkError
 from pronk_ros.core.scenario import PlantChange, Scenario, load_scenario
@@ -60,12 +61,9 @@ OUR_SCENARIOS: dict[str, str] = {"drift": "stiffness_drift", "payload": "payload
 DEVIATION_FIELDS: dict[str, str] = {"stiffness": "map_stiffness_error",
                                     "mass": "map_mass_error",
                                     "damping": "map_damping_error"}
-#: The seed's Table 2 fixed-point region: target heights [m] and speeds [m/s].
 #: Each plant's inputs in the experiments: the SLIP -> SLIP-T -> Slimpod chain on the anchor,
 #: the seed's radial inputs on the SLIP template (which realises them exactly).
 PLANT_INPUT_SETS: dict[str, InputSet] = {"slimpod": "torque", "slip": "radial"}
-TABLE2_HEIGHTS = (0.185, 0.275)
-TABLE2_SPEEDS = (1.3096, 1.9644)
 
 
 @dataclass(frozen=True)

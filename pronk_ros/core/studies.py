@@ -26,10 +26,9 @@ import numpy as np
 import numpy.typing as npt
 
 from pronk_ros.core.closed_loop import ClosedLoopRun, run_closed_loop
+from pronk_ros.core.controllable_region import TABLE2_HEIGHTS, TABLE2_SPEEDS
 from pronk_ros.core.errors import InvalidParameterError, PronkError
 from pronk_ros.core.experiments import (
-    TABLE2_HEIGHTS,
-    TABLE2_SPEEDS,
     ExperimentSettings,
     GainStiffnessGrid,
     Mapper,

@@ -358,8 +358,8 @@ def _table2_strides(sides: int, input_set: str,
                     options: SlimpodOptions) -> list[tuple[Apex, StrideResult]]:
     """One stride from each Table 2 target under the template map's dead-beat command."""
     from pronk_ros.core.approximate_map import ApproximateMap
+    from pronk_ros.core.controllable_region import TABLE2_HEIGHTS, TABLE2_SPEEDS
     from pronk_ros.core.deadbeat import CommandBounds, DeadbeatController
-    from pronk_ros.core.experiments import TABLE2_HEIGHTS, TABLE2_SPEEDS
 
     out = []
     bounds = CommandBounds.for_leg(L0, input_set=input_set)  # type: ignore[arg-type]

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from pronk_ros.core.closed_loop import run_closed_loop
+from pronk_ros.core.controllable_region import TABLE2_HEIGHTS, TABLE2_SPEEDS
 from pronk_ros.core.errors import InvalidParameterError
-from pronk_ros.core.experiments import TABLE2_HEIGHTS, TABLE2_SPEEDS, ExperimentSettings
+from pronk_ros.core.experiments import ExperimentSettings
 from pronk_ros.core.scenario import load_scenario
 from pronk_ros.core.stability import ClosedLoopMap, closed_loop_stability
 from pronk_ros.core.studies import (
