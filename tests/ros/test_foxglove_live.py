@@ -113,6 +113,31 @@ def pid_of(*needles: str) -> int:
     raise AssertionError(f"no process with {needles} in its command line")
 
 
+def serve_markers(process: subprocess.Popen, port: int, count: int, server_pid: Callable[[], int]
+                  ) -> tuple[dict[str, dict], list[tuple[int, bytes]]]:
+    """``count`` robot-marker messages from the Foxglove server of ``process`` (its server in
+    process ``server_pid()``), which must listen on 127.0.0.1 only, then wait for ``process``
+    to exit with 0 (killed if the test fails first).
+
+    The listening sockets are read as soon as the server accepts the client: `receive` returns
+    only after the close handshake, which the server leaves to websockets' 10 s timeout, and
+    the process may have exited by then.
+    """
+    listening: set[tuple[str, int]] = set()
+    try:
+        channels, payloads = receive(port, topics.ROBOT_MARKERS, count, on_connect=lambda:
+                                     listening.update(listening_addresses(server_pid())))
+        assert ("0100007F", port) in listening, listening  # 127.0.0.1, little-endian hex
+        assert all(address == "0100007F" for address, _ in listening), listening
+        output, _ = process.communicate(timeout=120)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+    assert process.returncode == 0, output
+    return channels, payloads
+
+
 def bag_schemas(bag: Path) -> dict[str, tuple[str, str, str]]:
     return {t.metadata.name: (t.metadata.type, t.definition.encoding, t.definition.text)
             for t in read_bag_summary(bag).topics}
@@ -138,19 +163,8 @@ def test_a_launch_serves_the_recorded_channels_live_on_loopback(tmp_path: Path,
          "--domain-id", str(ros_domain), "--foxglove", str(port)],
         env=ros_environment(domain_id=ros_domain), stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT, text=True)
-    listening: set[tuple[str, int]] = set()
-    try:
-        channels, payloads = receive(port, topics.ROBOT_MARKERS, 20, on_connect=lambda:
-                                     listening.update(listening_addresses(
-                                         pid_of("pronk_ros.ros.recorder_node", str(bag)))))
-        assert ("0100007F", port) in listening  # 127.0.0.1, little-endian hex
-        assert all(address == "0100007F" for address, _ in listening), listening
-        output, _ = launch.communicate(timeout=120)
-    finally:
-        if launch.poll() is None:
-            launch.kill()
-            launch.communicate()
-    assert launch.returncode == 0, output
+    channels, payloads = serve_markers(launch, port, 20, lambda: pid_of(
+        "pronk_ros.ros.recorder_node", str(bag)))
     check_markers(channels[topics.ROBOT_MARKERS], payloads)
     stamps = [t for t, _ in payloads]
     assert stamps == sorted(stamps)
@@ -178,21 +192,7 @@ def test_bag_play_serves_the_bag_live(tmp_path: Path, ros_domain: int) -> None:
          str(port), "--delay", "4", "--rate", "0.5"],
         env=ros_environment(domain_id=ros_domain), stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT, text=True)
-    listening: set[tuple[str, int]] = set()
-    try:
-        # Read while the server has just accepted us and --delay holds playback: receive returns
-        # only after the close handshake, which the server leaves to websockets' 10 s timeout,
-        # and the player may have exited by then.
-        channels, payloads = receive(port, topics.ROBOT_MARKERS, 10, on_connect=lambda:
-                                     listening.update(listening_addresses(play.pid)))
-        assert ("0100007F", port) in listening, listening  # 127.0.0.1, little-endian hex
-        assert all(address == "0100007F" for address, _ in listening), listening
-        output, _ = play.communicate(timeout=120)
-    finally:
-        if play.poll() is None:
-            play.kill()
-            play.communicate()
-    assert play.returncode == 0, output
+    channels, payloads = serve_markers(play, port, 10, lambda: play.pid)
     check_markers(channels[topics.ROBOT_MARKERS], payloads)
     schemas = bag_schemas(bag)
     for topic, channel in channels.items():
