@@ -11,7 +11,6 @@ import pytest
 from pronk_msgs.msg import ApexState
 
 from pronk_ros.ros import topics
-
 from tests.ros.test_node_suite import start_suite
 
 pytestmark = pytest.mark.ros
@@ -31,7 +30,8 @@ def test_rate_factor_one_meets_every_deadline(ros_processes) -> None:
     assert misses(sim.output) == 0, sim.output
 
 
-def test_a_stalled_controller_costs_deadlines_not_the_run(ros_processes, collector_factory) -> None:
+def test_a_stalled_controller_costs_deadlines_not_the_run(ros_processes,
+                                                          collector_factory) -> None:
     """Commands that miss their deadline leave the robot open-loop; it may fall, and with
     on_fall=reset the run still completes every stride. The controller is frozen (SIGSTOP) for
     a second of wall time mid-run: a fast machine meets a 100x rate factor, a frozen node never."""
