@@ -33,12 +33,11 @@ settings.load_profile("repeatable")
 
 @pytest.fixture(scope="session")
 def ros_domain() -> Iterator[int]:
-    """Reserve a ROS_DOMAIN_ID for the session and make DDS loopback-only in-process."""
-    from domain_coordinator import domain_id
+    """Reserve a ROS_DOMAIN_ID for the session (locked on 127.0.0.1 and seen unused) and make
+    DDS loopback-only in-process."""
+    from pronk_ros.ros.environment import reserved_domain, ros_environment
 
-    from pronk_ros.ros.environment import ros_environment
-
-    with domain_id() as reserved:
+    with reserved_domain() as reserved:
         os.environ.update(ros_environment(domain_id=reserved))
         yield reserved
 

@@ -6,7 +6,8 @@
 ``wheels`` (default) makes rclpy, rosidl, the message packages and domain_coordinator
 unimportable. ``graph`` keeps rclpy importable (tests/bag serialises real messages with it as
 an independent reference) but refuses to start a ROS context (rclpy.init) or reserve a ROS
-domain (domain_coordinator), so no DDS participant and no node process can start.
+domain (`reserved_domain`, domain_coordinator), so no DDS participant and no node process can
+start.
 """
 
 from __future__ import annotations
@@ -66,3 +67,6 @@ def pytest_configure(config: pytest.Config) -> None:
 
     rclpy.init = refuse
     rclpy.Context.init = refuse  # type: ignore[method-assign]
+    from pronk_ros.ros import environment
+
+    environment.reserved_domain = refuse  # type: ignore[assignment]

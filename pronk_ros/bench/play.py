@@ -169,11 +169,9 @@ def main(argv: list[str]) -> int:
     args = parser.parse_args(argv)
     if args.receive:
         return receive(args.receive)
-    from domain_coordinator import domain_id
+    from pronk_ros.ros.environment import reserved_domain, ros_environment
 
-    from pronk_ros.ros.environment import ros_environment
-
-    with tempfile.TemporaryDirectory() as root, domain_id() as domain:
+    with tempfile.TemporaryDirectory() as root, reserved_domain() as domain:
         os.environ.update(ros_environment(domain_id=domain))
         bag = write_bench_bag(Path(root) / "bench", args.messages)
         size = read_bag_summary(bag).size_bytes

@@ -256,13 +256,11 @@ def _recorded(bag: Path) -> dict[str, Recorded]:
 
 def _live(root: Path, sweep_seconds: float, suite_strides: int) -> int:
     """Measure the recorder over DDS; return the largest lossless sweep rate (0 if none)."""
-    from domain_coordinator import domain_id
-
-    from pronk_ros.ros.environment import ros_environment
+    from pronk_ros.ros.environment import reserved_domain, ros_environment
     from pronk_ros.ros.processes import ManagedProcess
 
     bag = root / "live"
-    with domain_id() as domain:
+    with reserved_domain() as domain:
         env = ros_environment(domain_id=domain)
         recorder = ManagedProcess("recorder", [
             sys.executable, "-m", "pronk_ros.ros.recorder_node", "--ros-args",

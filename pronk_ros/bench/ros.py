@@ -16,7 +16,7 @@ import time
 
 from pronk_ros.core.closed_loop import run_closed_loop
 from pronk_ros.core.scenario import load_scenario
-from pronk_ros.ros.environment import domain_environment
+from pronk_ros.ros.environment import domain_environment, reserved_domain
 from pronk_ros.ros.processes import ManagedProcess
 
 
@@ -100,11 +100,9 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--no-robot-view", action="store_true",
                         help="no robot markers and TF with the BodyState stream")
     args = parser.parse_args(argv)
-    from domain_coordinator import domain_id
-
     scenario = load_scenario(args.scenario).with_changes(plant=args.plant)
     baseline = in_process_rate(scenario, min(args.strides, 200), repeats=3)
-    with domain_id() as domain:
+    with reserved_domain() as domain:
         rate, latency = pipeline(args.scenario, args.plant, args.strides,
                                  args.body_state_rate, domain, not args.no_robot_view)
     view = "off" if args.no_robot_view or not args.body_state_rate else "on"
