@@ -142,6 +142,7 @@ class SimNode(SuiteNode):
         self.wall0 = 0.0
         self.sim0 = 0.0
         self.deadline = 0.0
+        self.clock_time = 0.0  # realtime: the latest /clock published
         self.finished: int | None = None
         self.apex_pub = self.create_publisher(ApexState, topics.APEX, topics.GAIT_QOS)
         self.event_pub = self.create_publisher(GaitEvent, topics.GAIT_EVENT, topics.GAIT_QOS)
@@ -222,7 +223,10 @@ class SimNode(SuiteNode):
 
     def play(self, sim_time: float) -> None:
         """Realtime: publish what is due; take the command decision at the deadline."""
-        self.clock_pub.publish(Clock(clock=time_msg(sim_time)))
+        # An overrun slips the clock back to the apex (publish_apex): /clock then holds until
+        # simulated time passes what it showed, so it never runs backwards.
+        self.clock_time = max(self.clock_time, sim_time)
+        self.clock_pub.publish(Clock(clock=time_msg(self.clock_time)))
         if self.state is SimState.FLIGHT and sim_time >= self.deadline:
             command = self.received.get(self.stride)
             if command is None:

@@ -49,3 +49,30 @@ def test_a_stalled_controller_costs_deadlines_not_the_run(ros_processes,
     assert sim.wait(120) == 0, sim.output
     assert "pronk_sim: 300 strides" in sim.output
     assert misses(sim.output) > 0, sim.output
+
+
+def test_sim_time_is_monotonic_when_the_simulator_overruns(ros_processes,
+                                                            collector_factory) -> None:
+    """A frozen simulator (SIGSTOP) overruns its wall-clock schedule and slips its clock back to
+    the apex to keep the controller's flight window: /clock must hold, never run backwards."""
+    from rosgraph_msgs.msg import Clock
+
+    collector = collector_factory({topics.APEX: ApexState, topics.CLOCK: Clock})
+    start_suite(ros_processes, "slip", 40, listeners=3,
+                sim_args=("-p", "mode:=realtime", "-p", "rate_factor:=1.0"))
+    sim = ros_processes.processes[-1]
+    assert collector.wait_for(topics.APEX, 5, timeout=60), sim.output
+    for _ in range(3):
+        os.kill(sim.pid, signal.SIGSTOP)
+        try:
+            time.sleep(0.4)
+        finally:
+            os.kill(sim.pid, signal.SIGCONT)
+        time.sleep(0.7)
+    assert sim.wait(120) == 0, sim.output
+    overruns = re.search(r"sim_overrun=(\d+)", sim.output)
+    assert overruns and int(overruns.group(1)) >= 1, sim.output
+    stamps = [m.clock.sec + 1e-9 * m.clock.nanosec for m in collector.messages[topics.CLOCK]]
+    assert len(stamps) > 100
+    backwards = [(a, b) for a, b in zip(stamps, stamps[1:], strict=False) if b < a]
+    assert not backwards, f"/clock ran backwards {len(backwards)} times, e.g. {backwards[:3]}"
