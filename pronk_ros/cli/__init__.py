@@ -4,7 +4,7 @@ A verb group (`bag`, `topic`) is a package whose ``SUBVERBS`` name its verb modu
 import no other verb: what several share lives in an argument or helper module. Exceptions
 become exit codes here and nowhere else: 0 success, 1 a user error (a PronkError or OSError),
 2 a usage error (UsageError; argparse's own too), 130 Ctrl-C; a closed stdout (`| head`) ends
-quietly with 0.
+quietly with 0. Tab completion: `eval "$(register-python-argcomplete pronk)"` (argcomplete).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from pronk_ros.cli.arguments import UsageError
+from pronk_ros.cli.arguments import INTERRUPTED, UsageError
 from pronk_ros.core.errors import PronkError
 
 #: Verb name -> module under pronk_ros.cli. Each module's docstring is the verb's help.
@@ -35,7 +35,7 @@ VERBS: dict[str, str] = {
     "experiments": "experiments",
 }
 
-USER_ERROR, USAGE_ERROR, INTERRUPTED = 1, 2, 130
+USER_ERROR, USAGE_ERROR = 1, 2
 
 
 def add_verbs(parser: argparse.ArgumentParser, verbs: dict[str, str], *, dest: str) -> None:
@@ -50,6 +50,7 @@ def add_verbs(parser: argparse.ArgumentParser, verbs: dict[str, str], *, dest: s
         sub = subparsers.add_parser(name, help=doc[0] if doc else None,
                                     description=module.__doc__)
         module.add_arguments(sub)
+        sub.set_defaults(_parser=sub)  # the deepest chosen one wins: it reports unknown flags
         if hasattr(module, "run"):
             sub.set_defaults(_run=module.run)
 
@@ -64,13 +65,33 @@ def build_parser(verb: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def completion_parser(line: str) -> argparse.ArgumentParser:
+    """The parser tab completion needs for the command line ``line`` typed so far: the chosen
+    verb's (its options, sub-verbs, choices), else one naming the verbs (no verb imported)."""
+    words = line.split()
+    if len(words) > 1 and words[1] in VERBS and (len(words) > 2 or line.endswith(" ")):
+        return build_parser(words[1])
+    parser = argparse.ArgumentParser(prog="pronk")
+    subparsers = parser.add_subparsers(dest="verb")
+    for name in VERBS:
+        subparsers.add_parser(name)
+    return parser
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `pronk` console script."""
+    if "_ARGCOMPLETE" in os.environ:  # argcomplete's shell hook asks for completions
+        import argcomplete
+
+        line = os.environ.get("COMP_LINE", "")[:int(os.environ.get("COMP_POINT", "0") or 0)]
+        argcomplete.autocomplete(completion_parser(line))  # answers and exits
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser(argv[0] if argv and argv[0] in VERBS else None)
     prog = parser.prog
     try:
-        args = parser.parse_args(argv)
+        args, unknown = parser.parse_known_args(argv)
+        if unknown:  # with the sub-verb's usage, not the top-level one
+            args._parser.error(f"unrecognized arguments: {' '.join(unknown)}")
         prog = f"{parser.prog} {args.verb}"
         return int(args._run(args) or 0)
     except UsageError as exc:

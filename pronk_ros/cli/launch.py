@@ -3,7 +3,8 @@
 Every node runs as its own process with loopback-only discovery, in ROS_DOMAIN_ID when it is
 set (or --domain-id), else in a free domain; the launch prints how to reach the run from another
 shell (`ROS_DOMAIN_ID=N pronk topic list`).
-Parameter overrides: --param NODE:NAME:=VALUE (e.g. pronk_adapter:gain:=0.8).
+Parameter overrides: --params-file FILE (ros2's parameters YAML: node names holding
+``ros__parameters``) and --param NODE:NAME:=VALUE (e.g. pronk_adapter:gain:=0.8), which wins.
 Every topic is recorded by pronk_recorder into bags/<scenario>_<UTC time>/ unless --no-record;
 --foxglove [PORT] also serves it live to Foxglove (ws://127.0.0.1:PORT, default 8765).
 """
@@ -15,6 +16,7 @@ import os
 from pathlib import Path
 
 from pronk_ros.cli.arguments import (
+    INTERRUPTED,
     UsageError,
     non_negative_float,
     non_negative_int,
@@ -57,6 +59,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-adapter", action="store_true",
                         help="run without the stiffness adapter (non-adaptive)")
     parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    parser.add_argument("--status-every", type=non_negative_float, metavar="S",
+                        help="print a status line (stride, apex error, k_hat, misses) every S "
+                             "wall seconds; 0 = none (default 5 in realtime mode, else 0)")
     parser.add_argument("--strides", type=positive_int,
                         help="override the scenario's stride count")
     parser.add_argument("--rate-factor", type=positive_float, default=1.0,
@@ -66,7 +71,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-robot-view", action="store_true",
                         help="no robot markers and TF with the BodyState stream")
     parser.add_argument("--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
-                        help="parameter override for one node (repeatable)")
+                        help="parameter override for one node (repeatable; wins over "
+                             "--params-file)")
+    parser.add_argument("--params-file", action="append", default=[], type=Path,
+                        metavar="FILE", help="ros2 parameters YAML: {node: {ros__parameters: "
+                        "{name: value}}}, node names or /** wildcards (repeatable, later "
+                        "files win)")
     parser.add_argument("--respawn", action="append", default=[], metavar="NODE",
                         help="respawn NODE if it dies (repeatable)")
     parser.add_argument("--respawn-delay", type=non_negative_float, default=1.0)
@@ -74,7 +84,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--domain-id", type=domain_id,
                         help="ROS_DOMAIN_ID, 0..232 (default: $ROS_DOMAIN_ID if set, else a free "
                              "one in 1..100)")
-    parser.add_argument("--no-colour", action="store_true", help="plain prefixed output")
+    parser.add_argument("--no-colour", "--no-color", action="store_true",
+                        help="plain prefixed output (also when NO_COLOR is set)")
     parser.add_argument("--bag", metavar="NAME",
                         help="bag directory (default bags/<scenario>_<UTC timestamp>)")
     parser.add_argument("--no-record", action="store_true", help="do not record the run")
@@ -98,11 +109,9 @@ def run(args: argparse.Namespace) -> int:
         raise PronkError("--foxglove serves what the recorder records: drop --no-record")
     bag, extra_nodes = None, ()
     if not args.no_record:
-        from pronk_ros.bag.writer import create_bag_directory
         from pronk_ros.ros.recorder_node import recorder_spec, timestamped_name
 
         bag = Path(args.bag or Path("bags") / timestamped_name(scenario.name)).absolute()
-        create_bag_directory(bag)  # a bag that cannot be written stops the launch here
         robot_view = not args.no_robot_view and args.body_state_rate > 0.0
         extra_nodes = (recorder_spec(bag, adapter=not args.no_adapter, robot_view=robot_view,
                                      compression=args.compression, scenario=args.scenario,
@@ -113,8 +122,19 @@ def run(args: argparse.Namespace) -> int:
                             robot_view=not args.no_robot_view, overrides=overrides,
                             respawn=tuple(args.respawn), respawn_delay=args.respawn_delay,
                             respawn_limit=args.respawn_limit, domain_id=domain,
-                            colour=not args.no_colour,
-                            extra_nodes=extra_nodes)
+                            colour=not args.no_colour and not os.environ.get("NO_COLOR"),
+                            extra_nodes=extra_nodes, status_every=status_every(args))
+    if args.params_file:
+        from pronk_ros.cli.params_file import load_params_file, merged
+        from pronk_ros.ros.launch import node_specs
+
+        nodes = [spec.name for spec in node_specs(options, scenario)]
+        options.overrides = merged(*(load_params_file(path, nodes) for path in args.params_file),
+                                   overrides)
+    if bag is not None:
+        from pronk_ros.bag.writer import create_bag_directory
+
+        create_bag_directory(bag)  # a bag that cannot be written stops the launch here
     used: list[int] = []
 
     def reachable(chosen: int) -> None:
@@ -128,7 +148,16 @@ def run(args: argparse.Namespace) -> int:
         print(f"domain:           {used[0]} ({reach(used[0])})")
     if bag is not None:
         print(f"bag:              {bag}")
+    if summary.interrupted:
+        return INTERRUPTED  # Ctrl-C or SIGTERM: like any interrupted command
     return 0 if summary.ok else 1
+
+
+def status_every(args: argparse.Namespace) -> float:
+    """--status-every, or its default: 5 s in realtime mode, none in lockstep."""
+    if args.status_every is not None:
+        return args.status_every
+    return 5.0 if args.mode == "realtime" else 0.0
 
 
 def reach(domain: int) -> str:

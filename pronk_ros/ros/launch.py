@@ -75,6 +75,7 @@ class LaunchOptions:
     colour: bool = True
     extra_nodes: tuple[NodeSpec, ...] = ()
     monitor_subscribers: int = 1
+    status_every: float = 0.0  # s, wall: a progress line this often (0: none)
 
 
 def node_specs(options: LaunchOptions, scenario: Scenario) -> list[NodeSpec]:
@@ -262,7 +263,13 @@ def launch(options: LaunchOptions, scenario: Scenario,
                 f"{name} (pid {process.pid})" for name, process in running.items()))
             if on_ready is not None:
                 on_ready(domain)
+            strides = next(s.parameters.get("strides", scenario.strides) for s in specs
+                           if s.name == "pronk_sim")
+            next_status = time.monotonic() + options.status_every
             while not interrupted.is_set():
+                if options.status_every and time.monotonic() >= next_status:
+                    emit("launch", status_line(summary, strides, time.monotonic() - started))
+                    next_status += options.status_every
                 sim = running["pronk_sim"]
                 if not sim.running():
                     break
@@ -298,6 +305,18 @@ def launch(options: LaunchOptions, scenario: Scenario,
             signal.signal(signal.SIGTERM, previous_term)
     summary.wall_time = time.monotonic() - started
     return summary
+
+
+def status_line(summary: LaunchSummary, strides: int, elapsed: float) -> str:
+    """The launch's progress so far, in one line (never the summary's own wording)."""
+    parts = [f"stride {summary.strides}/{strides}", f"{elapsed:.0f} s"]
+    if summary.final_error is not None:
+        parts.append(f"apex error {summary.final_error:.2%}")
+    if summary.final_stiffness is not None:
+        parts.append(f"k_hat {summary.final_stiffness:.1f} N/m")
+    misses = sum(summary.misses.values())
+    parts += [f"misses {misses}", f"falls {summary.falls}"]
+    return "status: " + ", ".join(parts)
 
 
 def parse_overrides(items: Sequence[str]) -> dict[str, dict[str, object]]:

@@ -59,7 +59,12 @@ class StopReport:
         return self.returncode == 0 and not self.killed
 
     def describe(self) -> str:
-        how = " -> ".join(self.signals) if self.signals else "exited by itself"
+        if self.signals:
+            how = " -> ".join(self.signals)
+        elif self.returncode is not None and self.returncode < 0:
+            how = f"killed by {signal.Signals(-self.returncode).name}, not by the launcher"
+        else:
+            how = "exited by itself"
         return f"{self.name}: returncode {self.returncode} ({how})"
 
 

@@ -27,3 +27,37 @@ def test_the_full_parser_still_knows_every_verb(capsys) -> None:
         build_parser().parse_args(["--help"])
     out = capsys.readouterr().out
     assert all(f"    {verb}" in out for verb in VERBS)
+
+
+def complete(line: str, tmp_path) -> list[str]:
+    """What argcomplete's shell hook gets for ``line`` (the cursor at its end)."""
+    import os
+
+    out = tmp_path / "completions"
+    env = {**os.environ, "_ARGCOMPLETE": "1", "COMP_LINE": line, "COMP_POINT": str(len(line)),
+           "_ARGCOMPLETE_STDOUT_FILENAME": str(out), "_ARGCOMPLETE_IFS": "\n"}
+    subprocess.run([sys.executable, "-m", "pronk_ros.cli"], env=env, timeout=120, check=True)
+    return out.read_text().split()
+
+
+def test_tab_completion_knows_verbs_sub_verbs_and_flags(tmp_path) -> None:
+    assert complete("pronk ba", tmp_path) == ["bag"]
+    assert complete("pronk bag rec", tmp_path) == ["recover", "record"]
+    assert "--topic-name" in complete("pronk bag info --to", tmp_path)
+    assert complete("pronk launch --params", tmp_path) == ["--params-file"]
+
+
+@pytest.mark.parametrize(("argv", "usage"), [
+    (["bag", "info", "--bogus", "x"], "usage: pronk bag info"),
+    (["param", "list", "--bogus"], "usage: pronk param list"),
+    (["launch", "--bogus"], "usage: pronk launch"),
+])
+def test_a_wrong_flag_prints_the_sub_verbs_usage(argv: list[str], usage: str, capsys) -> None:
+    """Before: the top-level usage (`usage: pronk [-h] VERB ...`)."""
+    from pronk_ros.cli import main
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith(usage) and "unrecognized arguments: --bogus" in err

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import sys
 
 import pytest
@@ -32,6 +33,11 @@ def test_a_launch_in_the_environments_domain_is_seen_by_node_list(ros_processes,
     assert suite <= listed, listed
     assert launcher.wait(240) == 0, launcher.output
     assert f"domain:           {ros_domain} ({reach})" in launcher.output
+    # A realtime launch prints its progress every 5 s; the summary lines stay as they were.
+    assert re.search(r"\[launch\] status: stride \d+/60, \d+ s, ", launcher.output), \
+        launcher.output
+    assert re.search(r"^final error: .* norm [0-9.]+%$", launcher.output, re.MULTILINE)
+    assert re.search(r"^final k_hat: +[0-9.]+ N/m$", launcher.output, re.MULTILINE)
 
 
 def test_an_invalid_ros_domain_id_is_a_usage_error(ros_domain) -> None:

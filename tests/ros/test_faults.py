@@ -156,4 +156,6 @@ def test_launcher_reports_a_dead_node_and_stops_everything(ros_domain) -> None:
     assert launcher.returncode == 1, output
     assert "pronk_controller died" in output
     assert "died:             pronk_controller exited with -9" in output
+    # Before: "returncode -9 (exited by itself)".
+    assert "pronk_controller: returncode -9 (killed by SIGKILL, not by the launcher)" in output
     assert re.search(r"process: +pronk_sim: returncode 0 \(SIGINT\)", output), output

@@ -61,7 +61,7 @@ def test_ctrl_c_stops_every_node_and_leaves_no_orphans(ros_domain) -> None:
     launcher.send_signal(signal.SIGINT)
     rest, _ = launcher.communicate(timeout=60)
     output = "".join(lines) + rest
-    assert launcher.returncode == 1, output  # interrupted runs are not successful
+    assert launcher.returncode == 130, output  # an interrupted run: as shells report Ctrl-C
     assert "=== pronk launch" in output and "strides:" in output
     deadline = time.monotonic() + 10
     while any(alive(p) for p in pids) and time.monotonic() < deadline:
