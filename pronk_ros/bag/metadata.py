@@ -16,7 +16,7 @@ from typing import Any
 import yaml
 
 from pronk_ros.bag.errors import BagFormatError, BagNotFoundError
-from pronk_ros.bag.qos import QosProfile, parse_qos_profiles
+from pronk_ros.bag.qos import SAFE_LOADER, QosProfile, parse_qos_profiles
 
 METADATA_VERSION = 9
 METADATA_FILENAME = "metadata.yaml"
@@ -198,7 +198,7 @@ def parse_metadata_yaml(text: str, source: str = METADATA_FILENAME) -> BagMetada
 
 def _load_mapping(text: str, source: str) -> Mapping[str, Any]:
     try:
-        node = yaml.safe_load(text)
+        node = yaml.load(text, Loader=SAFE_LOADER)
     except yaml.YAMLError as exc:
         raise BagFormatError(f"{source} is not valid YAML: {exc}".replace("\n", " ")) from None
     if not isinstance(node, Mapping):

@@ -15,6 +15,10 @@ import yaml
 
 from pronk_ros.bag.errors import BagFormatError
 
+#: libyaml's safe loader when PyYAML has it (tens of times faster than the Python one: a
+#: 150-file split bag holds 150 metadata records), else the Python one.
+SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
 #: rmw's RMW_DURATION_INFINITE [ns]; rosbag2 writes it as {sec: 9223372036, nsec: 854775807}.
 INFINITE_NS = 2**63 - 1
 
@@ -176,7 +180,7 @@ def parse_qos_profiles(value: str | list[Any] | None) -> tuple[QosProfile, ...]:
         return ()
     if isinstance(value, str):
         try:
-            value = yaml.safe_load(value)
+            value = yaml.load(value, Loader=SAFE_LOADER)
         except yaml.YAMLError as exc:
             raise BagFormatError(f"offered_qos_profiles is not YAML: {exc}") from None
         if value is None:

@@ -318,7 +318,8 @@ class StorageFileWriter:
             self._stream.close()
 
     def _finish(self) -> None:
-        """Data end, the summary (as the mcap library's `Writer.finish` lays it out), footer."""
+        """Data end, the summary (as the mcap library's `Writer.finish` lays it out, without
+        offsets to empty groups), footer."""
         stream = self._stream
         stream.write(_record(DataEnd(data_section_crc=0)))
         summary_start = stream.tell()
@@ -335,6 +336,8 @@ class StorageFileWriter:
             (Opcode.STATISTICS, [statistics]), (Opcode.CHUNK_INDEX, self._chunk_indexes),
             (Opcode.ATTACHMENT_INDEX, []), (Opcode.METADATA_INDEX, self._metadata_indexes)]
         for opcode, records in groups:
+            if not records:  # no offset to an empty group (the mcap library writes one, its
+                continue     # C++ library does not; pymcap-cli's doctor flags it)
             group_start = summary.count
             for record in records:
                 record.write(summary)

@@ -35,8 +35,9 @@ from bag_samples import (
     write_sample_bag,
     write_samples,
 )
+from mcap.opcode import Opcode
 from mcap.reader import make_reader
-from mcap.records import Chunk, Footer, Message
+from mcap.records import Chunk, Footer, Message, SummaryOffset
 from mcap.stream_reader import StreamReader
 from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
 from rclpy.serialization import serialize_message
@@ -160,7 +161,13 @@ def test_file_is_what_the_mcap_writer_writes(tmp_path: Path, compression: str) -
     mcap.flush()
     mcap.add_metadata("rosbag2", rosbag2_records[1])
     mcap.finish()
-    assert ours == output.getvalue()
+    # The library also writes a summary offset to the empty attachment index group; we do not.
+    theirs = [r for r in StreamReader(io.BytesIO(output.getvalue())).records
+              if not (isinstance(r, SummaryOffset) and r.group_opcode == Opcode.ATTACHMENT_INDEX)]
+    mine = list(StreamReader(io.BytesIO(ours)).records)
+    assert [r for r in mine if not isinstance(r, Footer)] == [
+        r for r in theirs if not isinstance(r, Footer)]
+    assert not [r for r in mine if isinstance(r, SummaryOffset) and r.group_length == 0]
 
 
 @pytest.mark.parametrize("compression", ["none", "zstd", "lz4"])
