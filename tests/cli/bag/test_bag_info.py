@@ -25,6 +25,14 @@ def test_info_prints_report(bag: Path, target: str, capsys: pytest.CaptureFixtur
     assert "Topic: /clock | Type: rosgraph_msgs/msg/Clock | Count: 10" in out
 
 
+def test_topic_name_prints_only_the_names(bag: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """ros2 bag info -t / --topic-name (before: refused)."""
+    assert main(["bag", "info", "-t", str(bag)]) == 0
+    names = capsys.readouterr().out.splitlines()
+    assert "/clock" in names and all(name.startswith("/") for name in names)
+    assert len(names) == len(set(names)) > 1
+
+
 def _bad_inputs(bag: Path, root: Path) -> dict[str, Path]:
     data = (bag / "run_0.mcap").read_bytes()
     cases: dict[str, Path] = {"missing": root / "missing"}
