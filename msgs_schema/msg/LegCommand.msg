@@ -17,7 +17,11 @@ bool feasible               # true: dead-beat (the map reaches the target within
 float64 residual            # relative residual |f_hat(X_n, u_n) - X*| / |X*| of the solve [-]
 float64 solve_time          # wall-clock time the solve took [s]
 # Sensitivity S = d X_hat_{n+1} / d p of the prediction to each adapted map parameter p at
-# (X_n, u_n, p_n), one entry per parameter (today one: the stiffness k_hat, per N/m). The adapter
-# needs no map of its own with it. Empty: the map predicts no completed stride there.
+# (X_n, u_n, p_n), one entry per parameter: the stiffness k_hat (per N/m), then the output bias
+# beta_hat (per unit fraction of X*, i.e. X* itself; recordings older than it carry the first
+# only). The adapter needs no map of its own with it. Empty: the map predicts no completed stride.
 float64[] sensitivity_height  # d z_hat_{n+1} / d p [m per unit of p]
 float64[] sensitivity_speed   # d ydot_hat_{n+1} / d p [(m/s) per unit of p]
+# The map's output bias beta_hat, a fraction of X* added to every prediction: the scenario's,
+# adapted by the two-parameter law "mit2" only (ours, not the paper's). Older recordings read 0.
+float64 map_output_bias     # output bias beta_hat the map used for this solve [-, fraction of X*]

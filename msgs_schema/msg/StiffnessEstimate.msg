@@ -9,3 +9,8 @@ float64 error_speed         # e_ydot = ydot_{n+1} - ydot_hat_{n+1} [m/s]
 float64 gain                # adaptive gain gamma of the update [-]
 bool accepted               # false: the error was rejected and the estimate left unchanged
 string reason               # why the error was rejected (empty when accepted)
+# Ours, beyond the paper: the two-parameter law "mit2" (docs/two_parameter_adaptation.md) also
+# adapts the map's output bias beta_hat, a fraction of the target apex added to every prediction.
+# Under the paper's laws both equal the scenario's bias. Recordings older than them read 0.
+float64 output_bias           # estimated output bias beta_hat_{n+1} [-, fraction of X*]
+float64 previous_output_bias  # beta_hat_n the prediction was made with [-]

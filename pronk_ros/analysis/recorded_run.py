@@ -162,6 +162,9 @@ def reanalyse(run: RecordedRun, scenario: Scenario, *, tolerance: float = 1e-9) 
     """
     controller = ControllerStep(scenario)
     adapter = AdapterStep.of(scenario)
+    # Only the two-parameter law moves the output bias; the paper's leave the scenario's, which
+    # recordings older than LegCommand.map_output_bias (read as 0) did not record.
+    two_parameter = adapter.settings.law == "mit2"
     by_stride = {row.stride: row for row in run.strides}
     recomputed: dict[int, float] = {}  # stride -> estimate recomputed from the stride before
     nan = math.nan
@@ -175,7 +178,8 @@ def reanalyse(run: RecordedRun, scenario: Scenario, *, tolerance: float = 1e-9) 
             recorded = StrideResult(after.apex if after is not None else None, None)
             step = closed_loop_step(controller, adapter, lambda *_, answer=recorded: answer,
                                     ApexSample(row.stride, row.apex), row.answer.stiffness,
-                                    previous.command if previous is not None else None)
+                                    previous.command if previous is not None else None,
+                                    row.answer.output_bias if two_parameter else None)
             if after is not None and step.estimate is not None:
                 recomputed[after.stride] = step.estimate.stiffness
             solved = step.answer

@@ -41,6 +41,9 @@ class StrideRecord:
         Command u_n, the map's prediction X_hat_{n+1}, feasibility and residual.
     result : StrideResult
         The plant's next apex X_{n+1} or its failure.
+    output_bias : float
+        Map output bias beta_hat_n the command was solved with [fraction of X*] (the
+        scenario's unless the two-parameter law adapts it).
     """
 
     stride: int
@@ -49,6 +52,7 @@ class StrideRecord:
     update: StiffnessUpdate | None
     solution: DeadbeatSolution
     result: StrideResult
+    output_bias: float
 
     @property
     def error(self) -> tuple[float, float] | None:
@@ -124,14 +128,16 @@ def run_closed_loop(scenario: Scenario, *, adaptive: bool | None = None,
     def plant(apex: Apex, command: Command, stride: int) -> StrideResult:
         return plant_stride(scenario, apex, command, stride)
 
-    k_hat = controller.initial_stiffness
+    k_hat, beta_hat = controller.initial_stiffness, controller.initial_output_bias
     apex = scenario.initial
     warm: Command | None = None
     update: StiffnessUpdate | None = None
     records: list[StrideRecord] = []
     for n in range(count):
-        step = closed_loop_step(controller, adapter, plant, ApexSample(n, apex), k_hat, warm)
-        record = StrideRecord(n, apex, k_hat, update, step.answer.solution, step.result)
+        step = closed_loop_step(controller, adapter, plant, ApexSample(n, apex), k_hat, warm,
+                                beta_hat)
+        record = StrideRecord(n, apex, k_hat, update, step.answer.solution, step.result,
+                              beta_hat)
         records.append(record)
         if on_stride is not None:
             on_stride(record)
@@ -140,7 +146,7 @@ def run_closed_loop(scenario: Scenario, *, adaptive: bool | None = None,
         apex, warm = step.result.next_apex, step.answer.command
         if step.estimate is not None:
             update = step.estimate.update
-            k_hat = update.stiffness
+            k_hat, beta_hat = update.stiffness, update.output_bias
     return ClosedLoopRun(scenario, adaptive, tuple(records))
 
 

@@ -13,8 +13,9 @@ The nodes exchange messages; these are their core twins and the two steps that a
 exchange is written: the in-process closed loop, the Poincare map of the stability analysis and
 the offline re-check of a recording all call it (the nodes call the two steps it composes).
 
-k_hat is an argument of the controller step, never a field of a map kept between strides; a
-second adapted parameter grows `ADAPTED`, the sensitivity vector and the adapter step only.
+k_hat and the output bias beta_hat (adapted by the two-parameter law ``"mit2"`` only; the
+scenario's own bias otherwise) are arguments of the controller step, never fields of a map
+kept between strides; the sensitivity vector has one entry per parameter of `ADAPTED`.
 """
 
 from __future__ import annotations
@@ -60,14 +61,17 @@ class CommandAnswer:
     stiffness : float
         Map stiffness k_hat_n the command was solved with [N/m].
     sensitivity : PredictionSensitivity or None
-        d X_hat_{n+1} / d p at (X_n, u_n, k_hat_n) for the parameters in `ADAPTED`; None when
+        d X_hat_{n+1} / d p at (X_n, u_n, p_n) for the parameters in `ADAPTED`; None when
         the map predicts no completed stride there, or a recording predates the field.
+    output_bias : float
+        Map output bias beta_hat_n the command was solved with [fraction of X*].
     """
 
     stride: int
     solution: DeadbeatSolution
     stiffness: float
     sensitivity: PredictionSensitivity | None
+    output_bias: float
 
     @property
     def command(self) -> Command:
@@ -90,6 +94,10 @@ class StiffnessAnswer:
     def stiffness(self) -> float:
         return self.update.stiffness
 
+    @property
+    def output_bias(self) -> float:
+        return self.update.output_bias
+
 
 @dataclass(frozen=True)
 class ControllerStep:
@@ -106,29 +114,39 @@ class ControllerStep:
         """k_hat_0, the map's stiffness before any adaptation [N/m]."""
         return self.scenario.map_params().stiffness
 
-    def answer(self, apex: ApexSample, stiffness: float,
-               warm: Command | None = None) -> CommandAnswer:
-        """Solve u_n for X_n on the map with k_hat_n = ``stiffness`` [N/m], warm-started from
-        ``warm`` (the previous command)."""
-        approximate_map = self.scenario.approximate_map(stiffness)
+    @property
+    def initial_output_bias(self) -> float:
+        """beta_hat_0, the map's output bias before any adaptation [fraction of X*]."""
+        return self.scenario.map_output_bias
+
+    def answer(self, apex: ApexSample, stiffness: float, warm: Command | None = None,
+               output_bias: float | None = None) -> CommandAnswer:
+        """Solve u_n for X_n on the map with k_hat_n = ``stiffness`` [N/m] and beta_hat_n =
+        ``output_bias`` (default beta_hat_0), warm-started from ``warm`` (the previous
+        command)."""
+        bias = self.initial_output_bias if output_bias is None else output_bias
+        approximate_map = self.scenario.approximate_map(stiffness, bias)
         solution = deadbeat_command(apex.apex, self.scenario.target, approximate_map,
                                     bounds=self._bounds, initial=warm, reference=warm)
         return CommandAnswer(apex.stride, solution, stiffness,
-                             _sensitivity(approximate_map, apex.apex, solution.command))
+                             self._sensitivity(approximate_map, apex.apex, solution.command),
+                             bias)
 
-    def sensitivity(self, apex: Apex, command: Command,
-                    stiffness: float) -> PredictionSensitivity | None:
-        """d X_hat / d p at (X_n, u_n, k_hat_n); None where the map predicts no stride."""
-        return _sensitivity(self.scenario.approximate_map(stiffness), apex, command)
+    def sensitivity(self, apex: Apex, command: Command, stiffness: float,
+                    output_bias: float | None = None) -> PredictionSensitivity | None:
+        """d X_hat / d p at (X_n, u_n, p_n); None where the map predicts no stride."""
+        return self._sensitivity(self.scenario.approximate_map(stiffness, output_bias), apex,
+                                 command)
 
-
-def _sensitivity(approximate_map: ApproximateMap, apex: Apex,
-                 command: Command) -> PredictionSensitivity | None:
-    try:
-        s = stiffness_sensitivity(approximate_map, apex, command)
-    except InvalidStateError:
-        return None
-    return PredictionSensitivity((s.height,), (s.speed,))
+    def _sensitivity(self, approximate_map: ApproximateMap, apex: Apex,
+                     command: Command) -> PredictionSensitivity | None:
+        """(d X_hat / d k_hat, d X_hat / d beta_hat = X*, the bias being beta X*)."""
+        try:
+            s = stiffness_sensitivity(approximate_map, apex, command)
+        except InvalidStateError:
+            return None
+        target = self.scenario.target
+        return PredictionSensitivity((s.height, target.height), (s.speed, target.speed))
 
 
 @dataclass(frozen=True)
@@ -151,7 +169,8 @@ class AdapterStep:
         stride failed)."""
         update = updated_stiffness(previous.stiffness, apex, previous.predicted,
                                    previous.sensitivity, measured, self.target,
-                                   self.reference_stiffness, self.settings)
+                                   self.reference_stiffness, self.settings,
+                                   output_bias=previous.output_bias)
         return StiffnessAnswer(previous.stride + 1, update)
 
 
@@ -166,10 +185,10 @@ class ExchangedStride:
 
 
 def closed_loop_step(controller: ControllerStep, adapter: AdapterStep | None, plant: Plant,
-                     apex: ApexSample, stiffness: float,
-                     warm: Command | None = None) -> ExchangedStride:
-    """Stride n of the loop: u_n answers X_n with k_hat_n, the plant runs it, the adapter turns
-    the prediction error into k_hat_{n+1}.
+                     apex: ApexSample, stiffness: float, warm: Command | None = None,
+                     output_bias: float | None = None) -> ExchangedStride:
+    """Stride n of the loop: u_n answers X_n with k_hat_n (and beta_hat_n), the plant runs it,
+    the adapter turns the prediction error into k_hat_{n+1} (and beta_hat_{n+1}).
 
     Parameters
     ----------
@@ -183,13 +202,15 @@ def closed_loop_step(controller: ControllerStep, adapter: AdapterStep | None, pl
         k_hat_n [N/m].
     warm : Command, optional
         u_{n-1}, the dead-beat solve's warm start.
+    output_bias : float, optional
+        beta_hat_n [fraction of X*] (default: the scenario's, beta_hat_0).
 
     References
     ----------
     Er & Ankarali, "Adaptive control of underactuated planar pronking hexapod" (the indirect
     adaptive scheme); physics.md sections E and F.
     """
-    answer = controller.answer(apex, stiffness, warm)
+    answer = controller.answer(apex, stiffness, warm, output_bias)
     result = plant(apex.apex, answer.command, apex.stride)
     estimate = None if adapter is None else adapter.answer(answer, apex.apex, result.next_apex)
     return ExchangedStride(answer, result, estimate)

@@ -175,15 +175,16 @@ class Scenario:
                                  damping=true.damping * (1.0 + self.map_damping_error),
                                  mass=true.mass * (1.0 + self.map_mass_error))
 
-    def approximate_map(self, stiffness: float | None = None) -> ApproximateMap:
-        """The controller's map, output bias included, with the map stiffness k_hat [N/m]
-        (default: the initial, miscalibrated one); the one place a map is built from the
-        scenario."""
+    def approximate_map(self, stiffness: float | None = None,
+                        output_bias: float | None = None) -> ApproximateMap:
+        """The controller's map with the map stiffness k_hat [N/m] and the output bias
+        beta_hat [fraction of X*] (defaults: the initial, miscalibrated ones); the one place a
+        map is built from the scenario."""
         params = self.map_params()
         if stiffness is not None:
             params = params.with_changes(stiffness=stiffness)
-        return ApproximateMap(params, self.variant).with_output_bias(self.map_output_bias,
-                                                                     self.target)
+        bias = self.map_output_bias if output_bias is None else output_bias
+        return ApproximateMap(params, self.variant).with_output_bias(bias, self.target)
 
     def command_bounds(self) -> CommandBounds:
         """Bounds of physics.md E for the scenario's leg and input set (radial or hip torque)."""

@@ -4,7 +4,8 @@ One stride of the closed loop maps the augmented apex state xi_n to xi_{n+1}: th
 command is solved on the map with k_hat_n, the plant runs it from X_n, and the adapter turns the
 prediction error into k_hat_{n+1}. The state is
 
-* SLIP plant: xi = (z, y_dot, k_hat) adaptive, (z, y_dot) non-adaptive;
+* SLIP plant: xi = (z, y_dot, k_hat) adaptive, (z, y_dot) non-adaptive, and
+  (z, y_dot, k_hat, beta_hat) with the two-parameter law ``"mit2"`` (the output bias);
 * Slimpod plant: pitch alpha and pitch rate alpha_dot at apex appended.
 
 G is `pronk_ros.core.exchange.closed_loop_step`, the stride `run_closed_loop` takes too, so
@@ -75,7 +76,11 @@ class ClosedLoopMap:
     @property
     def coordinates(self) -> tuple[str, ...]:
         """Names of the state coordinates, in order."""
-        names = ("height", "speed") + (("stiffness",) if self.adaptive else ())
+        names: tuple[str, ...] = ("height", "speed")
+        if self.adaptive:
+            names += ("stiffness",)
+            if self.scenario.adapter.law == "mit2":
+                names += ("output_bias",)
         return names + (("pitch", "pitch_rate") if self.scenario.plant == "slimpod" else ())
 
     @property
@@ -85,18 +90,22 @@ class ClosedLoopMap:
 
     @property
     def scales(self) -> Vector:
-        """Typical magnitude of each coordinate: z*, y_dot*, k_hat_0, 1 rad, 1 rad per T."""
+        """Typical magnitude of each coordinate: z*, y_dot*, k_hat_0, 1 (the bias is a
+        fraction of X*), 1 rad, 1 rad per T."""
         template = self.scenario.map_params()
         per_time = math.sqrt(template.gravity / template.rest_length)
         units = {"height": self.scenario.target_height, "speed": self.scenario.target_speed,
-                 "stiffness": self.reference_stiffness, "pitch": 1.0, "pitch_rate": per_time}
+                 "stiffness": self.reference_stiffness, "output_bias": 1.0, "pitch": 1.0,
+                 "pitch_rate": per_time}
         return np.array([units[name] for name in self.coordinates])
 
-    def state(self, apex: Apex, stiffness: float | None = None) -> Vector:
-        """xi for an apex and a map stiffness [N/m] (default k_hat_0)."""
+    def state(self, apex: Apex, stiffness: float | None = None,
+              output_bias: float | None = None) -> Vector:
+        """xi for an apex, a map stiffness [N/m] and output bias (defaults k_hat_0, beta_0)."""
         k = self.reference_stiffness if stiffness is None else stiffness
+        beta = self._controller.initial_output_bias if output_bias is None else output_bias
         values = {"height": apex.height, "speed": apex.speed, "stiffness": k,
-                  "pitch": apex.pitch, "pitch_rate": apex.pitch_rate}
+                  "output_bias": beta, "pitch": apex.pitch, "pitch_rate": apex.pitch_rate}
         return np.array([values[name] for name in self.coordinates])
 
     def apex(self, state: Vector) -> Apex:
@@ -111,6 +120,12 @@ class ClosedLoopMap:
             return float(state[self.coordinates.index("stiffness")])
         return self.reference_stiffness
 
+    def output_bias(self, state: Vector) -> float:
+        """beta_hat of xi [fraction of X*] (the scenario's unless the law adapts it)."""
+        if "output_bias" in self.coordinates:
+            return float(state[self.coordinates.index("output_bias")])
+        return self._controller.initial_output_bias
+
     def step(self, state: Vector, warm: Command | None = None) -> ClosedLoopStep:
         """Evaluate G once, warm-starting the dead-beat solve from ``warm``.
 
@@ -119,13 +134,13 @@ class ClosedLoopMap:
         InvalidStateError
             The plant's stride fails from this state (the robot falls).
         """
-        apex, k_hat = self.apex(state), self.stiffness(state)
+        apex, k_hat, beta_hat = self.apex(state), self.stiffness(state), self.output_bias(state)
 
         def plant(apex: Apex, command: Command, stride: int) -> StrideResult:
             return plant_stride(self.scenario, apex, command, stride)
 
         step = closed_loop_step(self._controller, self._adapter, plant,
-                                ApexSample(self.stride, apex), k_hat, warm)
+                                ApexSample(self.stride, apex), k_hat, warm, beta_hat)
         result = step.result
         if result.next_apex is None:
             assert result.failure is not None
@@ -133,8 +148,9 @@ class ClosedLoopMap:
                                     f"{dict(zip(self.coordinates, state.tolist(), strict=True))}")
         update = None if step.estimate is None else step.estimate.update
         next_k = k_hat if update is None else update.stiffness
-        return ClosedLoopStep(state, self.state(result.next_apex, next_k), step.answer.solution,
-                              result, update)
+        next_beta = beta_hat if update is None else update.output_bias
+        return ClosedLoopStep(state, self.state(result.next_apex, next_k, next_beta),
+                              step.answer.solution, result, update)
 
     def __call__(self, state: Vector, warm: Command | None = None) -> Vector:
         return self.step(state, warm).next_state

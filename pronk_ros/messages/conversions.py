@@ -70,13 +70,15 @@ def command_msg(answer: CommandAnswer, stamp: Time, input_set: str,
         map_stiffness=answer.stiffness, feasible=answer.solution.feasible,
         residual=answer.solution.residual, solve_time=solve_time,
         sensitivity_height=list(sensitivity.height) if sensitivity else [],
-        sensitivity_speed=list(sensitivity.speed) if sensitivity else []), stamp)
+        sensitivity_speed=list(sensitivity.speed) if sensitivity else [],
+        map_output_bias=answer.output_bias), stamp)
 
 
 def command_answer_from_msg(message: LegCommand) -> CommandAnswer:
     """The answer a LegCommand carries: a NaN prediction is none, empty sensitivities (or a
     recording older than them) are none; InvalidStateError for an impossible command, a
-    map stiffness that is not finite and > 0, or sensitivities of the wrong length."""
+    map stiffness that is not finite and > 0, an output bias outside (-0.5, 0.5), or
+    sensitivities of the wrong length."""
     command = Command(angle=message.touchdown_angle, r_td=message.touchdown_length,
                       r_lo=message.liftoff_length, torque=message.hip_torque)
     predicted = None
@@ -94,7 +96,8 @@ def command_answer_from_msg(message: LegCommand) -> CommandAnswer:
             raise InvalidStateError(f"LegCommand: {exc}") from None
     solution = DeadbeatSolution(command, predicted, bool(message.feasible), message.residual,
                                 iterations=0, evaluations=0)
-    return CommandAnswer(message.stride, solution, stiffness, sensitivity)
+    return CommandAnswer(message.stride, solution, stiffness, sensitivity,
+                         _output_bias(message.map_output_bias, "LegCommand.map_output_bias"))
 
 
 # -- StiffnessEstimate --------------------------------------------------------------------
@@ -104,21 +107,31 @@ def estimate_msg(answer: StiffnessAnswer, stamp: Time, gain: float) -> Stiffness
                                       previous_stiffness=update.previous_stiffness,
                                       error_height=update.error_height,
                                       error_speed=update.error_speed, gain=gain,
-                                      accepted=update.accepted, reason=update.reason), stamp)
+                                      accepted=update.accepted, reason=update.reason,
+                                      output_bias=update.output_bias,
+                                      previous_output_bias=update.previous_output_bias), stamp)
 
 
 def estimate_from_msg(message: StiffnessEstimate) -> StiffnessAnswer:
     """The estimate a message carries; InvalidStateError unless its stiffness is finite and
-    > 0 N/m."""
+    > 0 N/m and its output bias lies in (-0.5, 0.5)."""
     stiffness = _stiffness(message.stiffness, "StiffnessEstimate.stiffness")
+    output_bias = _output_bias(message.output_bias, "StiffnessEstimate.output_bias")
     return StiffnessAnswer(message.stride, StiffnessUpdate(
-        stiffness, message.previous_stiffness, message.error_height, message.error_speed,
-        bool(message.accepted), message.reason))
+        stiffness, message.previous_stiffness, output_bias, message.previous_output_bias,
+        message.error_height, message.error_speed, bool(message.accepted), message.reason))
 
 
 def _stiffness(value: float, name: str) -> float:
     if not (math.isfinite(value) and value > 0.0):
         raise InvalidStateError(f"{name} must be finite and > 0 N/m, got {value!r}")
+    return value
+
+
+def _output_bias(value: float, name: str) -> float:
+    if not (math.isfinite(value) and abs(value) < 0.5):
+        raise InvalidStateError(f"{name} must be a finite fraction of the target apex in "
+                                f"(-0.5, 0.5), got {value!r}")
     return value
 
 

@@ -59,8 +59,10 @@ class ControllerNode(SuiteNode):
         self.settings = settings_from(defaults, values)
         self.diagnostics = NodeDiagnostics(self)
         self.k_hat = self.step.initial_stiffness
+        self.output_bias = self.step.initial_output_bias
         self.warm: Command | None = None
-        self.estimates: dict[int, float] = {}
+        # stride -> (k_hat, the output bias when the adapter moved it: law "mit2"; else None)
+        self.estimates: dict[int, tuple[float, float | None]] = {}
         self.pending: tuple[ApexSample, Time] | None = None
         self.pending_since = 0.0
         self.adapter_seen = False
@@ -80,6 +82,8 @@ class ControllerNode(SuiteNode):
             return str(exc)
         if "map_stiffness_error" in changes:
             self.k_hat = step.initial_stiffness
+        if "map_output_bias" in changes:
+            self.output_bias = step.initial_output_bias
         self.step, self.settings = step, settings
         self.get_logger().info(f"parameters changed: {changes}")
         return None
@@ -106,7 +110,10 @@ class ControllerNode(SuiteNode):
             return
         self.adapter_seen = True
         self.adapter_responsive = True
-        self.estimates[estimate.stride] = estimate.stiffness
+        update = estimate.update
+        moved = update.output_bias != update.previous_output_bias
+        self.estimates[estimate.stride] = (update.stiffness,
+                                           update.output_bias if moved else None)
         for old in [s for s in self.estimates if s < estimate.stride - 8]:
             del self.estimates[old]
         self.try_solve()
@@ -131,7 +138,7 @@ class ControllerNode(SuiteNode):
             return
         stride = self.pending[0].stride
         if stride in self.estimates:
-            self.solve(self.estimates[stride])
+            self.solve(*self.estimates[stride])
         elif stride == 0 or not self.waiting_for_adapter():
             self.solve(self.k_hat)
 
@@ -148,13 +155,16 @@ class ControllerNode(SuiteNode):
             self.adapter_responsive = False
             self.solve(self.k_hat)
 
-    def solve(self, k_hat: float) -> None:
-        """Answer the pending apex on the map with ``k_hat`` [N/m]."""
+    def solve(self, k_hat: float, output_bias: float | None = None) -> None:
+        """Answer the pending apex on the map with ``k_hat`` [N/m] and ``output_bias`` (default:
+        the last one, the scenario's unless the two-parameter law moved it)."""
         assert self.pending is not None
         (sample, stamp), self.pending = self.pending, None
         self.k_hat = k_hat
+        if output_bias is not None:
+            self.output_bias = output_bias
         start = time.perf_counter()
-        answer = self.step.answer(sample, k_hat, self.warm)
+        answer = self.step.answer(sample, k_hat, self.warm, self.output_bias)
         elapsed = time.perf_counter() - start
         self.warm = answer.command
         self.publisher.publish(command_msg(answer, stamp, self.step.scenario.input_set,

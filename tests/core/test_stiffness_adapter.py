@@ -108,11 +108,87 @@ def test_only_the_mit_rule_needs_the_sensitivity() -> None:
 
 
 def test_a_sensitivity_has_one_entry_per_adapted_parameter() -> None:
-    with pytest.raises(InvalidParameterError, match="per adapted parameter"):
-        PredictionSensitivity((1e-5, 2e-5), (3e-5, 4e-5))
+    for heights, speeds in [((1e-5, 0.2, 2e-5), (3e-5, 1.6, 4e-5)), ((1e-5,), (3e-5, 1.6)),
+                            ((), ())]:
+        with pytest.raises(InvalidParameterError, match="per adapted parameter"):
+            PredictionSensitivity(heights, speeds)
+    PredictionSensitivity((1e-5,), (3e-5,))  # a recording older than the output bias's entry
+
+
+def two_parameter_sensitivity(approximate_map: ApproximateMap) -> PredictionSensitivity:
+    s = stiffness_sensitivity(approximate_map, TARGET, COMMAND)
+    return PredictionSensitivity((s.height, TARGET.height), (s.speed, TARGET.speed))
+
+
+def test_the_two_parameter_law_zeroes_an_error_the_stiffness_cannot_explain() -> None:
+    """A 'plant' that is the map with the true stiffness and an output bias of -3 % of X*: the
+    one-parameter law stops where its error is orthogonal to S_k, mit2 removes it."""
+    plant = map_with(TRUE.stiffness).with_output_bias(-0.03, TARGET)
+    measured = plant.predict(TARGET, COMMAND).next_apex
+    settings = AdapterSettings(law="mit2")
+    k, beta = 0.9 * TRUE.stiffness, 0.0
+    for _ in range(400):  # the slow mode's factor is ~0.94 per update at gamma = 0.5
+        believed = map_with(k).with_output_bias(beta, TARGET)
+        update = updated_stiffness(k, TARGET, believed.predict(TARGET, COMMAND).next_apex,
+                                   two_parameter_sensitivity(believed), measured, TARGET,
+                                   0.9 * TRUE.stiffness, settings, output_bias=beta)
+        assert update.accepted and update.previous_output_bias == beta
+        k, beta = update.stiffness, update.output_bias
+    assert k == pytest.approx(TRUE.stiffness, rel=1e-6) and beta == pytest.approx(-0.03, abs=1e-8)
+    assert abs(update.error_height) < 1e-9 and abs(update.error_speed) < 1e-8
+
+
+def test_the_paper_laws_leave_the_output_bias_alone() -> None:
+    believed = map_with(0.9 * TRUE.stiffness).with_output_bias(-0.05, TARGET)
+    measured = map_with(TRUE.stiffness).predict(TARGET, COMMAND).next_apex
+    for law in ("mit", "literal"):
+        update = updated_stiffness(believed.params.stiffness, TARGET,
+                                   believed.predict(TARGET, COMMAND).next_apex,
+                                   two_parameter_sensitivity(believed), measured, TARGET,
+                                   TRUE.stiffness, AdapterSettings(law=law), output_bias=-0.05)
+        assert update.accepted and update.stiffness != believed.params.stiffness
+        assert update.output_bias == update.previous_output_bias == -0.05
+
+
+@pytest.mark.parametrize("scale", [3.0, 1.9, -0.9])
+def test_the_two_parameter_step_is_limited_and_projected_under_a_hostile_error(
+        scale: float) -> None:
+    """Errors just inside the rejection gate (+190 % and -90 % of z*; a 300 % one is rejected)
+    moves neither parameter more than max_step per stride, and a run of them stops at the
+    band's edges instead of running away."""
+    believed = map_with(TRUE.stiffness)
+    predicted = believed.predict(TARGET, COMMAND).next_apex
+    hostile = Apex(predicted.height + scale * TARGET.height, predicted.speed)
+    settings = AdapterSettings(law="mit2", max_step=0.05, bias_limit=0.2, band=(0.5, 1.5))
+    k, beta = TRUE.stiffness, 0.0
+    for n in range(100):
+        update = updated_stiffness(k, TARGET, predicted, two_parameter_sensitivity(believed),
+                                   hostile, TARGET, TRUE.stiffness, settings, output_bias=beta)
+        if abs(scale) > settings.max_relative_error:
+            assert not update.accepted and "exceeds" in update.reason
+            assert (update.stiffness, update.output_bias) == (k, beta)
+            return
+        assert abs(update.stiffness - k) <= 0.05 * TRUE.stiffness * (1 + 1e-12)
+        assert abs(update.output_bias - beta) <= 0.05 + 1e-12
+        k, beta = update.stiffness, update.output_bias
+        if n == 0:
+            assert max(abs(k / TRUE.stiffness - 1.0), abs(beta)) == pytest.approx(0.05)
+    assert 0.5 * TRUE.stiffness <= k <= 1.5 * TRUE.stiffness and abs(beta) <= 0.2
+    assert abs(beta) == 0.2 or k in (0.5 * TRUE.stiffness, 1.5 * TRUE.stiffness)
+
+
+def test_the_two_parameter_law_needs_the_output_bias_entry() -> None:
+    believed = map_with(0.9 * TRUE.stiffness)
+    measured = map_with(TRUE.stiffness).predict(TARGET, COMMAND).next_apex
+    update = updated_stiffness(believed.params.stiffness, TARGET,
+                               believed.predict(TARGET, COMMAND).next_apex,
+                               sensitivity(believed), measured, TARGET, TRUE.stiffness,
+                               AdapterSettings(law="mit2"))
+    assert not update.accepted and "output-bias sensitivity" in update.reason
 
 
 @pytest.mark.parametrize("changes", [{"law": "lms"}, {"gain": -0.1}, {"gain": math.nan},
+                                     {"max_step": -0.1}, {"bias_limit": math.inf},
                                      {"band": (1.2, 3.0)}, {"max_relative_error": -1.0}])
 def test_invalid_settings_name_the_field(changes: dict) -> None:
     with pytest.raises(InvalidParameterError, match=next(iter(changes))):

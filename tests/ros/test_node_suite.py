@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
 from pronk_msgs.msg import ApexState, LegCommand, StiffnessEstimate
@@ -19,31 +20,37 @@ TOPICS = {topics.APEX: ApexState, topics.LEG_COMMAND: LegCommand,
 
 def start_suite(ros_processes, plant: str, strides: int, *, listeners: int,
                 sim_args: tuple[str, ...] = (), adapter: bool = True,
-                controller_args: tuple[str, ...] = ()) -> None:
+                controller_args: tuple[str, ...] = (),
+                adapter_args: tuple[str, ...] = ()) -> None:
     common = ("--ros-args", "-p", "scenario:=stiffness_low_20")
     ros_processes.start_module("controller", "pronk_ros.ros.controller_node", *common,
                                "-p", f"wait_for_estimate:={'true' if adapter else 'false'}",
                                *controller_args)
     if adapter:
-        ros_processes.start_module("adapter", "pronk_ros.ros.adapter_node", *common)
+        ros_processes.start_module("adapter", "pronk_ros.ros.adapter_node", *common,
+                                   *adapter_args)
     ros_processes.start_module("sim", "pronk_ros.ros.sim_node", *common, "-p",
                                f"plant:={plant}", "-p", f"strides:={strides}", "-p",
                                f"subscribers:={listeners}", "-p", "body_state_rate:=0.0",
                                *sim_args)
 
 
-@pytest.mark.parametrize("adaptive", [True, False], ids=["adaptive", "fixed"])
+@pytest.mark.parametrize("adaptive, law", [(True, "mit"), (False, "mit"), (True, "mit2")],
+                         ids=["adaptive", "fixed", "two-parameter"])
 @pytest.mark.parametrize("plant", ["slip", "slimpod"])
-def test_lockstep_nodes_equal_the_in_process_runner(plant, adaptive, ros_processes,
+def test_lockstep_nodes_equal_the_in_process_runner(plant, adaptive, law, ros_processes,
                                                     collector_factory) -> None:
+    """The paper's law, no adaptation, and our two-parameter law (the adapter's ``law``
+    option, which also moves the map's output bias)."""
     strides = 25
     scenario = load_scenario("stiffness_low_20").with_changes(plant=plant, strides=strides)
+    scenario = scenario.with_changes(adapter=replace(scenario.adapter, law=law))
     expected = run_closed_loop(scenario, adaptive=adaptive)
     assert expected.failure is None, "the reference run must complete"
     controller = ControllerStep(scenario)
     collector = collector_factory(TOPICS)
     start_suite(ros_processes, plant, strides, listeners=3 if adaptive else 2,
-                adapter=adaptive)
+                adapter=adaptive, adapter_args=("-p", f"law:={law}"))
     sim = ros_processes.processes[-1]
     assert sim.wait(120) == 0, sim.output
     assert collector.wait_for(topics.LEG_COMMAND, strides + 1, timeout=10)
@@ -63,15 +70,21 @@ def test_lockstep_nodes_equal_the_in_process_runner(plant, adaptive, ros_process
         assert command.touchdown_length == pytest.approx(u.r_td, abs=1e-9)
         assert command.liftoff_length == pytest.approx(u.r_lo, abs=1e-9)
         assert command.map_stiffness == pytest.approx(record.stiffness, abs=1e-9)
+        assert command.map_output_bias == pytest.approx(record.output_bias, abs=1e-9)
         assert command.predicted_height == pytest.approx(record.solution.predicted_apex.height,
                                                          abs=1e-9)
-        sensitivity = controller.sensitivity(record.apex, u, record.stiffness)
+        sensitivity = controller.sensitivity(record.apex, u, record.stiffness,
+                                             record.output_bias)
         assert list(command.sensitivity_height) == pytest.approx(sensitivity.height, rel=1e-9)
         assert list(command.sensitivity_speed) == pytest.approx(sensitivity.speed, rel=1e-9)
         if n > 0 and adaptive:
             assert estimates[n].stiffness == pytest.approx(record.update.stiffness, abs=1e-9)
             assert estimates[n].accepted == record.update.accepted
+            assert estimates[n].output_bias == pytest.approx(record.update.output_bias,
+                                                             abs=1e-9)
     assert bool(estimates) == adaptive
     final = expected.apexes[-1]
     assert apexes[strides].height == pytest.approx(final.height, abs=1e-9)
     assert not math.isnan(commands[strides].predicted_height)
+    moved = abs(expected.records[-1].output_bias - scenario.map_output_bias) > 1e-4
+    assert moved == (law == "mit2")
