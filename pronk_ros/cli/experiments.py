@@ -43,7 +43,9 @@ def _common(parser: argparse.ArgumentParser) -> None:
                         help="output directory (default results/)")
     parser.add_argument("--quick", action="store_true",
                         help="reduced grids and strides (about a tenth of the work)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    parser.add_argument("--no-progress", action="store_true",
+                        help="no progress (a bar with the ETA on a terminal, else a line at "
+                             "every tenth of a sweep)")
     add_engine_arguments(parser)
 
 
@@ -86,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     plants = tuple(dict.fromkeys(args.plant or PLANTS))
     command = _command_line(args, plants)
-    progress = not args.no_progress and sys.stderr.isatty()
+    progress = not args.no_progress
     sizes = ExperimentSettings.quick() if args.quick else ExperimentSettings()
     settings = replace(sizes, input_set=args.input_set)
     start = time.perf_counter()

@@ -145,11 +145,12 @@ class SweepSummary:
 class SweepEngine:
     """An open engine: `map` runs sweeps on it, `summaries` records every sweep it ran.
 
-    ``local``: the workers share this machine's files (False on a cluster by address)."""
+    ``progress``: where each sweep's progress goes (None: nowhere); ``local``: the workers
+    share this machine's files (False on a cluster by address)."""
 
     engine: str
     workers: int
-    progress: bool = False
+    progress: TextIO | None = None
     executor: ProcessPoolExecutor | None = None
     client: Any = None
     dashboard: str | None = None
@@ -187,7 +188,8 @@ class SweepEngine:
         chunks = [missing[i:i + size] for i in range(0, len(missing), size)]
         resumed = len(done)
         rerun = 0
-        bar = _bar(len(tasks), resumed, description, self.progress)
+        bar = (None if self.progress is None
+               else _bar(len(tasks), resumed, description, self.progress))
         try:
             def finished(indices: list[int], results: list[Any]) -> None:
                 chunk = dict(zip(indices, results, strict=True))
@@ -231,25 +233,31 @@ class SweepEngine:
 
 @contextmanager
 def open_engine(options: EngineOptions, *, progress: bool = False,
-                log: TextIO = sys.stderr) -> Iterator[SweepEngine]:
+                log: TextIO | None = None) -> Iterator[SweepEngine]:
     """Start (or connect to) the engine; stop what was started on exit.
 
-    Prints the Dask dashboard link to ``log`` when the cluster has a dashboard.
+    With ``progress``, every sweep shows its progress on ``log`` (default: standard error).
+    Prints the Dask dashboard link to ``log`` when the cluster has a dashboard, and says so when
+    a cluster by address has none.
     """
+    log = sys.stderr if log is None else log
+    shown = log if progress else None
     if options.engine == "serial":
-        yield SweepEngine("serial", 1, progress)
+        yield SweepEngine("serial", 1, shown)
     elif options.engine == "processes":
         with ProcessPoolExecutor(max_workers=options.workers) as executor:
-            yield SweepEngine("processes", options.workers, progress, executor=executor)
+            yield SweepEngine("processes", options.workers, shown, executor=executor)
     else:
         with _dask_client(options) as client:
             workers = len(client.scheduler_info()["workers"]) or options.workers
-            link = (client.dashboard_link
-                    if options.dashboard or options.scheduler is not None else None)
+            link = client.dashboard_link if client.run_on_scheduler(_serves_dashboard) else None
             if link is not None:
                 print(f"dask dashboard: {link}", file=log)
+            elif options.scheduler is not None:
+                print(f"dask dashboard: none (the scheduler at {options.scheduler} runs "
+                      f"without one)", file=log)
             where = "dask" if options.scheduler is None else f"dask {options.scheduler}"
-            yield SweepEngine(where, workers, progress, client=client, dashboard=link,
+            yield SweepEngine(where, workers, shown, client=client, dashboard=link,
                               local=options.scheduler is None)
 
 
@@ -271,13 +279,60 @@ def _dask_client(options: EngineOptions) -> Iterator[Any]:
         yield client
 
 
-def _bar(total: int, initial: int, description: str, progress: bool) -> Any:
-    if not progress:
-        return None
+def _serves_dashboard(dask_scheduler: Any) -> bool:
+    """Whether the scheduler serves the Bokeh dashboard (its HTTP server also runs without:
+    a dashboard link to it would answer 404)."""
+    return bool(getattr(dask_scheduler.http_application, "applications", ()))
+
+
+#: The progress bar: tasks done, elapsed time, ETA and rate.
+BAR_FORMAT = ("{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} tasks "
+              "[{elapsed} elapsed, ETA {remaining}, {rate_fmt}]")
+
+
+class ProgressLines:
+    """Progress off a terminal (a log file, a batch job): a line at every tenth of the tasks,
+    with the elapsed time and the ETA (`update` and `close`, as a tqdm bar)."""
+
+    STEPS = 10
+
+    def __init__(self, total: int, initial: int, description: str, stream: TextIO) -> None:
+        self.total, self.done, self.description, self.stream = total, initial, description, stream
+        self.start, self.computed = time.perf_counter(), 0
+        self.step = self._step()
+
+    def _step(self) -> int:
+        return self.done * self.STEPS // max(self.total, 1)
+
+    def update(self, count: int) -> None:
+        self.done += count
+        self.computed += count
+        if self._step() == self.step:
+            return
+        self.step = self._step()
+        elapsed = time.perf_counter() - self.start
+        left = elapsed / self.computed * (self.total - self.done)
+        print(f"{self.description}: {self.done}/{self.total} tasks "
+              f"({100 * self.done // self.total} %), {_duration(elapsed)} elapsed, "
+              f"ETA {_duration(left)}", file=self.stream, flush=True)
+
+    def close(self) -> None:
+        pass
+
+
+def _duration(seconds: float) -> str:
+    minutes, rest = divmod(round(seconds), 60)
+    return f"{minutes} min {rest:02d} s" if minutes else f"{rest} s"
+
+
+def _bar(total: int, initial: int, description: str, stream: TextIO) -> Any:
+    """A tqdm bar on a terminal, `ProgressLines` elsewhere."""
+    if not stream.isatty():
+        return ProgressLines(total, initial, description, stream)
     from tqdm import tqdm
 
     return tqdm(total=total, initial=initial, desc=description, unit="task", leave=False,
-                file=sys.stderr)
+                file=stream, bar_format=BAR_FORMAT)
 
 
 Finished = Callable[[list[int], list[Any]], None]

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -31,9 +32,10 @@ LOOPBACK = "127.0.0.1"
 
 
 @contextmanager
-def dask_cluster(directory: Path,
-                 workers: int = 2) -> Iterator[tuple[str, list[subprocess.Popen]]]:
-    """A scheduler and ``workers`` single-threaded workers on loopback; all stopped on exit."""
+def dask_cluster(directory: Path, workers: int = 2, dashboard: bool = False
+                 ) -> Iterator[tuple[str, list[subprocess.Popen]]]:
+    """A scheduler (with its dashboard or not) and ``workers`` single-threaded workers on
+    loopback; all stopped on exit."""
     from distributed import Client
 
     directory.mkdir(parents=True, exist_ok=True)
@@ -48,7 +50,8 @@ def dask_cluster(directory: Path,
 
     try:
         # --no-dashboard leaves the HTTP server on, on 0.0.0.0:8787 unless given an address.
-        start("scheduler", "--host", LOOPBACK, "--port", "0", "--no-dashboard",
+        start("scheduler", "--host", LOOPBACK, "--port", "0",
+              "--dashboard" if dashboard else "--no-dashboard",
               "--dashboard-address", f"{LOOPBACK}:0", "--scheduler-file", str(scheduler_file))
         deadline = time.monotonic() + 90.0
         while not scheduler_file.exists():
@@ -99,21 +102,23 @@ def test_a_quick_study_through_the_scheduler_equals_the_serial_run(
     monkeypatch.delenv(SCHEDULER_VARIABLE, raising=False)
     common = ["experiments", "run", "monte_carlo", "--plant", "slip", "--quick", "--no-progress"]
     assert main([*common, "--out", str(tmp_path / "serial"), "--engine", "serial"]) == 0
-    with dask_cluster(tmp_path / "cluster") as (address, workers):
+    with dask_cluster(tmp_path / "cluster", dashboard=True) as (address, workers):
         assert address.startswith(f"tcp://{LOOPBACK}:")
         assert main([*common, "--out", str(tmp_path / "remote"), "--scheduler", address]) == 0
         pids = [int(p.pid) for p in workers] + [
             int(p.pid) for p in psutil.Process().children() if "scheduler" in " ".join(
                 p.cmdline())]
         assert inet_addresses(pids) == {LOOPBACK}
-    out = capsys.readouterr().out
+    out, err = capsys.readouterr()
     assert f"(2 workers) on dask {address}" in out
+    assert re.search(rf"^dask dashboard: http://{LOOPBACK}:\d+/status$", err, re.MULTILINE), err
     serial = sweep_bytes(tmp_path / "serial" / "slip" / "monte_carlo.nc")
     remote = sweep_bytes(tmp_path / "remote" / "slip" / "monte_carlo.nc")
     assert serial == remote and "weighted_error" in serial
 
 
-def test_a_worker_killed_midway_costs_nothing_but_time(tmp_path: Path) -> None:
+def test_a_worker_killed_midway_costs_nothing_but_time(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     tasks = miscalibration_tasks(load_scenario("nominal").with_changes(plant="slip"),
                                  ExperimentSettings(sweep_strides=80), StudySettings(samples=8))
     serial = [miscalibration_task(task) for task in tasks]
@@ -132,6 +137,10 @@ def test_a_worker_killed_midway_costs_nothing_but_time(tmp_path: Path) -> None:
         watcher.start()
         try:
             with open_engine(EngineOptions("dask", scheduler=address)) as engine:
+                # The scheduler's HTTP server runs, but serves no dashboard to link to.
+                assert engine.dashboard is None
+                assert f"dask dashboard: none (the scheduler at {address} runs without one)" in (
+                    capsys.readouterr().err)
                 results = engine.map(miscalibration_task, tasks, description="killed",
                                      checkpoint=checkpoint)
         finally:

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+import os
+import re
+import time
 from pathlib import Path
 
 import numpy as np
@@ -48,8 +51,11 @@ def test_every_engine_gives_the_serial_bits(options: EngineOptions,
 
 
 @pytest.mark.parametrize("dashboard", [False, True])
-def test_the_local_cluster_listens_on_loopback_only(dashboard: bool) -> None:
+def test_the_local_cluster_listens_on_loopback_only(dashboard: bool,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
     with open_engine(EngineOptions("dask", 2, dashboard=dashboard)) as engine:
+        printed = capsys.readouterr().err
+        assert (f"dask dashboard: {engine.dashboard}\n" in printed) == dashboard, printed
         me = psutil.Process()
         listening = {c.laddr.ip for p in (me, *me.children(recursive=True))
                      for c in p.net_connections(kind="inet") if c.status == psutil.CONN_LISTEN}
@@ -57,6 +63,29 @@ def test_the_local_cluster_listens_on_loopback_only(dashboard: bool) -> None:
         assert (engine.dashboard is not None) == dashboard
         if dashboard:
             assert engine.dashboard.startswith("http://127.0.0.1:")
+
+
+def test_progress_off_a_terminal_is_a_line_per_tenth_with_the_eta(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    with open_engine(EngineOptions("serial", 1), progress=True) as engine:
+        assert engine.map(abs, range(-20, 0), description="lines") == list(range(20, 0, -1))
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 20 // chunk_size(20, 1)  # a chunk of 5 crosses a tenth
+    assert all(re.fullmatch(r"lines: \d+/20 tasks \(\d+ %\), \d+ s elapsed, ETA \d+ s", line)
+               for line in lines), lines
+    assert lines[-1].startswith("lines: 20/20 tasks (100 %)")
+
+
+def test_progress_on_a_terminal_is_a_bar_with_the_eta() -> None:
+    leader, follower = os.openpty()
+    with os.fdopen(follower, "w") as terminal:
+        with open_engine(EngineOptions("serial", 1), progress=True, log=terminal) as engine:
+            engine.map(time.sleep, [0.06] * 8, description="bar")  # chunks of 2: 0.12 s
+        terminal.flush()
+        shown = os.read(leader, 1 << 16).decode()
+    os.close(leader)
+    assert "\rbar:   0%|" in shown and "| 0/8 tasks [00:00 elapsed, ETA ?, ?task/s]" in shown
+    assert re.search(r"\rbar:  [257]5%\|.*\| [246]/8 tasks \[00:00 elapsed, ETA 00:0\d, ", shown)
 
 
 def test_identical_is_bitwise() -> None:
