@@ -356,3 +356,78 @@ def _scaled_jacobian(loop: ClosedLoopMap, state: Vector, warm: Command,
         down = loop(state - delta, warm)
         jac[:, i] = (up - down) / (2.0 * relative_step * scales)
     return jac
+
+
+@dataclass(frozen=True)
+class AdaptationLinearisation:
+    """The adaptive loop's Jacobian derived from the law, at a fixed point (scaled coordinates).
+
+    With the dead-beat solve feasible, X_hat_{n+1} = X*, so the error is e = X_{n+1} - X* and
+    the parameter update p_{n+1} = p_n + K(xi) e(xi) linearises to
+    dp_{n+1}/dxi = [0 I] + K dE/dxi + (dK/dxi) e. At a fixed point where e = 0 (the
+    two-parameter law's rest point) the last term vanishes and
+
+        J = [[dX_{n+1}/dxi], [[0 I] + K dE/dxi]] ,   K = gamma C^T / (eps + tr C^T C) ,
+
+    C being the sensitivity d X_hat / d p in scaled coordinates (rows z/z*, ydot/ydot*,
+    columns the adapted parameters over their scales) and E the (z, ydot) rows of
+    dX_{n+1}/dxi. At the one-parameter rest point e is orthogonal to C, not zero, so the
+    formula omits (dK/dxi) e there. For an ideal map (dX_{n+1}/dX = 0 by dead-beat and
+    dX_{n+1}/dp = -C) the parameter block is I - K C, with eigenvalues 1 - gamma mu_i,
+    mu_i = eig(C^T C) / tr(C^T C): 1 - gamma for one parameter, and for two
+    mu_1 + mu_2 = 1, so both lie in (1 - gamma, 1) and the slow one is 1 - gamma mu_min.
+
+    Attributes
+    ----------
+    jacobian : ndarray, shape (n, n)
+        J assembled from the apex rows of G (central differences) and K.
+    gain_matrix : ndarray, shape (parameters, 2)
+        K.
+    sensitivity : ndarray, shape (2, parameters)
+        C.
+    ideal_eigenvalues : ndarray
+        1 - gamma mu_i, by decreasing magnitude.
+    """
+
+    jacobian: Vector
+    gain_matrix: Vector
+    sensitivity: Vector
+    ideal_eigenvalues: Vector
+
+
+def derived_linearisation(loop: ClosedLoopMap, fixed_point: FixedPoint, *,
+                          relative_step: float = 1e-6) -> AdaptationLinearisation:
+    """The law's linearisation of an adaptive MIT-rule loop (``"mit"`` or ``"mit2"``) at
+    ``fixed_point`` (`AdaptationLinearisation`); only the apex rows of G are differenced.
+
+    References
+    ----------
+    physics.md F ("|lambda|max ~ |1 - gamma|" for one parameter); docs/
+    two_parameter_adaptation.md (two).
+    """
+    settings = loop.scenario.adapter
+    if not loop.adaptive or settings.law not in ("mit", "mit2"):
+        raise InvalidParameterError(f"the derivation is for an adaptive loop with an MIT-rule "
+                                    f"law, got adaptive={loop.adaptive}, law {settings.law!r}")
+    names = loop.coordinates
+    adapted = [i for i, name in enumerate(names) if name in ("stiffness", "output_bias")]
+    apex_rows = [i for i in range(len(names)) if i not in adapted]
+    state, scales = fixed_point.state, loop.scales
+    sensitivity = loop._controller.sensitivity(loop.apex(state), fixed_point.command,
+                                               loop.stiffness(state), loop.output_bias(state))
+    if sensitivity is None:
+        raise InvalidStateError("the map gives no sensitivity at the fixed point")
+    target = loop.scenario.target
+    c = np.array([[sensitivity.height[j] * scales[i] / target.height for j, i in
+                   enumerate(adapted)],
+                  [sensitivity.speed[j] * scales[i] / target.speed for j, i in
+                   enumerate(adapted)]])
+    k = settings.gain * c.T / (settings.epsilon + float(np.sum(c**2)))
+    full = _scaled_jacobian(loop, state, fixed_point.command, relative_step)
+    jac = np.zeros_like(full)
+    jac[apex_rows] = full[apex_rows]
+    jac[np.ix_(adapted, adapted)] = np.eye(len(adapted))
+    jac[adapted] += k @ full[[names.index("height"), names.index("speed")]]
+    mu = np.linalg.eigvalsh(c.T @ c) / float(np.sum(c**2))
+    ideal = 1.0 - settings.gain * mu
+    return AdaptationLinearisation(jac, k, c, ideal[np.argsort(-np.abs(ideal))])

@@ -12,6 +12,7 @@ from pronk_ros.core.stability import (
     ClosedLoopMap,
     closed_loop_fixed_point,
     closed_loop_stability,
+    derived_linearisation,
 )
 from pronk_ros.core.stiffness_adapter import AdapterSettings
 
@@ -148,3 +149,52 @@ def test_bad_arguments_raise() -> None:
     point = closed_loop_fixed_point(ClosedLoopMap(SLIP, False))
     with pytest.raises(InvalidParameterError, match="coordinates"):
         closed_loop_stability(loop, point)
+
+
+def two_parameter(scenario: Scenario, gain: float = 0.5) -> Scenario:
+    return scenario.with_changes(adapter=AdapterSettings(law="mit2", gain=gain))
+
+
+@pytest.mark.parametrize("scenario", [SLIP, NOMINAL.with_changes(input_set="torque")],
+                         ids=["slip", "slimpod"])
+def test_the_two_parameter_derivation_is_the_finite_difference_jacobian(
+        scenario: Scenario) -> None:
+    """At the two-parameter rest point e = 0, so J = [[dX/dxi], [[0 I] + K dE/dxi]] is exact:
+    its parameter rows, assembled from the law's gain K, equal G's differenced ones."""
+    loop = ClosedLoopMap(two_parameter(scenario))
+    assert loop.coordinates[2:4] == ("stiffness", "output_bias")
+    stability = closed_loop_stability(loop)
+    derived = derived_linearisation(loop, stability.fixed_point)
+    assert np.max(np.abs(derived.jacobian - stability.jacobian)) < 1e-6
+    assert np.max(np.abs(derived.jacobian[2:4] - np.eye(len(loop.coordinates))[2:4])) > 0.01
+    assert stability.stable and stability.fixed_point.attracting
+
+
+def test_the_one_parameter_derivation_omits_the_residual_term() -> None:
+    """At the one-parameter rest point e is orthogonal to S, not zero: (dK/dxi) e is missing
+    from the derived rows (a visible difference), and the ideal eigenvalue is 1 - gamma."""
+    loop = ClosedLoopMap(SLIP)
+    stability = closed_loop_stability(loop)
+    derived = derived_linearisation(loop, stability.fixed_point)
+    assert 1e-4 < np.max(np.abs(derived.jacobian - stability.jacobian)) < 0.02
+    assert derived.ideal_eigenvalues == pytest.approx([0.5])
+
+
+def test_the_two_parameter_slip_eigenvalues_are_one_minus_gamma_mu() -> None:
+    """The SLIP map is close to its plant: at gamma = 0.5 the adaptive modes sit at
+    1 - gamma mu_i with mu_1 + mu_2 = 1 (measured 0.929 / 0.568 against 0.930 / 0.570; the
+    ideal map's approximation degrades with gamma: -0.449 against -0.291 at 1.5)."""
+    gain = 0.5
+    loop = ClosedLoopMap(two_parameter(SLIP, gain))
+    stability = closed_loop_stability(loop)
+    derived = derived_linearisation(loop, stability.fixed_point)
+    mu = (1.0 - derived.ideal_eigenvalues) / gain
+    assert mu.sum() == pytest.approx(1.0)
+    leading = sorted(stability.eigenvalues.real[np.abs(stability.eigenvalues) > 0.2])
+    assert leading == pytest.approx(sorted(derived.ideal_eigenvalues), abs=0.01)
+
+
+def test_the_derivation_needs_an_mit_rule_loop() -> None:
+    point = closed_loop_fixed_point(ClosedLoopMap(SLIP))
+    with pytest.raises(InvalidParameterError, match="MIT-rule"):
+        derived_linearisation(ClosedLoopMap(SLIP, False), point)
