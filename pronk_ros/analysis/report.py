@@ -36,6 +36,8 @@ INPUT_SET_LINES = {
     "torque": "Inputs: SLIP-T's (theta_td, constant stance hip torque) with r_td = r_lo = l0, "
               "the SLIP -> SLIP-T -> Slimpod chain (the experiments of the paper state the "
               "radial (theta_td, r_td, r_lo)).",
+    "traction": "Inputs: SLIP-T's (theta_td, hip torque proportional to the leg force, tau(t) = "
+                "tau_cmd F_r(t)/(m g)) with r_td = r_lo = l0: the friction-feasible template.",
 }
 
 

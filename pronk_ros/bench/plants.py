@@ -101,8 +101,9 @@ def _kernel_at(apex: Apex, command: Command, params: SlipParams,
     """(height, speed) of the stride kernel run at another tolerance than STANCE_RTOL."""
     out = np.empty(slip._N_OUT)
     slip._stride_kernel(apex.height, apex.speed, command.angle, command.r_td, command.r_lo,
-                        command.torque, params.mass, params.stiffness, params.damping,
-                        params.gravity, params.rest_length, rtol, out, slip._NO_RECORDS, False)
+                        command.torque, command.torque_law == "proportional", params.mass,
+                        params.stiffness, params.damping, params.gravity, params.rest_length,
+                        rtol, out, slip._NO_RECORDS, False)
     return out[slip._Z_APEX], out[slip._YD_APEX]
 
 

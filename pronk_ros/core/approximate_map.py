@@ -29,6 +29,13 @@ variant feels the torque: V0, which has no correction pass, only through its lif
 momentum; V1 and V3 also through the phases' mean momenta. With tau = 0 the map is unchanged
 bit for bit.
 
+With the proportional torque law (``torque_law="proportional"``: tau(t) = tau_cmd F_r(t)/(m g),
+F_r = k (rho - r) - b r_dot the radial leg force) the torque impulse of a phase is
+(tau_cmd/(m g)) times the radial impulse per unit mass, which the linear oscillator gives in
+closed form: integral of F_r/m dt = (k/m) [(rho - r_eq) t - I(t)] - (b/m) (r(t) - r_s), with
+I(t) the swept integral the angle already uses. The split between compression and
+decompression is then each phase's own radial impulse instead of its duration.
+
 Variants (physics.md C, "Variants"):
 
 * ``"v0"``: one pass, no gravity correction.
@@ -60,7 +67,7 @@ from numba import njit
 from pronk_ros.core.errors import InvalidParameterError, InvalidStateError, require_finite
 from pronk_ros.core.jit import JIT as _JIT
 from pronk_ros.core.parameters import SlipParams
-from pronk_ros.core.states import Apex, Command, FailureKind
+from pronk_ros.core.states import TORQUE_LAWS, Apex, Command, FailureKind, TorqueLaw
 
 Variant = Literal["v0", "v1", "v3"]
 
@@ -169,10 +176,11 @@ KERNEL_FAILURES: tuple[FailureKind | None, ...] = (
     FailureKind.NEGATIVE_LIFTOFF_VELOCITY)
 
 # The model vector of a map (`ApproximateMap.model`): k/m, b/(2m), g, l0, correction passes,
-# adaptive centre (0/1), output bias (height, speed), mass and stiffness.
+# adaptive centre (0/1), output bias (height, speed), mass, stiffness and the torque law
+# (1: proportional).
 _M_KM, _M_SIGMA, _M_G, _M_L0, _M_PASSES, _M_ADAPTIVE = 0, 1, 2, 3, 4, 5
-_M_BIAS_Z, _M_BIAS_YD, _M_MASS, _M_K = 6, 7, 8, 9
-MODEL_SIZE = 10
+_M_BIAS_Z, _M_BIAS_YD, _M_MASS, _M_K, _M_LAW = 6, 7, 8, 9, 10
+MODEL_SIZE = 11
 # A trace row per stance pass: the compression's and the decompression's StancePhase fields,
 # then the lift-off momentum.
 _PHASE_FIELDS = 12
@@ -281,9 +289,11 @@ def _trace_phase(row: npt.NDArray[np.float64], at: int, rest_length: float, mome
 
 @njit(**_JIT)
 def _stride(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: float, tau_m: float,
-            k_m: float, sigma: float, g: float, l0: float, corrections: int, adaptive: bool,
+            proportional: bool, k_m: float, sigma: float, g: float, l0: float,
+            corrections: int, adaptive: bool,
             trace: npt.NDArray[np.float64]) -> tuple[float, float, int, int]:
-    """The closed-form stride of physics.md C, steps 0-5 (no bias), with hip torque tau_m.
+    """The closed-form stride of physics.md C, steps 0-5 (no bias), with hip torque tau_m
+    (tau/m, constant or, ``proportional``, at a radial force of m g).
 
     Returns (height, speed, failure code, passes); the passes are written to the rows of
     ``trace`` it has (none for a (0, _TRACE_WIDTH) array).
@@ -334,8 +344,14 @@ def _stride(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: float, tau
         psi_lo = _angle(t_l, psi_b, pi_d, rc_d, r_eq_d, swept_d)
         mean_d = r_eq_d + swept_d / t_l
         t_s = t_b + t_l
+        # The torque's time base per phase: its duration, or its radial impulse over m g.
+        if proportional:
+            j_c = (k_m * ((r_td - r_eq) * t_b - swept) - 2.0 * sigma * (r_b - r_td)) / g
+            j_d = (k_m * ((r_lo - r_eq_d) * t_l - swept_d) - 2.0 * sigma * (r_lo - r_b)) / g
+        else:
+            j_c, j_d = t_b, t_l
         # The torque impulse is exact over this pass's stance; gravity's needs a psi(t) model.
-        pi_lo = pi_td + pi_gravity + tau_m * t_s
+        pi_lo = pi_td + pi_gravity + tau_m * (j_c + j_d)
         if n < trace.shape[0]:
             row = trace[n]
             _trace_phase(row, 0, r_td, pi_c, rc_c, cg_c, r_td, rd0, psi0, t_b, r_b, 0.0, psi_b,
@@ -351,8 +367,11 @@ def _stride(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: float, tau
         mean_r = (t_b * mean_c + t_l * mean_d) / t_s
         half = 0.5 * (psi_lo - psi0)
         pi_gravity = g * mean_r * t_s * math.sin(psi0 + half) * _sinc(half)
-        dpi = pi_gravity + tau_m * t_s
-        dpi_c = t_b / t_s * dpi
+        dpi = pi_gravity + tau_m * (j_c + j_d)
+        if proportional:
+            dpi_c = t_b / t_s * pi_gravity + tau_m * j_c
+        else:
+            dpi_c = t_b / t_s * dpi
         pi_c = pi_td + 0.5 * dpi_c
         pi_d = pi_td + dpi_c + 0.5 * (dpi - dpi_c)
         if adaptive:
@@ -381,8 +400,9 @@ def map_kernel(height: float, speed: float, angle: float, r_td: float, r_lo: flo
     """The compiled map: (height [m], speed [m/s], failure code, passes) with the bias of
     ``model`` (an `ApproximateMap.model`); passes are written to ``trace`` (see `_stride`)."""
     z, yd, code, passes = _stride(height, speed, angle, r_td, r_lo, torque / model[_M_MASS],
-                                  model[_M_KM], model[_M_SIGMA], model[_M_G], model[_M_L0],
-                                  int(model[_M_PASSES]), model[_M_ADAPTIVE] != 0.0, trace)
+                                  model[_M_LAW] != 0.0, model[_M_KM], model[_M_SIGMA],
+                                  model[_M_G], model[_M_L0], int(model[_M_PASSES]),
+                                  model[_M_ADAPTIVE] != 0.0, trace)
     return z + model[_M_BIAS_Z], yd + model[_M_BIAS_YD], code, passes
 
 
@@ -425,6 +445,9 @@ class ApproximateMap:
         Constant added to every predicted apex height [m].
     bias_speed : float
         Constant added to every predicted apex speed [m/s].
+    torque_law : {"constant", "proportional"}
+        How the SLIP-T hip torque of the commands it predicts follows the torque input
+        (`states.TORQUE_LAWS`); `predict` refuses a command of the other law.
 
     References
     ----------
@@ -436,6 +459,7 @@ class ApproximateMap:
     variant: Variant = "v3"
     bias_height: float = 0.0
     bias_speed: float = 0.0
+    torque_law: TorqueLaw = "constant"
     #: The compiled kernel's parameter vector (`map_kernel`), built from the fields above.
     model: npt.NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
@@ -457,6 +481,10 @@ class ApproximateMap:
         model[_M_PASSES], model[_M_ADAPTIVE] = corrections, float(adaptive)
         model[_M_BIAS_Z], model[_M_BIAS_YD] = self.bias_height, self.bias_speed
         model[_M_MASS], model[_M_K] = p.mass, p.stiffness
+        if self.torque_law not in TORQUE_LAWS:
+            raise InvalidParameterError(f"ApproximateMap.torque_law must be one of "
+                                        f"{TORQUE_LAWS}, got {self.torque_law!r}")
+        model[_M_LAW] = 1.0 if self.torque_law == "proportional" else 0.0
         object.__setattr__(self, "model", model)
 
     def next_apex(self, height: float, speed: float, angle: float, r_td: float, r_lo: float,
@@ -475,6 +503,9 @@ class ApproximateMap:
 
     def predict(self, apex: Apex, command: Command) -> MapPrediction:
         """The predicted next apex with every stance pass (see `predict_apex`)."""
+        if command.torque != 0.0 and command.torque_law != self.torque_law:
+            raise InvalidParameterError(f"a {command.torque_law} torque command on a map of "
+                                        f"the {self.torque_law} torque law")
         trace = np.empty((_MAX_PASSES, _TRACE_WIDTH))
         z, yd, code, count = map_kernel(apex.height, apex.speed, command.angle, command.r_td,
                                         command.r_lo, command.torque, self.model, trace)
@@ -488,12 +519,13 @@ class ApproximateMap:
 
     def with_params(self, params: SlipParams) -> ApproximateMap:
         """The same variant and bias with other model parameters (e.g. an adapted k_hat)."""
-        return ApproximateMap(params, self.variant, self.bias_height, self.bias_speed)
+        return ApproximateMap(params, self.variant, self.bias_height, self.bias_speed,
+                              self.torque_law)
 
     def with_output_bias(self, fraction: float, target: Apex) -> ApproximateMap:
         """The same map whose output is offset by ``fraction`` of the target apex (e.g. -0.05)."""
         return ApproximateMap(self.params, self.variant, fraction * target.height,
-                              fraction * target.speed)
+                              fraction * target.speed, self.torque_law)
 
 
 def predict_apex(apex: Apex, command: Command, params: SlipParams | None = None, *,
@@ -522,7 +554,8 @@ def predict_apex(apex: Apex, command: Command, params: SlipParams | None = None,
     Er & Ankarali, eq. (f_hat); Saranli et al. 2010; physics.md sections C (steps 0-5) and
     D.1 (SLIP-T, eq. B2 with tau).
     """
-    return ApproximateMap(params or SlipParams(), variant).predict(apex, command)
+    return ApproximateMap(params or SlipParams(), variant,
+                          torque_law=command.torque_law).predict(apex, command)
 
 
 def stance_phase_state(phase: StancePhase, t: float,
@@ -645,6 +678,8 @@ ACCURACY_LEG_LENGTHS = ((1.0, 1.0), (0.95, 1.0), (0.9, 1.0))
 #: SLIP-T grid around its operating point (physics.md D.1: tau = 7.00 N m at X*, P6): hip
 #: torques [N m] with r_td = r_lo = l0.
 ACCURACY_TORQUES = (2.0, 4.5, 7.0, 9.5, 12.0)
+#: The same for the proportional torque law (2.4 N m at X*; bound 0.35 m g l0 = 5.4 N m).
+ACCURACY_TRACTION_TORQUES = (1.0, 2.0, 3.0, 4.0, 5.0)
 
 
 @dataclass(frozen=True)
@@ -670,12 +705,14 @@ def map_accuracy(params: SlipParams, *, variants: tuple[str, ...] = ("v0", "v1",
                  speeds: tuple[float, float] = OPERATING_SPEEDS, points: int = 5,
                  angles_deg: tuple[float, float, int] = ACCURACY_ANGLES_DEG,
                  leg_lengths: tuple[tuple[float, float], ...] = ACCURACY_LEG_LENGTHS,
-                 torques: tuple[float, ...] = (0.0,)) -> tuple[AccuracyRow, ...]:
+                 torques: tuple[float, ...] = (0.0,),
+                 torque_law: TorqueLaw = "constant") -> tuple[AccuracyRow, ...]:
     """Accuracy of the approximate map against the numerical SLIP plant (physics.md H).
 
     The grid is ``points`` x ``points`` apexes over ``heights`` x ``speeds``, touchdown angles
-    ``linspace(*angles_deg)``, leg lengths (r_td, r_lo) as fractions of l0 and constant stance
-    hip torques ``torques`` [N m] (the SLIP-T plant for nonzero ones). Strides the plant
+    ``linspace(*angles_deg)``, leg lengths (r_td, r_lo) as fractions of l0 and stance hip
+    torques ``torques`` [N m] of ``torque_law`` (the SLIP-T plant for nonzero ones). Strides the
+    plant
     completes with 0.5 <= y_dot_next / y_dot <= 1.5 are "plausible"; of those, strides whose
     height and speed change by less than 10 % are "near-periodic".
 
@@ -705,7 +742,8 @@ def map_accuracy(params: SlipParams, *, variants: tuple[str, ...] = ("v0", "v1",
             for angle in np.radians(np.linspace(*angles_deg)):
                 for r_td, r_lo in leg_lengths:
                     for torque in torques:
-                        command = Command(float(angle), r_td * l0, r_lo * l0, float(torque))
+                        command = Command(float(angle), r_td * l0, r_lo * l0, float(torque),
+                                          torque_law)
                         nxt = simulate_stride(apex, command, params).next_apex
                         if nxt is None or not 0.5 <= nxt.speed / yd <= 1.5:
                             continue
@@ -714,7 +752,7 @@ def map_accuracy(params: SlipParams, *, variants: tuple[str, ...] = ("v0", "v1",
                         samples.append((apex, command, nxt, periodic))
     rows = []
     for variant in variants:
-        fmap = ApproximateMap(params, variant)  # type: ignore[arg-type]
+        fmap = ApproximateMap(params, variant, torque_law=torque_law)  # type: ignore[arg-type]
         for subset in ("near-periodic", "all plausible"):
             chosen = [s for s in samples if s[3] or subset == "all plausible"]
             errors, failures = [], 0

@@ -10,6 +10,11 @@ Two equations (next apex height and speed). The `CommandBounds` say which inputs
   stance hip torque tau, with the leg lengths pinned at r_td = r_lo = l0; the ``"pinned"`` mode
   solves (theta_td, tau) (tau scaled by the half-width of its bounds). No rest-length switch
   is asked of the anchor, whose hip torques cannot make the radial force it needs.
+* input set ``"traction"``: as ``"torque"``, but the hip torque follows the leg's radial force,
+  tau(t) = tau_cmd F_r(t)/(m g) (`Command.torque_law` "proportional"), so the template's
+  tangential over radial force is tau_cmd/(m g r) at every instant: the plan asks no toe for
+  more friction than its bound allows (`traction_torque_bound`), where a constant torque asks
+  for a tangential force tau/r at touchdown, while the leg force is still near zero.
 
 The input set lives in the bounds so that every caller handed a scenario's bounds solves the
 scenario's problem. Each solve is a projected Levenberg-Marquardt iteration written for two or
@@ -41,12 +46,20 @@ from pronk_ros.core.approximate_map import ApproximateMap, MapOutput, ReturnMap
 from pronk_ros.core.errors import InfeasibleTargetError, InvalidParameterError
 from pronk_ros.core.jit import JIT as _JIT
 from pronk_ros.core.parameters import SlipParams
-from pronk_ros.core.states import Apex, Command, FailureKind
+from pronk_ros.core.states import Apex, Command, FailureKind, TorqueLaw
 
 Mode = Literal["pinned", "regularised"]
 MODES: tuple[str, ...] = ("pinned", "regularised")
-InputSet = Literal["radial", "torque"]
-INPUT_SETS: tuple[str, ...] = ("radial", "torque")
+InputSet = Literal["radial", "torque", "traction"]
+INPUT_SETS: tuple[str, ...] = ("radial", "torque", "traction")
+#: The SLIP-T torque law of each input set's commands.
+INPUT_TORQUE_LAWS: dict[str, TorqueLaw] = {"radial": "constant", "torque": "constant",
+                                           "traction": "proportional"}
+#: The traction input's bound as a friction ratio: |tau_cmd| <= TRACTION_RATIO m g l0, so the
+#: template's tangential force is at most 0.35 of its radial force at rest length (0.5 at the
+#: deepest compression of 0.7 l0), which with a leg 20-25 degrees from vertical keeps the toe
+#: force inside a cone of mu = 0.8 (38.7 degrees).
+TRACTION_RATIO = 0.35
 
 #: Coarse grid of cold starts over the bounds: angles x touchdown lengths (or torques).
 _GRID_ANGLES = 4
@@ -118,7 +131,12 @@ class CommandBounds:
     @property
     def torque_inputs(self) -> bool:
         """Whether the inputs are (theta_td, tau) with the leg lengths pinned at l0."""
-        return self.input_set == "torque"
+        return self.input_set != "radial"
+
+    @property
+    def torque_law(self) -> TorqueLaw:
+        """The torque law of the commands (`INPUT_TORQUE_LAWS`)."""
+        return INPUT_TORQUE_LAWS[self.input_set]
 
     @property
     def lowest_touchdown_height(self) -> float:
@@ -208,6 +226,7 @@ class _Box:
         self.l0 = l0 = bounds.rest_length
         self.three = three
         self.torque = bounds.torque_inputs
+        self.torque_law = bounds.torque_law
         self.torque_scale = 0.5 * (bounds.torque_max - bounds.torque_min)
         if self.torque:
             lo = [bounds.angle_min, bounds.torque_min / self.torque_scale]
@@ -249,7 +268,7 @@ class _Box:
 
     def command(self, x: list[float]) -> Command:
         if self.torque:
-            return Command(x[0], self.l0, self.l0, x[1] * self.torque_scale)
+            return Command(x[0], self.l0, self.l0, x[1] * self.torque_scale, self.torque_law)
         r_lo = x[2] * self.l0 if self.three else self.l0
         return Command(angle=x[0], r_td=x[1] * self.l0, r_lo=r_lo)
 
@@ -663,7 +682,10 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
         raise InfeasibleTargetError(f"target height {target.height!r} m is at or below the "
                                     f"lowest touchdown height {bounds.lowest_touchdown_height:.4g}"
                                     f" m: no stride could start from it")
-    kind, model = _compiled(return_map)
+    kind, model, law = _compiled(return_map)
+    if bounds.torque_inputs and law != bounds.torque_law:
+        raise InvalidParameterError(f"the {bounds.input_set} input set has {bounds.torque_law} "
+                                    f"torques, the predictor a {law} torque law")
     iterations = evaluations = 0
     if mode == "regularised" and reference is None and initial is None:
         pinned = deadbeat_command(apex, target, return_map, bounds=bounds, options=options)
@@ -723,31 +745,34 @@ class PlantReturnMap:
     """The numerical SLIP stride as a `ReturnMap`: the "oracle" predictor (`plant_return_map`).
 
     ``model`` is the parameter vector of the compiled stride (`slip.next_apex_kernel`) that the
-    compiled dead-beat solve calls.
+    compiled dead-beat solve calls; ``torque_law`` that of the torques it is given.
     """
 
     params: SlipParams
+    torque_law: TorqueLaw = "constant"
     model: Vector = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "model", slip.model_vector(self.params))
+        object.__setattr__(self, "model", slip.model_vector(self.params, self.torque_law))
 
     def __call__(self, height: float, speed: float, angle: float, r_td: float, r_lo: float,
                  torque: float = 0.0) -> MapOutput:
-        result = slip.simulate_stride(Apex(height, speed), Command(angle, r_td, r_lo, torque),
-                                      self.params)
+        command = Command(angle, r_td, r_lo, torque, self.torque_law)
+        result = slip.simulate_stride(Apex(height, speed), command, self.params)
         if result.next_apex is None:
             return math.nan, math.nan, result.failure
         return result.next_apex.height, result.next_apex.speed, None
 
 
-def plant_return_map(params: SlipParams) -> PlantReturnMap:
+def plant_return_map(params: SlipParams, torque_law: TorqueLaw = "constant") -> PlantReturnMap:
     """The numerical SLIP stride as a `ReturnMap`: the "oracle" predictor.
 
     Parameters
     ----------
     params : SlipParams
         The plant's parameters.
+    torque_law : {"constant", "proportional"}
+        The torque law of the commands it predicts.
 
     Returns
     -------
@@ -760,14 +785,14 @@ def plant_return_map(params: SlipParams) -> PlantReturnMap:
     ----------
     Uyanik, Saranli & Morgul, ICRA 2011 (the exact SLIP model as the predictor); physics.md B.
     """
-    return PlantReturnMap(params)
+    return PlantReturnMap(params, torque_law)
 
 
-def _compiled(return_map: ReturnMap) -> tuple[int, Vector]:
-    """(kind, model vector) of a predictor the compiled solve can evaluate."""
+def _compiled(return_map: ReturnMap) -> tuple[int, Vector, TorqueLaw]:
+    """(kind, model vector, torque law) of a predictor the compiled solve can evaluate."""
     if isinstance(return_map, ApproximateMap):
-        return _APPROXIMATE, return_map.model
+        return _APPROXIMATE, return_map.model, return_map.torque_law
     if isinstance(return_map, PlantReturnMap):
-        return _PLANT, return_map.model
+        return _PLANT, return_map.model, return_map.torque_law
     raise InvalidParameterError(f"the dead-beat solve inverts an ApproximateMap or a "
                                 f"plant_return_map, got {type(return_map).__name__}")

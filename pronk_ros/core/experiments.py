@@ -92,7 +92,7 @@ class ExperimentSettings:
         Gains at which the Table 2 grid's |lambda|_max is also computed [-].
     gain : float
         The gain of everything else (the adapter's default).
-    input_set : {"radial", "torque"} or None
+    input_set : {"radial", "torque", "traction"} or None
         Gait-level inputs of every run: the seed's (theta_td, r_td, r_lo), or SLIP-T's
         (theta_td, hip torque) with r_td = r_lo = l0; None (the default) takes each plant's
         own, `PLANT_INPUT_SETS`: SLIP-T on the Slimpod, the seed's on the SLIP plant.

@@ -17,7 +17,14 @@ from typing import Any, Literal
 import yaml
 
 from pronk_ros.core.approximate_map import VARIANTS, ApproximateMap, Variant
-from pronk_ros.core.deadbeat import INPUT_SETS, CommandBounds, InputSet, deadbeat_command
+from pronk_ros.core.deadbeat import (
+    INPUT_SETS,
+    INPUT_TORQUE_LAWS,
+    TRACTION_RATIO,
+    CommandBounds,
+    InputSet,
+    deadbeat_command,
+)
 from pronk_ros.core.errors import InvalidParameterError
 from pronk_ros.core.parameters import (
     LEGS_PER_PLANAR_LEG,
@@ -184,16 +191,25 @@ class Scenario:
         if stiffness is not None:
             params = params.with_changes(stiffness=stiffness)
         bias = self.map_output_bias if output_bias is None else output_bias
-        return ApproximateMap(params, self.variant).with_output_bias(bias, self.target)
+        return ApproximateMap(params, self.variant,
+                              torque_law=INPUT_TORQUE_LAWS[self.input_set]).with_output_bias(
+                                  bias, self.target)
 
     def command_bounds(self) -> CommandBounds:
-        """Bounds of physics.md E for the scenario's leg and input set (radial or hip torque)."""
-        return CommandBounds.for_leg(self.map_params().rest_length, input_set=self.input_set)
+        """Bounds of physics.md E for the scenario's leg and input set (radial or hip torque);
+        the traction torque within +-TRACTION_RATIO m g l0 of the map's template."""
+        params = self.map_params()
+        if self.input_set == "traction":
+            bound = TRACTION_RATIO * params.mass * params.gravity * params.rest_length
+            return CommandBounds.for_leg(params.rest_length, torque=(-bound, bound),
+                                         input_set=self.input_set)
+        return CommandBounds.for_leg(params.rest_length, input_set=self.input_set)
 
     def fallback_command(self) -> Command:
         """What the plant runs before any controller answered: the dead-beat command from the
         initial apex to the target on the plant's true template (no miscalibration)."""
-        true_map = ApproximateMap(self.slimpod_params().template())
+        true_map = ApproximateMap(self.slimpod_params().template(),
+                                  torque_law=INPUT_TORQUE_LAWS[self.input_set])
         return deadbeat_command(self.initial, self.target, true_map,
                                 bounds=self.command_bounds()).command
 

@@ -142,7 +142,8 @@ _LAMBDA, _MODE, _UNILATERAL, _HALF_L, _HALF_H, _PITCH_LIMIT = 21, 22, 23, 24, 25
 _STEP, _T_LIMIT, _THETA, _R_TD, _R_LO, _TAU_CMD = 27, 28, 29, 30, 31, 32
 _AHEAD = 33  # three entries
 _MU = 36  # Coulomb coefficient, < 0 for no friction cone
-_N_PAR = 37
+_LAW = 37  # SLIP-T torque law: 0 constant, 1 proportional to the template's radial force
+_N_PAR = 38
 
 # Mode of the hybrid system: per-leg contact state, then the template phase (a Phase code).
 _WAITING, _CONTACT, _RETIRED = 0, 1, 2
@@ -210,7 +211,10 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
     gy = gz = 0.0
     if tphase != _FLIGHT:
         fv = par[_KV] * (geo[_RHO] - rv) - par[_BV] * rdv
-        ft = par[_TAU_CMD] / rv  # SLIP-T torque pushes along e_psi = (n_z, -n_y)
+        tau_t = par[_TAU_CMD]
+        if par[_LAW] != 0.0:
+            tau_t *= fv / (m * g)
+        ft = tau_t / rv  # SLIP-T torque pushes along e_psi = (n_z, -n_y)
         gy = fv * nvy + ft * nvz
         gz = fv * nvz - ft * nvy
     moment_star = -par[_K_ALPHA] * al - par[_D_ALPHA] * ald
@@ -770,6 +774,7 @@ def _parameters(command: Command, params: SlimpodParams, embedding: EmbeddingSet
                                                            command.r_lo, command.torque)
     par[_AHEAD:_AHEAD + 3] = embedding.toe_ahead
     par[_MU] = -1.0 if options.friction is None else options.friction
+    par[_LAW] = 1.0 if command.torque_law == "proportional" else 0.0
     return par
 
 

@@ -24,6 +24,7 @@ from pronk_ros.core.states import (
     GaitEvent,
     Phase,
     StrideResult,
+    TorqueLaw,
     Trajectory,
 )
 
@@ -62,8 +63,8 @@ _N_STATE = 5
 # Phase codes as plain ints for the compiled kernel.
 _COMPRESSION = int(Phase.COMPRESSION)
 _DECOMPRESSION = int(Phase.DECOMPRESSION)
-# Parameter vector of the stance right-hand side.
-_P_KM, _P_BM, _P_G, _P_TM, _P_RHO, _P_B = 0, 1, 2, 3, 4, 5
+# Parameter vector of the stance right-hand side (_P_LAW: 1 for the proportional torque law).
+_P_KM, _P_BM, _P_G, _P_TM, _P_RHO, _P_B, _P_LAW = 0, 1, 2, 3, 4, 5, 6
 # Columns of a trajectory record: t, r, psi, r_dot, psi_dot, r_ddot, psi_ddot, phase.
 _N_REC_COLS = 8
 _MAX_STEPS = 20000
@@ -88,10 +89,13 @@ def _stance_rhs(y: npt.NDArray[np.float64], p: npt.NDArray[np.float64],
                 dy: npt.NDArray[np.float64]) -> None:
     """(B1)-(B2) per unit mass, plus the damper power b r_dot^2."""
     r, psi, rd, psid = y[0], y[1], y[2], y[3]
+    tm = p[_P_TM]
+    if p[_P_LAW] != 0.0:  # tau = torque F_r / (m g), F_r / m = k/m (rho - r) - b/m r_dot
+        tm *= (p[_P_KM] * (p[_P_RHO] - r) - p[_P_BM] * rd) / p[_P_G]
     dy[0] = rd
     dy[1] = psid
     dy[2] = r * psid * psid - p[_P_KM] * (r - p[_P_RHO]) - p[_P_BM] * rd - p[_P_G] * math.cos(psi)
-    dy[3] = (p[_P_G] * math.sin(psi) - 2.0 * rd * psid + p[_P_TM] / r) / r
+    dy[3] = (p[_P_G] * math.sin(psi) - 2.0 * rd * psid + tm / r) / r
     dy[4] = p[_P_B] * rd * rd
 
 
@@ -231,9 +235,9 @@ def _stance_phase(y: npt.NDArray[np.float64], k: npt.NDArray[np.float64],
 
 @njit(**_JIT)
 def _stride_kernel(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: float,
-                   tau: float, m: float, k_leg: float, b: float, g: float, l0: float,
-                   rtol: float, out: npt.NDArray[np.float64], rec: npt.NDArray[np.float64],
-                   record: bool) -> int:
+                   tau: float, proportional: bool, m: float, k_leg: float, b: float, g: float,
+                   l0: float, rtol: float, out: npt.NDArray[np.float64],
+                   rec: npt.NDArray[np.float64], record: bool) -> int:
     """One stride from an apex (times and y relative to it); fills `out`, returns a status."""
     out[:] = 0.0
     z_td = r_td * math.cos(theta)
@@ -258,9 +262,10 @@ def _stride_kernel(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: flo
     y[4] = 0.0
     if y[2] >= 0.0:  # the leg is not being compressed at touchdown
         return _NO_BOTTOM
-    p = np.empty(6)
+    p = np.empty(7)
     p[_P_KM], p[_P_BM], p[_P_G], p[_P_TM], p[_P_RHO], p[_P_B] = (
         k_leg / m, b / m, g, tau / m, r_td, b)
+    p[_P_LAW] = 1.0 if proportional else 0.0
     # Absolute tolerance floors per component, so that the step sequence is scale invariant.
     t_spring = math.sqrt(m / k_leg)
     scale = np.empty(_N_STATE)
@@ -317,10 +322,11 @@ def _stride_kernel(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: flo
 def next_apex_kernel(height: float, speed: float, angle: float, r_td: float, r_lo: float,
                      torque: float, model: npt.NDArray[np.float64]) -> tuple[float, float, int]:
     """The stride's next apex (height [m], speed [m/s], status) for compiled callers; ``model``
-    is (m, k, b, g, l0) (`model_vector`). NaN apex unless the status is _OK."""
+    is (m, k, b, g, l0, proportional torque law 0/1) (`model_vector`). NaN apex unless the
+    status is _OK."""
     out = np.empty(_N_OUT)
-    status = _stride_kernel(height, speed, angle, r_td, r_lo, torque, model[0], model[1],
-                            model[2], model[3], model[4], STANCE_RTOL, out,
+    status = _stride_kernel(height, speed, angle, r_td, r_lo, torque, model[5] != 0.0,
+                            model[0], model[1], model[2], model[3], model[4], STANCE_RTOL, out,
                             np.empty((0, _N_REC_COLS)), False)
     if status == _OK:
         for value in out:
@@ -331,10 +337,11 @@ def next_apex_kernel(height: float, speed: float, angle: float, r_td: float, r_l
     return out[_Z_APEX], out[_YD_APEX], _OK
 
 
-def model_vector(params: SlipParams) -> npt.NDArray[np.float64]:
-    """The parameter vector of `next_apex_kernel`."""
+def model_vector(params: SlipParams,
+                 torque_law: TorqueLaw = "constant") -> npt.NDArray[np.float64]:
+    """The parameter vector of `next_apex_kernel` for commands of the given torque law."""
     return np.array([params.mass, params.stiffness, params.damping, params.gravity,
-                     params.rest_length])
+                     params.rest_length, 1.0 if torque_law == "proportional" else 0.0])
 
 
 _NO_RECORDS = np.empty((0, _N_REC_COLS))
@@ -353,7 +360,9 @@ def simulate_stride(apex: Apex, command: Command, params: SlipParams, *,
     command : Command
         Touchdown angle theta_td [rad] (toe ahead positive), leg length at touchdown r_td [m]
         (spring rest length until bottom), at lift-off r_lo [m] (rest length after bottom),
-        constant stance hip torque tau [N m] (tau > 0 raises psi_dot).
+        stance hip torque tau [N m] (tau > 0 raises psi_dot), held constant or, with the
+        proportional torque law, scaled by the radial leg force F_r = k (rho - r) - b r_dot
+        over m g.
     params : SlipParams
         Mass, stiffness, damping, rest length l0 and gravity of the template (SI).
     trajectory : bool
@@ -373,7 +382,8 @@ def simulate_stride(apex: Apex, command: Command, params: SlipParams, *,
         compression_time, bottom_leg_length r_b, bottom_angle psi_b, bottom_compression
         (l0 - r_b)/l0, energy_bottom_jump 1/2 k [(r_lo - r_b)^2 - (r_td - r_b)^2],
         stance_time, liftoff_angle psi_lo, liftoff_r_dot, liftoff_psi_dot, liftoff_y_dot,
-        liftoff_z_dot, torque_work tau (psi_lo - psi_td), energy_injected (jump plus torque
+        liftoff_z_dot, torque_work (tau (psi_lo - psi_td) for a constant torque, from the energy
+        balance for the proportional law), energy_injected (jump plus torque
         work), energy_dissipated (integral of b r_dot^2), flight_time, steps (accepted).
 
     References
@@ -384,7 +394,8 @@ def simulate_stride(apex: Apex, command: Command, params: SlipParams, *,
     out = np.empty(_N_OUT)
     rec = np.empty((_MAX_STEPS + 2, _N_REC_COLS)) if trajectory else _NO_RECORDS
     status = _stride_kernel(apex.height, apex.speed, command.angle, command.r_td,
-                            command.r_lo, command.torque, params.mass, params.stiffness,
+                            command.r_lo, command.torque, command.torque_law == "proportional",
+                            params.mass, params.stiffness,
                             params.damping, params.gravity, params.rest_length, STANCE_RTOL,
                             out, rec, trajectory)
     o = out.tolist()
@@ -408,10 +419,11 @@ def simulate_stride(apex: Apex, command: Command, params: SlipParams, *,
     if trajectory and status != _NO_TOUCHDOWN:
         traj = _trajectory(apex, command, params, o, rec[: int(o[_RECORDS])], sample_period)
     return StrideResult(next_apex=next_apex, failure=failure, events=tuple(events),
-                        trajectory=traj, diagnostics=_diagnostics(command, params, o))
+                        trajectory=traj, diagnostics=_diagnostics(apex, command, params, o))
 
 
-def _diagnostics(command: Command, params: SlipParams, out: list[float]) -> dict[str, float]:
+def _diagnostics(apex: Apex, command: Command, params: SlipParams,
+                 out: list[float]) -> dict[str, float]:
     diagnostics = {"touchdown_time": out[_T_TD], "touchdown_z_dot": out[_ZD_TD],
                    "steps": out[_STEPS]}
     if out[_T_B] > 0.0:
@@ -423,7 +435,15 @@ def _diagnostics(command: Command, params: SlipParams, out: list[float]) -> dict
             energy_bottom_jump=0.5 * params.stiffness * ((command.r_lo - r_b) ** 2
                                                         - (command.r_td - r_b) ** 2))
     if out[_T_LO] > 0.0:
-        torque_work = command.torque * (out[_PSI_LO] + command.angle)
+        if command.torque_law == "constant":
+            torque_work = command.torque * (out[_PSI_LO] + command.angle)
+        else:  # the energy balance from the apex to the lift-off
+            m, g, r_lo = params.mass, params.gravity, command.r_lo
+            lift = (0.5 * m * (out[_YD_LO] ** 2 + out[_ZD_LO] ** 2)
+                    + m * g * r_lo * math.cos(out[_PSI_LO]))
+            start = 0.5 * m * apex.speed**2 + m * g * apex.height
+            torque_work = (lift - start + out[_DISSIPATED]
+                           - diagnostics["energy_bottom_jump"])
         diagnostics.update(
             stance_time=out[_T_LO] - out[_T_TD], liftoff_angle=out[_PSI_LO],
             liftoff_r_dot=out[_RD_LO], liftoff_psi_dot=out[_PSID_LO],
@@ -450,7 +470,7 @@ def _trajectory(apex: Apex, command: Command, params: SlipParams,
     for i, seg in enumerate(stance):
         last = i == len(stance) - 1 and not landed
         pieces.append(_stance_samples(_grid(seg[0, 0], seg[-1, 0], sample_period, last=last),
-                                      seg, toe, command.torque))
+                                      seg, toe, command, params))
     if landed:
         psi = out[_PSI_LO]
         pieces.append(_flight_samples(_grid(out[_T_LO], out[_T_APEX], sample_period, last=True),
@@ -481,7 +501,7 @@ def _flight_samples(t: npt.NDArray[np.float64], t0: float, y0: float, z0: float,
 
 
 def _stance_samples(t: npt.NDArray[np.float64], seg: npt.NDArray[np.float64], toe: float,
-                    torque: float) -> list[npt.NDArray[np.float64]]:
+                    command: Command, params: SlipParams) -> list[npt.NDArray[np.float64]]:
     """Cartesian stance samples from the records `seg` of one phase (columns as _record)."""
     i = np.clip(np.searchsorted(seg[:, 0], t, side="right") - 1, 0, len(seg) - 2)
     h = seg[i + 1, 0] - seg[i, 0]
@@ -497,5 +517,10 @@ def _stance_samples(t: npt.NDArray[np.float64], seg: npt.NDArray[np.float64], to
     r, psi, r_dot, psi_dot = hermite(1, 3), hermite(2, 4), hermite(3, 5), hermite(4, 6)
     sin, cos = np.sin(psi), np.cos(psi)
     ones = np.ones_like(t)
+    torque = command.torque * ones
+    if command.torque_law == "proportional":
+        rho = command.r_td if seg[0, 7] == Phase.COMPRESSION else command.r_lo
+        radial = params.stiffness * (rho - r) - params.damping * r_dot
+        torque = torque * radial / (params.mass * params.gravity)
     return [t, toe + r * sin, r * cos, r_dot * sin + r * psi_dot * cos,
-            r_dot * cos - r * psi_dot * sin, r, torque * ones, seg[0, 7] * ones]
+            r_dot * cos - r * psi_dot * sin, r, torque, seg[0, 7] * ones]

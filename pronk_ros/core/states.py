@@ -5,6 +5,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -46,6 +47,13 @@ class Apex:
             raise InvalidStateError(f"Apex.height must be > 0 m, got {self.height!r}")
 
 
+#: How the SLIP-T stance hip torque follows the command: held constant, or proportional to
+#: the leg's radial force (tau(t) = torque * F_r(t) / (m g), so the tangential over the radial
+#: force is torque / (m g r), bounded by the command: friction-feasible by design).
+TorqueLaw = Literal["constant", "proportional"]
+TORQUE_LAWS: tuple[str, ...] = ("constant", "proportional")
+
+
 @dataclass(frozen=True)
 class Command:
     """Gait-level control input u = (theta_td, r_td, r_lo) plus an optional SLIP-T hip torque.
@@ -59,13 +67,18 @@ class Command:
     r_lo : float
         Leg length at lift-off [m] (spring rest length after bottom).
     torque : float
-        Constant hip torque during stance for the SLIP-T template, forward positive [N m].
+        SLIP-T stance hip torque, forward positive [N m]: held during the stance
+        (``torque_law`` "constant"), or the torque at a radial leg force of one body weight
+        m g ("proportional").
+    torque_law : {"constant", "proportional"}
+        How the stance hip torque follows ``torque`` (`TORQUE_LAWS`).
     """
 
     angle: float
     r_td: float
     r_lo: float
     torque: float = 0.0
+    torque_law: TorqueLaw = "constant"
 
     def __post_init__(self) -> None:
         require_finite("Command", angle=self.angle, r_td=self.r_td, r_lo=self.r_lo,
@@ -76,6 +89,9 @@ class Command:
         if self.r_td <= 0.0 or self.r_lo <= 0.0:
             raise InvalidStateError(f"Command leg lengths must be > 0 m, got r_td={self.r_td!r}, "
                                     f"r_lo={self.r_lo!r}")
+        if self.torque_law not in TORQUE_LAWS:
+            raise InvalidStateError(f"Command.torque_law must be one of {TORQUE_LAWS}, "
+                                    f"got {self.torque_law!r}")
 
 
 class FailureKind(enum.Enum):

@@ -11,7 +11,7 @@ import math
 from builtin_interfaces.msg import Time
 from pronk_msgs.msg import ApexState, BodyState, GaitEvent, LegCommand, StiffnessEstimate
 
-from pronk_ros.core.deadbeat import DeadbeatSolution
+from pronk_ros.core.deadbeat import INPUT_TORQUE_LAWS, DeadbeatSolution
 from pronk_ros.core.errors import InvalidStateError, PronkError
 from pronk_ros.core.exchange import ApexSample, CommandAnswer, StiffnessAnswer
 from pronk_ros.core.sampling import BodySamples
@@ -60,7 +60,7 @@ def apex_from_msg(message: ApexState) -> ApexSample:
 def command_msg(answer: CommandAnswer, stamp: Time, input_set: str,
                 solve_time: float = 0.0) -> LegCommand:
     """The LegCommand of an answer, stamped with the answered apex's time, naming the inputs
-    the solve chose ("torque" or "radial"); ``solve_time`` [s]."""
+    the solve chose ("torque", "traction" or "radial"); ``solve_time`` [s]."""
     command, predicted, sensitivity = answer.command, answer.predicted, answer.sensitivity
     return _stamped(LegCommand(
         stride=answer.stride, touchdown_angle=command.angle, touchdown_length=command.r_td,
@@ -79,8 +79,9 @@ def command_answer_from_msg(message: LegCommand) -> CommandAnswer:
     recording older than them) are none; InvalidStateError for an impossible command, a
     map stiffness that is not finite and > 0, an output bias outside (-0.5, 0.5), or
     sensitivities of the wrong length."""
+    law = INPUT_TORQUE_LAWS.get(message.input_set, "constant")  # "" in older recordings
     command = Command(angle=message.touchdown_angle, r_td=message.touchdown_length,
-                      r_lo=message.liftoff_length, torque=message.hip_torque)
+                      r_lo=message.liftoff_length, torque=message.hip_torque, torque_law=law)
     predicted = None
     if not (math.isnan(message.predicted_height) and math.isnan(message.predicted_speed)):
         predicted = Apex(height=message.predicted_height, speed=message.predicted_speed)

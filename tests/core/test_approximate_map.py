@@ -10,6 +10,7 @@ from scipy.integrate import solve_ivp
 
 from pronk_ros.core.approximate_map import (
     ACCURACY_TORQUES,
+    ACCURACY_TRACTION_TORQUES,
     VARIANTS,
     AccuracyRow,
     ApproximateMap,
@@ -432,3 +433,25 @@ def test_v3_beats_v1_on_the_slip_t_speed_and_at_p3(torque_accuracy) -> None:
     for subset in ("near-periodic", "all plausible"):
         v1, v3 = p3[("v1", subset)], p3[("v3", subset)]
         assert v3.mean_height < v1.mean_height and v3.mean_speed < v1.mean_speed
+
+
+def test_v3_tracks_the_proportional_torque_plant_near_its_operating_point() -> None:
+    """The traction input set's template (tau = tau_cmd F_r / (m g)), P6, r_td = r_lo = l0.
+    Measured: mean/max e_z 1.46/3.46 %, e_ydot 0.28/0.93 % (near-periodic, 155 strides)."""
+    rows = map_accuracy(P6, variants=("v3",), leg_lengths=((1.0, 1.0),),
+                        torques=ACCURACY_TRACTION_TORQUES, torque_law="proportional")
+    print("\n" + format_accuracy_table(rows, "map vs the proportional-torque plant, P6"))
+    row = {r.subset: r for r in rows}["near-periodic"]
+    assert row.count >= 100 and row.map_failures == 0
+    assert row.mean_height < 0.02 and row.max_height < 0.04
+    assert row.mean_speed < 0.005 and row.max_speed < 0.015
+
+
+def test_a_map_refuses_a_command_of_the_other_torque_law() -> None:
+    traction = Command(math.radians(26.69), L0, L0, 2.43, "proportional")
+    with pytest.raises(InvalidParameterError, match="proportional torque command"):
+        ApproximateMap(P6).predict(X_STAR, traction)
+    prediction = ApproximateMap(P6, torque_law="proportional").predict(X_STAR, traction)
+    assert prediction.ok
+    with pytest.raises(InvalidParameterError, match="torque_law"):
+        ApproximateMap(P6, torque_law="linear")  # type: ignore[arg-type]

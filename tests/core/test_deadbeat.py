@@ -394,3 +394,36 @@ def test_the_solver_rejects_a_predictor_it_cannot_compile() -> None:
     fmap = ApproximateMap(P6)
     with pytest.raises(InvalidParameterError, match="inverts an ApproximateMap"):
         deadbeat_command(X_STAR, X_STAR, lambda *x: fmap(*x))
+
+
+# --- The traction input set (SLIP-T with the proportional torque law) -----------------------
+
+def test_traction_solve_returns_proportional_commands_within_the_friction_bound() -> None:
+    from pronk_ros.core.deadbeat import TRACTION_RATIO
+
+    bound = TRACTION_RATIO * P6.mass * P6.gravity * L0
+    bounds = CommandBounds.for_leg(L0, torque=(-bound, bound), input_set="traction")
+    assert bounds.torque_inputs and bounds.torque_law == "proportional"
+    fmap = ApproximateMap(P6, torque_law="proportional")
+    solution = deadbeat_command(X_STAR, X_STAR, fmap, bounds=bounds)
+    command = solution.command
+    assert solution.feasible and command.torque_law == "proportional"
+    assert command.r_td == command.r_lo == L0
+    assert 0.0 < command.torque < bound
+    predicted = fmap.predict(X_STAR, command).next_apex
+    assert solution.predicted_apex is not None and predicted is not None
+    assert solution.predicted_apex.speed == pytest.approx(predicted.speed, rel=1e-12)
+    oracle = deadbeat_command(X_STAR, X_STAR, plant_return_map(P6, "proportional"),
+                              bounds=bounds)
+    assert oracle.feasible
+    nxt = _plant_next(X_STAR, oracle.command)
+    assert max(map(abs, _relative_error(nxt, X_STAR))) < 1e-8
+
+
+def test_a_predictor_of_the_other_torque_law_is_refused() -> None:
+    traction = CommandBounds.for_leg(L0, input_set="traction")
+    with pytest.raises(InvalidParameterError, match="proportional torques"):
+        deadbeat_command(X_STAR, X_STAR, ApproximateMap(P6), bounds=traction)
+    with pytest.raises(InvalidParameterError, match="constant torques"):
+        deadbeat_command(X_STAR, X_STAR, ApproximateMap(P6, torque_law="proportional"),
+                         bounds=CommandBounds.for_leg(L0, input_set="torque"))

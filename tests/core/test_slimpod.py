@@ -357,17 +357,17 @@ def test_ideal_embedding_reports_only_virtual_leg_events() -> None:
 def _table2_strides(sides: int, input_set: str,
                     options: SlimpodOptions) -> list[tuple[Apex, StrideResult]]:
     """One stride from each Table 2 target under the template map's dead-beat command."""
-    from pronk_ros.core.approximate_map import ApproximateMap
     from pronk_ros.core.controllable_region import TABLE2_HEIGHTS, TABLE2_SPEEDS
-    from pronk_ros.core.deadbeat import CommandBounds, DeadbeatController
+    from pronk_ros.core.deadbeat import DeadbeatController
+    from pronk_ros.core.scenario import Scenario
 
     out = []
-    bounds = CommandBounds.for_leg(L0, input_set=input_set)  # type: ignore[arg-type]
+    scenario = Scenario(input_set=input_set)  # type: ignore[arg-type]
+    bounds = scenario.command_bounds()
     for height in np.linspace(*TABLE2_HEIGHTS, sides):
         for speed in np.linspace(*TABLE2_SPEEDS, sides):
             target = Apex(float(height), float(speed))
-            controller = DeadbeatController(ApproximateMap(nominal_slip()), target,
-                                            bounds=bounds)
+            controller = DeadbeatController(scenario.approximate_map(), target, bounds=bounds)
             command = controller.command(target).command
             out.append((target, simulate_stride(target, command, PARAMS, options=options)))
     return out
@@ -384,10 +384,26 @@ def _assert_honest_contact(strides: list[tuple[Apex, StrideResult]], mu: float) 
                 assert leg.max_friction_ratio <= mu * (1.0 + 1e-9), target
 
 
-@pytest.mark.parametrize("input_set", ["torque", "radial"])
+@pytest.mark.parametrize("input_set", ["torque", "radial", "traction"])
 def test_honest_contact_extremes_over_the_table2_grid(input_set: str) -> None:
     """All 49 targets (a few seconds, so in the default suite)."""
     _assert_honest_contact(_table2_strides(7, input_set, SlimpodOptions()), 0.8)
+
+
+def test_the_ideal_embedding_of_a_traction_command_is_the_proportional_torque_template() -> None:
+    traction = Command(math.radians(26.69), L0, L0, 2.43, "proportional")
+    ideal = _ok(simulate_stride(X_STAR, traction, PARAMS, embedding=IDEAL))
+    template = slip.simulate_stride(X_STAR, traction, PARAMS.template()).next_apex
+    assert template is not None
+    assert ideal.height == pytest.approx(template.height, rel=1e-6)
+    assert ideal.speed == pytest.approx(template.speed, rel=1e-6)
+    constant = _ok(simulate_stride(X_STAR, Command(traction.angle, L0, L0, 2.43), PARAMS,
+                                   embedding=IDEAL))
+    assert constant.speed < ideal.speed  # 2.43 N m held is less than 2.43 N m per m g
+    honest = simulate_stride(X_STAR, traction, PARAMS)
+    _ok(honest)
+    assert all(leg.min_normal_force >= 0.0 and leg.max_friction_ratio <= 0.8 + 1e-9
+               for leg in honest.contact)
 
 
 def test_bilateral_ablation_pulls_on_the_ground_and_leaves_the_cone() -> None:

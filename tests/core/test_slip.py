@@ -399,3 +399,43 @@ def test_any_valid_input_gives_a_finite_apex_or_a_typed_failure(
         traj = result.trajectory
         for name in ("y", "z", "y_dot", "z_dot", "leg_length"):
             assert np.all(np.isfinite(getattr(traj, name))), name
+
+
+# --- The proportional torque law (the traction input set) -----------------------------------
+
+TRACTION = Command(angle=math.radians(26.69), r_td=L0, r_lo=L0, torque=2.43,
+                   torque_law="proportional")
+
+
+def test_proportional_torque_follows_the_radial_leg_force() -> None:
+    """tau(t) = tau_cmd F_r(t) / (m g) along the trajectory; zero torque is the passive SLIP."""
+    result = simulate_stride(X_STAR, TRACTION, P6, trajectory=True)
+    assert result.next_apex is not None and result.trajectory is not None
+    traj = result.trajectory
+    stance = traj.phase != Phase.FLIGHT
+    r = traj.leg_length[stance, 0]
+    r_dot = np.gradient(r, traj.time[stance])
+    radial = P6.stiffness * (L0 - r) - P6.damping * r_dot
+    expected = TRACTION.torque * radial / (P6.mass * P6.gravity)
+    torque = traj.hip_torque[stance, 0]
+    assert np.max(np.abs(torque - expected)) < 0.02 * np.max(np.abs(expected))
+    assert torque.max() > 3.0 * TRACTION.torque  # the radial force peaks at several m g
+    passive = Command(TRACTION.angle, L0, L0)
+    zero = simulate_stride(X_STAR, Command(TRACTION.angle, L0, L0, 0.0, "proportional"), P6)
+    assert zero.next_apex == simulate_stride(X_STAR, passive, P6).next_apex
+
+
+def test_proportional_torque_work_closes_the_energy_books() -> None:
+    """torque_work from the energy balance equals the integral of tau d(psi) sampled along
+    the stance, and a positive torque powers the stride."""
+    result = simulate_stride(X_STAR, TRACTION, P6, trajectory=True)
+    assert result.trajectory is not None
+    traj = result.trajectory
+    stance = traj.phase != Phase.FLIGHT
+    psi = np.arctan2(traj.y[stance] - traj.y[stance][0] - L0 * math.sin(TRACTION.angle),
+                     traj.z[stance])
+    torque = traj.hip_torque[stance, 0]
+    sampled = float(np.sum(0.5 * (torque[1:] + torque[:-1]) * np.diff(psi)))
+    work = result.diagnostics["torque_work"]
+    assert work > 0.0
+    assert work == pytest.approx(sampled, rel=0.02)

@@ -106,3 +106,17 @@ def test_slip_torque_loop_tracks_to_the_map_error() -> None:
     scenario = NOMINAL.with_changes(plant="slip")
     fixed, adapted = _summary(scenario, False), _summary(scenario, True)
     assert fixed.weighted_error < 0.02 and adapted.weighted_error < 0.005
+
+
+def test_on_honest_contact_the_traction_inputs_track_where_a_constant_torque_does_not() -> None:
+    """Unilateral legs, mu = 0.8, 30 N m (measured): constant SLIP-T torque 39.4 % / 15.7 %
+    (non-adaptive / adaptive), traction (torque proportional to the leg force) 11.3 % / 5.4 %.
+    What is left is the pitch moment of the hip torque (see docs/results.md)."""
+    honest = NOMINAL.with_changes(contact="honest")
+    constant = _summary(honest, False)
+    traction = [_summary(honest.with_changes(input_set="traction"), mode)
+                for mode in (False, True)]
+    assert not constant.fell and constant.weighted_error > 0.3
+    assert not any(run.fell for run in traction)
+    assert traction[0].weighted_error < 0.13 and traction[1].weighted_error < 0.06
+    assert traction[1].weighted_error < traction[0].weighted_error
