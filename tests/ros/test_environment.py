@@ -1,13 +1,19 @@
-"""Network hygiene: every process is loopback-only in its own domain, whatever the caller's
-environment says, and an automatic domain is one nobody uses."""
+"""Network hygiene: every process is loopback-only in its own domain and no socket of the suite
+binds anything but loopback (the generated Fast DDS profile), whatever the caller's environment
+says; an automatic domain is one nobody uses."""
 
 from __future__ import annotations
 
 import contextlib
+import ipaddress
 import os
+import re
 import socket
 import subprocess
 import sys
+import time
+import xml.etree.ElementTree as ElementTree
+from pathlib import Path
 
 import pytest
 
@@ -17,27 +23,39 @@ from pronk_ros.ros.environment import (
     DOMAIN_GAIN,
     LOCK_BASE,
     PORT_BASE,
+    PROFILE_VARIABLE,
     LoopbackError,
     domain_in_use,
+    loopback_profile_file,
     reserved_domain,
     ros_environment,
 )
 
 
 def test_session_environment_is_loopback_only(ros_domain: int) -> None:
-    assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert os.environ[PROFILE_VARIABLE] == str(loopback_profile_file())
+    assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
     assert os.environ["SKIP_DEFAULT_XML_FILE"] == "1"
     assert os.environ["ROS_DOMAIN_ID"] == str(ros_domain)
     assert 1 <= ros_domain <= 101
 
 
-def test_child_processes_receive_the_range_and_the_domain(ros_processes, ros_domain) -> None:
-    code = ("import os; print('range=' + os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']); "
+def test_child_processes_receive_the_profile_and_the_domain(ros_processes, ros_domain) -> None:
+    code = (f"import os; print('profile=' + os.environ['{PROFILE_VARIABLE}']); "
             "print('domain=' + os.environ['ROS_DOMAIN_ID'])")
     child = ros_processes.start("env-probe", [sys.executable, "-c", code])
     assert child.wait(30) == 0
     assert child.wait_for_output(f"domain={ros_domain}", timeout=5)
-    assert "range=LOCALHOST" in child.output
+    assert f"profile={loopback_profile_file()}" in child.output
+
+
+def test_the_profile_is_well_formed_and_names_only_loopback() -> None:
+    root = ElementTree.parse(loopback_profile_file()).getroot()
+    text = {e.tag.rpartition("}")[2]: (e.text or "").strip() for e in root.iter()}
+    assert text["useBuiltinTransports"] == "false"
+    addresses = [(e.text or "").strip() for e in root.iter() if e.tag.endswith("address")]
+    assert addresses and all(ipaddress.ip_address(a).is_loopback for a in addresses)
+    assert loopback_profile_file() == loopback_profile_file()  # written once, by content
 
 
 def test_wider_discovery_and_foreign_profiles_are_overridden() -> None:
@@ -46,10 +64,11 @@ def test_wider_discovery_and_foreign_profiles_are_overridden() -> None:
                            "FASTDDS_DEFAULT_PROFILES_FILE": "/tmp/anything.xml",
                            "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4", "ROS_LOCALHOST_ONLY": "0",
                            "ROS_STATIC_PEERS": "127.0.0.1;localhost"}, domain_id=42)
-    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert env[PROFILE_VARIABLE] == str(loopback_profile_file())
+    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
     assert env["ROS_DOMAIN_ID"] == "42"
-    for gone in ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE",
-                 "FASTDDS_BUILTIN_TRANSPORTS", "ROS_LOCALHOST_ONLY", "ROS_STATIC_PEERS"):
+    for gone in ("FASTDDS_DEFAULT_PROFILES_FILE", "FASTDDS_BUILTIN_TRANSPORTS",
+                 "ROS_LOCALHOST_ONLY", "ROS_STATIC_PEERS"):
         assert gone not in env
 
 
@@ -100,3 +119,65 @@ def test_an_automatic_domain_is_never_one_with_dds_traffic() -> None:
     finally:
         for probe in held:
             probe.close()
+
+
+def socket_addresses(pid: int) -> list[tuple[str, str, int]]:
+    """(protocol, local address, port) of every IP socket process ``pid`` holds
+    (/proc/<pid>/fd for its socket inodes, /proc/<pid>/net/{udp,tcp}{,6} for their addresses)."""
+    inodes = set()
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        with contextlib.suppress(OSError):
+            link = os.readlink(f"/proc/{pid}/fd/{fd}")
+            if link.startswith("socket:["):
+                inodes.add(link[8:-1])
+    found = []
+    for protocol in ("udp", "tcp", "udp6", "tcp6"):
+        for row in Path(f"/proc/{pid}/net/{protocol}").read_text().splitlines()[1:]:
+            fields = row.split()
+            if fields[9] not in inodes:
+                continue
+            address, port = fields[1].rsplit(":", 1)
+            raw = bytes.fromhex(address)
+            # /proc prints each 32-bit word in host (little-endian) order
+            packed = b"".join(raw[i:i + 4][::-1] for i in range(0, len(raw), 4))
+            found.append((protocol, str(ipaddress.ip_address(packed)), int(port, 16)))
+    return found
+
+
+def descendants(pid: int) -> list[int]:
+    children = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        with contextlib.suppress(OSError):
+            children += [int(c) for c in (task / "children").read_text().split()]
+    return children + [d for c in children for d in descendants(c)]
+
+
+@pytest.mark.ros
+def test_no_socket_of_a_launch_binds_beyond_loopback(ros_domain: int, tmp_path) -> None:
+    """Before the profile: every node bound UDP on 0.0.0.0 and on the host's own address."""
+    launcher = subprocess.Popen(
+        [sys.executable, "-m", "pronk_ros.cli", "launch", "--param", "pronk_sim:plant:=slip",
+         "--mode", "realtime", "--strides", "5000", "--no-colour", "--bag",
+         str(tmp_path / "bag"), "--domain-id", str(ros_domain)],
+        env=ros_environment(domain_id=ros_domain), stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT, text=True)
+    lines = []
+    try:
+        assert launcher.stdout is not None
+        for line in launcher.stdout:
+            lines.append(line)
+            if "plant, scenario" in line:
+                break
+        time.sleep(3.0)  # the recorder and the monitor have joined and matched every topic
+        pids = [launcher.pid, *descendants(launcher.pid)]
+        sockets = {pid: socket_addresses(pid) for pid in pids}
+    finally:
+        launcher.send_signal(2)
+        rest, _ = launcher.communicate(timeout=60)
+    output = "".join(lines) + rest
+    assert len(pids) >= 5, output  # launcher, simulator, controller, adapter, recorder
+    assert all(sockets[pid] for pid in pids), sockets  # every process talks DDS over UDP
+    outside = {pid: [s for s in found if not ipaddress.ip_address(s[1]).is_loopback]
+               for pid, found in sockets.items()}
+    assert not any(outside.values()), (outside, output)
+    assert re.search(r"strides: +\d+", output), output
