@@ -1,4 +1,5 @@
-"""pronk_adapter: turns each apex's prediction error into a new map stiffness estimate.
+"""pronk_adapter: turns each apex's prediction error into a new map estimate (k_hat; with the
+law mit2, ours, also the output bias).
 
 For apex n+1 it needs apex n and the command answering it, which carries the prediction, the
 k_hat_n it was solved with and the prediction's sensitivity to k_hat: the node has no map of its
@@ -29,8 +30,8 @@ HISTORY = 8  # strides of apexes and commands kept for late or reordered message
 def adapter_settings(settings: AdapterSettings, values: dict) -> AdapterSettings:
     """The settings with the node's law parameters (``band_low``/``band_high`` the band)."""
     band = (values.get("band_low", settings.band[0]), values.get("band_high", settings.band[1]))
-    return replace(settings, band=band, **{k: values[k] for k in ("law", "gain", "literal_gain")
-                                           if k in values})
+    names = ("law", "gain", "literal_gain", "max_step", "bias_limit")
+    return replace(settings, band=band, **{k: values[k] for k in names if k in values})
 
 
 class AdapterNode(SuiteNode):
@@ -50,6 +51,10 @@ class AdapterNode(SuiteNode):
                  "stiffness [-]", 0.01, 0.99),
             Spec("band_high", settings.band[1], "highest k_hat relative to the map's initial "
                  "stiffness [-]", 1.01, 100.0),
+            Spec("max_step", settings.max_step, "law mit2: largest step per stride of k_hat / "
+                 "k_hat_0 and of the output bias [-]", 1e-6, 1.0),
+            Spec("bias_limit", settings.bias_limit, "law mit2: largest |output bias| as a "
+                 "fraction of the target apex [-]", 0.0, 0.49),
         ]
         values = declare_parameters(self, specs, on_change=self.values_changed)
         self.enabled: bool = values["enabled"]
@@ -63,8 +68,11 @@ class AdapterNode(SuiteNode):
         self.create_subscription(ApexState, topics.APEX, self.on_apex, topics.GAIT_QOS)
         self.create_subscription(LegCommand, topics.LEG_COMMAND, self.on_command,
                                  topics.RECENT_ANSWER_QOS)
-        self.get_logger().info(f"adapting k_hat with the {self.step.settings.law} law, "
-                               f"gain {self.step.settings.gain}")
+        self.get_logger().info(f"adapting {self.adapted()} with the {self.step.settings.law} "
+                               f"law, gain {self.step.settings.gain}")
+
+    def adapted(self) -> str:
+        return "k_hat and the output bias" if self.step.settings.law == "mit2" else "k_hat"
 
     def values_changed(self, changes: dict) -> str | None:
         try:

@@ -72,4 +72,5 @@ def test_only_the_controller_declares_the_map(ros_processes, collector_factory) 
                  "map_output_bias", "target_height", "target_speed"}
     assert map_names <= declared["pronk_controller"]
     assert not map_names & declared["pronk_adapter"]
-    assert {"gain", "law", "band_low", "band_high"} <= declared["pronk_adapter"]
+    assert {"gain", "law", "band_low", "band_high", "max_step", "bias_limit"} <= declared[
+        "pronk_adapter"]
