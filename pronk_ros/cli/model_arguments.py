@@ -11,7 +11,7 @@ import argparse
 from pronk_ros.cli.arguments import finite_float
 from pronk_ros.core.approximate_map import VARIANTS, ApproximateMap
 from pronk_ros.core.parameters import SlimpodParams, SlipParams, nominal_slimpod, nominal_slip
-from pronk_ros.core.states import Apex, Command
+from pronk_ros.core.states import TORQUE_LAWS, Apex, Command
 
 PLANTS = ("slip", "slimpod")
 APEX_FIELDS = '{"height", "speed", "pitch", "pitch_rate", "failure"}'
@@ -34,8 +34,11 @@ def add_stride_arguments(parser: argparse.ArgumentParser) -> None:
     state.add_argument("--r-lo", type=finite_float, required=True, metavar="M",
                        help="leg length at lift-off [m]")
     state.add_argument("--torque", type=finite_float, default=0.0, metavar="NM",
-                       help="constant SLIP-T stance hip torque, forward positive [N m] "
-                            "(default 0)")
+                       help="SLIP-T stance hip torque, forward positive [N m] (default 0)")
+    state.add_argument("--torque-law", choices=TORQUE_LAWS, default="constant",
+                       help="constant: the torque is held through the stance; proportional: "
+                            "it is the torque at a radial leg force of m g (the traction "
+                            "input set; default constant)")
     add_robot_arguments(
         parser, "For --plant slip, stiffness and damping are the template (virtual) leg's k and "
         "b; for --plant slimpod they are each planar leg's k_i and b_i.",
@@ -87,7 +90,8 @@ def add_json_argument(parser: argparse.ArgumentParser, fields: str) -> None:
 def stride_inputs(args: argparse.Namespace) -> tuple[Apex, Command, SlipParams | SlimpodParams]:
     """The validated apex, command and plant parameters; raises PronkError on bad values."""
     apex = Apex(height=args.height, speed=args.speed)
-    command = Command(angle=args.angle, r_td=args.r_td, r_lo=args.r_lo, torque=args.torque)
+    command = Command(angle=args.angle, r_td=args.r_td, r_lo=args.r_lo, torque=args.torque,
+                      torque_law=args.torque_law)
     common = {"mass": args.mass, "rest_length": args.rest_length, "gravity": args.gravity}
     params: SlipParams | SlimpodParams
     if args.plant == "slip":
@@ -114,4 +118,5 @@ def approximate_map(args: argparse.Namespace, robot: SlipParams) -> ApproximateM
                "damping": getattr(args, "map_damping", None),
                "mass": getattr(args, "map_mass", None)}
     params = robot.with_changes(**{k: v for k, v in changes.items() if v is not None})
-    return ApproximateMap(params, args.variant, args.bias_height, args.bias_speed)
+    return ApproximateMap(params, args.variant, args.bias_height, args.bias_speed,
+                          getattr(args, "torque_law", "constant"))

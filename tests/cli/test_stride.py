@@ -43,6 +43,8 @@ def stride_json(argv: list[str], capsys: pytest.CaptureFixture[str]) -> dict[str
     ([], nominal_slip(), Command(math.radians(19.82), 0.9219 * 0.175, 0.175)),
     (["--reading", "P3", "--torque", "2.5"], nominal_slip("P3"),
      Command(math.radians(19.82), 0.9219 * 0.175, 0.175, torque=2.5)),
+    (["--torque", "2.5", "--torque-law", "proportional"], nominal_slip(),
+     Command(math.radians(19.82), 0.9219 * 0.175, 0.175, torque=2.5, torque_law="proportional")),
     (["--stiffness", "10000", "--damping", "50", "--mass", "8", "--rest-length", "0.18",
       "--gravity", "9.81"],
      SlipParams(mass=8.0, stiffness=10000.0, damping=50.0, rest_length=0.18, gravity=9.81),

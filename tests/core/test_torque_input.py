@@ -120,3 +120,13 @@ def test_on_honest_contact_the_traction_inputs_track_where_a_constant_torque_doe
     assert not any(run.fell for run in traction)
     assert traction[0].weighted_error < 0.13 and traction[1].weighted_error < 0.06
     assert traction[1].weighted_error < traction[0].weighted_error
+
+
+def test_friction_is_what_binds_the_traction_loop_on_the_honest_contact() -> None:
+    """The same loop with mu = 2 (no other change): 4.1 % / 0.6 % (measured), against
+    11.3 % / 5.4 % at mu = 0.8: the cone bounds the opposed torques that hold the pitch."""
+    from pronk_ros.core.studies import LimitedScenario
+
+    rough = LimitedScenario(name="nominal", contact="honest", input_set="traction", friction=2.0)
+    runs = [_summary(rough, mode) for mode in (False, True)]
+    assert runs[0].weighted_error < 0.05 and runs[1].weighted_error < 0.01
