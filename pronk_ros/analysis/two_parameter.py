@@ -5,7 +5,8 @@ two-parameter law (``"mit2"``: k_hat and the map's output bias) on the paper's s
 counts the Table 2 targets whose adaptive loop is locally stable for each law. The tables of
 docs/two_parameter_adaptation.md are its output::
 
-    python -m pronk_ros.analysis.two_parameter [--input-set torque|radial] [--grid 7]
+    python -m pronk_ros.analysis.two_parameter [--input-set torque|radial|traction]
+        [--contact bilateral|honest] [--grid 7]
 """
 
 from __future__ import annotations
@@ -20,9 +21,11 @@ import numpy as np
 
 from pronk_ros.core.closed_loop import run_closed_loop, weighted_error
 from pronk_ros.core.controllable_region import TABLE2_HEIGHTS, TABLE2_SPEEDS
+from pronk_ros.core.deadbeat import INPUT_SETS
 from pronk_ros.core.errors import PronkError
 from pronk_ros.core.experiments import PAPER_SCENARIOS
 from pronk_ros.core.scenario import Scenario, load_scenario
+from pronk_ros.core.slimpod import CONTACT_MODELS
 from pronk_ros.core.stability import ClosedLoopMap, closed_loop_stability
 
 #: The loops compared: no adaptation, then the adapter laws.
@@ -58,13 +61,17 @@ def outcome(scenario: Scenario, strides: int) -> LoopOutcome:
     return LoopOutcome(error, k / true, beta, run.failure.value if run.failure else "")
 
 
-def scenario_table(input_set: str, strides: Sequence[int]) -> list[str]:
-    """Markdown rows: per paper scenario, each loop's error after each stride count."""
+def scenario_table(input_set: str, strides: Sequence[int], contact: str | None = None
+                   ) -> list[str]:
+    """Markdown rows: per paper scenario, each loop's error after each stride count (on the
+    scenarios' contact unless ``contact`` is given)."""
     header = "| scenario | " + " | ".join(f"{loop} @ {n}" for n in strides for loop in LOOPS)
     rows = [header + " | k_hat/k, beta_hat (mit2) |",
             "|---" * (1 + len(strides) * len(LOOPS)) + "|---|"]
     for label, name in PAPER_SCENARIOS.items():
         base = load_scenario(name).with_changes(input_set=input_set)
+        if contact is not None:
+            base = base.with_changes(contact=contact)
         cells, last = [], None
         for n in strides:
             for loop in LOOPS:
@@ -77,12 +84,14 @@ def scenario_table(input_set: str, strides: Sequence[int]) -> list[str]:
     return rows
 
 
-def stability_count(input_set: str, law: str, grid: int = 7, gain: float = 0.5
-                    ) -> tuple[int, int, list[float]]:
+def stability_count(input_set: str, law: str, grid: int = 7, gain: float = 0.5,
+                    contact: str | None = None) -> tuple[int, int, list[float]]:
     """(targets with |lambda|_max < 1, targets with a fixed point, every |lambda|_max or NaN)
     of the adaptive loop with ``law`` at ``gain`` over the grid x grid Table 2 targets."""
     base = with_loop(load_scenario("nominal").with_changes(input_set=input_set), law)
     base = base.with_changes(adapter=replace(base.adapter, gain=gain))
+    if contact is not None:
+        base = base.with_changes(contact=contact)
     radii = []
     for z in np.linspace(*TABLE2_HEIGHTS, grid):
         for v in np.linspace(*TABLE2_SPEEDS, grid):
@@ -98,7 +107,9 @@ def stability_count(input_set: str, law: str, grid: int = 7, gain: float = 0.5
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m pronk_ros.analysis.two_parameter",
                                      description=__doc__.split("\n\n")[0])
-    parser.add_argument("--input-set", choices=("torque", "radial"), action="append")
+    parser.add_argument("--input-set", choices=INPUT_SETS, action="append")
+    parser.add_argument("--contact", choices=tuple(CONTACT_MODELS), default=None,
+                        help="contact model of every run (default: the scenarios')")
     parser.add_argument("--strides", type=int, nargs="+", default=[60, 300])
     parser.add_argument("--grid", type=int, default=7, help="Table 2 targets per axis")
     parser.add_argument("--no-scenarios", action="store_true")
@@ -107,11 +118,12 @@ def main(argv: list[str] | None = None) -> int:
     for input_set in args.input_set or ["torque", "radial"]:
         if not args.no_scenarios:
             print(f"\nScenarios, {input_set} inputs (final weighted error):")
-            for row in scenario_table(input_set, args.strides):
+            for row in scenario_table(input_set, args.strides, args.contact):
                 print(row, flush=True)
         if not args.no_stability:
             for law in LOOPS[1:]:
-                stable, found, radii = stability_count(input_set, law, args.grid)
+                stable, found, radii = stability_count(input_set, law, args.grid,
+                                                       contact=args.contact)
                 finite = [r for r in radii if not math.isnan(r)]
                 print(f"{input_set} {law}: {stable} of {len(radii)} targets stable at gamma 0.5 "
                       f"({found} with a fixed point; |lambda|max {min(finite):.3f}-"

@@ -27,6 +27,7 @@ def test_the_stability_count_covers_every_target() -> None:
 
 
 def test_the_command_prints_the_count(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["--input-set", "torque", "--grid", "1", "--no-scenarios"]) == 0
+    assert main(["--input-set", "traction", "--contact", "honest", "--grid", "1",
+                 "--no-scenarios"]) == 0
     out = capsys.readouterr().out
-    assert "torque mit: " in out and "torque mit2: " in out and "of 1 targets" in out
+    assert "traction mit: " in out and "traction mit2: " in out and "of 1 targets" in out
