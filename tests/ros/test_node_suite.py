@@ -21,8 +21,9 @@ TOPICS = {topics.APEX: ApexState, topics.LEG_COMMAND: LegCommand,
 def start_suite(ros_processes, plant: str, strides: int, *, listeners: int,
                 sim_args: tuple[str, ...] = (), adapter: bool = True,
                 controller_args: tuple[str, ...] = (),
-                adapter_args: tuple[str, ...] = ()) -> None:
-    common = ("--ros-args", "-p", "scenario:=stiffness_low_20")
+                adapter_args: tuple[str, ...] = (),
+                scenario: str = "stiffness_low_20") -> None:
+    common = ("--ros-args", "-p", f"scenario:={scenario}")
     ros_processes.start_module("controller", "pronk_ros.ros.controller_node", *common,
                                "-p", f"wait_for_estimate:={'true' if adapter else 'false'}",
                                *controller_args)
@@ -88,3 +89,31 @@ def test_lockstep_nodes_equal_the_in_process_runner(plant, adaptive, law, ros_pr
     assert not math.isnan(commands[strides].predicted_height)
     moved = abs(expected.records[-1].output_bias - scenario.map_output_bias) > 1e-4
     assert moved == (law == "mit2")
+
+
+def test_lockstep_traction_inputs_on_the_honest_contact_equal_the_runner(
+        ros_processes, collector_factory, tmp_path) -> None:
+    """The traction input set's torque law reaches the simulator through LegCommand.input_set:
+    the honest Slimpod under the node suite is the in-process loop to 1e-9."""
+    strides = 15
+    path = tmp_path / "traction_honest.yaml"
+    path.write_text("strides: 15\nmap_stiffness_error: -0.2\ninput_set: traction\n"
+                    "contact: honest\n", encoding="utf-8")
+    scenario = load_scenario(path)
+    expected = run_closed_loop(scenario, adaptive=True)
+    assert expected.failure is None, "the reference run must complete"
+    collector = collector_factory(TOPICS)
+    start_suite(ros_processes, "slimpod", strides, listeners=3, scenario=str(path))
+    sim = ros_processes.processes[-1]
+    assert sim.wait(120) == 0, sim.output
+    assert collector.wait_for(topics.LEG_COMMAND, strides + 1, timeout=10)
+    apexes = {m.stride: m for m in collector.messages[topics.APEX]}
+    commands = {m.stride: m for m in collector.messages[topics.LEG_COMMAND]}
+    for record in expected.records:
+        apex, command = apexes[record.stride], commands[record.stride]
+        assert command.input_set == "traction"
+        assert command.hip_torque == pytest.approx(record.solution.command.torque, abs=1e-9)
+        assert apex.height == pytest.approx(record.apex.height, abs=1e-9)
+        assert apex.speed == pytest.approx(record.apex.speed, abs=1e-9)
+        assert apex.pitch == pytest.approx(record.apex.pitch, abs=1e-9)
+    assert apexes[strides].height == pytest.approx(expected.apexes[-1].height, abs=1e-9)
