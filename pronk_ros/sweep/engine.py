@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import struct
 import sys
 import time
@@ -276,7 +277,15 @@ def _dask_client(options: EngineOptions) -> Iterator[Any]:
                       scheduler_kwargs={"dashboard": options.dashboard},
                       worker_dashboard_address=None) as cluster, \
             Client(cluster, set_as_default=False) as client:
+        # The workers share the terminal's process group: a Ctrl-C is this process's to handle
+        # (it stops the cluster), not theirs to print tracebacks about.
+        client.run(_ignore_interrupts)
         yield client
+
+
+def _ignore_interrupts() -> None:
+    """Run on each local worker (in its main thread): SIGINT ignored."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _serves_dashboard(dask_scheduler: Any) -> bool:
