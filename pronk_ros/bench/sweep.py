@@ -186,6 +186,9 @@ def main(argv: list[str]) -> int:
     print(f"  best of {args.repeats}; start-up of the pool and the Dask cluster {startup:.1f} s "
           f"(not timed); results identical to serial on every engine; load average "
           f"{os.getloadavg()[0]:.1f} at the end")
+    pool_label = f"processes, {workers} workers"
+    print(f"speedup: {t1 / best[pool_label]:.3f}  ({pool_label} / serial, same run; efficiency "
+          f"{t1 / (workers * best[pool_label]):.2f})")
     overhead_dask = overhead["dask LocalCluster, 2 workers"]
     full = StudySettings()
     runs = 2 * full.samples
