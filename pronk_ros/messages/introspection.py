@@ -147,10 +147,13 @@ def type_text(slot: AbstractType) -> str:
 # -- message -> data ----------------------------------------------------------------------
 @dataclass(frozen=True)
 class DataOptions:
-    """How to render values: ``no_arr``/``no_str`` replace arrays/strings by a placeholder."""
+    """How to render values: ``no_arr``/``no_str`` replace arrays/strings by a placeholder;
+    ``truncate_length`` cuts longer arrays, sequences and strings to that many items followed
+    by '...' (ros2 topic echo's --truncate-length)."""
 
     no_arr: bool = False
     no_str: bool = False
+    truncate_length: int | None = None
 
 
 def message_to_data(message: Any, options: DataOptions = DataOptions()) -> dict[str, Any]:
@@ -168,9 +171,14 @@ def value_to_data(value: Any, slot: AbstractType, options: DataOptions = DataOpt
             if isinstance(slot, Array):
                 return f"<array type: {type_text(slot)}>"
             return f"<sequence type: {type_text(slot.value_type)}, length: {len(value)}>"
-        return [value_to_data(item, slot.value_type, options) for item in value]
+        cut = options.truncate_length
+        items = [value_to_data(item, slot.value_type, options) for item in value[:cut]]
+        return items + ["..."] if cut is not None and len(value) > cut else items
     if isinstance(slot, AbstractGenericString):
-        return f"<string length: {len(value)}>" if options.no_str else str(value)
+        if options.no_str:
+            return f"<string length: {len(value)}>"
+        cut = options.truncate_length
+        return str(value) if cut is None or len(value) <= cut else f"{value[:cut]}..."
     if isinstance(value, bytes):  # octet
         return value[0]
     if hasattr(value, "item"):  # numpy scalar of a fixed-size array
@@ -427,7 +435,7 @@ def yaml_text(data: Any) -> str:
     """Block-style YAML of plain data in field order, as ``ros2 topic echo`` prints it."""
     text = yaml.safe_dump(data, sort_keys=False, default_flow_style=False,
                           allow_unicode=not _has_yaml_breaks(data), width=math.inf)
-    return text.removesuffix("...\n").rstrip("\n")
+    return text.removesuffix("\n...\n").rstrip("\n")  # a bare scalar's document end
 
 
 def parse_yaml_values(text: str) -> Mapping[str, Any] | None:

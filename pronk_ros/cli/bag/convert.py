@@ -15,7 +15,7 @@ from pathlib import Path
 
 from pronk_ros.bag.convert import ConvertOptions, ConvertResult, convert_bag
 from pronk_ros.bag.writer import COMPRESSIONS
-from pronk_ros.cli.arguments import non_negative_float, non_negative_int
+from pronk_ros.cli.arguments import UsageError, non_negative_float, non_negative_int
 
 PROG = "pronk bag convert"
 
@@ -32,9 +32,13 @@ def seconds_ns(text: str) -> int:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("bag", type=Path, help="bag directory (with metadata.yaml) or .mcap file")
+    parser.add_argument("bag", type=Path, nargs="?",
+                        help="bag directory (with metadata.yaml) or .mcap file")
+    parser.add_argument("-i", "--input", type=Path, action="append", default=[], metavar="BAG",
+                        help="the bag, as ros2 spells it (once: merging bags is not supported)")
     parser.add_argument("-o", "--output", type=Path, required=True, metavar="DIR",
-                        help="the new bag directory (must not exist or be empty)")
+                        help="the new bag directory (must not exist or be empty; ros2's "
+                             "output-options YAML is not read: give the options as flags)")
     parser.add_argument("--compression", choices=tuple(COMPRESSIONS), default="none",
                         help="MCAP chunk compression of the new bag (default none)")
     parser.add_argument("--topics", nargs="+", default=[], metavar="T",
@@ -51,9 +55,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      help="keep messages logged at or before S seconds since the epoch")
     end.add_argument("--duration", type=seconds_ns, metavar="S",
                      help="keep S seconds of log time from the start")
-    parser.add_argument("--max-bag-size", type=non_negative_int, default=0, metavar="BYTES",
+    parser.add_argument("-b", "--max-bag-size", type=non_negative_int, default=0, metavar="BYTES",
                         help="split into a new storage file before this size (0 = never)")
-    parser.add_argument("--max-bag-duration", type=non_negative_float, default=0.0,
+    parser.add_argument("-d", "--max-bag-duration", type=non_negative_float, default=0.0,
                         metavar="S", help="split after S seconds of log time (0 = never)")
 
 
@@ -81,7 +85,21 @@ def result_text(result: ConvertResult) -> str:
             f"file{'s' if files != 1 else ''} ({result.compression}{window})")
 
 
+def source_bag(args: argparse.Namespace) -> Path:
+    """The one input bag (positional or -i); UsageError for ros2 spellings not taken here."""
+    inputs = ([args.bag] if args.bag else []) + args.input
+    if len(inputs) != 1:
+        raise UsageError("give one bag (BAG or -i BAG)" if not inputs else
+                         "merging several bags is not supported: convert them one by one",
+                         prog=PROG)
+    if args.output.suffix in (".yaml", ".yml") and args.output.is_file():
+        raise UsageError(f"-o {args.output}: ros2's output-options YAML is not read; -o names "
+                         "the new bag directory, the options are flags (--compression, "
+                         "--topics, --exclude, --start/--end, --max-bag-size)", prog=PROG)
+    return inputs[0]
+
+
 def run(args: argparse.Namespace) -> int:
-    result = convert_bag(args.bag, args.output, convert_options(args))
+    result = convert_bag(source_bag(args), args.output, convert_options(args))
     print(result_text(result))
     return 0

@@ -27,7 +27,15 @@ from pronk_ros.bag.player import (
     PlaybackResult,
     parse_remap,
 )
-from pronk_ros.cli.arguments import non_negative_float, port_number, positive_float, positive_int
+from pronk_ros.cli.arguments import (
+    exact_names,
+    non_negative_float,
+    non_negative_int,
+    port_number,
+    positive_float,
+    positive_int,
+    refuse,
+)
 from pronk_ros.core.errors import PronkError
 from pronk_ros.ros.foxglove_live import DEFAULT_PORT
 
@@ -48,8 +56,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="play at most S seconds of bag time")
     parser.add_argument("--topics", nargs="+", default=[], metavar="T",
                         help="play only these topics")
+    parser.add_argument("-e", "--regex", default="", metavar="REGEX",
+                        help="also play the topics this regex finds in the name")
     parser.add_argument("-x", "--exclude", "--exclude-regex", dest="exclude", default="",
                         metavar="REGEX", help="do not play topics this regex finds in the name")
+    parser.add_argument("--exclude-topics", nargs="+", default=[], metavar="T",
+                        help="do not play these topics")
+    parser.add_argument("--playback-until-sec", type=non_negative_float, metavar="S",
+                        help="stop before this bag timestamp [s since the epoch]")
+    parser.add_argument("--playback-until-nsec", type=non_negative_int, metavar="NS",
+                        help="stop before this bag timestamp [ns since the epoch]")
     parser.add_argument("-m", "--remap", nargs="+", default=[], metavar="OLD:=NEW",
                         help="publish topic OLD as NEW")
     parser.add_argument("--clock", nargs="?", type=positive_float, const=DEFAULT_CLOCK_HZ,
@@ -66,16 +82,55 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--foxglove", nargs="?", type=port_number, const=DEFAULT_PORT,
                         metavar="PORT", help="also serve what is played live to Foxglove on "
                         f"ws://127.0.0.1:PORT (default {DEFAULT_PORT})")
+    parser.add_argument("--disable-keyboard-controls", action="store_true",
+                        help="do not read the space key from the terminal")
+    refuse(parser, "--qos-profile-overrides-path",
+           reason="each topic is published with the QoS its recorded publishers offered")
+    refuse(parser, "--services", "--exclude-services", reason="service events are not recorded")
+    refuse(parser, "--storage-config-file", reason="the reader has no storage options")
+    refuse(parser, "--message-order", reason="messages play in receive (log) time order")
+    refuse(parser, "--wait-for-all-acked", "--disable-loan-message",
+           reason="not implemented in pronk bag play")
 
 
 def playback_options(args: argparse.Namespace) -> PlaybackOptions:
-    """The core's options from the parsed command line."""
+    """The core's options from the parsed command line (-e and --playback-until-* read the
+    bag's summary: its topic names, its start)."""
+    topics, duration = list(args.topics), args.playback_duration
+    until_ns = [t for t in (args.playback_until_nsec, args.playback_until_sec and
+                            round(args.playback_until_sec * 1e9)) if t]
+    if args.regex or until_ns:
+        import re
+
+        from pronk_ros.bag.reader import read_bag_summary
+
+        summary = read_bag_summary(args.bag)
+        if args.regex:
+            found = [t.metadata.name for t in summary.topics
+                     if re.search(args.regex, t.metadata.name)]
+            if not found:
+                raise PronkError(f"-e {args.regex!r}: no topic of {args.bag} matches")
+            topics += found
+        if until_ns:
+            first = min(f.start_ns for f in summary.files) + round(args.start_offset * 1e9)
+            left = (min(until_ns) - first) * 1e-9
+            if left <= 0.0:
+                raise PronkError("--playback-until-*: that time is not after the start of "
+                                 f"playback ({_seconds(first)})")
+            duration = left if duration is None else min(duration, left)
+    exclude = "|".join(filter(None, [args.exclude, exact_names(args.exclude_topics)]))
     return PlaybackOptions(
         rate=args.rate, loop=args.loop, start_offset_s=args.start_offset,
-        playback_duration_s=args.playback_duration, topics=tuple(args.topics),
-        exclude=args.exclude, remaps=tuple(parse_remap(r) for r in args.remap),
+        playback_duration_s=duration, topics=tuple(dict.fromkeys(topics)),
+        exclude=exclude, remaps=tuple(parse_remap(r) for r in args.remap),
         clock_hz=args.clock, start_paused=args.start_paused, read_ahead=args.read_ahead,
         delay_s=args.delay)
+
+
+@contextmanager
+def no_controls(player: Player) -> Iterator[None]:
+    """--disable-keyboard-controls: the terminal is left alone."""
+    yield
 
 
 @contextmanager
@@ -159,7 +214,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"{PROG}: warning: {text}", file=sys.stderr, flush=True)
 
     try:
-        result = play_bag(args.bag, options, warn=warn, controls=keyboard_controls,
+        controls = no_controls if args.disable_keyboard_controls else keyboard_controls
+        result = play_bag(args.bag, options, warn=warn, controls=controls,
                           on_pause=_on_pause, on_start=_announce, foxglove_port=args.foxglove)
     except RCLError as exc:  # e.g. an invalid ROS_DOMAIN_ID
         raise PronkError(f"ROS: {str(exc).splitlines()[0]}") from None

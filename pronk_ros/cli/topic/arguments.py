@@ -20,9 +20,18 @@ def add_spin_time_argument(parser: argparse.ArgumentParser, default: float = DIS
                         help=f"{what} [s] (default {default:g})")
 
 
+#: ros2's QoS preset profiles (rclpy's QoSPresetProfiles short keys), for --qos-profile.
+QOS_PRESETS = ("system_default", "sensor_data", "services_default", "parameters",
+               "parameter_events", "action_status_default", "best_available")
+
+
 def add_qos_arguments(parser: argparse.ArgumentParser, *, adapted: bool) -> None:
     """The `--qos-*` flags of ros2 topic echo/pub."""
-    origin = "adapted to the publishers" if adapted else "reliable, transient_local"
+    origin = ("adapted to the publishers" if adapted
+              else "reliable, volatile: system_default as Fast DDS makes it")
+    parser.add_argument("--qos-profile", choices=QOS_PRESETS, metavar="PRESET",
+                        help="start from this preset profile, the --qos-* flags override it "
+                             f"({', '.join(QOS_PRESETS)}; default: {origin})")
     parser.add_argument("--qos-reliability", choices=("reliable", "best_effort",
                                                       "system_default"),
                         help=f"reliability (default: {origin})")
@@ -30,8 +39,8 @@ def add_qos_arguments(parser: argparse.ArgumentParser, *, adapted: bool) -> None
                                                      "system_default"),
                         help=f"durability (default: {origin})")
     parser.add_argument("--qos-history", choices=("keep_last", "keep_all", "system_default"),
-                        default="keep_last", help="history (default keep_last)")
-    parser.add_argument("--qos-depth", type=positive_int, default=10, metavar="N",
+                        help="history (default keep_last)")
+    parser.add_argument("--qos-depth", type=positive_int, metavar="N",
                         help="queue depth for keep_last (default 10)")
 
 

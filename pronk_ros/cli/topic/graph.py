@@ -107,6 +107,28 @@ class ToolNode(OwnNode):
         return qos_profile(reliability, durability, history, depth)
 
 
+def requested_qos(args: argparse.Namespace, reliability: str, durability: str) -> QoSProfile:
+    """The QoS the `--qos-*` flags ask for: over --qos-profile's preset when given, else over
+    ``reliability`` and ``durability`` (the verb's own choice), keep_last 10."""
+    if args.qos_profile:
+        from rclpy.qos import QoSPresetProfiles
+
+        preset = QoSPresetProfiles.get_from_short_key(args.qos_profile)
+        profile = QoSProfile(history=preset.history, depth=preset.depth,
+                             reliability=preset.reliability, durability=preset.durability)
+    else:
+        profile = qos_profile(reliability, durability)
+    if args.qos_reliability:
+        profile.reliability = ReliabilityPolicy[args.qos_reliability.upper()]
+    if args.qos_durability:
+        profile.durability = DurabilityPolicy[args.qos_durability.upper()]
+    if args.qos_history:
+        profile.history = HistoryPolicy[args.qos_history.upper()]
+    if args.qos_depth:
+        profile.depth = args.qos_depth
+    return profile
+
+
 def qos_profile(reliability: str, durability: str, history: str = "keep_last",
                 depth: int = 10) -> QoSProfile:
     """A QoSProfile from the policy names of the `--qos-*` flags."""

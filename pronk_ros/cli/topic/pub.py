@@ -58,16 +58,14 @@ def run(args: argparse.Namespace) -> int:
     from rclpy.duration import Duration
     from rclpy.qos import ReliabilityPolicy
 
-    from pronk_ros.cli.topic.graph import GraphTimeoutError, ToolNode, qos_profile
+    from pronk_ros.cli.topic.graph import GraphTimeoutError, ToolNode, requested_qos
     from pronk_ros.core.errors import PronkError
     from pronk_ros.messages.introspection import message_type_name
 
     with ToolNode("pub") as tool:
         topic = tool.resolve(args.topic)
-        # Reliable and transient-local (ros2 topic pub's default) match every subscription.
-        qos = qos_profile(args.qos_reliability or "reliable",
-                          args.qos_durability or "transient_local", args.qos_history,
-                          args.qos_depth)
+        # ros2 topic pub's default, system_default, is reliable and volatile in Fast DDS.
+        qos = requested_qos(args, "reliable", "volatile")
         publisher = tool.node.create_publisher(message_type, topic, qos)
         if not tool.spin_until(lambda: publisher.get_subscription_count() >= wanted,
                                args.max_wait_time_secs):

@@ -119,3 +119,25 @@ def test_usage_errors_exit_2(bag: Path, extra: list[str],
         main(["bag", "convert", str(bag), *extra])
     assert exit_info.value.code == 2
     assert "Traceback" not in capsys.readouterr().err
+
+
+def test_ros2s_input_flag_and_refused_spellings(bag: Path, tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    """ros2 bag convert -i IN -o OPTIONS.yaml: -i is the bag; merging several bags and an
+    output-options YAML are refused with the reason (before: the top-level usage)."""
+    assert main(["bag", "convert", "-i", str(bag), "-o", str(tmp_path / "out"), "-b",
+                 "100000"]) == 0
+    assert read_bag_summary(tmp_path / "out").metadata.custom_data == {"pronk.scenario":
+                                                                       "nominal"}
+    capsys.readouterr()
+    options = tmp_path / "out.yaml"
+    options.write_text("output_bags:\n- uri: x\n")
+    for argv, says in ((["-i", str(bag), "-i", str(bag), "-o", str(tmp_path / "two")],
+                        "merging several bags is not supported"),
+                       (["-i", str(bag), "-o", str(options)], "output-options YAML is not read"),
+                       (["-o", str(tmp_path / "none")], "give one bag")):
+        assert main(["bag", "convert", *argv]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("pronk bag convert: error: ") and says in err, err
+        assert err.count("\n") == 1
+    assert options.read_text() == "output_bags:\n- uri: x\n"

@@ -129,3 +129,51 @@ def test_space_key_resumes_on_a_terminal_and_the_terminal_is_restored(
     output = "".join(lines)
     assert "resumed at bag time" in output and "played 10 messages on 1 topic" in output
     assert after[3] == before[3], "the terminal's local modes (echo, canonical) not restored"
+
+
+def parsed_options(bag: Path, *argv: str):
+    import argparse
+
+    from pronk_ros.cli.bag.play import add_arguments, playback_options
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    return playback_options(parser.parse_args([str(bag), *argv]))
+
+
+def test_ros2s_regex_exclude_topics_and_playback_until(bag: Path) -> None:
+    """Before: -e, --exclude-topics and --playback-until-sec/-nsec were refused."""
+    from pronk_ros.bag.reader import read_bag_summary
+
+    names = [t.metadata.name for t in read_bag_summary(bag).topics]
+    options = parsed_options(bag, "-e", "^/p", "--topics", "/clock")
+    assert set(options.topics) == {"/clock", *(n for n in names if n.startswith("/p"))}
+    options = parsed_options(bag, "--exclude-topics", "/clock", "/pose", "-x", "head")
+    import re
+
+    assert [n for n in names if not re.search(options.exclude, n)] == [
+        n for n in names if n not in ("/clock", "/pose") and "head" not in n]
+    start = min(f.start_ns for f in read_bag_summary(bag).files)
+    until = parsed_options(bag, "--playback-until-nsec", str(start + 250_000_000),
+                           "--start-offset", "0.05")
+    assert until.playback_duration_s == pytest.approx(0.2)
+    both = parsed_options(bag, "--playback-until-sec", f"{(start + 10**9) / 1e9:.9f}",
+                          "--playback-duration", "0.1")
+    assert both.playback_duration_s == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["-e", "^/nothing"], "-e '^/nothing': no topic of"),
+    (["--playback-until-nsec", "1"], "--playback-until-*: that time is not after the start"),
+])
+def test_ros2_flag_errors_are_one_line_exit_1(bag: Path, argv: list[str], message: str,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bag", "play", str(bag), *argv]) == 1
+    assert message in one_line_error(capsys)
+
+
+def test_ros2_flags_without_meaning_here_are_refused(bag: Path,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bag", "play", str(bag), "--qos-profile-overrides-path", "q.yaml"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("pronk bag play: error: --qos-profile-overrides-path: not supported: ")

@@ -216,3 +216,45 @@ def test_ros_arguments_keep_strings_strings() -> None:
     assert values["output"] == "'true'"
     assert values["all"] == "false" and "exclude" not in values
     assert yaml_string("") == "''"
+
+
+@pytest.mark.ros
+def test_ros2_spellings_node_name_exclude_topics_and_custom_data(tmp_path: Path, ros_processes,
+                                                                 collector_factory,
+                                                                 capfd) -> None:
+    """Before: -b/-d/--topics/--exclude-topics/--custom-data were refused, and the recorder was
+    named pronk_recorder like a launch's, whose summary then counted its sequence gaps."""
+    bag = tmp_path / "spelled"
+    node = collector_factory({}).node
+    keep = node.create_publisher(String, "/spell/keep", RELIABLE)
+    skip = node.create_publisher(String, "/spell/skip", RELIABLE)
+    listed = node.create_publisher(String, "/listed", RELIABLE)
+    recorder = start_recorder(ros_processes, "-e", "^/spell/", "--exclude-topics", "/spell/skip",
+                              "--topics", "/listed", "--custom-data", "owner=tests", "-s", "mcap",
+                              "-b", "100000000", "-d", "3600", "-o", str(bag))
+    assert wait_until(lambda: keep.get_subscription_count() == 1
+                      and listed.get_subscription_count() == 1), recorder.output
+    for publisher in (keep, skip, listed):
+        publish(publisher, [String(data=f"{publisher.topic_name} {i}") for i in range(5)])
+        assert publisher.wait_for_all_acked(Duration(seconds=10))
+    listed: set[str] = set()  # a new participant can miss a node's first announcement
+    for _ in range(3):
+        assert pronk(["node", "list", "--spin-time", "5"]) == 0
+        listed |= set(capfd.readouterr().out.splitlines())
+        if "/pronk_bag_recorder" in listed:
+            break
+    assert "/pronk_bag_recorder" in listed and "/pronk_recorder" not in listed, listed
+    stop(recorder, signal.SIGINT)
+    assert {d.topic for d in read_anyreader(bag)} == {"/spell/keep", "/listed"}
+    metadata = parse_metadata_yaml((bag / "metadata.yaml").read_text())
+    assert metadata.custom_data["owner"] == "tests"
+
+
+@pytest.mark.parametrize("flag", ["--start-paused", "--snapshot-mode",
+                                  "--qos-profile-overrides-path=q.yaml", "--max-cache-size=9"])
+def test_ros2_flags_without_meaning_here_are_refused_with_a_reason(
+        flag: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert pronk(["bag", "record", "-a", flag]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"pronk bag record: error: {flag.split('=')[0]}: not supported: ")
+    assert err.count("\n") == 1

@@ -144,3 +144,10 @@ def test_pub_input_errors_are_one_line_and_exit_1(argv: list[str], says: str, ca
     assert out == ""
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("pronk topic: error: ") and says in lines[0]
+
+
+def test_topic_delay_is_refused_with_the_reason(capsys) -> None:
+    assert main(["topic", "delay", "/pronk/body_state", "-w", "10"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("pronk topic delay: error: not supported: the suite's header stamps "
+                          "are simulated time") and err.count("\n") == 1

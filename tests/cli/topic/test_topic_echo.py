@@ -202,3 +202,38 @@ def test_echo_checks_paths_before_subscribing(ros_domain, capfd) -> None:
     assert code == 1 and out == ""
     assert one_error_line(err) == ("pronk topic: error: field 'leg_length[-1:]x': expected "
                                    ".name, [index] or [start:stop] at character 16 ('x')")
+
+
+def test_echo_takes_ros2s_filter_truncation_message_info_and_qos_preset(ros_processes,
+                                                                         capfd) -> None:
+    """Before: --filter, --truncate-length, --include-message-info and --qos-profile were
+    refused. The publisher is `pronk topic pub` with its defaults: reliable, volatile."""
+    pub = ros_processes.start("pub", [
+        PRONK, "topic", "pub", "/pronk/test_echo_string", "std_msgs/msg/String",
+        "{data: abcdefghij}", "-r", "20", "-p", "0"])
+    assert pub.wait_for_output("beginning loop", timeout=30), pub.output
+
+    def once(*flags: str) -> str:
+        code, out, err = run_cli(capfd, "echo", "/pronk/test_echo_string", "--once",
+                                 "--timeout", DEADLINE, "--spin-time", DEADLINE, *flags)
+        assert code == 0 and err == "", err
+        return out
+
+    assert once("-l", "4") == "data: abcd...\n---\n"
+    assert once("--truncate-length", "4", "--full-length") == "data: abcdefghij\n---\n"
+    assert once("--filter", "m.data.startswith('abc')") == "data: abcdefghij\n---\n"
+    code, out, err = run_cli(capfd, "echo", "/pronk/test_echo_string", "--filter",
+                             "m.data == 'never'", "--timeout", "1", "--spin-time", DEADLINE)
+    assert code == 1 and out == "" and "no message" in one_error_line(err)
+    info = once("-i").split("\n")
+    assert info[:3] == ["data: abcdefghij", "---", "Got new message, message info:"]
+    assert info[3].startswith("  source_timestamp: ") and info[5].startswith(
+        "  publication_sequence_number: ")
+    # A best-effort preset reads a reliable publisher; a transient-local one matches none.
+    assert once("--qos-profile", "sensor_data") == "data: abcdefghij\n---\n"
+    code, out, err = run_cli(capfd, "echo", "/pronk/test_echo_string", "--once",
+                             "--qos-profile", "system_default", "--qos-durability",
+                             "transient_local", "--timeout", "2", "--spin-time", DEADLINE)
+    assert code == 1 and out == ""
+    code, out, err = run_cli(capfd, "echo", "/x", "--filter", "m.(")
+    assert code == 2 and "--filter 'm.(': invalid syntax" in err
