@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any, Protocol
 
 import yaml
@@ -179,12 +180,21 @@ def parse_qos_profiles(value: str | list[Any] | None) -> tuple[QosProfile, ...]:
     if value is None or value == "":
         return ()
     if isinstance(value, str):
-        try:
-            value = yaml.load(value, Loader=SAFE_LOADER)
-        except yaml.YAMLError as exc:
-            raise BagFormatError(f"offered_qos_profiles is not YAML: {exc}") from None
-        if value is None:
-            return ()
+        return _parsed_qos_text(value)
+    return _qos_nodes(value)
+
+
+@lru_cache(maxsize=256)
+def _parsed_qos_text(text: str) -> tuple[QosProfile, ...]:
+    """The profiles of one channel's YAML (the same text recurs in every file of a split bag)."""
+    try:
+        value = yaml.load(text, Loader=SAFE_LOADER)
+    except yaml.YAMLError as exc:
+        raise BagFormatError(f"offered_qos_profiles is not YAML: {exc}") from None
+    return () if value is None else _qos_nodes(value)
+
+
+def _qos_nodes(value: Any) -> tuple[QosProfile, ...]:
     if not isinstance(value, list) or not all(isinstance(x, Mapping) for x in value):
         raise BagFormatError(f"offered_qos_profiles must be a list of profiles; got {value!r}")
     return tuple(QosProfile.from_dict(node) for node in value)

@@ -13,6 +13,8 @@ import zlib
 from collections.abc import Collection, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
+from functools import cached_property
+from itertools import chain
 from pathlib import Path
 from typing import BinaryIO
 
@@ -68,8 +70,14 @@ class FileSummary:
     #: Distinct chunk compressions ("none", "zstd", "lz4"), in first-use order.
     compressions: tuple[str, ...]
     topics: tuple[TopicSummary, ...]
-    #: The last `rosbag2` metadata record of the file, if it has one.
-    record_metadata: BagMetadata | None
+    #: The text of the file's last `rosbag2` metadata record, if it has one (parsed only when
+    #: asked for: a split bag has one per file, each listing the files before it).
+    record_text: str | None
+
+    @cached_property
+    def record_metadata(self) -> BagMetadata | None:
+        """The file's last `rosbag2` metadata record, if it has one."""
+        return None if self.record_text is None else parse_serialized_metadata(self.record_text)
 
     def information(self) -> FileInformation:
         """This file's entry in a bag metadata `files` list."""
@@ -200,9 +208,7 @@ def read_file_summary(path: Path) -> FileSummary:
         if summary is None or summary.statistics is None:
             raise BagFormatError(f"{path} has no summary statistics; run `pronk bag recover`")
         records = [m for m in reader.iter_metadata() if m.name == METADATA_RECORD_NAME]
-        record_metadata = None
-        if records and METADATA_RECORD_KEY in records[-1].metadata:
-            record_metadata = parse_serialized_metadata(records[-1].metadata[METADATA_RECORD_KEY])
+        record_text = records[-1].metadata.get(METADATA_RECORD_KEY) if records else None
         stats = summary.statistics
         return FileSummary(
             path=path,
@@ -216,7 +222,7 @@ def read_file_summary(path: Path) -> FileSummary:
             compressions=tuple(dict.fromkeys(c.compression or "none"
                                              for c in summary.chunk_indexes)),
             topics=tuple(_topic_summaries(summary)),
-            record_metadata=record_metadata,
+            record_text=record_text,
         )
 
 
@@ -264,13 +270,17 @@ def select_topics(topics: Iterable[TopicSummary], names: Collection[str],
 
 
 def completed_topics(topics: Iterable[TopicSummary],
-                     *described: BagMetadata | None) -> list[TopicSummary]:
+                     described: Iterable[BagMetadata | None]) -> list[TopicSummary]:
     """`topics` whose empty type hash or offered QoS is filled from the first of `described`
-    (bag metadata) that has it for the same topic and type.
+    (bag metadata, read only if a topic lacks one) that has it for the same topic and type.
 
     rosbags, for one, keeps the type hash out of its MCAP channels: only metadata.yaml and the
     `rosbag2` record carry it.
     """
+    topics = list(topics)
+    if all(t.metadata.type_description_hash and t.metadata.offered_qos_profiles
+           for t in topics):
+        return topics  # nothing to fill: `described` (maybe parsed lazily) is not looked at
     known: dict[tuple[str, str], list[TopicMetadata]] = {}
     for metadata in described:
         for info in metadata.topics_with_message_count if metadata else ():
@@ -303,7 +313,7 @@ def bag_metadata_of(files: Collection[FileSummary],
     end = max((f.end_ns for f in counted), default=start)
     records = [f.record_metadata for f in files if f.record_metadata is not None]
     origin = records[-1] if records else fallback
-    topics = completed_topics(merged_topics(files), *reversed(records), fallback)
+    topics = completed_topics(merged_topics(files), [*reversed(records), fallback])
     return BagMetadata(
         starting_time_ns=start,
         duration_ns=end - start,
@@ -353,15 +363,16 @@ def read_bag_summary(path: Path) -> BagSummary:
         # metadata.yaml's topic order (what ros2 bag info shows), then topics only in files.
         ordered = [by_name.pop(t.topic_metadata.name) for t in metadata.topics_with_message_count
                    if t.topic_metadata.name in by_name]
-        topics = tuple(completed_topics((*ordered, *by_name.values()), metadata,
-                                        *(f.record_metadata for f in reversed(files))))
+        records = (f.record_metadata for f in reversed(files))  # parsed only if needed
+        topics = tuple(completed_topics((*ordered, *by_name.values()),
+                                        chain([metadata], records)))
         warnings = _consistency_warnings(metadata, files, topics)
         return BagSummary(path, metadata, files, topics, tuple(warnings))
     if not path.exists():
         raise BagNotFoundError(f"{path} does not exist")
     file = read_file_summary(path)
     return BagSummary(path, bag_metadata_of([file]), (file,),
-                      tuple(completed_topics(file.topics, file.record_metadata)))
+                      tuple(completed_topics(file.topics, [file.record_metadata])))
 
 
 def read_messages(path: Path, topics: Collection[str] | None = None) -> Iterator[BagMessage]:

@@ -38,17 +38,26 @@ VERBS: dict[str, str] = {
 USER_ERROR, USAGE_ERROR = 1, 2
 
 
+#: The words of the command line being parsed (set by `main`): a group builds only the typed
+#: sub-verb's parser when it names one, so `pronk bag info` imports no `bag rerun` (numba).
+_typed: tuple[str, ...] = ()
+
+
 def add_verbs(parser: argparse.ArgumentParser, verbs: dict[str, str], *, dest: str) -> None:
     """Sub-commands from modules under pronk_ros.cli (``add_arguments``, ``run``, docstring).
 
     A group's module has no ``run``: the chosen sub-verb's ``run`` is the one called.
     """
+    if (dest == "subverb" and len(_typed) == 2 and parser.prog.split()[-1] == _typed[0]
+            and _typed[1] in verbs):  # the typed group and one of its sub-verbs
+        verbs = {_typed[1]: verbs[_typed[1]]}
     subparsers = parser.add_subparsers(dest=dest, metavar=dest.upper(), required=True)
     for name, module_name in verbs.items():
         module = importlib.import_module(f"pronk_ros.cli.{module_name}")
         doc = (module.__doc__ or "").strip().splitlines()
         sub = subparsers.add_parser(name, help=doc[0] if doc else None,
-                                    description=module.__doc__)
+                                    description=module.__doc__,  # its own line breaks
+                                    formatter_class=argparse.RawDescriptionHelpFormatter)
         module.add_arguments(sub)
         sub.set_defaults(_parser=sub)  # the deepest chosen one wins: it reports unknown flags
         if hasattr(module, "run"):
@@ -65,11 +74,19 @@ def build_parser(verb: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def typed(words: Sequence[str]) -> None:
+    """Build the parsers of what ``words`` (the arguments after `pronk`) name, only."""
+    global _typed
+    _typed = tuple(words[:2])
+
+
 def completion_parser(line: str) -> argparse.ArgumentParser:
     """The parser tab completion needs for the command line ``line`` typed so far: the chosen
     verb's (its options, sub-verbs, choices), else one naming the verbs (no verb imported)."""
     words = line.split()
     if len(words) > 1 and words[1] in VERBS and (len(words) > 2 or line.endswith(" ")):
+        complete = words[1:] if len(words) > 3 or line.endswith(" ") else words[1:2]
+        typed(complete)  # a sub-verb still being typed: the group's every sub-verb
         return build_parser(words[1])
     parser = argparse.ArgumentParser(prog="pronk")
     subparsers = parser.add_subparsers(dest="verb")
@@ -86,6 +103,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         line = os.environ.get("COMP_LINE", "")[:int(os.environ.get("COMP_POINT", "0") or 0)]
         argcomplete.autocomplete(completion_parser(line))  # answers and exits
     argv = list(sys.argv[1:] if argv is None else argv)
+    typed(argv)
     parser = build_parser(argv[0] if argv and argv[0] in VERBS else None)
     prog = parser.prog
     try:

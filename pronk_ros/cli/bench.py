@@ -14,6 +14,7 @@ BENCHMARKS: dict[str, str] = {
     "ros": "ros",
     "play": "play",
     "sweep": "sweep",
+    "cli": "cli",
 }
 
 
