@@ -58,7 +58,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"scenario name ({', '.join(scenario_names())}) or YAML path")
     parser.add_argument("--no-adapter", action="store_true",
                         help="run without the stiffness adapter (non-adaptive)")
-    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
+                        help="lockstep: each apex waits for its command (default); realtime: "
+                             "simulated time follows the wall clock")
     parser.add_argument("--status-every", type=non_negative_float, metavar="S",
                         help="print a status line (stride, apex error, k_hat, misses) every S "
                              "wall seconds; 0 = none (default 5 in realtime mode, else 0)")
@@ -79,8 +81,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "files win)")
     parser.add_argument("--respawn", action="append", default=[], metavar="NODE",
                         help="respawn NODE if it dies (repeatable)")
-    parser.add_argument("--respawn-delay", type=non_negative_float, default=1.0)
-    parser.add_argument("--respawn-limit", type=non_negative_int, default=3)
+    parser.add_argument("--respawn-delay", type=non_negative_float, default=1.0, metavar="S",
+                        help="wait S seconds before a respawn (default 1)")
+    parser.add_argument("--respawn-limit", type=non_negative_int, default=3, metavar="N",
+                        help="respawn a node at most N times (default 3)")
     parser.add_argument("--domain-id", type=domain_id,
                         help="ROS_DOMAIN_ID, 0..232 (default: $ROS_DOMAIN_ID if set, else a free "
                              "one in 1..100)")

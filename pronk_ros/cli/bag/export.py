@@ -3,7 +3,7 @@
 Types installed here are decoded with rclpy; others (a bag from another tool or machine) from
 the bag's own schema. CSV columns are named by field path (header.stamp.sec, values[0]);
 --field selects field paths (repeatable). Without -o the rows go to stdout; with -o the file
-appears only once the export is complete.
+appears only once the export is complete. On a terminal, stderr shows a progress bar.
 """
 
 from __future__ import annotations
@@ -13,6 +13,10 @@ import os
 import sys
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from pronk_ros.bag.export import TopicExport
 
 PROG = "pronk bag export"
 
@@ -30,13 +34,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="write to FILE instead of stdout")
 
 
+def with_progress(export: TopicExport) -> TopicExport:
+    """``export`` whose rows drive a progress bar on stderr when it is a terminal."""
+    from dataclasses import replace
+
+    from tqdm import tqdm
+
+    rows = tqdm(export.rows, total=export.topic.message_count, unit="msg", leave=False,
+                desc=export.topic.metadata.name, file=sys.stderr, disable=None)
+    return replace(export, rows=rows)
+
+
 def run(args: argparse.Namespace) -> int:
     from pronk_ros.bag.export import WRITERS, topic_export
     from pronk_ros.bag.protection import refuse_output_in_bag
 
     if args.output is not None:
         refuse_output_in_bag(args.bag, args.output)
-    export = topic_export(args.bag, args.topic, args.field)
+    export = with_progress(topic_export(args.bag, args.topic, args.field))
     write = WRITERS[args.format]
     topic = export.topic.metadata
     if args.output is None:
