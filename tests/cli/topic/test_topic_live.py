@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 import yaml
 from pronk_msgs.msg import ApexState
+from rclpy.qos import QoSProfile
 
 from pronk_ros.core.scenario import load_scenario
 from pronk_ros.messages.conversions import FRAME_ID
@@ -61,8 +62,12 @@ def test_hz_reads_the_body_state_rate_within_2_percent(ros_processes, capfd) -> 
     assert measured == pytest.approx(rate, rel=0.02), (out, summary)
 
 
+#: pub's default QoS is ros2's (reliable, volatile): a transient-local reader would not match.
+VOLATILE = QoSProfile(depth=10)
+
+
 def test_pub_once_delivers_an_apex_with_the_given_fields(collector_factory, capfd) -> None:
-    collector = collector_factory({"/pronk/test_apex": ApexState})
+    collector = collector_factory({"/pronk/test_apex": ApexState}, VOLATILE)
     values = ("{stride: 7, height: 0.42, speed: 1.5, pitch: -0.1, "
               "header: {frame_id: world, stamp: {sec: 3, nanosec: 5}}}")
     code, out, err = run_cli(capfd, "pub", "/pronk/test_apex", "pronk_msgs/msg/ApexState",
@@ -79,7 +84,7 @@ def test_pub_once_delivers_an_apex_with_the_given_fields(collector_factory, capf
 
 
 def test_pub_times_publishes_n_stamped_messages(collector_factory, capfd) -> None:
-    collector = collector_factory({"/pronk/test_apex": ApexState})
+    collector = collector_factory({"/pronk/test_apex": ApexState}, VOLATILE)
     code, out, err = run_cli(capfd, "pub", "/pronk/test_apex", "pronk_msgs/msg/ApexState",
                              "{stride: 2, header: auto}", "-t", "3", "-r", "20", "-p", "0",
                              "--max-wait-time-secs", DEADLINE)
