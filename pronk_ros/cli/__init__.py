@@ -1,10 +1,10 @@
 """The `pronk` command: one module per verb, each with `add_arguments(parser)` and `run(args)`.
 
-A verb group (`bag`, `topic`) is a package whose ``SUBVERBS`` name its verb modules. Verbs
-import no other verb: what several share lives in an argument or helper module. Exceptions
-become exit codes here and nowhere else: 0 success, 1 a user error (a PronkError or OSError),
-2 a usage error (UsageError; argparse's own too), 130 Ctrl-C; a closed stdout (`| head`) ends
-quietly with 0. Tab completion: `eval "$(register-python-argcomplete pronk)"` (argcomplete).
+A verb group (`bag`, `topic`) is a package whose ``SUBVERBS`` name its verb modules (and no
+``add_arguments``). Verbs import no other verb: what several share lives in an argument or
+helper module. Exceptions become exit codes here and nowhere else: 0 success, 1 a user error (a
+PronkError or OSError), 2 a usage error (UsageError; argparse's own too), 130 Ctrl-C; a closed
+stdout (`| head`) ends quietly with 0. Tab completion: `eval "$(register-python-argcomplete pronk)"` (argcomplete).
 """
 
 from __future__ import annotations
@@ -58,7 +58,10 @@ def add_verbs(parser: argparse.ArgumentParser, verbs: dict[str, str], *, dest: s
         sub = subparsers.add_parser(name, help=doc[0] if doc else None,
                                     description=module.__doc__,  # its own line breaks
                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-        module.add_arguments(sub)
+        if hasattr(module, "SUBVERBS"):  # a group: its sub-verbs are its arguments
+            add_verbs(sub, module.SUBVERBS, dest="subverb")
+        else:
+            module.add_arguments(sub)
         sub.set_defaults(_parser=sub)  # the deepest chosen one wins: it reports unknown flags
         if hasattr(module, "run"):
             sub.set_defaults(_run=module.run)

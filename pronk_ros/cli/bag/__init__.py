@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
-
 #: Sub-verb name -> module under pronk_ros.cli with `add_arguments(parser)` and `run(args)`;
 #: the first line of the module's docstring is the sub-verb's help.
 SUBVERBS: dict[str, str] = {
@@ -18,9 +16,3 @@ SUBVERBS: dict[str, str] = {
     "rerun": "bag.rerun",
     "animate": "bag.animate",
 }
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from pronk_ros.cli import add_verbs
-
-    add_verbs(parser, SUBVERBS, dest="subverb")

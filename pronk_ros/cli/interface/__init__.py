@@ -5,8 +5,6 @@
 
 from __future__ import annotations
 
-import argparse
-
 #: Sub-verb name -> module under pronk_ros.cli.
 SUBVERBS: dict[str, str] = {
     "list": "interface.list",
@@ -14,9 +12,3 @@ SUBVERBS: dict[str, str] = {
     "package": "interface.package",
     "show": "interface.show",
 }
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from pronk_ros.cli import add_verbs
-
-    add_verbs(parser, SUBVERBS, dest="subverb")

@@ -1,21 +1,12 @@
-"""See the nodes in the live graph and what each offers (like `ros2 node`).
+"""See the nodes in the live graph and what each offers (like `ros2 node`)."""
 
-Sub-verbs are modules under pronk_ros.cli.node with `add_arguments(parser)` and `run(args)`;
-they import rclpy only when they run.
-"""
+# Sub-verbs are modules under pronk_ros.cli.node with `add_arguments(parser)` and `run(args)`;
+# they import rclpy only when they run.
 
 from __future__ import annotations
-
-import argparse
 
 #: Sub-verb name -> module under pronk_ros.cli.
 SUBVERBS: dict[str, str] = {
     "list": "node.list",
     "info": "node.info",
 }
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from pronk_ros.cli import add_verbs
-
-    add_verbs(parser, SUBVERBS, dest="subverb")

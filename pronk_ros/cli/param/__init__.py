@@ -9,8 +9,6 @@ prints the node's reason and leaves the node running with its previous value.
 
 from __future__ import annotations
 
-import argparse
-
 #: Sub-verb name -> module under pronk_ros.cli.
 SUBVERBS: dict[str, str] = {
     "list": "param.list",
@@ -21,9 +19,3 @@ SUBVERBS: dict[str, str] = {
     "load": "param.load",
     "delete": "param.delete",
 }
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from pronk_ros.cli import add_verbs
-
-    add_verbs(parser, SUBVERBS, dest="subverb")

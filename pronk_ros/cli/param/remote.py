@@ -106,3 +106,25 @@ def remote_parameters(args: argparse.Namespace, verb: str) -> Iterator[RemotePar
         name = wait_for_node(tool, args.node_name, args.timeout,
                              include_hidden=args.include_hidden_nodes)
         yield RemoteParameters(tool, name, args.timeout, deadline)
+
+
+def report_results(names: list[str], results: list[Any], done: str, refused: str) -> int:
+    """Print each parameter's outcome as ros2param does (``done``/``refused`` and the node's
+    reason; the name first when there are several); 0, or 1 if any was refused. A single
+    refused request raises PronkError with its line (one line on stderr, exit 1)."""
+    import sys
+
+    failed = []
+    for name, result in zip(names, results, strict=True):
+        message = done if result.successful else refused
+        message += f": {result.reason}" if result.reason else ""
+        message = f"{name}: {message}" if len(names) > 1 else message
+        if result.successful:
+            print(message)
+        else:
+            failed.append(message)
+    if len(failed) == 1 and len(names) == 1:
+        raise PronkError(failed[0])
+    for message in failed:
+        print(message, file=sys.stderr)
+    return 1 if failed else 0

@@ -7,7 +7,6 @@ node keeps running with its previous value.
 from __future__ import annotations
 
 import argparse
-import sys
 
 from pronk_ros.cli.param.arguments import add_node_arguments
 
@@ -24,8 +23,7 @@ def run(args: argparse.Namespace) -> int:
     from rclpy.parameter import get_parameter_value
 
     from pronk_ros.cli.arguments import UsageError
-    from pronk_ros.cli.param.remote import remote_parameters
-    from pronk_ros.core.errors import PronkError
+    from pronk_ros.cli.param.remote import remote_parameters, report_results
 
     words = args.params_and_values
     if len(words) % 2:
@@ -35,17 +33,5 @@ def run(args: argparse.Namespace) -> int:
     parameters = [Parameter(name=name, value=get_parameter_value(text)) for name, text in pairs]
     with remote_parameters(args, "set") as remote:
         results = remote.set(parameters)
-    failed = []
-    for (name, _), result in zip(pairs, results, strict=True):
-        message = "Set parameter successful" if result.successful else "Setting parameter failed"
-        message += f": {result.reason}" if result.reason else ""
-        message = f"{name}: {message}" if len(pairs) > 1 else message
-        if result.successful:
-            print(message)
-        else:
-            failed.append(message)
-    if len(failed) == 1 and len(pairs) == 1:
-        raise PronkError(failed[0])
-    for message in failed:
-        print(message, file=sys.stderr)
-    return 1 if failed else 0
+    return report_results([name for name, _ in pairs], results, "Set parameter successful",
+                          "Setting parameter failed")

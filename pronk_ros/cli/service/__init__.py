@@ -9,8 +9,6 @@
 
 from __future__ import annotations
 
-import argparse
-
 #: Sub-verb name -> module under pronk_ros.cli.
 SUBVERBS: dict[str, str] = {
     "list": "service.list",
@@ -18,9 +16,3 @@ SUBVERBS: dict[str, str] = {
     "find": "service.find",
     "call": "service.call",
 }
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from pronk_ros.cli import add_verbs
-
-    add_verbs(parser, SUBVERBS, dest="subverb")

@@ -5,8 +5,6 @@ Every node a sub-verb creates is loopback-only, in ROS_DOMAIN_ID.
 
 from __future__ import annotations
 
-import argparse
-
 # Sub-verbs are modules under pronk_ros.cli.topic with `add_arguments(parser)` and `run(args)`;
 # the first line of each module's docstring is its help (the docstring is the verb's --help, so
 # it speaks to users). They import rclpy only when they run, so other verbs start fast.
@@ -22,9 +20,3 @@ SUBVERBS: dict[str, str] = {
     "pub": "topic.pub",
     "delay": "topic.delay",
 }
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from pronk_ros.cli import add_verbs
-
-    add_verbs(parser, SUBVERBS, dest="subverb")
