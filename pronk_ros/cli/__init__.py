@@ -4,7 +4,8 @@ A verb group (`bag`, `topic`) is a package whose ``SUBVERBS`` name its verb modu
 ``add_arguments``). Verbs import no other verb: what several share lives in an argument or
 helper module. Exceptions become exit codes here and nowhere else: 0 success, 1 a user error (a
 PronkError or OSError), 2 a usage error (UsageError; argparse's own too), 130 Ctrl-C; a closed
-stdout (`| head`) ends quietly with 0. Tab completion: `eval "$(register-python-argcomplete pronk)"` (argcomplete).
+stdout (`| head`) ends quietly with 0. Tab completion (argcomplete):
+`eval "$(register-python-argcomplete pronk)"`.
 """
 
 from __future__ import annotations
