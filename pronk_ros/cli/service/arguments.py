@@ -4,17 +4,13 @@ from __future__ import annotations
 
 import argparse
 
-from pronk_ros.cli.topic.arguments import add_spin_time_argument
+from pronk_ros.cli.topic.arguments import add_listing_arguments as add_topic_listing_arguments
 
 SPIN_TIME = 1.0  # s: time list and find watch the graph for services
 
 
 def add_listing_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("-c", "--count-services", action="store_true",
-                        help="only print the number of services")
-    parser.add_argument("--include-hidden-services", action="store_true",
-                        help="also list hidden services (a name part starting with '_')")
-    add_spin_time_argument(parser, SPIN_TIME, "time to watch the graph for discovery")
+    add_topic_listing_arguments(parser, "service", SPIN_TIME)
 
 
 def watched_services(args: argparse.Namespace, verb: str) -> dict[str, list[str]]:
@@ -24,5 +20,5 @@ def watched_services(args: argparse.Namespace, verb: str) -> dict[str, list[str]
     with ToolNode(f"service_{verb}") as tool:
         tool.spin_for(args.spin_time)
         found = dict(tool.node.get_service_names_and_types())
-    hidden = getattr(args, "include_hidden_services", False)
+    hidden = getattr(args, "include_hidden", False)
     return {name: found[name] for name in sorted(found) if hidden or not is_hidden(name)}

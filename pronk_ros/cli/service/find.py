@@ -16,7 +16,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     found = [name for name, types in watched_services(args, "find").items()
              if args.service_type in types]
-    if args.count_services:
+    if args.count:
         print(len(found))
     elif found:
         print(*found, sep="\n")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from pronk_ros.cli.service.arguments import add_listing_arguments, watched_services
+from pronk_ros.cli.topic.arguments import print_listing
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -14,10 +15,4 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    found = watched_services(args, "list")
-    if args.count_services:
-        print(len(found))
-        return 0
-    for name, types in found.items():
-        print(f"{name} [{', '.join(types)}]" if args.show_types else name)
-    return 0
+    return print_listing(watched_services(args, "list"), args)

@@ -44,13 +44,26 @@ def add_qos_arguments(parser: argparse.ArgumentParser, *, adapted: bool) -> None
                         help="queue depth for keep_last (default 10)")
 
 
-def add_listing_arguments(parser: argparse.ArgumentParser) -> None:
-    """The arguments of a verb that lists topics from a watch of the graph (list, find)."""
-    parser.add_argument("-c", "--count-topics", action="store_true",
-                        help="only print the number of topics")
-    parser.add_argument("--include-hidden-topics", action="store_true",
-                        help="also list hidden topics (a name part starting with '_')")
-    add_spin_time_argument(parser, LIST_SPIN_TIME, "time to watch the graph for discovery")
+def add_listing_arguments(parser: argparse.ArgumentParser, noun: str = "topic",
+                          spin_time: float = LIST_SPIN_TIME) -> None:
+    """The arguments of a verb that lists ``noun``s (topics, services) from a watch of the
+    graph (list, find): ros2's -c/--count-<noun>s and --include-hidden-<noun>s."""
+    parser.add_argument("-c", f"--count-{noun}s", dest="count", action="store_true",
+                        help=f"only print the number of {noun}s")
+    parser.add_argument(f"--include-hidden-{noun}s", dest="include_hidden", action="store_true",
+                        help=f"also list hidden {noun}s (a name part starting with '_')")
+    add_spin_time_argument(parser, spin_time, "time to watch the graph for discovery")
+
+
+def print_listing(found: dict[str, list[str]], args: argparse.Namespace) -> int:
+    """What list prints of the names it found: their number (-c), or each name, with its types
+    if asked (-t: `name [type, ...]`)."""
+    if args.count:
+        print(len(found))
+        return 0
+    for name, types in found.items():
+        print(f"{name} [{', '.join(types)}]" if getattr(args, "show_types", False) else name)
+    return 0
 
 
 def add_stream_arguments(parser: argparse.ArgumentParser, *, window: int) -> None:

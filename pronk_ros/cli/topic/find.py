@@ -26,7 +26,7 @@ def run(args: argparse.Namespace) -> int:
     names = [name for name, types in watched_topics(args, "find").items() if wanted in types]
     if not names:
         message_class(args.message_type)  # UnknownTypeError if not installed either
-    if args.count_topics:
+    if args.count:
         print(len(names))
         return 0
     for name in names:

@@ -143,7 +143,7 @@ def watched_topics(args: argparse.Namespace, verb: str) -> dict[str, list[str]]:
         tool.spin_for(args.spin_time)
         found = tool.topic_types()
     return {name: found[name] for name in sorted(found)
-            if args.include_hidden_topics or not is_hidden(name)}
+            if args.include_hidden or not is_hidden(name)}
 
 
 def is_hidden(topic: str) -> bool:

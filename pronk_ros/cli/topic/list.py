@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from pronk_ros.cli.topic.arguments import add_listing_arguments
+from pronk_ros.cli.topic.arguments import add_listing_arguments, print_listing
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -16,10 +16,4 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from pronk_ros.cli.topic.graph import watched_topics
 
-    found = watched_topics(args, "list")
-    if args.count_topics:
-        print(len(found))
-        return 0
-    for name, types in found.items():
-        print(f"{name} [{', '.join(types)}]" if args.show_types else name)
-    return 0
+    return print_listing(watched_topics(args, "list"), args)
