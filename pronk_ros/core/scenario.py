@@ -81,10 +81,13 @@ class Scenario:
     of the target apex added to every prediction). ``input_set`` chooses the gait-level inputs
     the controller solves: "torque" (the default: theta_td and a constant stance hip torque,
     r_td = r_lo = l0, the SLIP-T layer between the SLIP plan and the Slimpod's hip torques;
-    physics.md D.1, D.4) or "radial" (the seed's literal theta_td, r_td with r_lo = l0; on the
+    physics.md D.1, D.4), "radial" (the seed's literal theta_td, r_td with r_lo = l0; on the
     Slimpod the ablation, since its passive legs then touch down 9-15 degrees steeper than
-    theta). Every node of a run reads the same scenario, so the default is the same for both
-    plants (on the SLIP plant the torque inputs make it the SLIP-T template). ``contact`` is the
+    theta) or "traction" (SLIP-T whose hip torque follows the leg's radial force, tau(t) =
+    tau_cmd F_r(t)/(m g), bounded by TRACTION_RATIO m g l0: friction-feasible by design, the
+    better set on the honest contact). Every node of a run reads the same scenario, so the
+    default is the same for both plants (on the SLIP plant the torque inputs make it the SLIP-T
+    template). ``contact`` is the
     Slimpod's contact model: "bilateral" (the earlier sessions' legs, which may pull on the
     ground and never slip; still the closed loop's default, see docs/model.md) or "honest"
     (unilateral legs, friction cones mu = 0.8, slip failures).
