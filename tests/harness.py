@@ -102,3 +102,36 @@ def answered(send: Callable[[], object], timeout: float = 30.0, attempt: float =
             return future.result()
         future.cancel()
     raise AssertionError(f"the service did not answer within {timeout} s")
+
+
+def on_a_terminal(argv: Sequence[str], env: dict[str, str] | None = None,
+                  timeout: float = 180.0) -> tuple[int, bytes]:
+    """Exit code and output (stdout and stderr) of ``argv`` run on a terminal: a pty of 120
+    columns, read as it comes (a full terminal buffer would block the child)."""
+    import fcntl
+    import os
+    import struct
+    import subprocess
+    import termios
+
+    leader, follower = os.openpty()
+    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))
+    process = subprocess.Popen(list(argv), env=env, stdout=follower, stderr=follower,
+                               stdin=subprocess.DEVNULL)
+    os.close(follower)
+    seen = b""
+    try:
+        while True:
+            try:
+                chunk = os.read(leader, 65536)
+            except OSError:  # EIO: every writer has closed the terminal
+                break
+            if not chunk:
+                break
+            seen += chunk
+        return process.wait(timeout=timeout), seen
+    finally:
+        os.close(leader)
+        if process.poll() is None:
+            process.kill()
+            process.wait()

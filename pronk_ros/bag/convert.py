@@ -14,12 +14,14 @@ import os
 import re
 import shutil
 import tempfile
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
 from pronk_ros.bag.errors import BagError, BagExistsError
 from pronk_ros.bag.protection import refuse_output_in_bag
 from pronk_ros.bag.reader import (
+    BagMessage,
     BagSummary,
     TopicSummary,
     read_bag_summary,
@@ -28,6 +30,9 @@ from pronk_ros.bag.reader import (
     unknown_names,
 )
 from pronk_ros.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter
+
+#: Wraps the messages read (and is told how many there are), e.g. in a progress bar.
+Progress = Callable[[Iterable[BagMessage], int], Iterable[BagMessage]]
 
 #: The smallest split size: below it each storage file would hold a message or two (rosbag2
 #: has a minimum too).
@@ -145,9 +150,11 @@ def _check_target(target: Path) -> None:
         raise BagExistsError(f"{target} already exists and is not an empty directory")
 
 
-def convert_bag(source: Path, target: Path, options: ConvertOptions) -> ConvertResult:
+def convert_bag(source: Path, target: Path, options: ConvertOptions,
+                progress: Progress | None = None) -> ConvertResult:
     """Write the messages of `source` (a bag directory or `.mcap` file) that `options` keep
-    into the new bag directory `target` (which must not exist or be empty)."""
+    into the new bag directory `target` (which must not exist or be empty). `progress` wraps
+    the messages read (with their number), e.g. in a progress bar."""
     source, target = Path(source), Path(target)
     refuse_output_in_bag(source, target, directory=True)
     _check_target(target)
@@ -171,7 +178,11 @@ def convert_bag(source: Path, target: Path, options: ConvertOptions) -> ConvertR
                 writer.add_topic(meta.name, meta.type, meta.offered_qos_profiles,
                                  meta.type_description_hash, definition=topic.definition)
             lo, hi = window if window is not None else (0, 2**64)
-            for message in read_messages(source, topics=[t.metadata.name for t in topics]):
+            messages: Iterable[BagMessage] = read_messages(
+                source, topics=[t.metadata.name for t in topics])
+            if progress is not None:
+                messages = progress(messages, sum(t.message_count for t in topics))
+            for message in messages:
                 if lo <= message.log_time_ns <= hi:
                     writer.write(message.topic, message.data, message.log_time_ns,
                                  message.publish_time_ns)

@@ -2,45 +2,23 @@
 
 from __future__ import annotations
 
-import fcntl
-import os
-import struct
-import subprocess
 import sys
-import termios
 
 import pytest
 
 from pronk_ros.ros.environment import ros_environment
+from tests.harness import on_a_terminal
 
 pytestmark = pytest.mark.ros
 
 
 def launch_on_a_terminal(ros_domain: int, **extra: str) -> bytes:
-    """What a two-stride SLIP launch prints on a terminal (a pty) with ``extra`` set."""
-    leader, follower = os.openpty()
-    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))
+    """What a two-stride SLIP launch prints on a terminal with ``extra`` set."""
     env = {k: v for k, v in ros_environment(domain_id=ros_domain).items() if k != "NO_COLOR"}
-    process = subprocess.Popen(
+    code, seen = on_a_terminal(
         [sys.executable, "-m", "pronk_ros.cli", "launch", "--param", "pronk_sim:plant:=slip",
-         "--strides", "2", "--no-record", "--domain-id", str(ros_domain)],
-        env={**env, **extra}, stdout=follower, stderr=follower)
-    os.close(follower)
-    seen = b""
-    try:
-        while True:  # read as it comes (a full terminal buffer would block the launch)
-            try:
-                chunk = os.read(leader, 65536)
-            except OSError:  # EIO: every writer has closed the terminal
-                break
-            if not chunk:
-                break
-            seen += chunk
-        assert process.wait(timeout=180) == 0, seen.decode(errors="replace")
-    finally:
-        os.close(leader)
-        if process.poll() is None:
-            process.kill()
+         "--strides", "2", "--no-record", "--domain-id", str(ros_domain)], {**env, **extra})
+    assert code == 0, seen.decode(errors="replace")
     return seen
 
 

@@ -10,10 +10,12 @@ window includes both ends.
 from __future__ import annotations
 
 import argparse
+from collections.abc import Iterable
 from decimal import Decimal, InvalidOperation
 from pathlib import Path
 
 from pronk_ros.bag.convert import ConvertOptions, ConvertResult, convert_bag
+from pronk_ros.bag.reader import BagMessage
 from pronk_ros.bag.writer import COMPRESSIONS
 from pronk_ros.cli.arguments import UsageError, non_negative_float, non_negative_int
 
@@ -85,6 +87,16 @@ def result_text(result: ConvertResult) -> str:
             f"file{'s' if files != 1 else ''} ({result.compression}{window})")
 
 
+def progress_bar(messages: Iterable[BagMessage], total: int) -> Iterable[BagMessage]:
+    """The messages read, counted on a progress bar on stderr when it is a terminal."""
+    import sys
+
+    from tqdm import tqdm
+
+    return tqdm(messages, total=total, unit="msg", leave=False, desc=PROG, file=sys.stderr,
+                disable=None)
+
+
 def source_bag(args: argparse.Namespace) -> Path:
     """The one input bag (positional or -i); UsageError for ros2 spellings not taken here."""
     inputs = ([args.bag] if args.bag else []) + args.input
@@ -100,6 +112,6 @@ def source_bag(args: argparse.Namespace) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    result = convert_bag(source_bag(args), args.output, convert_options(args))
+    result = convert_bag(source_bag(args), args.output, convert_options(args), progress_bar)
     print(result_text(result))
     return 0

@@ -141,3 +141,16 @@ def test_ros2s_input_flag_and_refused_spellings(bag: Path, tmp_path: Path,
         assert err.startswith("pronk bag convert: error: ") and says in err, err
         assert err.count("\n") == 1
     assert options.read_text() == "output_bags:\n- uri: x\n"
+
+
+def test_a_terminal_sees_a_progress_bar(bag: Path, tmp_path: Path) -> None:
+    """Before: a long convert was silent until its last line."""
+    import sys
+
+    from tests.harness import on_a_terminal
+
+    code, seen = on_a_terminal([sys.executable, "-m", "pronk_ros.cli", "bag", "convert",
+                                str(bag), "-o", str(tmp_path / "out")])
+    assert code == 0, seen
+    assert b"pronk bag convert:" in seen and b"%|" in seen, seen
+    assert read_bag_summary(tmp_path / "out").message_count == COUNT

@@ -114,34 +114,16 @@ def test_export_into_the_bag_is_refused_and_the_bag_unchanged(
 
 def test_a_terminal_sees_a_progress_bar_a_pipe_does_not(bag: Path, tmp_path: Path) -> None:
     """Before: a long export was silent until its last line."""
-    import os
     import subprocess
     import sys
 
-    argv = [sys.executable, "-m", "pronk_ros.cli", "bag", "export", str(bag), "--topic",
-            "/header", "-o", str(tmp_path / "out.csv")]
-    import fcntl
-    import struct
-    import termios
+    from tests.harness import on_a_terminal
 
-    leader, follower = os.openpty()
-    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 80, 0, 0))  # 80 columns
-    try:
-        done = subprocess.run(argv, stderr=follower, stdout=subprocess.DEVNULL, timeout=120)
-        os.close(follower)
-        seen = b""
-        while True:  # what the child wrote is in the terminal's buffer; EIO once it is read
-            try:
-                chunk = os.read(leader, 65536)
-            except OSError:
-                break
-            if not chunk:
-                break
-            seen += chunk
-    finally:
-        os.close(leader)
-    assert done.returncode == 0
+    argv = [sys.executable, "-m", "pronk_ros.cli", "bag", "export", str(bag), "--topic",
+            "/header", "-o"]
+    code, seen = on_a_terminal([*argv, str(tmp_path / "out.csv")])
+    assert code == 0
     assert b"/header:" in seen and b"%|" in seen, seen  # tqdm's bar, on the terminal only
-    piped = subprocess.run(argv[:-1] + [str(tmp_path / "again.csv")], capture_output=True,
+    piped = subprocess.run([*argv, str(tmp_path / "again.csv")], capture_output=True,
                            text=True, timeout=120)
     assert piped.stderr.count("\n") == 1 and "%|" not in piped.stderr, piped.stderr
