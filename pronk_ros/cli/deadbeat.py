@@ -49,8 +49,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         robot = robot_params(args)
         fmap = approximate_map(args, robot)
-        apex = Apex(height=args.height, speed=args.speed)
-        target = Apex(height=args.target_height, speed=args.target_speed)
+        apex = Apex(height=args.height, speed=args.speed).require_sane()
+        target = Apex(height=args.target_height, speed=args.target_speed).require_sane()
         solution = deadbeat_command(apex, target, fmap, mode=args.mode,
                                     bounds=CommandBounds.for_leg(robot.rest_length))
     except PronkError as exc:

@@ -89,9 +89,9 @@ def add_json_argument(parser: argparse.ArgumentParser, fields: str) -> None:
 
 def stride_inputs(args: argparse.Namespace) -> tuple[Apex, Command, SlipParams | SlimpodParams]:
     """The validated apex, command and plant parameters; raises PronkError on bad values."""
-    apex = Apex(height=args.height, speed=args.speed)
+    apex = Apex(height=args.height, speed=args.speed).require_sane()
     command = Command(angle=args.angle, r_td=args.r_td, r_lo=args.r_lo, torque=args.torque,
-                      torque_law=args.torque_law)
+                      torque_law=args.torque_law).require_sane()
     common = {"mass": args.mass, "rest_length": args.rest_length, "gravity": args.gravity}
     params: SlipParams | SlimpodParams
     if args.plant == "slip":

@@ -12,6 +12,26 @@ import numpy.typing as npt
 
 from pronk_ros.core.errors import InvalidStateError, require_finite
 
+#: Physical sanity ranges (SI, closed) of what a message may carry into the core: far beyond
+#: any pronking robot, narrow enough that no map or plant overflows on them (an apex height of
+#: 1e308 m is finite, yet divides by zero in the map). Decoders enforce them (`require_sane`);
+#: the core's own results are not limited by them.
+APEX_RANGES = {"height": (0.0, 10.0), "speed": (-50.0, 50.0), "pitch": (-math.pi, math.pi),
+               "pitch_rate": (-100.0, 100.0), "position": (-1e7, 1e7), "time": (0.0, 1e7)}
+COMMAND_RANGES = {"angle": (-0.5 * math.pi, 0.5 * math.pi), "r_td": (0.0, 10.0),
+                  "r_lo": (0.0, 10.0), "torque": (-1e3, 1e3)}
+STIFFNESS_RANGE = (0.0, 1e8)  # N/m, a map or estimated template stiffness
+
+
+def require_sane(owner: str, ranges: dict[str, tuple[float, float]], **values: float) -> None:
+    """Raise InvalidStateError naming the first value that is not finite or out of its range."""
+    require_finite(owner, **values)
+    for name, value in values.items():
+        low, high = ranges[name]
+        if not low <= value <= high:
+            raise InvalidStateError(f"{owner}.{name} must lie in [{low:g}, {high:g}], "
+                                    f"got {value!r}")
+
 
 @dataclass(frozen=True)
 class Apex:
@@ -45,6 +65,13 @@ class Apex:
                        pitch_rate=self.pitch_rate, position=self.position, time=self.time)
         if self.height <= 0.0:
             raise InvalidStateError(f"Apex.height must be > 0 m, got {self.height!r}")
+
+    def require_sane(self) -> Apex:
+        """This apex; InvalidStateError if a value is outside its `APEX_RANGES`."""
+        require_sane("Apex", APEX_RANGES, height=self.height, speed=self.speed,
+                     pitch=self.pitch, pitch_rate=self.pitch_rate, position=self.position,
+                     time=self.time)
+        return self
 
 
 #: How the SLIP-T stance hip torque follows the command: held constant, or proportional to
@@ -92,6 +119,12 @@ class Command:
         if self.torque_law not in TORQUE_LAWS:
             raise InvalidStateError(f"Command.torque_law must be one of {TORQUE_LAWS}, "
                                     f"got {self.torque_law!r}")
+
+    def require_sane(self) -> Command:
+        """This command; InvalidStateError if a value is outside its `COMMAND_RANGES`."""
+        require_sane("Command", COMMAND_RANGES, angle=self.angle, r_td=self.r_td,
+                     r_lo=self.r_lo, torque=self.torque)
+        return self
 
 
 class FailureKind(enum.Enum):

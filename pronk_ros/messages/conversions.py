@@ -1,7 +1,9 @@
 """pronk_msgs messages <-> their core twins, both ways; incoming fields validated once.
 
 Every decoder raises a `PronkError` (InvalidStateError) naming the bad field, so a node rejects
-a message with one line and keeps the decoded twin for everything after.
+a message with one line and keeps the decoded twin for everything after. Decoded values lie in
+the core's physical sanity ranges (`pronk_ros.core.states`): a finite but absurd value is as
+bad as NaN.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from pronk_ros.core.deadbeat import INPUT_TORQUE_LAWS, DeadbeatSolution
 from pronk_ros.core.errors import InvalidStateError, PronkError
 from pronk_ros.core.exchange import ApexSample, CommandAnswer, StiffnessAnswer
 from pronk_ros.core.sampling import BodySamples
-from pronk_ros.core.states import Apex, Command, FailureKind
+from pronk_ros.core.states import STIFFNESS_RANGE, Apex, Command, FailureKind
 from pronk_ros.core.states import GaitEvent as CoreGaitEvent
 from pronk_ros.core.stiffness_adapter import PredictionSensitivity, StiffnessUpdate
 
@@ -49,11 +51,12 @@ def apex_msg(sample: ApexSample) -> ApexState:
 
 
 def apex_from_msg(message: ApexState) -> ApexSample:
-    """The apex a message carries; InvalidStateError for NaN/inf or a non-positive height."""
+    """The apex a message carries; InvalidStateError for NaN/inf or a value outside its sanity
+    range (a non-positive height among them)."""
     return ApexSample(message.stride,
                       Apex(height=message.height, speed=message.speed, pitch=message.pitch,
                            pitch_rate=message.pitch_rate, position=message.position,
-                           time=seconds(message.header.stamp)))
+                           time=seconds(message.header.stamp)).require_sane())
 
 
 # -- LegCommand ---------------------------------------------------------------------------
@@ -76,15 +79,17 @@ def command_msg(answer: CommandAnswer, stamp: Time, input_set: str,
 
 def command_answer_from_msg(message: LegCommand) -> CommandAnswer:
     """The answer a LegCommand carries: a NaN prediction is none, empty sensitivities (or a
-    recording older than them) are none; InvalidStateError for an impossible command, a
-    map stiffness that is not finite and > 0, an output bias outside (-0.5, 0.5), or
-    sensitivities of the wrong length."""
+    recording older than them) are none; InvalidStateError for an impossible command or
+    prediction, one outside its sanity ranges, a map stiffness outside its range, an output
+    bias outside (-0.5, 0.5), or sensitivities of the wrong length."""
     law = INPUT_TORQUE_LAWS.get(message.input_set, "constant")  # "" in older recordings
     command = Command(angle=message.touchdown_angle, r_td=message.touchdown_length,
-                      r_lo=message.liftoff_length, torque=message.hip_torque, torque_law=law)
+                      r_lo=message.liftoff_length, torque=message.hip_torque,
+                      torque_law=law).require_sane()
     predicted = None
     if not (math.isnan(message.predicted_height) and math.isnan(message.predicted_speed)):
-        predicted = Apex(height=message.predicted_height, speed=message.predicted_speed)
+        predicted = Apex(height=message.predicted_height,
+                         speed=message.predicted_speed).require_sane()
     stiffness = _stiffness(message.map_stiffness, "LegCommand.map_stiffness")
     heights, speeds = tuple(message.sensitivity_height), tuple(message.sensitivity_speed)
     sensitivity = None
@@ -114,8 +119,8 @@ def estimate_msg(answer: StiffnessAnswer, stamp: Time, gain: float) -> Stiffness
 
 
 def estimate_from_msg(message: StiffnessEstimate) -> StiffnessAnswer:
-    """The estimate a message carries; InvalidStateError unless its stiffness is finite and
-    > 0 N/m and its output bias lies in (-0.5, 0.5)."""
+    """The estimate a message carries; InvalidStateError unless its stiffness is finite and in
+    its sanity range (> 0 N/m) and its output bias lies in (-0.5, 0.5)."""
     stiffness = _stiffness(message.stiffness, "StiffnessEstimate.stiffness")
     output_bias = _output_bias(message.output_bias, "StiffnessEstimate.output_bias")
     return StiffnessAnswer(message.stride, StiffnessUpdate(
@@ -124,8 +129,10 @@ def estimate_from_msg(message: StiffnessEstimate) -> StiffnessAnswer:
 
 
 def _stiffness(value: float, name: str) -> float:
-    if not (math.isfinite(value) and value > 0.0):
-        raise InvalidStateError(f"{name} must be finite and > 0 N/m, got {value!r}")
+    low, high = STIFFNESS_RANGE
+    if not (math.isfinite(value) and low < value <= high):
+        raise InvalidStateError(f"{name} must be finite and in ({low:g}, {high:g}] N/m, "
+                                f"got {value!r}")
     return value
 
 

@@ -112,7 +112,13 @@ class AdapterNode(SuiteNode):
         if measured is None or previous is None or command is None:
             return
         (sample, stamp), (before, _) = measured, previous
-        estimate = self.step.answer(command, before.apex, sample.apex)
+        try:
+            estimate = self.step.answer(command, before.apex, sample.apex)
+        except Exception as exc:  # noqa: BLE001  (one stride must never kill the node)
+            self.diagnostics.count("rejected_error", f"stride {stride}: the update failed: "
+                                   f"{type(exc).__name__}: {exc}")
+            self.published.add(stride)
+            return
         if not estimate.update.accepted:
             self.diagnostics.count("rejected_error", f"stride {stride}: {estimate.update.reason}")
         self.publisher.publish(estimate_msg(estimate, stamp, self.step.settings.gain))

@@ -164,7 +164,12 @@ class ControllerNode(SuiteNode):
         if output_bias is not None:
             self.output_bias = output_bias
         start = time.perf_counter()
-        answer = self.step.answer(sample, k_hat, self.warm, self.output_bias)
+        try:
+            answer = self.step.answer(sample, k_hat, self.warm, self.output_bias)
+        except Exception as exc:  # noqa: BLE001  (one apex must never kill the node)
+            self.diagnostics.count("rejected_apex", f"apex {sample.stride}: the solve failed: "
+                                   f"{type(exc).__name__}: {exc}")
+            return
         elapsed = time.perf_counter() - start
         self.warm = answer.command
         self.publisher.publish(command_msg(answer, stamp, self.step.scenario.input_set,

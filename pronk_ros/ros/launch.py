@@ -192,7 +192,8 @@ class Monitor:
 
     def on_apex(self, message) -> None:
         try:
-            apex = Apex(message.height, message.speed, message.pitch, message.pitch_rate)
+            apex = Apex(message.height, message.speed, message.pitch,
+                        message.pitch_rate).require_sane()
             error = weighted_error(apex, self.target)
         except (PronkError, ArithmeticError):
             error = math.nan

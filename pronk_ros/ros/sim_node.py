@@ -263,8 +263,16 @@ class SimNode(SuiteNode):
 
     def run_stride(self, command: Command) -> None:
         start = self.apex
-        result = plant_stride(self.scenario, start, command, self.stride,
-                              trajectory=self.body_rate > 0.0)
+        try:
+            result = plant_stride(self.scenario, start, command, self.stride,
+                                  trajectory=self.body_rate > 0.0)
+        except Exception as exc:  # noqa: BLE001  (one command must never kill the node)
+            self.diagnostics.count("rejected_command", f"stride {self.stride}: the plant "
+                                   f"failed on the command: {type(exc).__name__}: {exc}; "
+                                   "applying the fallback command")
+            command = self.scenario.fallback_command()
+            result = plant_stride(self.scenario, start, command, self.stride,
+                                  trajectory=self.body_rate > 0.0)
         self.last_command = command
         self.received.pop(self.stride, None)
         after = self.deadline if self.realtime else start.time

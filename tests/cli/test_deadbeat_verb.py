@@ -103,6 +103,7 @@ def _replace(argv: list[str], flag: str, value: str) -> list[str]:
 @pytest.mark.parametrize("argv, fragment", [
     (_replace(STATE, "--height", "nan"), "argument --height: must be finite"),
     (_replace(STATE, "--height", "-1"), "Apex.height must be > 0"),
+    (_replace(STATE, "--height", "1e308"), "Apex.height must lie in [0, 10]"),
     (_replace(STATE, "--target-speed", "0"), "target speed must be > 0"),
     (_replace(STATE, "--target-height", "0.05"), "lowest touchdown height"),
     ([*STATE, "--mode", "free"], "argument --mode: invalid choice"),

@@ -84,6 +84,7 @@ def _replace(argv: list[str], flag: str, value: str) -> list[str]:
 
 @pytest.mark.parametrize("argv, fragment", [
     (_replace(FIXED_P6, "--height", "-0.2"), "Apex.height must be > 0"),
+    (_replace(FIXED_P6, "--height", "1e308"), "Apex.height must lie in [0, 10]"),
     (_replace(FIXED_P6, "--speed", "nan"), "argument --speed: must be finite"),
     ([*FIXED_P6, "--torque", "1.5"], "--torque must be 0"),
     ([*FIXED_P6, "--variant", "v2"], "argument --variant: invalid choice"),

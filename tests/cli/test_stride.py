@@ -86,6 +86,8 @@ def _replace(argv: list[str], flag: str, value: str) -> list[str]:
     (_replace(FIXED_P6, "--height", "abc"), "argument --height: not a number: 'abc'"),
     (_replace(FIXED_P6, "--height", "-0.2"), "Apex.height must be > 0"),
     (_replace(FIXED_P6, "--height", "0"), "Apex.height must be > 0"),
+    (_replace(FIXED_P6, "--height", "1e308"), "Apex.height must lie in [0, 10]"),
+    (_replace(FIXED_P6, "--r-td", "1e308"), "Command.r_td must lie in"),
     (_replace(FIXED_P6, "--speed", "nan"), "argument --speed: must be finite"),
     (_replace(FIXED_P6, "--angle", "inf"), "argument --angle: must be finite"),
     (_replace(FIXED_P6, "--angle", "2.0"), "Command.angle"),
