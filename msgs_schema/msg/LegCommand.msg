@@ -5,6 +5,7 @@
 
 std_msgs/Header header      # stamp: simulated time of the apex this command answers
 uint32 stride               # index n of the ApexState this command answers
+uint32 run_id               # run identity of the ApexState this command answers
 float64 touchdown_angle     # theta_td: virtual leg angle from vertical at touchdown, toe ahead [rad]
 float64 touchdown_length    # r_td: virtual leg length at touchdown, rest length until bottom [m]
 float64 liftoff_length      # r_lo: virtual leg length at lift-off, rest length after bottom [m]

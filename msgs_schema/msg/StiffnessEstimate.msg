@@ -2,6 +2,7 @@
 
 std_msgs/Header header      # stamp: simulated time of the apex whose error drove the update
 uint32 stride               # index n+1 of that apex; the estimate is for the solve answering it
+uint32 run_id               # run identity of the ApexState whose error drove the update
 float64 stiffness           # estimated template stiffness k_hat_{n+1} [N/m]
 float64 previous_stiffness  # estimate k_hat_n the prediction was made with [N/m]
 float64 error_height        # e_z = z_{n+1} - z_hat_{n+1}, measured minus predicted height [m]

@@ -22,6 +22,7 @@ from pronk_ros.messages.conversions import apex_from_msg, command_answer_from_ms
 from pronk_ros.ros import topics
 from pronk_ros.ros.diagnostics import NodeDiagnostics
 from pronk_ros.ros.node_parameters import Spec, declare_parameters, scenario_parameter
+from pronk_ros.ros.run_identity import RunFollower
 from pronk_ros.ros.spin import SuiteNode, spin_node
 
 HISTORY = 8  # strides of apexes and commands kept for late or reordered messages
@@ -42,7 +43,8 @@ class AdapterNode(SuiteNode):
         scenario = scenario_parameter(self)
         settings = scenario.adapter
         specs = [
-            Spec("enabled", scenario.adaptive, "adapt k_hat (false: publish nothing)"),
+            Spec("enabled", scenario.adaptive, "adapt k_hat (false: publish nothing)",
+                 danger="true/false: the controller takes / no longer gets estimates"),
             Spec("law", settings.law, "update rule", choices=LAWS),
             Spec("gain", settings.gain, "MIT-rule gain gamma [-]", 0.0, 2.5),
             Spec("literal_gain", settings.literal_gain, "gain K_e of the seed's literal rule "
@@ -62,6 +64,8 @@ class AdapterNode(SuiteNode):
         self.diagnostics = NodeDiagnostics(self)
         self.apexes: dict[int, tuple[ApexSample, Time]] = {}
         self.commands: dict[int, CommandAnswer] = {}
+        self.origins: dict[int, tuple[int, Time]] = {}  # each command's run_id and stamp
+        self.run = RunFollower()
         self.published: set[int] = set()
         self.publisher = self.create_publisher(StiffnessEstimate, topics.STIFFNESS,
                                                topics.ANSWER_QOS)
@@ -89,6 +93,11 @@ class AdapterNode(SuiteNode):
         except PronkError as exc:
             self.diagnostics.count("rejected_apex", f"rejected ApexState {message.stride}: {exc}")
             return
+        if problem := self.run.apex_problem(message.run_id, sample.stride, message.header.stamp):
+            self.diagnostics.count("rejected_apex", f"rejected ApexState {message.stride}: "
+                                   f"{problem}")
+            return
+        self.run.accept_apex(message.run_id, sample.stride, message.header.stamp)
         self.apexes[sample.stride] = (sample, message.header.stamp)
         self.try_update(sample.stride)
 
@@ -99,7 +108,13 @@ class AdapterNode(SuiteNode):
             self.diagnostics.count("rejected_command",
                                    f"rejected LegCommand {message.stride}: {exc}")
             return
+        if problem := self.run.answer_problem(message.run_id, answer.stride,
+                                              message.header.stamp):
+            self.diagnostics.count("rejected_command",
+                                   f"rejected LegCommand {message.stride}: {problem}")
+            return
         self.commands[answer.stride] = answer
+        self.origins[answer.stride] = (message.run_id, message.header.stamp)
         self.try_update(answer.stride + 1)
 
     def try_update(self, stride: int) -> None:
@@ -111,6 +126,12 @@ class AdapterNode(SuiteNode):
         command = self.commands.get(stride - 1)
         if measured is None or previous is None or command is None:
             return
+        if problem := self.run.answer_problem(self.origins[stride - 1][0], stride - 1,
+                                              self.origins[stride - 1][1]):
+            del self.commands[stride - 1]
+            self.diagnostics.count("rejected_command", f"rejected LegCommand {stride - 1}: "
+                                   f"{problem}")
+            return
         (sample, stamp), (before, _) = measured, previous
         try:
             estimate = self.step.answer(command, before.apex, sample.apex)
@@ -121,14 +142,16 @@ class AdapterNode(SuiteNode):
             return
         if not estimate.update.accepted:
             self.diagnostics.count("rejected_error", f"stride {stride}: {estimate.update.reason}")
-        self.publisher.publish(estimate_msg(estimate, stamp, self.step.settings.gain))
+        message = estimate_msg(estimate, stamp, self.step.settings.gain)
+        message.run_id = self.run.run_id or 0
+        self.publisher.publish(message)
         self.diagnostics.count("updates")
         self.diagnostics.values["stiffness"] = estimate.stiffness
         self.published.add(stride)
         for old in [s for s in self.apexes if s < stride - HISTORY]:
             del self.apexes[old]
         for old in [s for s in self.commands if s < stride - HISTORY]:
-            del self.commands[old]
+            del self.commands[old], self.origins[old]
         self.published = {s for s in self.published if s >= stride - HISTORY}
 
     def summary(self) -> str:

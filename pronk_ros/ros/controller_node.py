@@ -3,6 +3,10 @@
 With an adapter in the graph, the solve for apex n waits for the StiffnessEstimate of apex n
 (bounded by ``estimate_timeout``, after which it proceeds on its last estimate and counts a
 miss); when the adapter disappears it stops waiting and runs on its last estimate.
+
+It answers only the next apex of its run and takes only estimates of that run's apexes within
+the adapter's projection band (`run_identity`); a restarted controller resumes from the last
+estimate the adapter published (they are transient local).
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ from dataclasses import dataclass
 
 from builtin_interfaces.msg import Time
 from pronk_msgs.msg import ApexState, LegCommand, StiffnessEstimate
+from rclpy.clock import Clock, ClockType
 
 from pronk_ros.core.errors import PronkError
 from pronk_ros.core.exchange import ApexSample, ControllerStep
@@ -28,6 +33,7 @@ from pronk_ros.ros.node_parameters import (
     settings_from,
     with_scenario_values,
 )
+from pronk_ros.ros.run_identity import RunFollower
 from pronk_ros.ros.spin import SuiteNode, spin_node
 
 POLL_PERIOD = 0.005  # s, wall clock: how often a waiting solve checks its timeout
@@ -61,8 +67,10 @@ class ControllerNode(SuiteNode):
         self.k_hat = self.step.initial_stiffness
         self.output_bias = self.step.initial_output_bias
         self.warm: Command | None = None
-        # stride -> (k_hat, the output bias when the adapter moved it: law "mit2"; else None)
-        self.estimates: dict[int, tuple[float, float | None]] = {}
+        self.run = RunFollower()
+        # stride -> (k_hat, the output bias when the adapter moved it: law "mit2"; else None,
+        # the estimate's run_id and stamp)
+        self.estimates: dict[int, tuple[float, float | None, int, Time]] = {}
         self.pending: tuple[ApexSample, Time] | None = None
         self.pending_since = 0.0
         self.adapter_seen = False
@@ -72,7 +80,10 @@ class ControllerNode(SuiteNode):
         self.create_subscription(ApexState, topics.APEX, self.on_apex, topics.GAIT_QOS)
         self.create_subscription(StiffnessEstimate, topics.STIFFNESS, self.on_estimate,
                                  topics.RECENT_ANSWER_QOS)
-        self.create_timer(POLL_PERIOD, self.check_timeout)
+        # Wall time, whatever the node's clock: a lockstep run's /clock stands still while the
+        # simulator waits for this node, so a timeout on simulated time would never fire.
+        self.create_timer(POLL_PERIOD, self.check_timeout,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def values_changed(self, changes: dict) -> str | None:
         try:
@@ -94,12 +105,30 @@ class ControllerNode(SuiteNode):
         except PronkError as exc:
             self.diagnostics.count("rejected_apex", f"rejected ApexState {message.stride}: {exc}")
             return
+        stamp = message.header.stamp
+        if problem := self.run.apex_problem(message.run_id, sample.stride, stamp):
+            self.diagnostics.count("rejected_apex", f"rejected ApexState {message.stride}: "
+                                   f"{problem}")
+            return
+        if message.run_id != self.run.run_id:
+            self.follow(message.run_id)
+        self.run.accept_apex(message.run_id, sample.stride, stamp)
         if self.pending is not None:
             self.diagnostics.count("missed_estimate", f"apex {sample.stride} arrived before "
                                    f"apex {self.pending[0].stride} was answered")
             self.solve(self.k_hat)
-        self.pending, self.pending_since = (sample, message.header.stamp), time.monotonic()
+        self.pending, self.pending_since = (sample, stamp), time.monotonic()
         self.try_solve()
+
+    def follow(self, run_id: int) -> None:
+        """Serve run ``run_id`` from now on, resuming from its latest estimate if one came."""
+        self.estimates = {n: e for n, e in self.estimates.items() if e[2] == run_id}
+        if self.estimates:
+            self.k_hat, output_bias, _, _ = self.estimates[max(self.estimates)]
+            if output_bias is not None:
+                self.output_bias = output_bias
+            self.get_logger().info(f"resuming run {run_id} from its estimate of stride "
+                                   f"{max(self.estimates)}: k_hat = {self.k_hat:.6g} N/m")
 
     def on_estimate(self, message: StiffnessEstimate) -> None:
         try:
@@ -108,12 +137,22 @@ class ControllerNode(SuiteNode):
             self.diagnostics.count("rejected_estimate",
                                    f"rejected StiffnessEstimate {message.stride}: {exc}")
             return
+        low, high = (b * self.step.initial_stiffness for b in self.step.scenario.adapter.band)
+        problem = self.run.answer_problem(message.run_id, estimate.stride, message.header.stamp)
+        if problem is None and not low <= estimate.stiffness <= high:
+            problem = (f"k_hat = {estimate.stiffness:.6g} N/m is outside the adapter's band "
+                       f"[{low:.6g}, {high:.6g}] N/m")
+        if problem is not None:
+            self.diagnostics.count("rejected_estimate",
+                                   f"rejected StiffnessEstimate {message.stride}: {problem}")
+            return
         self.adapter_seen = True
         self.adapter_responsive = True
         update = estimate.update
         moved = update.output_bias != update.previous_output_bias
         self.estimates[estimate.stride] = (update.stiffness,
-                                           update.output_bias if moved else None)
+                                           update.output_bias if moved else None,
+                                           message.run_id, message.header.stamp)
         for old in [s for s in self.estimates if s < estimate.stride - 8]:
             del self.estimates[old]
         self.try_solve()
@@ -138,8 +177,15 @@ class ControllerNode(SuiteNode):
             return
         stride = self.pending[0].stride
         if stride in self.estimates:
-            self.solve(*self.estimates[stride])
-        elif stride == 0 or not self.waiting_for_adapter():
+            k_hat, output_bias, run_id, stamp = self.estimates[stride]
+            if problem := self.run.answer_problem(run_id, stride, stamp):
+                del self.estimates[stride]
+                self.diagnostics.count("rejected_estimate",
+                                       f"rejected StiffnessEstimate {stride}: {problem}")
+            else:
+                self.solve(k_hat, output_bias)
+                return
+        if stride == 0 or not self.waiting_for_adapter():
             self.solve(self.k_hat)
 
     def check_timeout(self) -> None:
@@ -172,8 +218,9 @@ class ControllerNode(SuiteNode):
             return
         elapsed = time.perf_counter() - start
         self.warm = answer.command
-        self.publisher.publish(command_msg(answer, stamp, self.step.scenario.input_set,
-                                           elapsed))
+        message = command_msg(answer, stamp, self.step.scenario.input_set, elapsed)
+        message.run_id = self.run.run_id or 0
+        self.publisher.publish(message)
         self.diagnostics.count("solves")
         if not answer.solution.feasible:
             self.diagnostics.count("not_deadbeat")

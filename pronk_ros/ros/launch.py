@@ -159,8 +159,10 @@ class Monitor:
         from rclpy.executors import SingleThreadedExecutor
 
         from pronk_ros.ros import topics
+        from pronk_ros.ros.run_identity import RunFollower
 
         self.summary = summary
+        self.run = RunFollower()
         self.target = target
         self.context = rclpy.Context()
         rclpy.init(args=[], context=self.context)
@@ -197,15 +199,19 @@ class Monitor:
             error = weighted_error(apex, self.target)
         except (PronkError, ArithmeticError):
             error = math.nan
-        if not math.isfinite(error):  # NaN, a non-positive height, or absurdly far off
+        stamp = message.header.stamp
+        if (not math.isfinite(error)  # NaN, a non-positive height, or absurdly far off
+                or self.run.apex_problem(message.run_id, message.stride, stamp)):
             self.count("monitor.rejected_apex")
             return
+        self.run.accept_apex(message.run_id, message.stride, stamp)
         self.summary.strides = max(self.summary.strides, message.stride)
         self.summary.final_apex = apex
         self.summary.final_error = error
 
     def on_estimate(self, message) -> None:
-        if not (math.isfinite(message.stiffness) and message.stiffness > 0.0):
+        if (not (math.isfinite(message.stiffness) and message.stiffness > 0.0)
+                or self.run.answer_problem(message.run_id, message.stride, message.header.stamp)):
             self.count("monitor.rejected_estimate")
             return
         self.summary.final_stiffness = message.stiffness

@@ -3,6 +3,9 @@
 A node's parameters are either fields of its `Scenario` (same name, e.g. ``target_height``;
 `with_scenario_values` applies them) or fields of its own typed settings dataclass
 (`settings_from`); no node reads a parameter out of a string-keyed dict after start-up.
+Read-only parameters are refused live (rclpy enforces the descriptor); an accepted live change
+of an operationally dangerous one is logged as a warning, which the bag keeps in /rosout next
+to the change itself in /parameter_events.
 """
 
 from __future__ import annotations
@@ -25,6 +28,8 @@ from pronk_ros.core.errors import PronkError
 from pronk_ros.core.scenario import Scenario, load_scenario
 
 Settings = TypeVar("Settings")
+MAP_CHANGE = "the map changes under the adapted k_hat"
+NEW_TARGET = "a new target: the robot is steered to it from the next stride"
 
 
 @dataclass(frozen=True)
@@ -38,6 +43,7 @@ class Spec:
     high: float | None = None
     choices: tuple[str, ...] = ()
     read_only: bool = False
+    danger: str = ""  # what an accepted live change does to a running robot (logged)
 
     def descriptor(self) -> ParameterDescriptor:
         descriptor = ParameterDescriptor(name=self.name, description=self.description,
@@ -106,10 +112,29 @@ def declare_parameters(node: Node, specs: Sequence[Spec],
             veto = on_change(changes)
             if veto is not None:
                 return SetParametersResult(successful=False, reason=veto)
+        for name, value in changes.items():
+            if by_name[name].danger:
+                node.get_logger().warning(f"event: parameter {name} changed to {value!r} "
+                                          f"mid-run: {by_name[name].danger}")
         return SetParametersResult(successful=True)
 
     node.add_on_set_parameters_callback(validate)
     return values
+
+
+def refuse_sim_time(node: Node, reason: str) -> None:
+    """Refuse ``use_sim_time`` = true, at start (PronkError) and live (vetoed); ``reason`` says
+    why it would wedge the node."""
+    problem = f"use_sim_time must stay false: {reason}"
+    if node.get_parameter("use_sim_time").value:
+        raise PronkError(f"invalid parameter: {problem}")
+
+    def veto(parameters: list[Parameter]) -> SetParametersResult:
+        if any(p.name == "use_sim_time" and p.value is True for p in parameters):
+            return SetParametersResult(successful=False, reason=problem)
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(veto)
 
 
 def map_specs(scenario: Scenario) -> list[Spec]:
@@ -117,17 +142,19 @@ def map_specs(scenario: Scenario) -> list[Spec]:
     return [
         Spec("map_stiffness_error", scenario.map_stiffness_error, "initial map stiffness "
              "k_hat relative to the plant's template, as a fraction (-0.2: 20 % low) [-]",
-             -0.9, 5.0),
+             -0.9, 5.0, danger="k_hat restarts from the new initial value"),
         Spec("map_damping_error", scenario.map_damping_error, "map damping b_hat relative to "
-             "the plant's template, as a fraction [-]", -0.9, 5.0),
+             "the plant's template, as a fraction [-]", -0.9, 5.0, danger=MAP_CHANGE),
         Spec("map_mass_error", scenario.map_mass_error, "map body mass m_hat relative to the "
-             "plant's, as a fraction [-]", -0.9, 5.0),
-        Spec("variant", scenario.variant, "closed-form map variant", choices=("v0", "v1", "v3")),
+             "plant's, as a fraction [-]", -0.9, 5.0, danger=MAP_CHANGE),
+        Spec("variant", scenario.variant, "closed-form map variant", choices=("v0", "v1", "v3"),
+             danger=MAP_CHANGE),
         Spec("map_output_bias", scenario.map_output_bias, "constant offset of every "
-             "prediction as a fraction of the target apex [-]", -0.5, 0.5),
-        Spec("target_height", scenario.target_height, "target apex height z* [m]", 0.05, 1.0),
+             "prediction as a fraction of the target apex [-]", -0.5, 0.5, danger=MAP_CHANGE),
+        Spec("target_height", scenario.target_height, "target apex height z* [m]", 0.05, 1.0,
+             danger=NEW_TARGET),
         Spec("target_speed", scenario.target_speed, "target apex forward speed [m/s]",
-             0.05, 10.0),
+             0.05, 10.0, danger=NEW_TARGET),
     ]
 
 

@@ -9,6 +9,9 @@ applies the LegCommand answering each apex. Two timing modes:
   The command must arrive before the flight needs it (when the COM falls through the rest leg
   length l0, the highest possible touchdown); otherwise the previous command is applied and a
   deadline miss is counted, as on a real robot.
+
+Every ApexState carries the run identity the simulator drew at its start; it applies only a
+command of its run answering the current apex (its stride and stamp), any other is rejected.
 """
 
 from __future__ import annotations
@@ -23,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from pronk_msgs.msg import ApexState, BodyState, GaitEvent, LegCommand
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
 from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
 
@@ -44,11 +49,13 @@ from pronk_ros.ros.diagnostics import NodeDiagnostics
 from pronk_ros.ros.node_parameters import (
     Spec,
     declare_parameters,
+    refuse_sim_time,
     scenario_parameter,
     settings_from,
     with_scenario_values,
 )
 from pronk_ros.ros.robot_view import RobotView
+from pronk_ros.ros.run_identity import new_run_id, same_stamp
 from pronk_ros.ros.spin import SuiteNode, spin_node
 
 TICK = 0.002  # s, wall clock
@@ -106,7 +113,7 @@ class SimNode(SuiteNode):
             Spec("mode", d.mode, "timing mode", choices=("lockstep", "realtime"),
                  read_only=True),
             Spec("rate_factor", d.rate_factor, "realtime: simulated seconds per wall second "
-                 "[-]", 0.01, 100.0),
+                 "[-]", 0.01, 100.0, danger="simulated time runs at the new rate from now on"),
             Spec("body_state_rate", d.body_state_rate, "BodyState sample rate in simulated "
                  "time, 0 = off [Hz]", 0.0, 10000.0, read_only=True),
             Spec("robot_view", d.robot_view, "publish the robot's markers and TF with every "
@@ -121,6 +128,7 @@ class SimNode(SuiteNode):
                  choices=("stop", "reset")),
         ]
         values = declare_parameters(self, specs, on_change=self.values_changed)
+        refuse_sim_time(self, "the simulator is the source of /clock")
         self.scenario = s = with_scenario_values(s, values)
         self.settings = settings_from(d, values)
         self.diagnostics = NodeDiagnostics(self)
@@ -130,6 +138,7 @@ class SimNode(SuiteNode):
         self.rest_length = s.map_params().rest_length
         self.apex = s.initial
         self.stride = 0
+        self.run_id = new_run_id()
         self.falls = 0
         self.last_command = s.fallback_command()
         plant_stride(s, self.apex, self.last_command, 0)  # compile/load the plant before timing
@@ -152,7 +161,8 @@ class SimNode(SuiteNode):
                      else None)
         self.create_subscription(LegCommand, topics.LEG_COMMAND, self.on_command,
                                  topics.RECENT_ANSWER_QOS)
-        self.create_timer(TICK, self.tick)
+        # Wall time, whatever the node's clock: the simulator drives /clock with this timer.
+        self.create_timer(TICK, self.tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"{s.plant} plant, scenario {s.name}, {s.strides} strides, "
                                f"{self.settings.mode} mode")
 
@@ -162,6 +172,9 @@ class SimNode(SuiteNode):
             settings = settings_from(self.settings, changes)
         except PronkError as exc:
             return str(exc)
+        if self.realtime and self.state in (SimState.FLIGHT, SimState.PLAYING):
+            now = time.monotonic()  # the simulated time reached so far stays where it is
+            self.sim0, self.wall0 = self.sim_now(now), now
         self.scenario, self.settings = scenario, settings
         return None
 
@@ -172,6 +185,10 @@ class SimNode(SuiteNode):
         except PronkError as exc:
             self.diagnostics.count("rejected_command",
                                    f"rejected LegCommand {message.stride}: {exc}")
+            return
+        if problem := self.command_problem(message):
+            self.diagnostics.count("rejected_command",
+                                   f"rejected LegCommand {message.stride}: {problem}")
             return
         self.controller_seen = True
         if self.state is SimState.DRAINING:
@@ -185,6 +202,17 @@ class SimNode(SuiteNode):
         if self.state is SimState.WAITING:
             self.start_clock()
             self.run_stride(command)
+
+    def command_problem(self, message: LegCommand) -> str | None:
+        """Why a command is not one of this run that answers an apex published so far."""
+        if message.run_id != self.run_id:
+            return f"of run {message.run_id}, not of this run {self.run_id}"
+        if message.stride > self.stride:
+            return f"answers stride {message.stride}, not reached yet (at {self.stride})"
+        if message.stride == self.stride and not same_stamp(message.header.stamp,
+                                                            time_msg(self.apex.time)):
+            return "not stamped with the stamp of the apex it answers"
+        return None
 
     # -- the clock ------------------------------------------------------------------------
     def tick(self) -> None:
@@ -239,7 +267,7 @@ class SimNode(SuiteNode):
 
     # -- the plant ------------------------------------------------------------------------
     def publish_apex(self) -> None:
-        self.apex_pub.publish(apex_msg(ApexSample(self.stride, self.apex)))
+        self.apex_pub.publish(self.apex_message())
         self.since = time.monotonic()
         if not self.realtime or self.stride == 0:
             # Lockstep, and the first stride of a realtime run: the robot starts once the
@@ -302,7 +330,7 @@ class SimNode(SuiteNode):
         self.apex = apex
         self.stride += 1
         if self.stride >= self.scenario.strides:
-            self.apex_pub.publish(apex_msg(ApexSample(self.stride, self.apex)))
+            self.apex_pub.publish(self.apex_message())
             self.finish()
         else:
             self.publish_apex()
@@ -342,6 +370,11 @@ class SimNode(SuiteNode):
         self.since = time.monotonic()
 
     # -- messages -------------------------------------------------------------------------
+    def apex_message(self) -> ApexState:
+        message = apex_msg(ApexSample(self.stride, self.apex))
+        message.run_id = self.run_id
+        return message
+
     def enqueue(self, sim_time: float, publish: Callable[[], None]) -> None:
         bisect.insort(self.queue, Outgoing(sim_time, publish), key=lambda item: item.time)
 

@@ -159,7 +159,7 @@ def test_yaml_text_looks_like_ros2_topic_echo() -> None:
     message.header.frame_id = "world"
     assert yaml_text(message_to_data(message)) == (
         "header:\n  stamp:\n    sec: 0\n    nanosec: 0\n  frame_id: world\nstride: 3\n"
-        "height: 0.5\nspeed: 1.25\npitch: 0.0\npitch_rate: 0.0\nposition: 0.0")
+        "run_id: 0\nheight: 0.5\nspeed: 1.25\npitch: 0.0\npitch_rate: 0.0\nposition: 0.0")
     assert yaml_text(0.5) == "0.5"
     assert yaml_text("") == "''"
     assert yaml_text([1.0, 2.0]) == "- 1.0\n- 2.0"
@@ -187,7 +187,7 @@ def test_now_and_auto_take_the_given_clock() -> None:
 
 
 @pytest.mark.parametrize(("data", "says"), [
-    ({"hieght": 0.5}, r"no field 'hieght' \(fields: header, stride, height"),
+    ({"hieght": 0.5}, r"no field 'hieght' \(fields: header, stride, run_id, height"),
     ({"height": "high"}, r"field 'height': expected a number \(double\), got 'high'"),
     ({"height": True}, "expected a number"),
     ({"stride": -1}, r"field 'stride': expected an integer in \[0, 4294967295\]"),

@@ -49,7 +49,9 @@ def test_malformed_messages_are_rejected_counted_and_nothing_is_lost(
     assert wait_for_subscribers(node, topics.APEX, 3, timeout=60)
     assert wait_for_subscribers(node, topics.STIFFNESS, 2, timeout=60)
     bad_apex.publish(ApexState(stride=0, height=math.nan, speed=1.6))
+    bad_apex.publish(ApexState(stride=0, height=1e308, speed=1.6))  # killed both nodes
     bad_estimate.publish(StiffnessEstimate(stride=1, stiffness=-5.0))
+    bad_estimate.publish(StiffnessEstimate(stride=1, stiffness=1e12))
     from rclpy.duration import Duration
 
     assert bad_apex.wait_for_all_acked(Duration(seconds=10))
@@ -71,11 +73,11 @@ def test_malformed_messages_are_rejected_counted_and_nothing_is_lost(
     while time.monotonic() < deadline:
         controller = counters(diagnostics.messages[topics.DIAGNOSTICS], "pronk_controller")
         adapter = counters(diagnostics.messages[topics.DIAGNOSTICS], "pronk_adapter")
-        if controller.get("rejected_estimate") and adapter.get("rejected_apex"):
+        if controller.get("rejected_estimate") == 2 and adapter.get("rejected_apex") == 2:
             break
         time.sleep(0.2)
-    assert controller.get("rejected_apex") == 1 and controller.get("rejected_estimate") == 1
-    assert adapter.get("rejected_apex") == 1
+    assert controller.get("rejected_apex") == 2 and controller.get("rejected_estimate") == 2
+    assert adapter.get("rejected_apex") == 2
     assert "rejected StiffnessEstimate 1" in ros_processes.processes[0].output
 
 
