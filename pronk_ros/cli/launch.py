@@ -85,6 +85,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="wait S seconds before a respawn (default 1)")
     parser.add_argument("--respawn-limit", type=non_negative_int, default=3, metavar="N",
                         help="respawn a node at most N times (default 3)")
+    parser.add_argument("--miss-budget", type=non_negative_float, default=0.05,
+                        metavar="FRACTION", help="exit 1 when more than this fraction of the "
+                        "strides ran on a fallback command (default 0.05); a bag that lost "
+                        "messages always exits 1")
     parser.add_argument("--domain-id", type=domain_id,
                         help="ROS_DOMAIN_ID, 0..232 (default: $ROS_DOMAIN_ID if set, else a free "
                              "one in 1..100)")
@@ -127,7 +131,8 @@ def run(args: argparse.Namespace) -> int:
                             respawn=tuple(args.respawn), respawn_delay=args.respawn_delay,
                             respawn_limit=args.respawn_limit, domain_id=domain,
                             colour=not args.no_colour and not os.environ.get("NO_COLOR"),
-                            extra_nodes=extra_nodes, status_every=status_every(args))
+                            extra_nodes=extra_nodes, status_every=status_every(args),
+                            miss_budget=args.miss_budget)
     if args.params_file:
         from pronk_ros.cli.params_file import load_params_file, merged
         from pronk_ros.ros.launch import node_specs

@@ -10,6 +10,7 @@ stopping everything with SIGINT -> SIGTERM -> SIGKILL escalation; Ctrl-C does th
 from __future__ import annotations
 
 import math
+import re
 import signal
 import sys
 import threading
@@ -76,6 +77,7 @@ class LaunchOptions:
     extra_nodes: tuple[NodeSpec, ...] = ()
     monitor_subscribers: int = 1
     status_every: float = 0.0  # s, wall: a progress line this often (0: none)
+    miss_budget: float = 0.05  # fraction of the strides that may run on a fallback command
 
 
 def node_specs(options: LaunchOptions, scenario: Scenario) -> list[NodeSpec]:
@@ -122,10 +124,20 @@ class LaunchSummary:
     respawns: int = 0
     interrupted: bool = False
     wall_time: float = 0.0
+    missed_strides: int = 0  # strides the simulator ran on a fallback command
+    miss_budget: float = 0.05  # fraction of the strides allowed to be missed
+    bag_loss: tuple[int, int] | None = None  # the recorder's sequence gaps and DDS losses
+
+    @property
+    def over_budget(self) -> bool:
+        return self.missed_strides > self.miss_budget * self.strides
 
     @property
     def ok(self) -> bool:
-        return not self.deaths and not self.interrupted and all(r.clean for r in self.reports)
+        """Nothing died, nothing was interrupted, every process ended cleanly, the bag lost
+        nothing and the missed strides stayed within the budget."""
+        return (not self.deaths and not self.interrupted and all(r.clean for r in self.reports)
+                and not any(self.bag_loss or ()) and not self.over_budget)
 
     def text(self, target: Apex) -> str:
         lines = [f"strides:          {self.strides}"]
@@ -140,7 +152,15 @@ class LaunchSummary:
         if self.final_stiffness is not None:
             lines.append(f"final k_hat:      {self.final_stiffness:.1f} N/m")
         misses = ", ".join(f"{k} {v}" for k, v in sorted(self.misses.items())) or "none"
-        lines += [f"misses:           {misses}", f"falls:            {self.falls}",
+        over = " (over budget)" if self.over_budget else ""
+        lines += [f"misses:           {misses}",
+                  f"missed strides:   {self.missed_strides} of {self.strides} (budget "
+                  f"{self.miss_budget:.0%}){over}"]
+        if self.bag_loss is not None:
+            gaps, lost = self.bag_loss
+            lines.append(f"bag lost:         {'none' if gaps + lost == 0 else 'MESSAGES'} "
+                         f"(sequence gaps {gaps}, DDS lost {lost})")
+        lines += [f"falls:            {self.falls}",
                   f"respawns:         {self.respawns}",
                   f"wall time:        {self.wall_time:.1f} s"]
         lines += [f"process:          {r.describe()}" for r in self.reports]
@@ -308,6 +328,7 @@ def launch(options: LaunchOptions, scenario: Scenario,
             for name in order:
                 summary.reports.append(running[name].stop())
             monitor.close()
+            account_final_counts(summary, running, options.miss_budget)
             signal.signal(signal.SIGINT, previous)
             signal.signal(signal.SIGTERM, previous_term)
     summary.wall_time = time.monotonic() - started
@@ -324,6 +345,31 @@ def status_line(summary: LaunchSummary, strides: int, elapsed: float) -> str:
     misses = sum(summary.misses.values())
     parts += [f"misses {misses}", f"falls {summary.falls}"]
     return "status: " + ", ".join(parts)
+
+
+def final_counts(output: str, name: str) -> dict[str, int]:
+    """The ``key=N`` counters of the summary line a node logs when it stops."""
+    for line in reversed(output.splitlines()):
+        if line.startswith(f"{name}: "):
+            return {key: int(n) for key, n in re.findall(r"(\w+)=(\d+)", line)}
+    return {}
+
+
+def account_final_counts(summary: LaunchSummary, processes: Mapping[str, ManagedProcess],
+                         budget: float) -> None:
+    """The nodes' own final counts (the monitor's diagnostics lag by up to a second), the
+    strides run on a fallback command, and what the recorder lost."""
+    summary.miss_budget = budget
+    for name, process in processes.items():
+        output = process.output
+        counts = final_counts(output, name)
+        summary.misses.update({f"{name}.{k}": n for k, n in counts.items()
+                               if k.startswith(("missed", "rejected"))})
+        if name == "pronk_sim":
+            summary.missed_strides = (counts.get("missed_deadline", 0)
+                                      + counts.get("missed_command", 0))
+        if loss := re.search(r"sequence gaps (\d+), DDS lost (\d+)", output):
+            summary.bag_loss = (int(loss[1]), int(loss[2]))
 
 
 def parse_overrides(items: Sequence[str]) -> dict[str, dict[str, object]]:

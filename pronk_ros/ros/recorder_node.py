@@ -15,8 +15,9 @@ What `ros2 bag record` does, on the project's own storage library (`pronk_ros.ba
   only once every other expected topic is subscribed and matched with all its publishers (or
   after ``expected_timeout``). The simulator starts when it sees all its ApexState subscribers,
   so by then every stream of the run is already being recorded.
-* Loss accounting: gaps in the publication sequence numbers of single-publisher topics and the
-  DDS sample-lost events are counted as ``missed_*`` diagnostics.
+* Loss accounting: gaps in the publication sequence numbers of each publisher (told apart by
+  continuity: rmw gives a message no publisher id, `Recording.sequence_gap`) and the DDS
+  sample-lost events are counted as ``missed_*`` diagnostics.
 * Shutdown: SIGINT and SIGTERM set a flag (rclpy's own handlers would shut the context down and
   lose what is still queued); the node then keeps taking messages until the graph is quiet for
   ``QUIET`` (at most ``MAX_DRAIN``), finalises the bag (last chunk, summary, footer,
@@ -174,18 +175,36 @@ def recorder_spec(output: Path, *, adapter: bool, robot_view: bool = False,
 class Recording:
     """One recorded topic: its subscription and what arrived (slots: touched per message)."""
 
-    __slots__ = ("name", "type_name", "subscription", "count", "last_sequence",
-                 "single_publisher", "gaps", "lost")
+    __slots__ = ("name", "type_name", "subscription", "count", "streams", "gaps", "lost")
 
     def __init__(self, name: str, type_name: str) -> None:
         self.name = name
         self.type_name = type_name
         self.subscription: Any = None
         self.count = 0
-        self.last_sequence: int | None = None
-        self.single_publisher = False
+        self.streams: list[int] = []  # the last sequence number of each publisher's stream
         self.gaps = 0
         self.lost = 0
+
+    def sequence_gap(self, sequence: int) -> int:
+        """How many messages of its publisher are missing before publication ``sequence``.
+
+        A message continues the stream whose last number precedes it; one that continues no
+        stream starts a new one while there are fewer streams than matched publishers (a new
+        or restarted publisher: a second publisher does not switch the counting off), else it
+        follows the highest stream below it after a gap.
+        """
+        streams = self.streams
+        if sequence - 1 in streams:
+            streams[streams.index(sequence - 1)] = sequence
+            return 0
+        below = [last for last in streams if last < sequence]
+        if not below or len(streams) < self.subscription.get_publisher_count():
+            streams.append(sequence)
+            return 0
+        last = max(below)
+        streams[streams.index(last)] = sequence
+        return sequence - last - 1
 
 
 def _string_array(node: Node, name: str, description: str) -> list[str]:
@@ -281,12 +300,7 @@ class RecorderNode(Node):
     # -- discovery ------------------------------------------------------------------------
     def discover(self) -> None:
         for name, types in self.get_topic_names_and_types():
-            recording = self.recordings.get(name)
-            if recording is not None:
-                single = self.count_publishers(name) == 1
-                if not single:
-                    recording.last_sequence = None
-                recording.single_publisher = single
+            if name in self.recordings:
                 continue
             if name in self.skipped or not self.selection.selects(name):
                 continue
@@ -339,7 +353,6 @@ class RecorderNode(Node):
             self.skip(name, str(exc))
             return
         recording = Recording(name, type_name)
-        recording.single_publisher = len(publishers) == 1
         qos = subscription_qos(offered, self.depth)
         events = SubscriptionEventCallbacks(
             message_lost=lambda status: self.on_lost(recording, status.total_count_change),
@@ -368,12 +381,9 @@ class RecorderNode(Node):
         live = self.live
 
         def record(data: bytes, info: dict[str, Any]) -> None:
-            sequence = info["publication_sequence_number"]
-            last = recording.last_sequence
-            if last is not None and sequence > last + 1:
-                recording.gaps += sequence - last - 1
-                counts["missed_sequence_gap"] += sequence - last - 1
-            recording.last_sequence = sequence if recording.single_publisher else None
+            if gap := recording.sequence_gap(info["publication_sequence_number"]):
+                recording.gaps += gap
+                counts["missed_sequence_gap"] += gap
             log_time = clock.now().nanoseconds if sim_time else info["received_timestamp"]
             write(name, data, log_time, info["source_timestamp"])
             if live is not None:

@@ -223,3 +223,50 @@ def test_hostile_apexes_neither_blind_nor_fool_the_summary(ros_domain: int) -> N
     assert re.search(r"strides: +40\n", output), output
     assert "monitor.rejected_apex 3" in output, output
     assert re.search(r"final error: .*norm \d+\.\d+%", output), output
+
+
+def test_missed_strides_beyond_the_budget_fail_the_launch(ros_domain: int,
+                                                          collector_factory) -> None:
+    """Before: a run whose controller froze for seconds reported misses and exited 0."""
+    from pronk_msgs.msg import ApexState
+
+    from pronk_ros.ros import topics
+
+    collector = collector_factory({topics.APEX: ApexState})
+    launcher = start_launcher(ros_domain, "--mode", "realtime", "--rate-factor", "4",
+                              "--strides", "60", "--no-adapter", "--param",
+                              "pronk_sim:on_fall:=reset")
+    lines: list[str] = []
+    pid = int(read_until(launcher, r"pronk_controller \(pid (\d+)\)", lines)[1])
+    assert collector.wait_for(topics.APEX, 5, timeout=60), "".join(lines)
+    os.kill(pid, signal.SIGSTOP)  # 3 s of wall time: ~12 s of simulated strides
+    time.sleep(3.0)
+    os.kill(pid, signal.SIGCONT)
+    rest, _ = launcher.communicate(timeout=180)
+    output = "".join(lines) + rest
+    missed = re.search(r"missed strides: +(\d+) of 60 \(budget 5%\) \(over budget\)", output)
+    assert missed and int(missed[1]) > 3, output
+    assert launcher.returncode == 1, output
+    assert re.search(r"final error: .*norm \d+\.\d+%", output), output
+
+
+def test_a_bag_that_lost_messages_fails_the_launch(tmp_path: Path, ros_domain: int) -> None:
+    """Before: a recorder that lost messages (stopped, with a short queue) still gave exit 0."""
+    launcher = subprocess.Popen(
+        [sys.executable, "-m", "pronk_ros.cli", "launch", "--param", "pronk_sim:plant:=slip",
+         "--no-colour", "--domain-id", str(ros_domain), "--strides", "150", "--bag",
+         str(tmp_path / "lossy"), "--param", "pronk_recorder:queue_depth:=5"],
+        env=ros_environment(domain_id=ros_domain), stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT, text=True, cwd=tmp_path)
+    lines: list[str] = []
+    pid = int(read_until(launcher, r"pronk_recorder \(pid (\d+)\)", lines)[1])
+    read_until(launcher, r"plant, scenario", lines)
+    os.kill(pid, signal.SIGSTOP)  # the lockstep run goes on at full speed meanwhile
+    time.sleep(2.0)
+    os.kill(pid, signal.SIGCONT)
+    rest, _ = launcher.communicate(timeout=240)
+    output = "".join(lines) + rest
+    lost = re.search(r"bag lost: +MESSAGES \(sequence gaps (\d+), DDS lost (\d+)\)", output)
+    assert lost and int(lost[1]) + int(lost[2]) > 0, output
+    assert launcher.returncode == 1, output
+    assert re.search(r"final k_hat: +\d+\.\d N/m", output), output

@@ -358,6 +358,54 @@ def test_sigkill_then_recover_keeps_a_gapless_prefix(tmp_path: Path, ros_process
     print(f"stale recorder endpoints gone after {time.monotonic() - started:.1f} s")
 
 
+@pytest.mark.ros
+def test_a_second_publisher_does_not_switch_gap_counting_off(tmp_path: Path, ros_processes,
+                                                             collector_factory) -> None:
+    """A stopped recorder with a short queue loses messages of one of two publishers: the
+    gaps are counted per publisher (before, any second publisher switched the counting off)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from tests.ros.test_faults import counters
+
+    diagnostics = collector_factory({topics.DIAGNOSTICS: DiagnosticArray},
+                                    topics.DIAGNOSTICS_QOS)
+    recorder = ros_processes.start_module(
+        "recorder", "pronk_ros.ros.recorder_node", "--ros-args", "-p",
+        f"output:={tmp_path / 'gaps'}", "-p", f"topics:=['{topics.APEX}']",
+        "-p", "queue_depth:=10")
+    node = diagnostics.node
+    real, second = (node.create_publisher(ApexState, topics.APEX, COLLECTOR_QOS)
+                    for _ in range(2))
+    key = f"recorded {topics.APEX}"
+
+    def recorded() -> int:
+        return counters(diagnostics.messages[topics.DIAGNOSTICS], "pronk_recorder").get(key, 0)
+
+    deadline = time.monotonic() + 60
+    while recorded() < 10 and time.monotonic() < deadline:
+        if real.get_subscription_count() and second.get_subscription_count():
+            for publisher in (real, second):  # one of each until both streams are recorded
+                publisher.publish(ApexState(stride=1, height=0.2, speed=1.6))
+        time.sleep(1.0)
+    before = recorded()
+    assert before >= 10, recorder.output
+    recorder.send(signal.SIGSTOP)
+    try:
+        for stride in range(200):  # far more than the recorder's queue of 10 holds
+            real.publish(ApexState(stride=stride, height=0.2, speed=1.6))
+        second.publish(ApexState(stride=7, height=0.2, speed=1.6))
+        time.sleep(1.0)
+    finally:
+        recorder.send(signal.SIGCONT)
+    time.sleep(3.0)
+    recorder.stop()
+    counts, gaps, lost = recorder_counts(recorder.output)
+    print(f"two publishers, recorder stopped: {counts[topics.APEX]} recorded, {gaps} counted "
+          f"as sequence gaps, {lost} DDS lost, of {before + 201}")
+    assert gaps > 100, recorder.output
+    assert counts[topics.APEX] + gaps == before + 201, recorder.output
+
+
 # -- the functional parts ---------------------------------------------------------------------
 def test_selection_like_ros2_bag_record() -> None:
     listed = TopicSelection(topics=("pronk/apex", "/_hidden"))
