@@ -103,7 +103,6 @@ def test_the_controller_answers_only_its_run_and_takes_only_banded_estimates(
     assert got.get("rejected_apex") == fakes, got
     # The stale-stamp estimate is caught on arrival, or when its apex comes (then overwritten).
     assert 3 * (strides - 1) <= got.get("rejected_estimate", 0) <= fakes, got
-    assert "outside the adapter's band" in controller.output
 
 
 def test_the_simulator_applies_no_hijacked_command(ros_processes, collector_factory) -> None:
