@@ -80,7 +80,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "{name: value}}}, node names or /** wildcards (repeatable, later "
                         "files win)")
     parser.add_argument("--respawn", action="append", default=[], metavar="NODE",
-                        help="respawn NODE if it dies (repeatable)")
+                        help="respawn NODE too if it dies (repeatable; the controller and the "
+                             "adapter are respawned by default)")
+    parser.add_argument("--no-respawn", action="store_true",
+                        help="respawn no node by default: a dead node ends the run")
     parser.add_argument("--respawn-delay", type=non_negative_float, default=1.0, metavar="S",
                         help="wait S seconds before a respawn (default 1)")
     parser.add_argument("--respawn-limit", type=non_negative_int, default=3, metavar="N",
@@ -128,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
                             mode=args.mode, strides=args.strides, rate_factor=args.rate_factor,
                             body_state_rate=args.body_state_rate,
                             robot_view=not args.no_robot_view, overrides=overrides,
-                            respawn=tuple(args.respawn), respawn_delay=args.respawn_delay,
+                            respawn=respawned(args), respawn_delay=args.respawn_delay,
                             respawn_limit=args.respawn_limit, domain_id=domain,
                             colour=not args.no_colour and not os.environ.get("NO_COLOR"),
                             extra_nodes=extra_nodes, status_every=status_every(args),
@@ -167,6 +170,12 @@ def status_every(args: argparse.Namespace) -> float:
     if args.status_every is not None:
         return args.status_every
     return 5.0 if args.mode == "realtime" else 0.0
+
+
+def respawned(args: argparse.Namespace) -> tuple[str, ...]:
+    from pronk_ros.ros.launch import DEFAULT_RESPAWN
+
+    return (() if args.no_respawn else DEFAULT_RESPAWN) + tuple(args.respawn)
 
 
 def reach(domain: int) -> str:

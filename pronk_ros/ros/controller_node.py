@@ -67,6 +67,7 @@ class ControllerNode(SuiteNode):
         self.k_hat = self.step.initial_stiffness
         self.output_bias = self.step.initial_output_bias
         self.warm: Command | None = None
+        self.answered = -1  # the stride of the last apex answered
         self.run = RunFollower()
         # stride -> (k_hat, the output bias when the adapter moved it: law "mit2"; else None,
         # the estimate's run_id and stamp)
@@ -185,7 +186,9 @@ class ControllerNode(SuiteNode):
             else:
                 self.solve(k_hat, output_bias)
                 return
-        if stride == 0 or not self.waiting_for_adapter():
+        # The estimate of apex n needs this node's answer to apex n - 1: without one (a
+        # restarted controller) there is none to wait for.
+        if stride == 0 or stride - 1 != self.answered or not self.waiting_for_adapter():
             self.solve(self.k_hat)
 
     def check_timeout(self) -> None:
@@ -221,6 +224,7 @@ class ControllerNode(SuiteNode):
         message = command_msg(answer, stamp, self.step.scenario.input_set, elapsed)
         message.run_id = self.run.run_id or 0
         self.publisher.publish(message)
+        self.answered = sample.stride
         self.diagnostics.count("solves")
         if not answer.solution.feasible:
             self.diagnostics.count("not_deadbeat")

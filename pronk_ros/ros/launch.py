@@ -3,6 +3,9 @@
 Starts pronk_sim, pronk_controller and (unless disabled) pronk_adapter as separate processes
 with the scenario and parameter overrides, in a fresh ROS_DOMAIN_ID with loopback-only
 discovery, prefixes and colours their output, and watches the run through a monitor node.
+The controller and the adapter are respawned by default (`DEFAULT_RESPAWN`, at most
+``respawn_limit`` times each): the simulator's fallback keeps the robot pronking meanwhile and
+the new process resumes from the adapter's last estimate (transient local).
 The launch ends when the simulator finishes or a node dies (unless it is to be respawned),
 stopping everything with SIGINT -> SIGTERM -> SIGKILL escalation; Ctrl-C does the same.
 """
@@ -30,6 +33,9 @@ NOT_FINITE = {"nan", "inf", "infinity"}
 COLOURS = ("\033[36m", "\033[33m", "\033[35m", "\033[32m", "\033[34m")
 RESET = "\033[0m"
 POLL = 0.05  # s
+SIM = "pronk_sim"
+#: The nodes respawned unless the launch says otherwise: both keep no state a restart loses.
+DEFAULT_RESPAWN = ("pronk_controller", "pronk_adapter")
 
 
 @dataclass(frozen=True)
@@ -69,7 +75,7 @@ class LaunchOptions:
     body_state_rate: float = 100.0
     robot_view: bool = True
     overrides: dict[str, dict[str, object]] = field(default_factory=dict)
-    respawn: tuple[str, ...] = ()
+    respawn: tuple[str, ...] = DEFAULT_RESPAWN
     respawn_delay: float = 1.0
     respawn_limit: int = 3
     domain_id: int | None = None
@@ -322,9 +328,12 @@ def launch(options: LaunchOptions, scenario: Scenario,
                 time.sleep(POLL)
             summary.interrupted = interrupted.is_set() and not summary.deaths
         finally:
-            # The suite first, observers (the recorder) last, so they see the final messages.
+            # The simulator first: it ends on a complete stride and waits for its answers (a
+            # controller stopped before it would leave it pronking on its fallback); then the
+            # rest of the suite, observers (the recorder) last, so they see the final messages.
             observers = [spec.name for spec in options.extra_nodes]
-            order = [n for n in reversed(list(running)) if n not in observers] + observers
+            suite = [n for n in reversed(list(running)) if n not in observers + [SIM]]
+            order = [SIM, *suite, *observers]
             for name in order:
                 summary.reports.append(running[name].stop())
             monitor.close()

@@ -12,6 +12,8 @@ applies the LegCommand answering each apex. Two timing modes:
 
 Every ApexState carries the run identity the simulator drew at its start; it applies only a
 command of its run answering the current apex (its stride and stamp), any other is rejected.
+Ctrl-C (`stop`) ends the run on a complete stride: the current apex (or, once its stride is
+decided, the next one) is the last, and the simulator waits for its answer as at a normal end.
 """
 
 from __future__ import annotations
@@ -61,6 +63,7 @@ from pronk_ros.ros.spin import SuiteNode, spin_node
 TICK = 0.002  # s, wall clock
 DRAIN_TIMEOUT = 1.0  # s, wall clock: longest wait for the answer to the final apex
 ACK_TIMEOUT = 5.0  # s, wall clock: longest wait for the readers' acknowledgements at the end
+ACK_SLICE = 0.1  # s, wall clock: the longest single wait for them (signals run in between)
 OVERRUN_SLACK = 0.002  # s, wall clock: how far the simulator may lag before it slips its clock
 
 
@@ -153,6 +156,7 @@ class SimNode(SuiteNode):
         self.deadline = 0.0
         self.clock_time = 0.0  # realtime: the latest /clock published
         self.finished: int | None = None
+        self.stopping = False
         self.apex_pub = self.create_publisher(ApexState, topics.APEX, topics.GAIT_QOS)
         self.event_pub = self.create_publisher(GaitEvent, topics.GAIT_EVENT, topics.GAIT_QOS)
         self.body_pub = self.create_publisher(BodyState, topics.BODY_STATE, topics.STREAM_QOS)
@@ -214,9 +218,18 @@ class SimNode(SuiteNode):
             return "not stamped with the stamp of the apex it answers"
         return None
 
+    def stop(self) -> None:
+        self.stopping = True  # acted on by the next tick, outside the signal handler
+
     # -- the clock ------------------------------------------------------------------------
     def tick(self) -> None:
         now = time.monotonic()
+        if self.stopping and self.state is SimState.STARTING:
+            self.finished = 0
+            return
+        if self.stopping and self.state in (SimState.WAITING, SimState.FLIGHT):
+            self.finish()  # the current apex is the last one: its stride never starts
+            return
         if self.state is SimState.STARTING:
             # Matched readers of our own publisher, not just graph entries: a reader in the graph
             # may not be matched yet, and would miss what is published before.
@@ -237,6 +250,7 @@ class SimNode(SuiteNode):
         if self.state in (SimState.FLIGHT, SimState.PLAYING):
             self.play(self.sim_now(now))
         elif self.state is SimState.DRAINING and (now - self.since > DRAIN_TIMEOUT
+                                           or self.stride in self.received
                                            or self.count_publishers(topics.LEG_COMMAND) == 0):
             self.finished = 0
 
@@ -329,7 +343,7 @@ class SimNode(SuiteNode):
     def next_apex(self, apex: Apex) -> None:
         self.apex = apex
         self.stride += 1
-        if self.stride >= self.scenario.strides:
+        if self.stride >= self.scenario.strides or self.stopping:
             self.apex_pub.publish(self.apex_message())
             self.finish()
         else:
@@ -339,7 +353,7 @@ class SimNode(SuiteNode):
         self.falls += 1
         assert result.failure is not None
         self.get_logger().error(f"fall in stride {self.stride}: {result.failure.value}")
-        if self.settings.on_fall == "stop":
+        if self.settings.on_fall == "stop" or self.stopping:
             self.finish()
             return
         fall_time = result.events[-1].time
@@ -363,7 +377,7 @@ class SimNode(SuiteNode):
         for publisher in (self.apex_pub, self.event_pub, self.body_pub, *views):
             left = deadline - time.monotonic()
             if publisher.get_subscription_count() > 0 and left > 0.0:
-                if not publisher.wait_for_all_acked(Duration(seconds=left)):
+                if not acknowledged(publisher, left):
                     self.diagnostics.count("unacknowledged", f"{publisher.topic_name}: not "
                                            "every reader acknowledged the final messages")
         self.state = SimState.DRAINING
@@ -400,6 +414,19 @@ class SimNode(SuiteNode):
     def summary(self) -> str:
         return (f"pronk_sim: {self.stride} strides, {self.falls} falls, "
                 f"{self.diagnostics.summary()}")
+
+
+def acknowledged(publisher, timeout: float) -> bool:
+    """Wait up to ``timeout`` [s] until every reader acknowledged what ``publisher`` sent.
+
+    In slices of ACK_SLICE: a signal's Python handler runs only between them, so SIGTERM is
+    answered within a slice even when a reader never acknowledges (it is stopped).
+    """
+    deadline = time.monotonic() + timeout
+    while not publisher.wait_for_all_acked(Duration(seconds=min(ACK_SLICE, timeout))):
+        if (timeout := deadline - time.monotonic()) <= 0.0:
+            return False
+    return True
 
 
 def main(args: list[str] | None = None) -> int:

@@ -7,6 +7,7 @@ Both run loopback-only DDS. A suite node declares `SuiteNode`: it ends its own r
 
 from __future__ import annotations
 
+import signal
 import sys
 import threading
 import time
@@ -19,6 +20,7 @@ from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from pronk_ros.core.errors import PronkError
 from pronk_ros.ros.environment import enforce_localhost
@@ -40,6 +42,10 @@ class SuiteNode(Node):
     #: None while running; the process's exit code once the node finished its run.
     finished: int | None = None
 
+    def stop(self) -> None:
+        """Ctrl-C (a first SIGINT): end the run; a node with more to finish overrides it."""
+        self.finished = 0
+
     def summary(self) -> str:
         """One line on what the node did (counts, misses), logged when it stops."""
         raise NotImplementedError
@@ -49,12 +55,24 @@ def spin_node(factory: Callable[[], SuiteNode], name: str,
               args: list[str] | None = None) -> int:
     """Build the node and spin it until Ctrl-C, SIGTERM or ``node.finished``; 0 on success.
 
-    Invalid or unknown parameters exit with 1 and a one-line reason; ``node.summary()`` is
-    logged at the end.
+    A first SIGINT asks the node to stop (`SuiteNode.stop`: the simulator ends on a complete
+    stride); a second one, or SIGTERM, stops it within a spin (0.1 s). rclpy's own handlers are
+    not installed: they shut the context down under a running callback (a FATAL timer
+    traceback when it was waiting for acknowledgements). Invalid or unknown parameters exit
+    with 1 and a one-line reason; ``node.summary()`` is logged at the end.
     """
     enforce_localhost()
-    rclpy.init(args=args)
-    node = None
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node: SuiteNode | None = None
+    received: list[int] = []
+
+    def on_signal(number: int, _frame: object) -> None:
+        received.append(number)
+        if node is None or number != signal.SIGINT or len(received) > 1:
+            raise KeyboardInterrupt
+        node.stop()
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     code = 0
     try:
         node = factory()
@@ -67,7 +85,7 @@ def spin_node(factory: Callable[[], SuiteNode], name: str,
             except RuntimeError:  # RCLError, or a pybind11 cast error of a half-torn-down wait
                 if rclpy.ok():
                     raise
-                break  # SIGINT shut the context down under the executor: a normal stop
+                break  # the context was shut down under the executor: a normal stop
         code = int(node.finished or 0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -75,10 +93,14 @@ def spin_node(factory: Callable[[], SuiteNode], name: str,
         print(f"{name}: error: {exc}", file=sys.stderr)
         code = 1
     finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the summary is printed in any case,
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)  # and SIGTERM still ends a stuck exit
         if node is not None:
             print(node.summary(), file=sys.stderr, flush=True)
             node.destroy_node()
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return code
 
 

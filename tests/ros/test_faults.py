@@ -136,7 +136,7 @@ def test_launcher_reports_a_dead_node_and_stops_everything(ros_domain) -> None:
     launcher = subprocess.Popen(
         [sys.executable, "-m", "pronk_ros.cli", "launch", "--param", "pronk_sim:plant:=slip",
          "--mode", "realtime", "--rate-factor", "4", "--strides", "2000", "--no-colour",
-         "--domain-id", str(ros_domain)],
+         "--no-respawn", "--domain-id", str(ros_domain)],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines = []
     pid = None

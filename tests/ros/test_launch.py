@@ -270,3 +270,38 @@ def test_a_bag_that_lost_messages_fails_the_launch(tmp_path: Path, ros_domain: i
     assert lost and int(lost[1]) + int(lost[2]) > 0, output
     assert launcher.returncode == 1, output
     assert re.search(r"final k_hat: +\d+\.\d N/m", output), output
+
+
+def test_a_killed_controller_is_respawned_and_resumes_from_the_last_estimate(
+        ros_domain: int, collector_factory) -> None:
+    """Before: without --respawn the run ended with the controller; with it, the new controller
+    started from the scenario's k_hat (9600 N/m, not the converged ~16900): +31 % height error
+    for ~8 strides."""
+    from pronk_msgs.msg import LegCommand, StiffnessEstimate
+
+    from pronk_ros.core.scenario import load_scenario
+    from pronk_ros.ros import topics
+
+    collector = collector_factory({topics.LEG_COMMAND: LegCommand,
+                                   topics.STIFFNESS: StiffnessEstimate})
+    launcher = start_launcher(ros_domain, "--strides", "150", "--respawn-delay", "0.2")
+    lines: list[str] = []
+    pid = int(read_until(launcher, r"pronk_controller \(pid (\d+)\)", lines)[1])
+    assert collector.wait_for(topics.LEG_COMMAND, 30, timeout=120), "".join(lines)
+    os.kill(pid, signal.SIGKILL)
+    read_until(launcher, r"respawned pronk_controller \(pid \d+, 1/3\)", lines)
+    rest, _ = launcher.communicate(timeout=240)
+    output = "".join(lines) + rest
+    assert launcher.returncode == 0, output
+    assert "respawns:         1" in output and "pronk_sim: 150 strides" in output, output
+    commands = collector.messages[topics.LEG_COMMAND]
+    estimates = collector.messages[topics.STIFFNESS]
+    strides = [m.stride for m in commands]
+    first_new = next(i for i in range(1, len(strides)) if strides[i] != strides[i - 1] + 1)
+    resumed = commands[first_new]
+    before = [m.stiffness for m in estimates if m.stride <= resumed.stride]
+    initial = load_scenario("stiffness_low_20").map_params().stiffness
+    assert resumed.map_stiffness == before[-1] != initial, (resumed, before[-3:])
+    print(f"controller killed after stride {strides[first_new - 1]}; the respawned one "
+          f"answered stride {resumed.stride} with k_hat {resumed.map_stiffness:.1f} N/m "
+          f"(scenario {initial:.1f})")
