@@ -93,11 +93,10 @@ class AdapterNode(SuiteNode):
         except PronkError as exc:
             self.diagnostics.count("rejected_apex", f"rejected ApexState {message.stride}: {exc}")
             return
-        if problem := self.run.apex_problem(message.run_id, sample.stride, message.header.stamp):
+        if problem := self.run.admit_apex(message.run_id, sample.stride, message.header.stamp):
             self.diagnostics.count("rejected_apex", f"rejected ApexState {message.stride}: "
                                    f"{problem}")
             return
-        self.run.accept_apex(message.run_id, sample.stride, message.header.stamp)
         self.apexes[sample.stride] = (sample, message.header.stamp)
         self.try_update(sample.stride)
 

@@ -107,13 +107,13 @@ class ControllerNode(SuiteNode):
             self.diagnostics.count("rejected_apex", f"rejected ApexState {message.stride}: {exc}")
             return
         stamp = message.header.stamp
-        if problem := self.run.apex_problem(message.run_id, sample.stride, stamp):
+        followed = self.run.run_id
+        if problem := self.run.admit_apex(message.run_id, sample.stride, stamp):
             self.diagnostics.count("rejected_apex", f"rejected ApexState {message.stride}: "
                                    f"{problem}")
             return
-        if message.run_id != self.run.run_id:
+        if message.run_id != followed:
             self.follow(message.run_id)
-        self.run.accept_apex(message.run_id, sample.stride, stamp)
         if self.pending is not None:
             self.diagnostics.count("missed_estimate", f"apex {sample.stride} arrived before "
                                    f"apex {self.pending[0].stride} was answered")

@@ -227,10 +227,9 @@ class Monitor:
             error = math.nan
         stamp = message.header.stamp
         if (not math.isfinite(error)  # NaN, a non-positive height, or absurdly far off
-                or self.run.apex_problem(message.run_id, message.stride, stamp)):
+                or self.run.admit_apex(message.run_id, message.stride, stamp)):
             self.count("monitor.rejected_apex")
             return
-        self.run.accept_apex(message.run_id, message.stride, stamp)
         self.summary.strides = max(self.summary.strides, message.stride)
         self.summary.final_apex = apex
         self.summary.final_error = error

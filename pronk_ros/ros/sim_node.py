@@ -64,6 +64,7 @@ TICK = 0.002  # s, wall clock
 DRAIN_TIMEOUT = 1.0  # s, wall clock: longest wait for the answer to the final apex
 ACK_TIMEOUT = 5.0  # s, wall clock: longest wait for the readers' acknowledgements at the end
 ACK_SLICE = 0.1  # s, wall clock: the longest single wait for them (signals run in between)
+STOP_ACK_TIMEOUT = 2.0  # s, wall clock: the same after Ctrl-C (a dead reader never answers)
 OVERRUN_SLACK = 0.002  # s, wall clock: how far the simulator may lag before it slips its clock
 
 
@@ -372,16 +373,28 @@ class SimNode(SuiteNode):
         Without the acknowledgements a slow reader (a recorder, a test collector) would lose the
         samples still in flight when this node's writers are destroyed.
         """
-        deadline = time.monotonic() + ACK_TIMEOUT
+        deadline = time.monotonic() + (STOP_ACK_TIMEOUT if self.stopping else ACK_TIMEOUT)
         views = self.view.publishers if self.view else ()
         for publisher in (self.apex_pub, self.event_pub, self.body_pub, *views):
             left = deadline - time.monotonic()
             if publisher.get_subscription_count() > 0 and left > 0.0:
-                if not acknowledged(publisher, left):
+                if not self.acknowledged(publisher, left):
                     self.diagnostics.count("unacknowledged", f"{publisher.topic_name}: not "
                                            "every reader acknowledged the final messages")
         self.state = SimState.DRAINING
         self.since = time.monotonic()
+
+    def acknowledged(self, publisher, timeout: float) -> bool:
+        """Wait up to ``timeout`` [s] until every reader acknowledged what ``publisher`` sent.
+
+        In slices of ACK_SLICE: a signal's Python handler runs only between them, so SIGTERM
+        is answered within a slice even when a reader never acknowledges (it is stopped).
+        """
+        deadline = time.monotonic() + timeout
+        while not publisher.wait_for_all_acked(Duration(seconds=min(ACK_SLICE, timeout))):
+            if self.abandoned or (timeout := deadline - time.monotonic()) <= 0.0:
+                return False
+        return True
 
     # -- messages -------------------------------------------------------------------------
     def apex_message(self) -> ApexState:
@@ -414,19 +427,6 @@ class SimNode(SuiteNode):
     def summary(self) -> str:
         return (f"pronk_sim: {self.stride} strides, {self.falls} falls, "
                 f"{self.diagnostics.summary()}")
-
-
-def acknowledged(publisher, timeout: float) -> bool:
-    """Wait up to ``timeout`` [s] until every reader acknowledged what ``publisher`` sent.
-
-    In slices of ACK_SLICE: a signal's Python handler runs only between them, so SIGTERM is
-    answered within a slice even when a reader never acknowledges (it is stopped).
-    """
-    deadline = time.monotonic() + timeout
-    while not publisher.wait_for_all_acked(Duration(seconds=min(ACK_SLICE, timeout))):
-        if (timeout := deadline - time.monotonic()) <= 0.0:
-            return False
-    return True
 
 
 def main(args: list[str] | None = None) -> int:

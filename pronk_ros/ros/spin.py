@@ -41,6 +41,8 @@ class SuiteNode(Node):
 
     #: None while running; the process's exit code once the node finished its run.
     finished: int | None = None
+    #: Set by a second SIGINT or by SIGTERM: end at once; long waits give up between slices.
+    abandoned: bool = False
 
     def stop(self) -> None:
         """Ctrl-C (a first SIGINT): end the run; a node with more to finish overrides it."""
@@ -56,10 +58,12 @@ def spin_node(factory: Callable[[], SuiteNode], name: str,
     """Build the node and spin it until Ctrl-C, SIGTERM or ``node.finished``; 0 on success.
 
     A first SIGINT asks the node to stop (`SuiteNode.stop`: the simulator ends on a complete
-    stride); a second one, or SIGTERM, stops it within a spin (0.1 s). rclpy's own handlers are
-    not installed: they shut the context down under a running callback (a FATAL timer
-    traceback when it was waiting for acknowledgements). Invalid or unknown parameters exit
-    with 1 and a one-line reason; ``node.summary()`` is logged at the end.
+    stride); a second one, or SIGTERM, abandons the run (`SuiteNode.abandoned`): it ends after
+    the running callback, within a spin (0.1 s). No exception is raised into a callback and
+    rclpy's own handlers are not installed: they shut the context down under a running
+    callback (a FATAL timer traceback when it was waiting for acknowledgements). Invalid or
+    unknown parameters exit with 1 and a one-line reason; ``node.summary()`` is logged at the
+    end.
     """
     enforce_localhost()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -68,9 +72,13 @@ def spin_node(factory: Callable[[], SuiteNode], name: str,
 
     def on_signal(number: int, _frame: object) -> None:
         received.append(number)
-        if node is None or number != signal.SIGINT or len(received) > 1:
+        if node is None:
             raise KeyboardInterrupt
-        node.stop()
+        if number == signal.SIGINT and len(received) == 1:
+            node.stop()
+        else:
+            node.abandoned = True
+            node.finished = 0 if node.finished is None else node.finished
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     code = 0

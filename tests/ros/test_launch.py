@@ -74,7 +74,8 @@ def test_a_respawned_adapter_comes_back(ros_domain) -> None:
     launcher = start_launcher(ros_domain, "--mode", "realtime", "--rate-factor", "4",
                               "--strides", "300", "--respawn", "pronk_adapter",
                               "--respawn-delay", "0.2",
-                              "--param", "pronk_sim:on_fall:=reset")
+                              "--param", "pronk_sim:on_fall:=reset",
+                              "--miss-budget", "1")  # about the respawn, not the deadlines
     lines: list[str] = []
     started = read_until(launcher, r"pronk_adapter \(pid (\d+)\)", lines)
     read_until(launcher, r"plant, scenario", lines)

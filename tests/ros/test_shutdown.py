@@ -20,16 +20,18 @@ from pronk_ros.ros.environment import ros_environment
 from pronk_ros.ros.recorder_node import suite_topics
 from tests.ros.test_launch import read_until
 from tests.ros.test_node_suite import start_suite
-from tests.ros.test_recorder_node import read_run, recorder_counts
+from tests.ros.test_recorder_node import read_run, recorder_counts, wait_for_a_fresh_graph
 
 pytestmark = pytest.mark.ros
 
 
-def test_ctrl_c_ends_the_bag_on_a_complete_stride(tmp_path: Path, ros_domain: int) -> None:
+def test_ctrl_c_ends_the_bag_on_a_complete_stride(tmp_path: Path, ros_domain: int,
+                                                  collector_factory) -> None:
     """Before: the controller and adapter were stopped first; the simulator ran on its
     fallback command meanwhile (33 extra strides in one run), the bag ended on apexes
     nobody answered."""
     bag = tmp_path / "interrupted"
+    collector = collector_factory({topics.APEX: ApexState})
     launcher = subprocess.Popen(
         [sys.executable, "-m", "pronk_ros.cli", "launch", "--param", "pronk_sim:plant:=slip",
          "--no-colour", "--domain-id", str(ros_domain), "--strides", "100000", "--bag",
@@ -38,7 +40,7 @@ def test_ctrl_c_ends_the_bag_on_a_complete_stride(tmp_path: Path, ros_domain: in
         stderr=subprocess.STDOUT, text=True, cwd=tmp_path)
     lines: list[str] = []
     read_until(launcher, r"plant, scenario", lines)
-    time.sleep(4.0)
+    assert collector.wait_for(topics.APEX, 20, timeout=120), "".join(lines)
     launcher.send_signal(signal.SIGINT)
     rest, _ = launcher.communicate(timeout=180)
     output = "".join(lines) + rest
@@ -70,6 +72,7 @@ def test_every_node_answers_sigterm_at_once(tmp_path: Path, ros_processes,
     recorder): SIGTERM must end it within seconds, cleanly. Before: rclpy's handler shut the
     context down inside wait_for_all_acked (a FATAL timer traceback), or the wait ran on (5 s)."""
     collector = collector_factory({topics.APEX: ApexState})
+    wait_for_a_fresh_graph(collector)  # a stale reader would start the run without the recorder
     strides = 20
     recorder = ros_processes.start_module(
         "recorder", "pronk_ros.ros.recorder_node", "--ros-args", "-p",
