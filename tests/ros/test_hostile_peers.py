@@ -72,12 +72,12 @@ def test_the_controller_answers_only_its_run_and_takes_only_banded_estimates(
     assert wait_for_subscribers(node, topics.STIFFNESS, 1, timeout=60), controller.output
     commands = collector.messages[topics.LEG_COMMAND]
     for n in range(strides):
-        t = n * period
+        t = 1.0 + n * period
         if n:
             for fake in (apex(n, t, RUN + 1),  # another run
                          apex(n + 1, t),  # skips a stride
-                         apex(n, (n - 1) * period - 0.1),  # before the previous apex
-                         apex(n, (n - 1) * period + 20.0)):  # far in the future
+                         apex(n, t - period - 0.1),  # before the previous apex
+                         apex(n, t - period + 20.0)):  # far in the future
                 apexes.publish(fake)
         apexes.publish(apex(n, t))
         if n:
@@ -93,7 +93,7 @@ def test_the_controller_answers_only_its_run_and_takes_only_banded_estimates(
     time.sleep(0.5)  # anything still on its way would be a second answer
     assert [m.stride for m in commands] == list(range(strides))
     assert all(m.run_id == RUN for m in commands)
-    assert all(m.header.stamp == time_msg(m.stride * period) for m in commands)
+    assert all(m.header.stamp == time_msg(1.0 + m.stride * period) for m in commands)
     initial = load_scenario("stiffness_low_20").map_params().stiffness
     assert [m.map_stiffness for m in commands] == [initial] + [12000.0 + n
                                                                for n in range(1, strides)]
