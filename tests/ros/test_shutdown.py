@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
-from pronk_msgs.msg import ApexState
+from pronk_msgs.msg import ApexState, LegCommand
 
 from pronk_ros.ros import topics
 from pronk_ros.ros.environment import ros_environment
@@ -31,7 +31,8 @@ def test_ctrl_c_ends_the_bag_on_a_complete_stride(tmp_path: Path, ros_domain: in
     fallback command meanwhile (33 extra strides in one run), the bag ended on apexes
     nobody answered."""
     bag = tmp_path / "interrupted"
-    collector = collector_factory({topics.APEX: ApexState})
+    # Not on /pronk/apex: the simulator counts its readers there to start the run.
+    collector = collector_factory({topics.LEG_COMMAND: LegCommand})
     launcher = subprocess.Popen(
         [sys.executable, "-m", "pronk_ros.cli", "launch", "--param", "pronk_sim:plant:=slip",
          "--no-colour", "--domain-id", str(ros_domain), "--strides", "100000", "--bag",
@@ -40,7 +41,7 @@ def test_ctrl_c_ends_the_bag_on_a_complete_stride(tmp_path: Path, ros_domain: in
         stderr=subprocess.STDOUT, text=True, cwd=tmp_path)
     lines: list[str] = []
     read_until(launcher, r"plant, scenario", lines)
-    assert collector.wait_for(topics.APEX, 20, timeout=120), "".join(lines)
+    assert collector.wait_for(topics.LEG_COMMAND, 20, timeout=120), "".join(lines)
     launcher.send_signal(signal.SIGINT)
     rest, _ = launcher.communicate(timeout=180)
     output = "".join(lines) + rest
