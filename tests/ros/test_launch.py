@@ -290,6 +290,7 @@ def test_a_killed_controller_is_respawned_and_resumes_from_the_last_estimate(
     pid = int(read_until(launcher, r"pronk_controller \(pid (\d+)\)", lines)[1])
     assert collector.wait_for(topics.LEG_COMMAND, 30, timeout=120), "".join(lines)
     os.kill(pid, signal.SIGKILL)
+    answered = max(m.stride for m in collector.messages[topics.LEG_COMMAND])
     read_until(launcher, r"respawned pronk_controller \(pid \d+, 1/3\)", lines)
     rest, _ = launcher.communicate(timeout=240)
     output = "".join(lines) + rest
@@ -297,12 +298,11 @@ def test_a_killed_controller_is_respawned_and_resumes_from_the_last_estimate(
     assert "respawns:         1" in output and "pronk_sim: 150 strides" in output, output
     commands = collector.messages[topics.LEG_COMMAND]
     estimates = collector.messages[topics.STIFFNESS]
-    strides = [m.stride for m in commands]
-    first_new = next(i for i in range(1, len(strides)) if strides[i] != strides[i - 1] + 1)
-    resumed = commands[first_new]
+    # The first answer of the new process (the killed one may have sent one more in flight).
+    resumed = next(m for m in commands if m.stride > answered + 1)
     before = [m.stiffness for m in estimates if m.stride <= resumed.stride]
     initial = load_scenario("stiffness_low_20").map_params().stiffness
     assert resumed.map_stiffness == before[-1] != initial, (resumed, before[-3:])
-    print(f"controller killed after stride {strides[first_new - 1]}; the respawned one "
+    print(f"controller killed after stride {answered}; the respawned one "
           f"answered stride {resumed.stride} with k_hat {resumed.map_stiffness:.1f} N/m "
           f"(scenario {initial:.1f})")
