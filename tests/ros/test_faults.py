@@ -57,7 +57,7 @@ def test_malformed_messages_are_rejected_counted_and_nothing_is_lost(
     assert bad_apex.wait_for_all_acked(Duration(seconds=10))
     assert bad_estimate.wait_for_all_acked(Duration(seconds=10))
     ros_processes.start_module("sim", "pronk_ros.ros.sim_node", *common, "-p", "plant:=slip",
-                               "-p", f"strides:={strides}", "-p", "subscribers:=4",
+                               "-p", f"strides:={strides}", "-p", "subscribers:=3",
                                "-p", "body_state_rate:=0.0")
     assert ros_processes.processes[-1].wait(120) == 0
     assert collector.wait_for(topics.LEG_COMMAND, strides + 1, timeout=10)
@@ -118,7 +118,7 @@ def test_killed_adapter_is_survived_and_a_restarted_one_resumes(
 
 
 def test_killed_controller_makes_the_simulator_fall_back(ros_processes) -> None:
-    start_suite(ros_processes, "slip", 150, listeners=2, adapter=False,
+    start_suite(ros_processes, "slip", 150, listeners=1, adapter=False,
                 sim_args=("-p", "mode:=realtime", "-p", "rate_factor:=8.0",
                           "-p", "on_fall:=reset"))
     controller, sim = ros_processes.processes
