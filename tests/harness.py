@@ -67,11 +67,23 @@ class TopicCollector:
         self.own = OwnNode("test_collector")
         self.node = self.own.node
         self.messages: dict[str, list] = {topic: [] for topic in topics}
-        for topic, message_type in topics.items():
-            profile = qos or TOPIC_QOS.get(topic, ANSWER_QOS)
-            self.node.create_subscription(message_type, topic, self.messages[topic].append,
-                                          profile)
+        self.subscriptions = {
+            topic: self.node.create_subscription(message_type, topic,
+                                                 self.messages[topic].append,
+                                                 qos or TOPIC_QOS.get(topic, ANSWER_QOS))
+            for topic, message_type in topics.items()}
         self.own.spin_in_background()
+
+    def wait_matched(self, topic: str, publishers: int, timeout: float) -> bool:
+        """True once the subscription to ``topic`` is matched with ``publishers`` writers."""
+        import time
+
+        deadline = time.monotonic() + timeout
+        while self.subscriptions[topic].get_publisher_count() < publishers:
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.02)
+        return True
 
     def wait_for(self, topic: str, count: int, timeout: float) -> bool:
         import time

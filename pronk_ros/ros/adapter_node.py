@@ -70,8 +70,10 @@ class AdapterNode(SuiteNode):
         self.publisher = self.create_publisher(StiffnessEstimate, topics.STIFFNESS,
                                                topics.ANSWER_QOS)
         self.create_subscription(ApexState, topics.APEX, self.on_apex, topics.GAIT_QOS)
+        # Every command, as deep as the apexes: the adapter is outside the stride loop when the
+        # controller stops waiting for it, and a short history then drops commands it lags on.
         self.create_subscription(LegCommand, topics.LEG_COMMAND, self.on_command,
-                                 topics.RECENT_ANSWER_QOS)
+                                 topics.ANSWER_QOS)
         self.get_logger().info(f"adapting {self.adapted()} with the {self.step.settings.law} "
                                f"law, gain {self.step.settings.gain}")
 

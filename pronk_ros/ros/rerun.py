@@ -76,12 +76,13 @@ class RerunResult:
     reports: list[StopReport]
 
 
-def wait_for_nodes(node, processes: list[ManagedProcess], timeout: float) -> None:
-    """Wait until every process subscribes to the apexes; PronkError at once if one exits."""
-    from pronk_ros.ros.graph import wait_for_subscribers
+def wait_for_nodes(publisher, processes: list[ManagedProcess], timeout: float) -> None:
+    """Wait until the apex ``publisher`` is matched with every process; PronkError at once if
+    one exits."""
+    from pronk_ros.ros.graph import wait_for_matched
 
     deadline = time.monotonic() + timeout
-    while not wait_for_subscribers(node, topics.APEX, len(processes), timeout=0.2):
+    while not wait_for_matched(publisher, len(processes), timeout=0.2):
         for process in processes:
             if not process.running():
                 process.wait(1.0)
@@ -132,7 +133,7 @@ def rerun(bag: Path, output: Path, scenario: str, overrides: dict[str, dict[str,
             publisher = own.node.create_publisher(ApexState, topics.APEX, topics.GAIT_QOS)
             own.node.create_subscription(LegCommand, topics.LEG_COMMAND,
                                          lambda m: answered.add(m.stride), topics.GAIT_QOS)
-            wait_for_nodes(own.node, processes, timeout=60.0)
+            wait_for_nodes(publisher, processes, timeout=60.0)
             for stride, data in apexes:
                 publisher.publish(data)
                 own.spin_until(lambda stride=stride: stride in answered, answer_timeout)

@@ -26,8 +26,8 @@ GAIT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
 ANSWER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: The nodes' own subscriptions to answers: a short history, so a restarted node catches up in
-#: a few strides, not a thousand.
+#: The simulator's and controller's subscriptions to answers (they need only the latest): a
+#: short history, so a restarted node catches up in a few strides, not a thousand.
 RECENT_ANSWER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                                reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -10,7 +10,7 @@ from pronk_msgs.msg import ApexState
 from rclpy.executors import ExternalShutdownException
 
 from pronk_ros.ros.environment import enforce_localhost
-from pronk_ros.ros.graph import wait_for_subscribers
+from pronk_ros.ros.graph import wait_for_matched
 from pronk_ros.ros.topics import APEX, GAIT_QOS
 
 
@@ -28,7 +28,7 @@ def expected(stride: int) -> ApexState:
 def publish(count: int) -> int:
     node = rclpy.create_node("apex_publisher")
     publisher = node.create_publisher(ApexState, APEX, GAIT_QOS)
-    if not wait_for_subscribers(node, APEX, timeout=30.0):
+    if not wait_for_matched(publisher, timeout=30.0):
         print("no subscriber appeared", flush=True)
         return 1
     for stride in range(count):

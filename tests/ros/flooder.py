@@ -21,7 +21,7 @@ from pronk_msgs.msg import ApexState, LegCommand, StiffnessEstimate
 
 from pronk_ros.ros import topics
 from pronk_ros.ros.environment import enforce_localhost
-from pronk_ros.ros.graph import wait_for_subscribers
+from pronk_ros.ros.graph import wait_for_matched
 
 SLICE = 0.005  # s, wall clock
 BACKLOG = 0.1  # s, wall clock
@@ -47,7 +47,7 @@ def main() -> int:
                              start_parameter_services=False)
     message = hostile_messages()[topic]
     publisher = node.create_publisher(type(message), topic, topics.TOPIC_QOS[topic])
-    if not wait_for_subscribers(node, topic, timeout=60.0):
+    if not wait_for_matched(publisher, timeout=60.0):
         print(f"no reader of {topic} appeared", flush=True)
         return 1
     print("flooding", flush=True)

@@ -17,7 +17,7 @@ from pronk_ros.core.closed_loop import run_closed_loop
 from pronk_ros.core.scenario import load_scenario
 from pronk_ros.ros import topics
 from pronk_ros.ros.environment import ros_environment
-from pronk_ros.ros.graph import wait_for_subscribers
+from pronk_ros.ros.graph import wait_for_matched
 from tests.ros.test_node_suite import start_suite
 
 pytestmark = pytest.mark.ros
@@ -46,8 +46,8 @@ def test_malformed_messages_are_rejected_counted_and_nothing_is_lost(
     node = collector.node
     bad_apex = node.create_publisher(ApexState, topics.APEX, topics.GAIT_QOS)
     bad_estimate = node.create_publisher(StiffnessEstimate, topics.STIFFNESS, topics.ANSWER_QOS)
-    assert wait_for_subscribers(node, topics.APEX, 3, timeout=60)
-    assert wait_for_subscribers(node, topics.STIFFNESS, 2, timeout=60)
+    assert wait_for_matched(bad_apex, 3, timeout=60)
+    assert wait_for_matched(bad_estimate, 2, timeout=60)
     bad_apex.publish(ApexState(stride=0, height=math.nan, speed=1.6))
     bad_apex.publish(ApexState(stride=0, height=1e308, speed=1.6))  # killed both nodes
     bad_estimate.publish(StiffnessEstimate(stride=1, stiffness=-5.0))

@@ -25,7 +25,7 @@ from pronk_ros.core.scenario import load_scenario
 from pronk_ros.messages.conversions import time_msg
 from pronk_ros.ros import topics
 from pronk_ros.ros.environment import ros_environment
-from pronk_ros.ros.graph import wait_for_subscribers
+from pronk_ros.ros.graph import wait_for_matched
 from tests.ros.test_faults import counters
 
 pytestmark = pytest.mark.ros
@@ -68,8 +68,8 @@ def test_the_controller_answers_only_its_run_and_takes_only_banded_estimates(
     node = collector.node
     apexes = node.create_publisher(ApexState, topics.APEX, topics.GAIT_QOS)
     estimates = node.create_publisher(StiffnessEstimate, topics.STIFFNESS, topics.ANSWER_QOS)
-    assert wait_for_subscribers(node, topics.APEX, 1, timeout=60), controller.output
-    assert wait_for_subscribers(node, topics.STIFFNESS, 1, timeout=60), controller.output
+    assert wait_for_matched(apexes, 1, timeout=60), controller.output
+    assert wait_for_matched(estimates, 1, timeout=60), controller.output
     commands = collector.messages[topics.LEG_COMMAND]
     for n in range(strides):
         t = 1.0 + n * period

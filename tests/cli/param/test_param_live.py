@@ -40,11 +40,14 @@ def test_set_gain_reaches_the_next_estimates_and_bad_values_are_refused(
         ros_processes, collector_factory, capfd) -> None:
     adapter = ros_processes.start_module("adapter", ADAPTER)
     controller = ros_processes.start_module("controller", "pronk_ros.ros.controller_node")
+    # Matched before the run starts: a transient-local reader that joins a full-speed run
+    # late was seen to miss a few live estimates while the history was handed over.
+    collector = collector_factory({topics.STIFFNESS: StiffnessEstimate})
+    assert collector.wait_matched(topics.STIFFNESS, 1, timeout=60), adapter.output
     sim = ros_processes.start_module(  # lockstep: no deadline to miss on a loaded machine
         "sim", "pronk_ros.ros.sim_node", "--ros-args", "-p", "plant:=slip", "-p",
         "strides:=100000", "-p", "subscribers:=2", "-p", "body_state_rate:=0.0", "-p",
         "robot_view:=false", "-p", "startup_timeout:=120.0")
-    collector = collector_factory({topics.STIFFNESS: StiffnessEstimate})
     estimates = collector.messages[topics.STIFFNESS]
     assert collector.wait_for(topics.STIFFNESS, 2, timeout=120), sim.output
 
