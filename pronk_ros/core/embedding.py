@@ -225,19 +225,72 @@ def _active_set_table() -> npt.NDArray[np.int64]:
 _STATUS = _active_set_table()
 
 
+#: A warm-start status with this first entry holds no previous solution.
+NO_WARM_START = 2
+
+
+@njit(**_JIT)
+def _solve_on(status: npt.NDArray[np.int64], h: npt.NDArray[np.float64],
+              g: npt.NDArray[np.float64], lower: npt.NDArray[np.float64],
+              upper: npt.NDArray[np.float64], active: npt.NDArray[np.bool_],
+              x: npt.NDArray[np.float64], rhs: npt.NDArray[np.float64],
+              chol: npt.NDArray[np.float64], free: npt.NDArray[np.int64], scale: float,
+              slack: float) -> bool:
+    """Solve the box least squares on one active set (status per unknown: 0 free, +1 at the
+    upper bound, -1 at the lower) into x; whether it satisfies the KKT conditions."""
+    n = x.shape[0]
+    for i in range(n):
+        if status[i] != 0 and not active[i]:
+            return False
+    n_free = 0
+    for i in range(n):
+        if status[i] == 0 and active[i]:
+            free[n_free] = i
+            n_free += 1
+            x[i] = 0.0
+        elif status[i] == 0:
+            x[i] = 0.0
+        else:
+            x[i] = upper[i] if status[i] > 0 else lower[i]
+    for f in range(n_free):
+        i = free[f]
+        acc = g[i]
+        for j in range(n):
+            if not (status[j] == 0 and active[j]):
+                acc -= h[i, j] * x[j]
+        rhs[i] = acc
+    _cholesky_solve(h, rhs, free, n_free, x, chol)
+    for f in range(n_free):
+        i = free[f]
+        if x[i] > upper[i] + slack or x[i] < lower[i] - slack:
+            return False
+    for i in range(n):
+        if status[i] == 0:
+            continue
+        grad = -g[i]
+        for j in range(n):
+            grad += h[i, j] * x[j]
+        if status[i] * grad > scale:  # pushing further past the bound would not help
+            return False
+    return True
+
+
 @njit(**_JIT)
 def _box_least_squares(a: npt.NDArray[np.float64], target: npt.NDArray[np.float64],
                        weights: npt.NDArray[np.float64], regularisation: float,
                        lower: npt.NDArray[np.float64], upper: npt.NDArray[np.float64],
                        active: npt.NDArray[np.bool_], x: npt.NDArray[np.float64],
-                       work: npt.NDArray[np.float64], free: npt.NDArray[np.int64]) -> bool:
+                       work: npt.NDArray[np.float64], free: npt.NDArray[np.int64],
+                       warm: npt.NDArray[np.int64]) -> bool:
     """Exact minimiser of |W (A x - b)|^2 + lambda |x|^2 over lower_i <= x_i <= upper_i.
 
     A is 3 x 3 and lower_i <= upper_i (equal bounds fix x_i). Inactive columns are fixed at
-    x_i = 0. Enumerates active sets, fewest bounds first, and returns at the first that
-    satisfies the KKT conditions (for this strictly convex problem it is the unique minimiser).
-    work (3, 8) and free (3,) are scratch, so that the stance right-hand side allocates nothing.
-    Returns whether any bound is active.
+    x_i = 0. Tries the active set of the previous solution first (warm, a status triple, or
+    NO_WARM_START), then enumerates active sets, fewest bounds first, and returns at the first
+    that satisfies the KKT conditions (for this strictly convex problem it is the unique
+    minimiser, so the warm start changes the cost, not the answer); warm receives the set
+    found. work (3, 8) and free (3,) are scratch, so that the stance right-hand side allocates
+    nothing. Returns whether any bound is active.
     """
     h = work[:, 0:3]
     chol = work[:, 3:6]
@@ -265,50 +318,23 @@ def _box_least_squares(a: npt.NDArray[np.float64], target: npt.NDArray[np.float6
     for i in range(n):
         slack = max(slack, abs(lower[i]), abs(upper[i]))
     slack *= 1e-12
-    for row in range(_STATUS.shape[0]):
-        status = _STATUS[row]
-        usable = True
-        for i in range(n):
-            if status[i] != 0 and not active[i]:
-                usable = False
-        if not usable:
-            continue
+    found = warm[0] != NO_WARM_START and _solve_on(warm, h, g, lower, upper, active, x, rhs,
+                                                    chol, free, scale, slack)
+    row = 0
+    while not found and row < _STATUS.shape[0]:
+        found = _solve_on(_STATUS[row], h, g, lower, upper, active, x, rhs, chol, free, scale,
+                          slack)
+        if found:
+            warm[:] = _STATUS[row]
+        row += 1
+    if found:
         n_free = 0
         for i in range(n):
-            if status[i] == 0 and active[i]:
-                free[n_free] = i
+            if warm[i] == 0 and active[i]:
                 n_free += 1
-                x[i] = 0.0
-            elif status[i] == 0:
-                x[i] = 0.0
-            else:
-                x[i] = upper[i] if status[i] > 0 else lower[i]
-        for f in range(n_free):
-            i = free[f]
-            acc = g[i]
-            for j in range(n):
-                if not (status[j] == 0 and active[j]):
-                    acc -= h[i, j] * x[j]
-            rhs[i] = acc
-        _cholesky_solve(h, rhs, free, n_free, x, chol)
-        feasible = True
-        for f in range(n_free):
-            i = free[f]
-            if x[i] > upper[i] + slack or x[i] < lower[i] - slack:
-                feasible = False
-        if not feasible:
-            continue
-        for i in range(n):
-            if status[i] == 0:
-                continue
-            grad = -g[i]
-            for j in range(n):
-                grad += h[i, j] * x[j]
-            if status[i] * grad > scale:  # pushing further past the bound would not help
-                feasible = False
-        if feasible:
-            return n_free < n_active
+        return n_free < n_active
     # Unreachable in exact arithmetic; keep a feasible answer if rounding defeats every test.
+    warm[0] = NO_WARM_START
     for i in range(n):
         x[i] = 0.0 if not active[i] else min(upper[i], max(lower[i], x[i]))
     return True
@@ -317,7 +343,8 @@ def _box_least_squares(a: npt.NDArray[np.float64], target: npt.NDArray[np.float6
 def box_least_squares(matrix: npt.ArrayLike, target: npt.ArrayLike, weights: npt.ArrayLike,
                       regularisation: float, limit: float,
                       active: npt.ArrayLike | None = None, *,
-                      bounds: tuple[npt.ArrayLike, npt.ArrayLike] | None = None
+                      bounds: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
+                      warm_start: tuple[int, int, int] | None = None
                       ) -> npt.NDArray[np.float64]:
     """Box-constrained weighted damped least squares for three unknowns.
 
@@ -339,6 +366,9 @@ def box_least_squares(matrix: npt.ArrayLike, target: npt.ArrayLike, weights: npt
     bounds : (lower, upper) of array_like, shape (3,), optional
         Further per-unknown bounds lower_i <= x_i <= upper_i (the friction cones of the stance
         embedding), intersected with the limit; an empty intersection is an error.
+    warm_start : (int, int, int), optional
+        Active set to try first (per unknown 0 free, +1 at the upper bound, -1 at the lower),
+        as the stance kernel passes the previous step's; it changes the cost, not the answer.
 
     Returns
     -------
@@ -361,7 +391,11 @@ def box_least_squares(matrix: npt.ArrayLike, target: npt.ArrayLike, weights: npt
         if np.any(lower > upper):
             raise ValueError(f"empty bounds: lower {lower} above upper {upper}")
     x = np.zeros(3)
+    warm = np.full(3, NO_WARM_START, dtype=np.int64)
+    if warm_start is not None:
+        warm[:] = warm_start
     _box_least_squares(a, np.asarray(target, dtype=np.float64),
                        np.asarray(weights, dtype=np.float64), float(regularisation),
-                       lower, upper, mask, x, np.empty((3, 8)), np.empty(3, dtype=np.int64))
+                       lower, upper, mask, x, np.empty((3, 8)), np.empty(3, dtype=np.int64),
+                       warm)
     return x

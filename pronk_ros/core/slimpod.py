@@ -33,6 +33,7 @@ import numpy.typing as npt
 from numba import njit
 
 from pronk_ros.core.embedding import (
+    NO_WARM_START,
     EmbeddingMode,
     EmbeddingSettings,
     _box_least_squares,
@@ -194,8 +195,9 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
     """Body accelerations under the leg forces and the embedding controller's hip torques.
 
     sc (3, 16) is scratch: the scaled wrench matrix, target, solver workspace, solution, joint
-    rates and the torque bounds. tau receives the hip torques [N m], aux the diagnostics listed
-    at _AUX_*. With constrained contact (unilateral or a friction cone) each leg's torque is
+    rates and the torque bounds; free (6,) the solver's index scratch and its warm start (the
+    active set of the previous solve). tau receives the hip torques [N m], aux the diagnostics
+    listed at _AUX_*. With constrained contact (unilateral or a friction cone) each leg's torque is
     bounded by its motor limit and by the interval that keeps its toe in the cone; after the
     virtual lift-off the legs hold the torque nearest zero in that interval.
     """
@@ -288,7 +290,7 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
             target[1] = (gz - fz) / mg
             target[2] = (moment_star - mm) / mgl
             _box_least_squares(a, target, par[_W:_W + 3], par[_LAMBDA], lower, upper, active,
-                               x, sc[:, 4:12], free)
+                               x, sc[:, 4:12], free[0:3], free[3:6])
         else:
             for i in range(3):
                 x[i] = min(upper[i], max(lower[i], 0.0)) if active[i] else 0.0
@@ -481,6 +483,15 @@ def _leg_length(i: int, s: npt.NDArray[np.float64], geo: npt.NDArray[np.float64]
 
 
 @njit(**_JIT)
+def _finite(s: npt.NDArray[np.float64]) -> bool:
+    """Whether every entry of s is finite (without the temporary of np.isfinite)."""
+    for value in s:
+        if not math.isfinite(value):
+            return False
+    return True
+
+
+@njit(**_JIT)
 def _add_event(events: npt.NDArray[np.float64], out: npt.NDArray[np.float64], kind: int,
                t: float, leg: int) -> None:
     n = int(out[_O_EVENTS])
@@ -561,7 +572,8 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
     aux = np.zeros(_N_AUX)
     sc = np.zeros((3, 16))
     active = np.zeros(3, dtype=np.bool_)
-    free = np.zeros(3, dtype=np.int64)
+    free = np.zeros(6, dtype=np.int64)  # least-squares scratch, then its warm start
+    free[3] = NO_WARM_START
     g_old = np.empty(_N_GUARDS)
     g_full = np.empty(_N_GUARDS)
     g_try = np.empty(_N_GUARDS)
@@ -609,7 +621,7 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
         if t > t_end or out[_O_STEPS] >= _MAX_STANCE_STEPS:
             out[_O_T_FAIL] = t
             return _NO_LIFTOFF
-        if not np.all(np.isfinite(s)):
+        if not _finite(s):
             out[_O_T_FAIL] = t
             return _INTEGRATION
         # Diagnostics of the template stance: rectangle rule on the step-start values.

@@ -162,3 +162,24 @@ def test_box_least_squares_rejects_empty_bounds() -> None:
     with pytest.raises(ValueError, match="empty bounds"):
         box_least_squares(np.eye(3), np.ones(3), np.ones(3), 1e-3, 1.0,
                           bounds=(np.array([0.5, 0.0, 0.0]), np.array([0.2, 1.0, 1.0])))
+
+
+def test_box_least_squares_warm_start_changes_nothing_but_the_cost() -> None:
+    """Any warm-start active set (right, wrong, or naming an inactive column) gives the answer
+    of the cold enumeration bit for bit."""
+    rng = np.random.default_rng(11)
+    statuses = [(a, b, c) for a in (0, 1, -1) for b in (0, 1, -1) for c in (0, 1, -1)]
+    for _ in range(200):
+        a = rng.normal(size=(3, 3))
+        b = 3.0 * rng.normal(size=3)
+        w = rng.uniform(0.1, 3.0, size=3)
+        lam = 10.0 ** rng.uniform(-6.0, 0.0)
+        limit = rng.uniform(0.1, 2.0)
+        active = rng.random(3) < 0.8
+        low = rng.uniform(-limit, 0.5 * limit, size=3)
+        high = low + rng.uniform(0.0, limit, size=3)
+        cold = box_least_squares(a, b, w, lam, limit, active, bounds=(low, high))
+        warm = statuses[rng.integers(len(statuses))]
+        hot = box_least_squares(a, b, w, lam, limit, active, bounds=(low, high),
+                                warm_start=warm)
+        assert np.array_equal(hot, cold), (warm, hot, cold)
