@@ -49,7 +49,7 @@ class ProcessHarness:
         """Problems with how a process ended: it needed SIGKILL or exited non-zero."""
         if report.clean:
             return []
-        tail = "\n".join(output.splitlines()[-20:])
+        tail = "\n".join(output.splitlines()[-60:])  # room for a SIGUSR1 stack dump
         return [f"{report.describe()}\n--- last output of {report.name} ---\n{tail}"]
 
 

@@ -19,11 +19,14 @@ from dataclasses import dataclass
 _PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h)
 _SIG_DFL = 0  # signal.h: the default disposition
 
-#: The escalation ladder and how long each rung waits for the process to exit [s].
+#: The escalation ladder and how long each rung waits for the process to exit [s]. SIGUSR1
+#: before SIGKILL: a suite node then prints every thread's stack (`spin_node` registers
+#: faulthandler, which answers even while the interpreter is stuck in C), so a hang says where.
 ESCALATION: tuple[tuple[signal.Signals, float], ...] = (
     (signal.SIGINT, 5.0),
     (signal.SIGINT, 3.0),
     (signal.SIGTERM, 3.0),
+    (signal.SIGUSR1, 1.0),
     (signal.SIGKILL, 5.0),
 )
 
@@ -134,7 +137,8 @@ class ManagedProcess:
             return None
 
     def stop(self, ladder: Sequence[tuple[signal.Signals, float]] = ESCALATION) -> StopReport:
-        """Stop with SIGINT -> SIGINT -> SIGTERM -> SIGKILL, each rung given time to work."""
+        """Stop by the rungs of ``ladder`` (SIGINT, SIGINT, SIGTERM, SIGUSR1, SIGKILL), each given
+        time to work."""
         for sig, patience in ladder:
             if not self.running():
                 break

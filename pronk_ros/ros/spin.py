@@ -7,6 +7,7 @@ Both run loopback-only DDS. A suite node declares `SuiteNode`: it ends its own r
 
 from __future__ import annotations
 
+import faulthandler
 import signal
 import sys
 import threading
@@ -66,6 +67,7 @@ def spin_node(factory: Callable[[], SuiteNode], name: str,
     end.
     """
     enforce_localhost()
+    faulthandler.register(signal.SIGUSR1, all_threads=True)  # the last rung before SIGKILL
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node: SuiteNode | None = None
     received: list[int] = []

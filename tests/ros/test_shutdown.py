@@ -97,3 +97,15 @@ def test_every_node_answers_sigterm_at_once(tmp_path: Path, ros_processes,
             print(f"{node.name}: exit 0 {took:.2f} s after SIGTERM")
     finally:
         recorder.send(signal.SIGCONT)
+
+
+def test_sigusr1_prints_where_a_node_is_and_it_keeps_running(ros_processes) -> None:
+    """The ladder's rung before SIGKILL: a node that did not stop says where it hangs."""
+    adapter = ros_processes.start_module("adapter", "pronk_ros.ros.adapter_node")
+    assert adapter.wait_for_output("adapting k_hat", timeout=60), adapter.output
+    adapter.send(signal.SIGUSR1)
+    deadline = time.monotonic() + 10.0
+    while "spin_node" not in adapter.output and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert "Current thread" in adapter.output and "spin_node" in adapter.output, adapter.output
+    assert adapter.running()  # stopped cleanly by the harness at teardown
