@@ -105,9 +105,20 @@ class ControllerStep:
 
     scenario: Scenario
     _bounds: CommandBounds = field(init=False, repr=False, compare=False)
+    #: The last map built, by (k_hat, beta_hat): a repeated estimate does not rebuild it.
+    _map: dict[tuple[float, float], ApproximateMap] = field(
+        default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_bounds", self.scenario.command_bounds())
+
+    def approximate_map(self, stiffness: float, output_bias: float) -> ApproximateMap:
+        """The scenario's map with k_hat = ``stiffness`` [N/m] and beta_hat = ``output_bias``."""
+        key = (stiffness, output_bias)
+        if key not in self._map:
+            self._map.clear()
+            self._map[key] = self.scenario.approximate_map(stiffness, output_bias)
+        return self._map[key]
 
     @property
     def initial_stiffness(self) -> float:
@@ -125,7 +136,7 @@ class ControllerStep:
         ``output_bias`` (default beta_hat_0), warm-started from ``warm`` (the previous
         command)."""
         bias = self.initial_output_bias if output_bias is None else output_bias
-        approximate_map = self.scenario.approximate_map(stiffness, bias)
+        approximate_map = self.approximate_map(stiffness, bias)
         solution = deadbeat_command(apex.apex, self.scenario.target, approximate_map,
                                     bounds=self._bounds, initial=warm, reference=warm)
         return CommandAnswer(apex.stride, solution, stiffness,

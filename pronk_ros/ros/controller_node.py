@@ -2,7 +2,9 @@
 
 With an adapter in the graph, the solve for apex n waits for the StiffnessEstimate of apex n
 (bounded by ``estimate_timeout``, after which it proceeds on its last estimate and counts a
-miss); when the adapter disappears it stops waiting and runs on its last estimate.
+miss); when the adapter disappears it stops waiting and runs on its last estimate. Both waits
+are events, never polls: the timeout is a one-shot timer armed by the apex, and the adapter's
+presence is the count of matched StiffnessEstimate writers its matched events keep.
 
 It answers only the next apex of its run and takes only estimates of that run's apexes within
 the adapter's projection band (`run_identity`); a restarted controller resumes from the last
@@ -18,6 +20,7 @@ from dataclasses import dataclass
 from builtin_interfaces.msg import Time
 from pronk_msgs.msg import ApexState, LegCommand, StiffnessEstimate
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import QoSSubscriptionMatchedInfo, SubscriptionEventCallbacks
 
 from pronk_ros.core.errors import PronkError
 from pronk_ros.core.exchange import ApexSample, ControllerStep
@@ -35,8 +38,6 @@ from pronk_ros.ros.node_parameters import (
 )
 from pronk_ros.ros.run_identity import RunFollower
 from pronk_ros.ros.spin import SuiteNode, spin_node
-
-POLL_PERIOD = 0.005  # s, wall clock: how often a waiting solve checks its timeout
 
 
 @dataclass(frozen=True)
@@ -73,18 +74,25 @@ class ControllerNode(SuiteNode):
         # the estimate's run_id and stamp)
         self.estimates: dict[int, tuple[float, float | None, int, Time]] = {}
         self.pending: tuple[ApexSample, Time] | None = None
-        self.pending_since = 0.0
         self.adapter_seen = False
         self.adapter_present = False
         self.adapter_responsive = True
+        self.adapter_writers = 0  # StiffnessEstimate writers matched with this node
         self.publisher = self.create_publisher(LegCommand, topics.LEG_COMMAND, topics.ANSWER_QOS)
         self.create_subscription(ApexState, topics.APEX, self.on_apex, topics.GAIT_QOS)
-        self.create_subscription(StiffnessEstimate, topics.STIFFNESS, self.on_estimate,
-                                 topics.RECENT_ANSWER_QOS)
-        # Wall time, whatever the node's clock: a lockstep run's /clock stands still while the
-        # simulator waits for this node, so a timeout on simulated time would never fire.
-        self.create_timer(POLL_PERIOD, self.check_timeout,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_subscription(
+            StiffnessEstimate, topics.STIFFNESS, self.on_estimate, topics.RECENT_ANSWER_QOS,
+            event_callbacks=SubscriptionEventCallbacks(matched=self.on_adapter_matched))
+        self.timeout = self.estimate_timer()
+
+    def estimate_timer(self):
+        """The one-shot estimate timeout, stopped until an apex arms it. Wall time, whatever the
+        node's clock: a lockstep run's /clock stands still while the simulator waits for this
+        node, so a timeout on simulated time would never fire."""
+        timer = self.create_timer(self.settings.estimate_timeout, self.on_timeout,
+                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
+        timer.cancel()
+        return timer
 
     def values_changed(self, changes: dict) -> str | None:
         try:
@@ -97,7 +105,15 @@ class ControllerNode(SuiteNode):
         if "map_output_bias" in changes:
             self.output_bias = step.initial_output_bias
         self.step, self.settings = step, settings
+        if "estimate_timeout" in changes:
+            armed = not self.timeout.is_canceled()
+            self.destroy_timer(self.timeout)
+            self.timeout = self.estimate_timer()
+            if armed:
+                self.timeout.reset()
         self.get_logger().info(f"parameters changed: {changes}")
+        if "wait_for_estimate" in changes:
+            self.try_solve()
         return None
 
     def on_apex(self, message: ApexState) -> None:
@@ -118,7 +134,8 @@ class ControllerNode(SuiteNode):
             self.diagnostics.count("missed_estimate", f"apex {sample.stride} arrived before "
                                    f"apex {self.pending[0].stride} was answered")
             self.solve(self.k_hat)
-        self.pending, self.pending_since = (sample, stamp), time.monotonic()
+        self.pending = (sample, stamp)
+        self.timeout.reset()
         self.try_solve()
 
     def follow(self, run_id: int) -> None:
@@ -164,7 +181,7 @@ class ControllerNode(SuiteNode):
         process stays in the graph until its lease expires)."""
         if not self.settings.wait_for_estimate:
             return False
-        if self.count_publishers(topics.STIFFNESS) > 0:
+        if self.adapter_writers > 0:
             self.adapter_present = True
             return self.adapter_responsive
         if self.adapter_present:
@@ -191,12 +208,13 @@ class ControllerNode(SuiteNode):
         if stride == 0 or stride - 1 != self.answered or not self.waiting_for_adapter():
             self.solve(self.k_hat)
 
-    def check_timeout(self) -> None:
-        if self.pending is None:
-            return
-        if not self.waiting_for_adapter():
-            self.try_solve()
-        elif time.monotonic() - self.pending_since > self.settings.estimate_timeout:
+    def on_adapter_matched(self, info: QoSSubscriptionMatchedInfo) -> None:
+        self.adapter_writers = info.current_count
+        self.try_solve()  # an adapter gone: the pending apex waits no longer
+
+    def on_timeout(self) -> None:
+        self.timeout.cancel()
+        if self.pending is not None and self.waiting_for_adapter():
             self.diagnostics.count("missed_estimate", f"no estimate for apex "
                                    f"{self.pending[0].stride} within "
                                    f"{self.settings.estimate_timeout} s: k_hat = "
@@ -209,6 +227,7 @@ class ControllerNode(SuiteNode):
         the last one, the scenario's unless the two-parameter law moved it)."""
         assert self.pending is not None
         (sample, stamp), self.pending = self.pending, None
+        self.timeout.cancel()
         self.k_hat = k_hat
         if output_bias is not None:
             self.output_bias = output_bias

@@ -10,6 +10,11 @@ applies the LegCommand answering each apex. Two timing modes:
   length l0, the highest possible touchdown); otherwise the previous command is applied and a
   deadline miss is counted, as on a real robot.
 
+Lockstep publishes the next ApexState first and the stride that led to it after it (gait events,
+samples), so the controller and the adapter work while the rest goes out; a topic without
+readers is not built. No graph query: the controller's presence is the count of matched
+LegCommand writers its matched events keep.
+
 Every ApexState carries the run identity the simulator drew at its start; it applies only a
 command of its run answering the current apex (its stride and stamp), any other is rejected.
 Ctrl-C (`stop`) ends the run on a complete stride: the current apex (or, once its stride is
@@ -31,6 +36,7 @@ from pronk_msgs.msg import ApexState, BodyState, GaitEvent, LegCommand
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 from rclpy.duration import Duration
+from rclpy.event_handler import QoSSubscriptionMatchedInfo, SubscriptionEventCallbacks
 from rosgraph_msgs.msg import Clock
 
 from pronk_ros.core.closed_loop import plant_stride
@@ -60,7 +66,8 @@ from pronk_ros.ros.robot_view import RobotView
 from pronk_ros.ros.run_identity import new_run_id, same_stamp
 from pronk_ros.ros.spin import SuiteNode, spin_node
 
-TICK = 0.002  # s, wall clock
+TICK = 0.002  # s, wall clock: realtime, the pace of what is published in flight
+LOCKSTEP_TICK = 0.02  # s, wall clock: lockstep, how soon a timeout, Ctrl-C or the start is seen
 DRAIN_TIMEOUT = 1.0  # s, wall clock: longest wait for the answer to the final apex
 ACK_TIMEOUT = 5.0  # s, wall clock: longest wait for the readers' acknowledgements at the end
 ACK_SLICE = 0.1  # s, wall clock: the longest single wait for them (signals run in between)
@@ -151,6 +158,7 @@ class SimNode(SuiteNode):
         self.state = SimState.STARTING
         self.since = time.monotonic()
         self.controller_seen = False
+        self.controller_writers = 0  # LegCommand writers matched with this node
         self.queue: list[Outgoing] = []
         self.wall0 = 0.0
         self.sim0 = 0.0
@@ -164,10 +172,12 @@ class SimNode(SuiteNode):
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
         self.view = (RobotView(self, s) if self.settings.robot_view and self.body_rate > 0.0
                      else None)
-        self.create_subscription(LegCommand, topics.LEG_COMMAND, self.on_command,
-                                 topics.RECENT_ANSWER_QOS)
+        self.create_subscription(
+            LegCommand, topics.LEG_COMMAND, self.on_command, topics.RECENT_ANSWER_QOS,
+            event_callbacks=SubscriptionEventCallbacks(matched=self.on_controller_matched))
         # Wall time, whatever the node's clock: the simulator drives /clock with this timer.
-        self.create_timer(TICK, self.tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(TICK if self.realtime else LOCKSTEP_TICK, self.tick,
+                          clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"{s.plant} plant, scenario {s.name}, {s.strides} strides, "
                                f"{self.settings.mode} mode")
 
@@ -208,6 +218,9 @@ class SimNode(SuiteNode):
             self.start_clock()
             self.run_stride(command)
 
+    def on_controller_matched(self, info: QoSSubscriptionMatchedInfo) -> None:
+        self.controller_writers = info.current_count
+
     def command_problem(self, message: LegCommand) -> str | None:
         """Why a command is not one of this run that answers an apex published so far."""
         if message.run_id != self.run_id:
@@ -241,7 +254,7 @@ class SimNode(SuiteNode):
                 self.publish_apex()
             return
         if self.state is SimState.WAITING:
-            gone = self.controller_seen and self.count_publishers(topics.LEG_COMMAND) == 0
+            gone = self.controller_seen and self.controller_writers == 0
             if gone or now - self.since > self.settings.command_timeout:
                 self.diagnostics.count("missed_command", f"no command for apex {self.stride}: "
                                        "applying the previous one")
@@ -252,7 +265,7 @@ class SimNode(SuiteNode):
             self.play(self.sim_now(now))
         elif self.state is SimState.DRAINING and (now - self.since > DRAIN_TIMEOUT
                                            or self.stride in self.received
-                                           or self.count_publishers(topics.LEG_COMMAND) == 0):
+                                           or self.controller_writers == 0):
             self.finished = 0
 
     def start_clock(self) -> None:
@@ -281,13 +294,17 @@ class SimNode(SuiteNode):
             self.queue.pop(0).publish()
 
     # -- the plant ------------------------------------------------------------------------
-    def publish_apex(self) -> None:
+    def publish_apex(self, play: Callable[[], None] | None = None) -> None:
+        """Publish the apex; lockstep: then ``play`` (the stride that led to it) and its clock."""
         self.apex_pub.publish(self.apex_message())
         self.since = time.monotonic()
         if not self.realtime or self.stride == 0:
             # Lockstep, and the first stride of a realtime run: the robot starts once the
             # controller has answered (the wall clock starts with that stride).
-            self.clock_pub.publish(Clock(clock=time_msg(self.apex.time)))
+            if play is not None:
+                play()
+            if self.clock_pub.get_subscription_count():
+                self.clock_pub.publish(Clock(clock=time_msg(self.apex.time)))
             self.state = SimState.WAITING
             return
         lag = self.sim_now(time.monotonic()) - self.apex.time
@@ -298,7 +315,7 @@ class SimNode(SuiteNode):
             self.wall0, self.sim0 = time.monotonic(), self.apex.time
         drop = max(self.apex.height - self.rest_length, 0.0)
         self.deadline = self.apex.time + math.sqrt(2.0 * drop / self.gravity)
-        if self.body_rate > 0.0:
+        if self.body_rate > 0.0 and self.streamed():
             times = sample_times(self.apex.time, self.deadline, self.body_rate)
             samples = ballistic_samples(self.apex, self.gravity, times, self.legs)
             self.enqueue_samples(samples, self.view and self.view.messages(samples, self.stride))
@@ -320,35 +337,47 @@ class SimNode(SuiteNode):
         self.received.pop(self.stride, None)
         after = self.deadline if self.realtime else start.time
         end = result.next_apex.time if result.next_apex else result.events[-1].time
-        if result.trajectory is not None:
+        if result.trajectory is not None and self.streamed():
             times = sample_times(after, end, self.body_rate)
             samples = resample(result.trajectory, result.events, times)
             self.enqueue_samples(samples, self.view and self.view.messages(samples, self.stride,
                                                                            result, command))
             self.legs = np.asarray(result.trajectory.leg_length[-1], dtype=float).reshape(-1)
-        for event in result.events:
-            self.enqueue(event.time, self.event_publisher(event, result))
+        if self.event_pub.get_subscription_count():
+            for event in result.events:
+                self.enqueue(event.time, self.event_publisher(event, result))
         self.diagnostics.count("strides")
+        self.state = SimState.PLAYING
         if result.next_apex is None:
             self.enqueue(end, lambda: self.after_fall(result))
-        else:
+        elif self.realtime:
             self.enqueue(end, lambda: self.next_apex(result.next_apex))
-        self.state = SimState.PLAYING
+        else:
+            self.next_apex(result.next_apex, self.flush)  # the apex first, then the stride
         if not self.realtime:
             self.flush()
+
+    def streamed(self) -> bool:
+        """Whether the BodyState stream or the robot view has readers (else it is not built)."""
+        views = self.view.publishers[:2] if self.view else ()
+        return any(p.get_subscription_count() for p in (self.body_pub, *views))
 
     def flush(self) -> None:
         while self.queue and self.finished is None:
             self.queue.pop(0).publish()
 
-    def next_apex(self, apex: Apex) -> None:
+    def next_apex(self, apex: Apex, play: Callable[[], None] | None = None) -> None:
+        """Go on to ``apex``; ``play`` (lockstep) publishes the stride that led to it: after
+        the apex, or before the final one (the run ends on a complete stride)."""
         self.apex = apex
         self.stride += 1
         if self.stride >= self.scenario.strides or self.stopping:
+            if play is not None:
+                play()
             self.apex_pub.publish(self.apex_message())
             self.finish()
         else:
-            self.publish_apex()
+            self.publish_apex(play)
 
     def after_fall(self, result: StrideResult) -> None:
         self.falls += 1
@@ -410,17 +439,18 @@ class SimNode(SuiteNode):
         return lambda: self.event_pub.publish(message)
 
     def enqueue_samples(self, samples: BodySamples, views: list | None = None) -> None:
+        clock = not self.realtime and self.clock_pub.get_subscription_count() > 0
         for i, message in enumerate(body_state_msgs(samples, self.stride)):
             self.enqueue(float(samples.time[i]),
-                         self.sample_publisher(message, views[i] if views else None))
+                         self.sample_publisher(message, views[i] if views else None, clock))
 
-    def sample_publisher(self, message: BodyState,
-                         view: tuple[bytes, bytes] | None) -> Callable[[], None]:
+    def sample_publisher(self, message: BodyState, view: tuple[bytes, bytes] | None,
+                         clock: bool) -> Callable[[], None]:
         def publish() -> None:
             self.body_pub.publish(message)
             if view:
                 self.view.publish(*view)
-            if not self.realtime:
+            if clock:
                 self.clock_pub.publish(Clock(clock=message.header.stamp))
         return publish
 
