@@ -25,6 +25,7 @@ wrench to track), until they lift off before the apex.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -757,10 +758,22 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
 
 def _parameters(command: Command, params: SlimpodParams, embedding: EmbeddingSettings,
                 options: SlimpodOptions) -> npt.NDArray[np.float64]:
-    """The kernel's parameter vector (layout _M ... _TAU_CMD)."""
+    """The kernel's parameter vector (layout _M ... _LAW)."""
+    par = _plant_parameters(params, embedding, options).copy()
+    par[_THETA], par[_R_TD], par[_R_LO], par[_TAU_CMD] = (command.angle, command.r_td,
+                                                           command.r_lo, command.torque)
+    par[_LAW] = 1.0 if command.torque_law == "proportional" else 0.0
+    return par
+
+
+@functools.lru_cache(maxsize=64)
+def _plant_parameters(params: SlimpodParams, embedding: EmbeddingSettings,
+                      options: SlimpodOptions) -> npt.NDArray[np.float64]:
+    """The parameter vector's entries that do not depend on the command (cached: a sweep or a
+    closed loop calls the kernel with the same plant stride after stride)."""
     template = params.template()
     k_alpha, d_alpha = embedding.pitch_gains(params)
-    par = np.empty(_N_PAR)
+    par = np.zeros(_N_PAR)
     par[_M], par[_INERTIA], par[_G], par[_L0] = (params.mass, params.inertia, params.gravity,
                                                  params.rest_length)
     par[_K:_K + 3] = params.leg_stiffness
@@ -782,11 +795,9 @@ def _parameters(command: Command, params: SlimpodParams, embedding: EmbeddingSet
     par[_STEP] = options.step_fraction / omega
     bounce = math.pi * math.sqrt(params.mass / template.stiffness)
     par[_T_LIMIT] = 20.0 * bounce
-    par[_THETA], par[_R_TD], par[_R_LO], par[_TAU_CMD] = (command.angle, command.r_td,
-                                                           command.r_lo, command.torque)
     par[_AHEAD:_AHEAD + 3] = embedding.toe_ahead
     par[_MU] = -1.0 if options.friction is None else options.friction
-    par[_LAW] = 1.0 if command.torque_law == "proportional" else 0.0
+    par.flags.writeable = False
     return par
 
 
