@@ -240,6 +240,7 @@ class _Box:
         self.lo_list, self.hi_list = lo, hi
         pad = [0.0] * (3 - len(lo))
         self.box_values = lo + pad + hi + pad
+        self._fixed: dict[tuple[float, int, SolverOptions], Vector] = {}
 
     def scaled(self, command: Command) -> list[float]:
         if self.torque:
@@ -254,17 +255,24 @@ class _Box:
                 start: Command | None, reference: Command | None,
                 options: SolverOptions) -> Vector:
         """The problem vector of `_solve` (_P_* entries)."""
-        values = [apex.height, apex.speed, target.height, target.speed, self.l0,
-                  self.torque_scale, root_mu, self.three, self.torque, kind]
+        key = (root_mu, kind, options)
+        fixed = self._fixed.get(key)
+        if fixed is None:  # the entries that stay from solve to solve, once per options
+            fixed = np.array([0.0] * 4 + [self.l0, self.torque_scale, root_mu, self.three,
+                                          self.torque, kind] + [0.0] * 8 + self.box_values
+                             + options._values)
+            self._fixed[key] = fixed
+        problem = fixed.copy()
+        problem[_P_Z], problem[_P_YD] = apex.height, apex.speed
+        problem[_P_ZT], problem[_P_YDT] = target.height, target.speed
         start_x = None if start is None else self.scaled(start)
         ref_x = start_x if reference is start else (
             None if reference is None else self.scaled(reference))
-        for x in (start_x, ref_x):
-            if x is None:
-                values += [0.0, 0.0, 0.0, 0.0]
-            else:
-                values += [1.0, *x] if self.three else [1.0, *x, 0.0]
-        return np.array(values + self.box_values + options._values)
+        for at, x in ((_P_START, start_x), (_P_REF, ref_x)):
+            if x is not None:
+                problem[at] = 1.0
+                problem[at + 1:at + 1 + len(x)] = x
+        return problem
 
     def command(self, x: list[float]) -> Command:
         if self.torque:

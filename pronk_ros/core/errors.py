@@ -3,6 +3,8 @@ also derive from the matching builtin."""
 
 from __future__ import annotations
 
+import math
+
 from pronk_ros.errors import PronkError as PronkError
 
 
@@ -20,8 +22,8 @@ class InfeasibleTargetError(PronkError, ValueError):
 
 def require_finite(owner: str, **values: float) -> None:
     """Raise InvalidStateError naming the first non-finite value."""
-    import math
-
     for name, value in values.items():
+        if value.__class__ is float and value - value == 0.0:
+            continue  # the common case, checked first: a finite builtin float
         if not isinstance(value, (int, float)) or not math.isfinite(value):
             raise InvalidStateError(f"{owner}.{name} must be a finite number, got {value!r}")
