@@ -345,7 +345,9 @@ def test_sigkill_then_recover_keeps_a_gapless_prefix(tmp_path: Path, ros_process
     kept = len(apexes)
     assert apexes == list(range(kept)) and kept >= seen_before
     commands = [d.message.stride for d in run.anyreader[topics.LEG_COMMAND]]
-    assert commands == list(range(len(commands))) and len(commands) >= kept - 1
+    # As surely on disk as the apexes seen before the kill (under load the recorder can lag
+    # on one topic: commands ran 19 strides behind the apexes in the lost last chunk once).
+    assert commands == list(range(len(commands))) and len(commands) >= seen_before - 1
     grid = run.stamps(topics.BODY_STATE, rate)
     assert grid == list(range(grid[0], grid[0] + len(grid))) and grid[0] == 1
     events = [d.message.stride for d in run.anyreader[topics.GAIT_EVENT]]
