@@ -2,12 +2,23 @@
 
 from __future__ import annotations
 
+import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
 
 from pronk_ros.ros.environment import ros_environment
 from pronk_ros.ros.processes import ManagedProcess, StopReport
+
+
+def start_launch(domain_id: int, *args: str, cwd: str | None = None) -> subprocess.Popen:
+    """``pronk launch --no-colour --domain-id DOMAIN ARGS`` as a subprocess in the test's ROS
+    domain, its stdout and stderr one text pipe (read it, or it blocks when full)."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "pronk_ros.cli", "launch", "--no-colour", "--domain-id",
+         str(domain_id), *args],
+        env=ros_environment(domain_id=domain_id), stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT, text=True, cwd=cwd)
 
 
 class ProcessHarness:

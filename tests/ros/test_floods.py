@@ -13,16 +13,14 @@ Python), so the test prints the misses and does not assert them.
 from __future__ import annotations
 
 import re
-import subprocess
-import sys
 from collections import Counter
 from pathlib import Path
 
 import pytest
 
 from pronk_ros.ros import topics
-from pronk_ros.ros.environment import ros_environment
 from tests.bag.bag_samples import read_anyreader
+from tests.harness import start_launch
 
 pytestmark = pytest.mark.ros
 
@@ -44,12 +42,8 @@ def summary_counters(output: str) -> dict[str, int]:
 def test_a_nan_flood_on_every_input_is_counted_and_logs_a_few_lines_a_second(
         ros_domain: int, ros_processes, tmp_path: Path) -> None:
     bag = tmp_path / "flooded"
-    launcher = subprocess.Popen(
-        [sys.executable, "-m", "pronk_ros.cli", "launch", "--param", "pronk_sim:plant:=slip",
-         "--mode", "realtime", "--rate-factor", "1", "--strides", str(STRIDES), "--no-colour",
-         "--bag", str(bag), "--domain-id", str(ros_domain)],
-        env=ros_environment(domain_id=ros_domain), stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT, text=True)
+    launcher = start_launch(ros_domain, "--param", "pronk_sim:plant:=slip", "--mode", "realtime",
+                            "--rate-factor", "1", "--strides", str(STRIDES), "--bag", str(bag))
     flooders = [ros_processes.start_module(f"flooder {topic}", "tests.ros.flooder", topic,
                                            str(FLOOD_RATE)) for topic in INPUTS]
     try:

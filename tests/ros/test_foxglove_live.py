@@ -23,6 +23,7 @@ from pronk_ros.bag.reader import read_bag_summary, read_messages
 from pronk_ros.ros import topics
 from pronk_ros.ros.environment import ros_environment
 from pronk_ros.ros.robot_markers import BODY, TOES
+from tests.harness import start_launch
 
 SUBPROTOCOL = "foxglove.sdk.v1"
 MESSAGE_DATA = 0x01  # server binary opcode: subscription id (u32), log time (u64), payload
@@ -160,12 +161,8 @@ def test_a_launch_serves_the_recorded_channels_live_on_loopback(tmp_path: Path,
     # the connection before 20 markers arrived. One more launch, with the first one's output.
     for attempt in (1, 2):
         port, bag = free_port(), tmp_path / f"live{attempt}"
-        launch = subprocess.Popen(
-            [sys.executable, "-m", "pronk_ros.cli", "launch", "--scenario", "stiffness_low_20",
-             "--mode", "realtime", "--strides", "25", "--bag", str(bag), "--no-colour",
-             "--domain-id", str(ros_domain), "--foxglove", str(port)],
-            env=ros_environment(domain_id=ros_domain), stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT, text=True)
+        launch = start_launch(ros_domain, "--scenario", "stiffness_low_20", "--mode", "realtime",
+                              "--strides", "25", "--bag", str(bag), "--foxglove", str(port))
         try:
             channels, payloads = serve_markers(launch, port, 20, lambda bag=bag: pid_of(
                 "pronk_ros.ros.recorder_node", str(bag)))

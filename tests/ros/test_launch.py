@@ -17,6 +17,7 @@ import pytest
 from pronk_ros.cli import main
 from pronk_ros.ros.environment import ros_environment
 from pronk_ros.ros.launch import format_value, parse_overrides
+from tests.harness import start_launch
 
 pytestmark = pytest.mark.ros
 
@@ -30,11 +31,7 @@ def alive(pid: int) -> bool:
 
 
 def start_launcher(ros_domain: int, *args: str) -> subprocess.Popen:
-    return subprocess.Popen(
-        [sys.executable, "-m", "pronk_ros.cli", "launch", "--param", "pronk_sim:plant:=slip",
-         "--no-colour", "--no-record", "--domain-id", str(ros_domain), *args],
-        env=ros_environment(domain_id=ros_domain), stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT, text=True)
+    return start_launch(ros_domain, "--param", "pronk_sim:plant:=slip", "--no-record", *args)
 
 
 def read_until(process: subprocess.Popen, pattern: str, lines: list[str],
@@ -253,12 +250,9 @@ def test_missed_strides_beyond_the_budget_fail_the_launch(ros_domain: int,
 
 def test_a_bag_that_lost_messages_fails_the_launch(tmp_path: Path, ros_domain: int) -> None:
     """Before: a recorder that lost messages (stopped, with a short queue) still gave exit 0."""
-    launcher = subprocess.Popen(
-        [sys.executable, "-m", "pronk_ros.cli", "launch", "--param", "pronk_sim:plant:=slip",
-         "--no-colour", "--domain-id", str(ros_domain), "--strides", "150", "--bag",
-         str(tmp_path / "lossy"), "--param", "pronk_recorder:queue_depth:=5"],
-        env=ros_environment(domain_id=ros_domain), stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT, text=True, cwd=tmp_path)
+    launcher = start_launch(ros_domain, "--param", "pronk_sim:plant:=slip", "--strides", "150",
+                            "--bag", str(tmp_path / "lossy"), "--param",
+                            "pronk_recorder:queue_depth:=5", cwd=str(tmp_path))
     lines: list[str] = []
     pid = int(read_until(launcher, r"pronk_recorder \(pid (\d+)\)", lines)[1])
     read_until(launcher, r"plant, scenario", lines)
@@ -306,3 +300,4 @@ def test_a_killed_controller_is_respawned_and_resumes_from_the_last_estimate(
     print(f"controller killed after stride {answered}; the respawned one "
           f"answered stride {resumed.stride} with k_hat {resumed.map_stiffness:.1f} N/m "
           f"(scenario {initial:.1f})")
+

@@ -50,6 +50,8 @@ def test_unreadable_bag_is_one_line_exit_1(bag: Path, tmp_path: Path, case: str,
     (["--exclude", "("], "invalid --exclude regex '('"),
     (["--exclude", "."], "nothing to play"),
     (["--rate", "inf"], "rate must be a finite number > 0"),
+    (["-e", "^/nothing"], "-e '^/nothing': no topic of"),
+    (["--playback-until-nsec", "1"], "--playback-until-*: that time is not after the start"),
 ])
 def test_option_errors_are_one_line_exit_1(bag: Path, argv: list[str], message: str,
                                            capsys: pytest.CaptureFixture[str]) -> None:
@@ -160,16 +162,6 @@ def test_ros2s_regex_exclude_topics_and_playback_until(bag: Path) -> None:
     both = parsed_options(bag, "--playback-until-sec", f"{(start + 10**9) / 1e9:.9f}",
                           "--playback-duration", "0.1")
     assert both.playback_duration_s == pytest.approx(0.1)
-
-
-@pytest.mark.parametrize(("argv", "message"), [
-    (["-e", "^/nothing"], "-e '^/nothing': no topic of"),
-    (["--playback-until-nsec", "1"], "--playback-until-*: that time is not after the start"),
-])
-def test_ros2_flag_errors_are_one_line_exit_1(bag: Path, argv: list[str], message: str,
-                                             capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["bag", "play", str(bag), *argv]) == 1
-    assert message in one_line_error(capsys)
 
 
 def test_ros2_flags_without_meaning_here_are_refused(bag: Path,
