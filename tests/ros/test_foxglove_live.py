@@ -6,6 +6,7 @@ from __future__ import annotations
 import asyncio
 import json
 import os
+import signal
 import socket
 import struct
 import subprocess
@@ -36,9 +37,10 @@ def free_port() -> int:
 
 
 async def _receive(port: int, topic: str, count: int, timeout: float,
-                   on_connect: Callable[[], None]):
+                   on_connect: Callable[[], None], on_received: Callable[[], None]):
     """Connect, call ``on_connect`` (the server is up then), wait for ``topic`` to be
-    advertised, subscribe, take ``count`` messages."""
+    advertised, subscribe, take ``count`` messages, call ``on_received`` (the connection is
+    still open then)."""
     deadline = time.monotonic() + timeout
     while True:
         try:
@@ -70,12 +72,14 @@ async def _receive(port: int, topic: str, count: int, timeout: float,
             opcode, subscription, log_time = struct.unpack_from("<BIQ", frame)
             assert (opcode, subscription) == (MESSAGE_DATA, 7)
             payloads.append((log_time, bytes(frame[13:])))
+        on_received()
         return channels, payloads
 
 
 def receive(port: int, topic: str, count: int, timeout: float = 60.0,
-            on_connect: Callable[[], None] = lambda: None):
-    return asyncio.run(_receive(port, topic, count, timeout, on_connect))
+            on_connect: Callable[[], None] = lambda: None,
+            on_received: Callable[[], None] = lambda: None):
+    return asyncio.run(_receive(port, topic, count, timeout, on_connect, on_received))
 
 
 def decoder(channel: dict):
@@ -114,11 +118,12 @@ def pid_of(*needles: str) -> int:
     raise AssertionError(f"no process with {needles} in its command line")
 
 
-def serve_markers(process: subprocess.Popen, port: int, count: int, server_pid: Callable[[], int]
-                  ) -> tuple[dict[str, dict], list[tuple[int, bytes]]]:
+def serve_markers(process: subprocess.Popen, port: int, count: int, server_pid: Callable[[], int],
+                  *, interrupt: bool = False) -> tuple[dict[str, dict], list[tuple[int, bytes]]]:
     """``count`` robot-marker messages from the Foxglove server of ``process`` (its server in
     process ``server_pid()``), which must listen on 127.0.0.1 only, then wait for ``process``
-    to exit with 0 (killed if the test fails first).
+    to exit with 0, or with ``interrupt`` stop it by SIGINT once they arrived and wait for its
+    130 (killed if the test fails first).
 
     The listening sockets are read as soon as the server accepts the client: `receive` returns
     only after the close handshake, which the server leaves to websockets' 10 s timeout, and
@@ -126,8 +131,10 @@ def serve_markers(process: subprocess.Popen, port: int, count: int, server_pid: 
     """
     listening: set[tuple[str, int]] = set()
     try:
-        channels, payloads = receive(port, topics.ROBOT_MARKERS, count, on_connect=lambda:
-                                     listening.update(listening_addresses(server_pid())))
+        channels, payloads = receive(
+            port, topics.ROBOT_MARKERS, count,
+            on_connect=lambda: listening.update(listening_addresses(server_pid())),
+            on_received=lambda: process.send_signal(signal.SIGINT) if interrupt else None)
         assert ("0100007F", port) in listening, listening  # 127.0.0.1, little-endian hex
         assert all(address == "0100007F" for address, _ in listening), listening
         output, _ = process.communicate(timeout=120)
@@ -135,7 +142,7 @@ def serve_markers(process: subprocess.Popen, port: int, count: int, server_pid: 
         if process.poll() is None:
             process.kill()
             process.communicate()
-    assert process.returncode == 0, output
+    assert process.returncode == (130 if interrupt else 0), output
     return channels, payloads
 
 
@@ -157,21 +164,16 @@ def check_markers(channel: dict, payloads: list[tuple[int, bytes]]) -> None:
 @pytest.mark.ros
 def test_a_launch_serves_the_recorded_channels_live_on_loopback(tmp_path: Path,
                                                                 ros_domain: int) -> None:
-    # Known flake (1 in ~3 full-suite runs, never alone; cause not found yet): the server closes
-    # the connection before 20 markers arrived. One more launch, with the first one's output.
-    for attempt in (1, 2):
-        port, bag = free_port(), tmp_path / f"live{attempt}"
-        launch = start_launch(ros_domain, "--scenario", "stiffness_low_20", "--mode", "realtime",
-                              "--strides", "25", "--bag", str(bag), "--foxglove", str(port))
-        try:
-            channels, payloads = serve_markers(launch, port, 20, lambda bag=bag: pid_of(
-                "pronk_ros.ros.recorder_node", str(bag)))
-            break
-        except websockets.exceptions.ConnectionClosed as exc:
-            if attempt == 2:
-                raise
-            rest = "(killed; output not kept)" if launch.stdout.closed else launch.communicate()[0]
-            print(f"attempt 1: the Foxglove server closed early ({exc}); launch output:\n{rest}")
+    """Before: a 25-stride run, which could end before 20 markers reached the client (the
+    server's close without a code, 1005, is its stop at the recorder's exit): 1 failure in ~3
+    full-suite runs. The run now lasts until the client has them, then stops by Ctrl-C (the
+    recorder last, so the bag holds what was served); a fall resets instead of ending it."""
+    port, bag = free_port(), tmp_path / "live"
+    launch = start_launch(ros_domain, "--scenario", "stiffness_low_20", "--mode", "realtime",
+                          "--strides", "100000", "--param", "pronk_sim:on_fall:=reset",
+                          "--bag", str(bag), "--foxglove", str(port))
+    channels, payloads = serve_markers(launch, port, 20, lambda: pid_of(
+        "pronk_ros.ros.recorder_node", str(bag)), interrupt=True)
     check_markers(channels[topics.ROBOT_MARKERS], payloads)
     stamps = [t for t, _ in payloads]
     assert stamps == sorted(stamps)
