@@ -578,6 +578,8 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
     g_old = np.empty(_N_GUARDS)
     g_full = np.empty(_N_GUARDS)
     g_try = np.empty(_N_GUARDS)
+    s_hi = np.empty(_N_STATE)
+    g_hi_all = np.empty(_N_GUARDS)
     t_stance0 = t
     t_end = t + par[_T_LIMIT]
     r_min = MIN_LEG_FRACTION * l0
@@ -637,18 +639,18 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
         out[_O_STEPS] += 1.0
         _guards(s_new, legs, geo, par, g_full)
         # Earliest crossing: locate each crossing guard on the step length, keep the first.
+        # The state and guards at the earliest crossing so far are kept (s_hi, g_hi_all), so
+        # that neither a later guard's check nor the step to the event integrates again.
         step = h
         first = -1
+        have_hi = False
         for j in range(_N_GUARDS):
             if not (g_old[j] >= 0.0 and g_full[j] < 0.0):
                 continue
             lo, hi, g_lo, g_hi = 0.0, step, g_old[j], g_full[j]
             if first >= 0:
                 # Does guard j cross before the current earliest event? Only then refine it.
-                _rk4(s, step, k1, legs, geo, par, s_try, k, tmp, tau, aux, sc, active, free,
-                     out)
-                _guards(s_try, legs, geo, par, g_try)
-                g_hi = g_try[j]
+                g_hi = g_hi_all[j] if have_hi else g_full[j]
                 if not g_hi < 0.0:
                     continue
             side = 0
@@ -664,6 +666,9 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
                 gm = g_try[j]
                 if gm < 0.0:
                     hi, g_hi = mid, gm
+                    s_hi[:] = s_try
+                    g_hi_all[:] = g_try
+                    have_hi = True
                     if side == -1:
                         g_lo *= 0.5  # Illinois: keep the secant from stalling on one side
                     side = -1
@@ -674,9 +679,9 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
                     side = 1
             step = hi
             first = j
-        if first >= 0:
-            _rk4(s, step, k1, legs, geo, par, s_new, k, tmp, tau, aux, sc, active, free, out)
-            _guards(s_new, legs, geo, par, g_full)
+        if have_hi:
+            s_new[:] = s_hi
+            g_full[:] = g_hi_all
         t += step
         s[:] = s_new
         if in_stance:
