@@ -264,6 +264,7 @@ def open_engine(options: EngineOptions, *, progress: bool = False,
 
 @contextmanager
 def _dask_client(options: EngineOptions) -> Iterator[Any]:
+    import dask
     from distributed import Client, LocalCluster
 
     if options.scheduler is not None:
@@ -272,15 +273,30 @@ def _dask_client(options: EngineOptions) -> Iterator[Any]:
         return
     # The scheduler's HTTP server (health, metrics; the dashboard when asked for) listens even
     # without a dashboard, on 0.0.0.0:8787 unless told otherwise: a free loopback port.
-    with LocalCluster(n_workers=options.workers, threads_per_worker=1, processes=True,
-                      host=LOOPBACK, dashboard_address=f"{LOOPBACK}:0",
-                      scheduler_kwargs={"dashboard": options.dashboard},
-                      worker_dashboard_address=None) as cluster, \
+    with dask.config.set(local_worker_config(options.dashboard)), \
+            LocalCluster(n_workers=options.workers, threads_per_worker=1, processes=True,
+                         host=LOOPBACK, dashboard_address=f"{LOOPBACK}:0",
+                         scheduler_kwargs={"dashboard": options.dashboard},
+                         worker_dashboard_address=None) as cluster, \
             Client(cluster, set_as_default=False) as client:
         # The workers share the terminal's process group: a Ctrl-C is this process's to handle
         # (it stops the cluster), not theirs to print tracebacks about.
         client.run(_ignore_interrupts)
         yield client
+
+
+def local_worker_config(dashboard: bool) -> dict[str, Any]:
+    """Dask settings of the local cluster's workers (held while it runs: a worker restarted
+    after a death starts the same way).
+
+    Workers are forked from this process, as the process pool's are, instead of spawned: a
+    spawned worker is a fresh interpreter that imports distributed, the core, scipy, xarray and
+    matplotlib again (~2 s CPU each, measured in `pronk bench sweep --suite`) before its first
+    task, and takes seconds more to stop. Dask's sampling profiler (a thread walking the task
+    thread's stack every 10 ms) feeds only the dashboard: on only with it.
+    """
+    return {"distributed.worker.multiprocessing-method": "fork",
+            "distributed.worker.profile.enabled": dashboard}
 
 
 def _ignore_interrupts() -> None:
