@@ -35,6 +35,8 @@ REFERENCE_RTOL = 1e-13
 #: Targets of the report: SLIP stride [s] and speedup over the baseline.
 SLIP_TARGET = 15e-6
 SPEEDUP_TARGET = 300.0
+#: Target of the report: Slimpod stride on the default (honest) contact [s].
+SLIMPOD_TARGET = 100e-6
 
 
 def cases() -> list[tuple[Apex, Command]]:
@@ -204,20 +206,32 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
     if not args.skip_without_numba:
         print(f"  slip without numba (NUMBA_DISABLE_JIT=1): {_without_numba(args.reading)}")
 
+    slimpod_us = math.nan
     if not args.skip_slimpod:
         anchor = nominal_slimpod(args.reading)
-        results = [slimpod.simulate_stride(a, c, anchor) for a, c in strides]
-        failed = sum(not r.ok for r in results)
-        per_anchor = cpu_per_stride({"slimpod": lambda a, c: slimpod.simulate_stride(a, c,
-                                                                                    anchor)},
-                                    strides, args.min_time, 1)["slimpod"]
-        print(f"Slimpod stride, reading {args.reading}, same strides ({failed} of "
-              f"{len(strides)} fail on the anchor):")
-        print(f"  slimpod:       {1.0 / per_anchor:10.0f} strides/s  "
-              f"({per_anchor * 1e6:9.1f} us/stride CPU)")
-        figures["slimpod_stride_us"] = per_anchor * 1e6
+        print(f"Slimpod stride, reading {args.reading}, same strides, per contact model "
+              f"(CPU time, fastest of {args.rounds} interleaved rounds):")
+        models = slimpod.CONTACT_MODELS
+        per_model = cpu_per_stride(
+            {name: lambda a, c, o=options: slimpod.simulate_stride(a, c, anchor, options=o)
+             for name, options in models.items()}, strides, args.min_time, args.rounds)
+        for name, options in models.items():
+            results = [slimpod.simulate_stride(a, c, anchor, options=options)
+                       for a, c in strides]
+            failed = sum(not r.ok for r in results)
+            rhs = sum(r.diagnostics["rhs_evaluations"] for r in results) / len(results)
+            per_anchor = per_model[name]
+            print(f"  {name:<10} {1.0 / per_anchor:8.0f} strides/s  ({per_anchor * 1e6:8.1f} "
+                  f"us/stride; {rhs:.0f} right-hand sides per stride, {failed} of "
+                  f"{len(strides)} fail)")
+            figures[f"slimpod_{name}_stride_us"] = per_anchor * 1e6
+        default = next(n for n, o in models.items() if o == slimpod.DEFAULT_OPTIONS)
+        slimpod_us = per_model[default] * 1e6
+        figures["slimpod_stride_us"] = slimpod_us
     met = {"SLIP stride <= 15 us": per["slip"] <= SLIP_TARGET,
            "SLIP >= 300x DOP853": ratio >= SPEEDUP_TARGET}
+    if not args.skip_slimpod:
+        met[f"Slimpod stride ({default}) <= 100 us"] = slimpod_us <= SLIMPOD_TARGET * 1e6
     print("targets: " + "; ".join(f"{name}: {'met' if ok else 'NOT met'}"
                                   for name, ok in met.items()))
     figures["speedup"] = ratio

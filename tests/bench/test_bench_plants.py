@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 
 from pronk_ros.bench import plants
-from pronk_ros.core import slip
+from pronk_ros.core import slimpod, slip
 from pronk_ros.core.parameters import nominal_slip
 
 
@@ -30,3 +30,16 @@ def test_a_short_plants_benchmark_reports_its_figures(capsys) -> None:
     assert figures["slip_error"] < 1e-10 and figures["slip_baseline_error"] < 1e-8
     assert 0.0 < figures["slip_kernel_us"] and 0.0 < figures["slip_stride_us"]
     assert figures["slip_baseline_us"] > figures["slip_stride_us"]
+
+
+def test_the_slimpod_is_timed_on_every_contact_model(capsys) -> None:
+    figures: dict[str, float] = {}
+    assert plants.main(["--min-time", "0.001", "--rounds", "1", "--skip-without-numba"],
+                       figures) == 0
+    out = capsys.readouterr().out
+    for name in slimpod.CONTACT_MODELS:
+        assert figures[f"slimpod_{name}_stride_us"] > 0.0
+        assert re.search(rf"^  {name} .* right-hand sides per stride, 0 of 8 fail\)$", out,
+                         re.MULTILINE)
+    assert figures["slimpod_stride_us"] == figures["slimpod_honest_stride_us"]
+    assert re.search(r"Slimpod stride \(honest\) <= 100 us: (met|NOT met)", out)

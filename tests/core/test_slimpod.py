@@ -433,3 +433,31 @@ def test_hip_torque_never_exceeds_its_limit(limit: float) -> None:
     assert result.trajectory is not None
     assert np.all(np.abs(result.trajectory.hip_torque) <= limit * (1.0 + 1e-12))
     assert all(leg.peak_hip_torque <= limit * (1.0 + 1e-12) for leg in result.contact)
+
+
+#: Honest-contact strides from X* recorded before the session-5 speed work (commit 89003bb:
+#: no warm start, no kept event state), each with a friction cone bound over most of the stance.
+HONEST_STRIDES = (
+    (Command(math.radians(19.82), 0.9219 * 0.175, 0.175),
+     (0.22035493663199807, 1.431120785414556, 0.002266904237310797, -0.03789299981767983,
+      0.4133836989050024, 0.2766519596973825)),
+    (Command(math.radians(26.17), 0.175, 0.175, torque=7.0),
+     (0.19885312438720565, 1.4831873139097502, 0.019160526294319604, 0.16418833965792293,
+      0.3778688699147043, 0.24914598508760388)),
+    (Command(math.radians(26.17), 0.175, 0.175, torque=7.0, torque_law="proportional"),
+     (0.19176759485228456, 1.8270538350023557, 0.0008920254672195732, -0.40790771383666174,
+      0.4064500758931986, 0.23852353537424031)),
+)
+
+
+@pytest.mark.parametrize(("command", "recorded"), HONEST_STRIDES)
+def test_honest_contact_strides_equal_the_recorded_ones(command: Command,
+                                                        recorded: tuple[float, ...]) -> None:
+    """The golden runs pin the bilateral contact; these pin the default (the speed work must not
+    move the active-set solve): to 1e-12 relative (they agreed bit for bit when recorded)."""
+    honest = SlimpodOptions(unilateral=True, friction=0.8)
+    result = simulate_stride(Apex(0.195, 1.6), command, nominal_slimpod(), options=honest)
+    assert result.next_apex is not None and result.diagnostics["friction_bound"] > 0.7
+    apex = result.next_apex
+    got = (apex.height, apex.speed, apex.pitch, apex.pitch_rate, apex.position, apex.time)
+    np.testing.assert_allclose(got, recorded, rtol=1e-12, atol=1e-14)
