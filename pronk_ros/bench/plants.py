@@ -8,7 +8,9 @@ they are timed, so that the accuracies they are timed at are on the table.
 
 Times are CPU time (`time.process_time`) per stride, the fastest of interleaved rounds (ours,
 the bare kernel called from Python, the baseline), so that the other processes of a shared
-machine cost wall time, not the figures. The `speedup:` line is baseline / simulate_stride.
+machine cost wall time, not the figures. The `speedup:` line is baseline / simulate_stride; the
+baseline is also timed at our accuracy (the loosest DOP853 rtol whose apex error is at most
+ours), since at rtol 1e-10 it is two orders of magnitude less accurate than the kernel.
 """
 
 from __future__ import annotations
@@ -32,6 +34,9 @@ L0 = nominal_slip().rest_length
 #: Tolerance of the timed baseline and of the reference both are checked against.
 BASELINE_RTOL = 1e-10
 REFERENCE_RTOL = 1e-13
+#: Tolerances tried, loosest first, for the baseline at our accuracy (the first whose apex error
+#: is at most ours).
+MATCHED_RTOLS = (1e-11, 3e-12, 1e-12, 3e-13)
 #: Targets of the report: SLIP stride [s] and speedup over the baseline.
 SLIP_TARGET = 15e-6
 SPEEDUP_TARGET = 300.0
@@ -176,6 +181,14 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
     print(f"  max relative apex error (z, y_dot) vs DOP853 rtol {REFERENCE_RTOL:g}:")
     print(f"    slip.simulate_stride (DP5, rtol {slip.STANCE_RTOL:g}) {err_ours:.2e}")
     print(f"    baseline DOP853 rtol {BASELINE_RTOL:g}               {err_base:.2e}")
+    matched_rtol, err_at_ours = MATCHED_RTOLS[-1], math.inf
+    for matched_rtol in MATCHED_RTOLS:
+        at_ours = [baseline_stride(a, c, params, rtol=matched_rtol) for a, c in strides]
+        if any(x is None for x in at_ours):
+            continue
+        err_at_ours = max(_relative_error(x, r) for x, r in zip(at_ours, reference, strict=True))
+        if err_at_ours <= err_ours:
+            break
     model = slip.model_vector(params)
     matched = [_kernel_at(a, c, params, BASELINE_RTOL) for a, c in strides]
     err_matched = max(max(abs(m[0] / r.height - 1.0), abs(m[1] / r.speed - 1.0))
@@ -185,9 +198,11 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
         "kernel": lambda a, c: slip.next_apex_kernel(a.height, a.speed, c.angle, c.r_td,
                                                      c.r_lo, c.torque, model),
         "matched": lambda a, c: _kernel_at(a, c, params, BASELINE_RTOL),
-        "baseline": lambda a, c: baseline_stride(a, c, params)}, strides, args.min_time,
-        args.rounds)
+        "baseline": lambda a, c: baseline_stride(a, c, params),
+        "at_ours": lambda a, c: baseline_stride(a, c, params, rtol=matched_rtol)},
+        strides, args.min_time, args.rounds)
     ratio = per["baseline"] / per["slip"]
+    ratio_at_ours = per["at_ours"] / per["slip"]
     print("  CPU time per stride, fastest of interleaved rounds:")
     print(f"    slip.simulate_stride:   {per['slip'] * 1e6:9.2f} us  "
           f"({1.0 / per['slip']:8.0f} strides/s)")
@@ -197,12 +212,18 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
     print(f"    (not the default) the kernel at the baseline's rtol {BASELINE_RTOL:g}: "
           f"{per['matched'] * 1e6:.2f} us, apex error {err_matched:.2e}, "
           f"baseline / it {per['baseline'] / per['matched']:.1f}")
+    print(f"  baseline at our accuracy (DOP853 rtol {matched_rtol:g}, apex error "
+          f"{err_at_ours:.2e}): {per['at_ours'] * 1e6:.2f} us, it / slip {ratio_at_ours:.1f}")
     print(f"  ratio (baseline / slip): {ratio:.1f}")
     figures.update(slip_stride_us=per["slip"] * 1e6, slip_kernel_us=per["kernel"] * 1e6,
                    slip_baseline_us=per["baseline"] * 1e6, slip_error=err_ours,
                    slip_baseline_error=err_base, slip_speedup=ratio,
                    slip_kernel_at_baseline_rtol_us=per["matched"] * 1e6,
-                   slip_kernel_at_baseline_rtol_error=err_matched)
+                   slip_kernel_at_baseline_rtol_error=err_matched,
+                   slip_baseline_at_our_accuracy_rtol=matched_rtol,
+                   slip_baseline_at_our_accuracy_us=per["at_ours"] * 1e6,
+                   slip_baseline_at_our_accuracy_error=err_at_ours,
+                   slip_speedup_at_our_accuracy=ratio_at_ours)
     if not args.skip_without_numba:
         print(f"  slip without numba (NUMBA_DISABLE_JIT=1): {_without_numba(args.reading)}")
 

@@ -30,6 +30,8 @@ def test_a_short_plants_benchmark_reports_its_figures(capsys) -> None:
     assert figures["slip_error"] < 1e-10 and figures["slip_baseline_error"] < 1e-8
     assert 0.0 < figures["slip_kernel_us"] and 0.0 < figures["slip_stride_us"]
     assert figures["slip_baseline_us"] > figures["slip_stride_us"]
+    assert figures["slip_baseline_at_our_accuracy_error"] <= figures["slip_error"]
+    assert "baseline at our accuracy (DOP853 rtol" in out
 
 
 def test_the_slimpod_is_timed_on_every_contact_model(capsys) -> None:
