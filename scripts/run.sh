@@ -4,8 +4,11 @@
 # processes), recorded to MCAP in bags/<name>/, with a summary, an offline re-check of the
 # recording and figures in bags/<name>/figures/, with a short GIF of the robot (run.gif).
 # Extra arguments go to `pronk launch` (e.g. --no-adapter, --mode realtime, --strides 120).
-# The default scenario runs the SLIP-T (torque) inputs; SCENARIO=stiffness_low_20_radial is the
-# seed-literal radial ablation.
+# The default scenario runs the paper's chain on the honest contact: the traction SLIP-T inputs
+# (hip torque following the leg force) on unilateral legs with friction cones (mu = 0.8, 30 N m
+# per planar leg). Ablations, one scenario away: SCENARIO=stiffness_low_20_radial (the seed's
+# literal radial inputs), SCENARIO=stiffness_low_20_bilateral (legs may pull, no cones),
+# SCENARIO=stiffness_low_20_torque (constant-torque SLIP-T).
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$ROOT/scripts/setup.sh"

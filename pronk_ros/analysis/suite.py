@@ -128,8 +128,7 @@ def run_suite(names: Iterable[str], out: str | Path, *, plants: Sequence[str] = 
 def _plant_results(plant: str, names: tuple[str, ...], settings: ExperimentSettings,
                    study: StudySettings, engine: SweepEngine | None, root: Path,
                    command: str) -> PlantResults:
-    base = load_scenario("nominal").with_changes(plant=plant,
-                                                 input_set=settings.inputs_of(plant))
+    base = settings.on_plant(load_scenario("nominal"), plant)
     checkpoint = root / CHECKPOINTS
 
     def mapper(what: str) -> Mapper:

@@ -1,7 +1,8 @@
 """Reproduce the paper's experiments: figures, JSON results and a Markdown report.
 
   pronk experiments list
-  pronk experiments run NAME... [--plant slimpod|slip] [--input-set radial|torque] [--out DIR]
+  pronk experiments run NAME... [--plant slimpod|slip] [--input-set radial|torque|traction]
+                        [--contact honest|bilateral] [--out DIR]
                         [--quick] [--engine serial|processes|dask] [--workers N]
                         [--scheduler tcp://HOST:PORT] [--dashboard]
   pronk experiments all [same options]
@@ -29,6 +30,7 @@ from pronk_ros.cli.sweep_options import add_engine_arguments, engine_options
 from pronk_ros.core.deadbeat import INPUT_SETS
 from pronk_ros.core.errors import InvalidParameterError
 from pronk_ros.core.scenario import PLANTS
+from pronk_ros.core.slimpod import CONTACT_MODELS
 
 
 def _common(parser: argparse.ArgumentParser) -> None:
@@ -37,8 +39,12 @@ def _common(parser: argparse.ArgumentParser) -> None:
                         help="plant to run on (repeatable; default: slimpod and slip)")
     parser.add_argument("--input-set", choices=INPUT_SETS, default=None,
                         help="gait-level inputs of every plant: the paper's (theta_td, r_td, "
-                             "r_lo) or SLIP-T's (theta_td, hip torque) (default: each plant's, "
-                             "torque on the Slimpod, radial on SLIP)")
+                             "r_lo), SLIP-T's (theta_td, constant hip torque) or the traction "
+                             "SLIP-T (theta_td, hip torque following the leg force) (default: "
+                             "each plant's, traction on the Slimpod, radial on SLIP)")
+    parser.add_argument("--contact", choices=tuple(CONTACT_MODELS), default=None,
+                        help="the Slimpod's contact: honest (unilateral legs, friction cones; "
+                             "the scenarios' default) or the bilateral ablation")
     parser.add_argument("--out", type=Path, default=Path("results"),
                         help="output directory (default results/)")
     parser.add_argument("--quick", action="store_true",
@@ -65,6 +71,7 @@ def _command_line(args: argparse.Namespace, plants: tuple[str, ...]) -> str:
     words = ["pronk", "experiments", args.action, *(args.names if args.action == "run" else [])]
     words += [f"--plant={plant}" for plant in (args.plant and plants) or ()]
     words += ["--input-set", args.input_set] if args.input_set is not None else []
+    words += ["--contact", args.contact] if args.contact is not None else []
     words += ["--out", str(args.out)] + (["--quick"] if args.quick else [])
     return shlex.join(words)
 
@@ -90,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
     command = _command_line(args, plants)
     progress = not args.no_progress
     sizes = ExperimentSettings.quick() if args.quick else ExperimentSettings()
-    settings = replace(sizes, input_set=args.input_set)
+    settings = replace(sizes, input_set=args.input_set, contact=args.contact)
     start = time.perf_counter()
     try:
         with open_engine(options, progress=progress) as engine:

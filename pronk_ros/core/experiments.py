@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -38,6 +38,7 @@ from pronk_ros.core.controllable_region import TABLE2_HEIGHTS, TABLE2_SPEEDS
 from pronk_ros.core.deadbeat import INPUT_SETS, InputSet
 from pronk_ros.core.errors import InvalidParameterError, PronkError
 from pronk_ros.core.scenario import PlantChange, Scenario, load_scenario
+from pronk_ros.core.slimpod import CONTACT_MODELS
 from pronk_ros.core.stability import (
     ClosedLoopMap,
     FixedPoint,
@@ -61,9 +62,10 @@ OUR_SCENARIOS: dict[str, str] = {"drift": "stiffness_drift", "payload": "payload
 DEVIATION_FIELDS: dict[str, str] = {"stiffness": "map_stiffness_error",
                                     "mass": "map_mass_error",
                                     "damping": "map_damping_error"}
-#: Each plant's inputs in the experiments: the SLIP -> SLIP-T -> Slimpod chain on the anchor,
-#: the seed's radial inputs on the SLIP template (which realises them exactly).
-PLANT_INPUT_SETS: dict[str, InputSet] = {"slimpod": "torque", "slip": "radial"}
+#: Each plant's inputs in the experiments: the SLIP -> SLIP-T -> Slimpod chain on the anchor
+#: (the traction SLIP-T, the scenarios' default), the seed's radial inputs on the SLIP template
+#: (which realises them exactly).
+PLANT_INPUT_SETS: dict[str, InputSet] = {"slimpod": "traction", "slip": "radial"}
 
 
 @dataclass(frozen=True)
@@ -94,8 +96,12 @@ class ExperimentSettings:
         The gain of everything else (the adapter's default).
     input_set : {"radial", "torque", "traction"} or None
         Gait-level inputs of every run: the seed's (theta_td, r_td, r_lo), or SLIP-T's
-        (theta_td, hip torque) with r_td = r_lo = l0; None (the default) takes each plant's
-        own, `PLANT_INPUT_SETS`: SLIP-T on the Slimpod, the seed's on the SLIP plant.
+        (theta_td, hip torque; constant or following the leg force) with r_td = r_lo = l0;
+        None (the default) takes each plant's own, `PLANT_INPUT_SETS`: the traction SLIP-T
+        on the Slimpod, the seed's on the SLIP plant.
+    contact : {"honest", "bilateral"} or None
+        The Slimpod's contact model in every run; None (the default) keeps the scenarios'
+        (honest: unilateral legs, friction cones).
     window, tolerance, band
         Steady-state window [apexes], fixed-point tolerance [-], settling band [-].
     """
@@ -111,6 +117,7 @@ class ExperimentSettings:
     grid_gains: tuple[float, ...] = (0.5, 1.5, 2.5)
     gain: float = 0.5
     input_set: InputSet | None = None
+    contact: str | None = None
     window: int = 10
     tolerance: float = 1e-4
     band: float = 0.01
@@ -129,6 +136,9 @@ class ExperimentSettings:
         if self.input_set is not None and self.input_set not in INPUT_SETS:
             raise InvalidParameterError(f"ExperimentSettings.input_set must be one of "
                                         f"{INPUT_SETS}, got {self.input_set!r}")
+        if self.contact is not None and self.contact not in CONTACT_MODELS:
+            raise InvalidParameterError(f"ExperimentSettings.contact must be one of "
+                                        f"{tuple(CONTACT_MODELS)}, got {self.contact!r}")
         if any(g <= 0.0 for g in (*self.gains, *self.grid_gains)) or self.gain <= 0.0:
             raise InvalidParameterError(f"adaptive gains must be > 0, got {self.gains!r}, "
                                         f"{self.gain!r}")
@@ -136,6 +146,13 @@ class ExperimentSettings:
     def inputs_of(self, plant: str) -> InputSet:
         """The input set of the plant's runs."""
         return PLANT_INPUT_SETS[plant] if self.input_set is None else self.input_set
+
+    def on_plant(self, scenario: Scenario, plant: str) -> Scenario:
+        """The scenario on ``plant`` with the plant's inputs and the settings' contact."""
+        changes: dict[str, Any] = {"plant": plant, "input_set": self.inputs_of(plant)}
+        if self.contact is not None:
+            changes["contact"] = self.contact
+        return scenario.with_changes(**changes)
 
     @classmethod
     def quick(cls) -> ExperimentSettings:
@@ -336,21 +353,23 @@ def compare_scenario(scenario: Scenario, label: str | None = None, *,
                               radii[0], radii[1], short[0], short[1])
 
 
-def paper_scenario(label: str, plant: str = "slimpod",
-                   input_set: InputSet | None = None) -> Scenario:
-    """The shipped scenario of a seed figure or of ours, on the given plant and inputs."""
+def paper_scenario(label: str, plant: str = "slimpod", input_set: InputSet | None = None,
+                   contact: str | None = None) -> Scenario:
+    """The shipped scenario of a seed figure or of ours, on the given plant, inputs (None: the
+    plant's, `PLANT_INPUT_SETS`) and contact (None: the scenario's)."""
     names = {**PAPER_SCENARIOS, **OUR_SCENARIOS}
     if label not in names:
         raise InvalidParameterError(f"no scenario experiment {label!r}; known: {sorted(names)}")
-    return load_scenario(names[label]).with_changes(
-        plant=plant, input_set=PLANT_INPUT_SETS[plant] if input_set is None else input_set)
+    settings = ExperimentSettings(input_set=input_set, contact=contact)
+    return settings.on_plant(load_scenario(names[label]), plant)
 
 
 def _comparison_task(task: tuple[str, str, ExperimentSettings]) -> ScenarioComparison:
     label, plant, settings = task
     strides = settings.strides if label in PAPER_SCENARIOS else None
-    return compare_scenario(paper_scenario(label, plant, settings.inputs_of(plant)), label,
-                            strides=strides, settings=settings)
+    return compare_scenario(paper_scenario(label, plant, settings.inputs_of(plant),
+                                           settings.contact),
+                            label, strides=strides, settings=settings)
 
 
 def scenario_comparisons(labels: Sequence[str], plant: str = "slimpod", *,
@@ -537,8 +556,7 @@ def fixed_point_grid(base: Scenario, *, settings: ExperimentSettings = Experimen
 
 
 def _with_gain(adapter: AdapterSettings, gain: float) -> AdapterSettings:
-    return AdapterSettings(adapter.law, gain, adapter.literal_gain, adapter.epsilon,
-                           adapter.band, adapter.max_relative_error)
+    return replace(adapter, gain=gain)
 
 
 @dataclass(frozen=True)
@@ -694,11 +712,14 @@ def drift_tracking(comparison: ScenarioComparison, *, knots: int = 13,
     true_k = np.array([base_k * ramp.factor(int(n)) for n in strides])
     knot_strides = np.linspace(ramp.start, ramp.end, knots).round().astype(int)
     knot_k: list[float] = []
-    point = None
     for n in knot_strides:
+        # Started from the run at that stride (near the equilibrium, which lags a few strides):
+        # from the previous knot's point the iteration can leave the basin on the honest contact.
         loop = ClosedLoopMap(scenario, True, int(n))
-        point = closed_loop_fixed_point(loop, None if point is None else point.state,
-                                        warm=None if point is None else point.command)
+        record = run.records[min(int(n), len(run.records) - 1)]
+        point = closed_loop_fixed_point(loop, loop.state(record.apex, record.stiffness,
+                                                         record.output_bias),
+                                        warm=record.solution.command)
         knot_k.append(point.value("stiffness"))
     knot_true = np.array([base_k * ramp.factor(int(n)) for n in knot_strides])
     # np.interp needs increasing abscissae: the ramp is monotone in the true stiffness.

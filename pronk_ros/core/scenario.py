@@ -79,18 +79,18 @@ class Scenario:
     The plant is the nominal robot of ``reading``; the map starts from the plant's template
     with the ``map_*_error`` miscalibrations and the output bias ``map_output_bias`` (a fraction
     of the target apex added to every prediction). ``input_set`` chooses the gait-level inputs
-    the controller solves: "torque" (the default: theta_td and a constant stance hip torque,
-    r_td = r_lo = l0, the SLIP-T layer between the SLIP plan and the Slimpod's hip torques;
-    physics.md D.1, D.4), "radial" (the seed's literal theta_td, r_td with r_lo = l0; on the
-    Slimpod the ablation, since its passive legs then touch down 9-15 degrees steeper than
-    theta) or "traction" (SLIP-T whose hip torque follows the leg's radial force, tau(t) =
-    tau_cmd F_r(t)/(m g), bounded by TRACTION_RATIO m g l0: friction-feasible by design, the
-    better set on the honest contact). Every node of a run reads the same scenario, so the
-    default is the same for both plants (on the SLIP plant the torque inputs make it the SLIP-T
-    template). ``contact`` is the
-    Slimpod's contact model: "bilateral" (the earlier sessions' legs, which may pull on the
-    ground and never slip; still the closed loop's default, see docs/model.md) or "honest"
-    (unilateral legs, friction cones mu = 0.8, slip failures).
+    the controller solves: "traction" (the default: SLIP-T, theta_td and a stance hip torque
+    that follows the leg's radial force, tau(t) = tau_cmd F_r(t)/(m g), r_td = r_lo = l0,
+    bounded by TRACTION_RATIO m g l0; the SLIP -> SLIP-T -> Slimpod chain, friction-feasible
+    by design; physics.md D.1, D.4), "torque" (SLIP-T with a constant stance hip torque, which
+    asks for tangential force at touchdown when the leg force is near zero: an ablation) or
+    "radial" (the seed's literal theta_td, r_td with r_lo = l0; on the Slimpod the ablation,
+    since its passive legs then touch down 9-15 degrees steeper than theta). Every node of a
+    run reads the same scenario, so the default is the same for both plants (on the SLIP plant
+    the traction inputs make it the SLIP-T template). ``contact`` is the Slimpod's contact
+    model: "honest" (the default: unilateral legs, friction cones mu = 0.8, slip failures) or
+    "bilateral" (the earlier sessions' legs, which may pull on the ground and never slip; the
+    ablation, see docs/model.md).
     """
 
     name: str = "default"
@@ -107,8 +107,8 @@ class Scenario:
     map_mass_error: float = 0.0
     map_output_bias: float = 0.0
     variant: Variant = "v3"
-    input_set: InputSet = "torque"
-    contact: str = "bilateral"
+    input_set: InputSet = "traction"
+    contact: str = "honest"
     adaptive: bool = True
     adapter: AdapterSettings = field(default_factory=AdapterSettings)
     plant_changes: tuple[PlantChange, ...] = ()

@@ -35,10 +35,11 @@ from pronk_ros.core.scenario import load_scenario
 #: Scenario comparisons at the seed's 60 strides; endurance equal (no longer runs here).
 SIXTY = ExperimentSettings(endurance_strides=60)
 SWEEP = ExperimentSettings(sweep_strides=60, deviations=(-0.3, -0.15, 0.0, 0.15, 0.3))
-#: These tests pin the seed-literal radial inputs (the Slimpod's ablation; SLIP's default),
-#: whose paper claims they document; the SLIP-T default is tests/core/test_torque_input.py's.
-RADIAL = ExperimentSettings(endurance_strides=60, input_set="radial")
-NOMINAL = load_scenario("nominal").with_changes(input_set="radial")
+#: These tests pin the seed-literal radial inputs (the Slimpod's ablation; SLIP's default) on
+#: the bilateral contact where their paper claims were measured (also an ablation now); the
+#: default, traction SLIP-T on the honest contact, is tests/core/test_torque_input.py's.
+RADIAL = ExperimentSettings(endurance_strides=60, input_set="radial", contact="bilateral")
+NOMINAL = load_scenario("nominal").with_changes(input_set="radial", contact="bilateral")
 
 
 @pytest.fixture(scope="module")
@@ -73,7 +74,8 @@ def test_summary_of_a_run_that_falls() -> None:
 
 def test_oscillating_run_has_no_fixed_point_and_never_settles_within_a_tight_band() -> None:
     """Non-adaptive s-2 on the Slimpod ends on a period-2 orbit (pitch and speed flip)."""
-    run = run_closed_loop(load_scenario("stiffness_low_20_radial"), adaptive=False)
+    run = run_closed_loop(load_scenario("stiffness_low_20_radial").with_changes(
+        contact="bilateral"), adaptive=False)
     summary = run_summary(run)
     assert not summary.fixed_point and summary.spread > 1e-2
     assert summary.settling_stride is None
@@ -117,7 +119,7 @@ def test_matched_stiffness_scenario_sets_plant_and_map() -> None:
 @pytest.mark.parametrize("changes", [{"window": 1}, {"tolerance": 0.0}, {"sweep_strides": 5},
                                      {"endurance_strides": 10}, {"grid": (0, 3)},
                                      {"gains": ()}, {"gains": (0.5, -1.0)}, {"gain": 0.0},
-                                     {"input_set": "cpg"}])
+                                     {"input_set": "cpg"}, {"contact": "sticky"}])
 def test_settings_reject_bad_values(changes: dict[str, object]) -> None:
     with pytest.raises(InvalidParameterError):
         ExperimentSettings(**changes)  # type: ignore[arg-type]
@@ -156,9 +158,10 @@ def test_soft_map_slimpod_is_unstable_but_does_not_fall() -> None:
     """G assertion 6 does NOT reproduce: the seed's non-adaptive s-2 robot turns over; ours is
     unstable at its fixed point (|lambda|max ~ 1.57, a period-2 flip) but stays on a bounded
     period-2 orbit for 600 strides, while the adaptive loop is stable and converges."""
-    comparison = compare_scenario(paper_scenario("s-2", input_set="radial"),
+    comparison = compare_scenario(paper_scenario("s-2", input_set="radial", contact="bilateral"),
                                   settings=ExperimentSettings(endurance_strides=600,
-                                                              input_set="radial"))
+                                                              input_set="radial",
+                                                              contact="bilateral"))
     assert comparison.radius_non_adaptive > 1.0 > comparison.radius_adaptive
     assert not comparison.non_adaptive_endurance.fell
     assert not comparison.non_adaptive_endurance.fixed_point
@@ -240,9 +243,10 @@ def test_drift_is_tracked_with_a_bounded_lag(plant: str) -> None:
 @pytest.mark.parametrize("plant", ["slip", "slimpod"])
 def test_payload_step_scales_k_hat_with_the_mass(plant: str) -> None:
     """The map depends on k/m: +20 % mass is absorbed by k_hat / 1.2."""
-    comparison = compare_scenario(paper_scenario("payload", plant, "radial"),
+    comparison = compare_scenario(paper_scenario("payload", plant, "radial", "bilateral"),
                                   settings=ExperimentSettings(endurance_strides=100,
-                                                              input_set="radial"))
+                                                              input_set="radial",
+                                                              contact="bilateral"))
     response = step_response(comparison)
     assert response.step == 40
     assert response.stiffness_after / response.stiffness_before == pytest.approx(1 / 1.2,

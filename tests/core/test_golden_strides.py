@@ -35,7 +35,7 @@ def run_key(scenario: str, plant: str, adaptive: bool) -> str:
 
 
 #: Scenarios shipped after the recording (not re-recorded: the file pins the behaviour of then).
-ADDED_AFTER_RECORDING = {"stiffness_low_20_radial"}
+ADDED_AFTER_RECORDING = {"stiffness_low_20_radial", "stiffness_low_20_bilateral"}
 
 
 def golden_scenarios() -> dict[str, Scenario]:

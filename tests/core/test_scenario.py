@@ -63,9 +63,10 @@ def test_scenario_file_by_path_and_errors(tmp_path) -> None:
         load_scenario("nominal").with_changes(input_set="hips")
 
 
-def test_input_set_defaults_to_slip_t_torque_and_loads_from_yaml(tmp_path) -> None:
-    assert {load_scenario(name).input_set for name in PAPER} == {"torque"}
+def test_input_set_defaults_to_traction_slip_t_and_loads_from_yaml(tmp_path) -> None:
+    assert {load_scenario(name).input_set for name in PAPER} == {"traction"}
     assert load_scenario("stiffness_low_20_radial").input_set == "radial"
+    assert load_scenario("stiffness_low_20_torque").input_set == "torque"
     path = tmp_path / "slip_t.yaml"
     path.write_text("input_set: torque\nplant: slip\n")
     assert load_scenario(path).input_set == "torque"
@@ -75,14 +76,18 @@ def test_contact_model_is_a_scenario_choice_that_reaches_the_plant(tmp_path) -> 
     from pronk_ros.core.closed_loop import plant_stride
     from pronk_ros.core.states import Command
 
-    assert load_scenario("nominal").contact == "bilateral"
-    path = tmp_path / "honest.yaml"
-    path.write_text("contact: honest\ninput_set: torque\n")
-    honest = load_scenario(path)
+    assert {load_scenario(name).contact for name in PAPER} == {"honest"}
+    assert load_scenario("stiffness_low_20_bilateral").contact == "bilateral"
+    path = tmp_path / "bilateral.yaml"
+    path.write_text("contact: bilateral\ninput_set: torque\n")
+    bilateral = load_scenario(path)
+    honest = bilateral.with_changes(contact="honest")
     assert honest.slimpod_options().unilateral and honest.slimpod_options().friction == 0.8
+    assert not bilateral.slimpod_options().unilateral
+    assert bilateral.slimpod_options().friction is None
     command = Command(0.457, 0.175, 0.175, 7.0)
     legs = plant_stride(honest, honest.target, command, 0).contact
-    pulled = plant_stride(load_scenario("nominal"), honest.target, command, 0).contact
+    pulled = plant_stride(bilateral, honest.target, command, 0).contact
     assert min(leg.min_normal_force for leg in legs) >= 0.0
     assert min(leg.min_normal_force for leg in pulled) < 0.0
     with pytest.raises(InvalidParameterError, match="contact"):

@@ -16,11 +16,12 @@ from pronk_ros.core.stability import (
 )
 from pronk_ros.core.stiffness_adapter import AdapterSettings
 
-#: Pinned to the seed-literal radial inputs (the Slimpod's ablation, SLIP's default), whose
-#: stability these tests document; the SLIP-T default's is in tests/core/test_torque_input.py.
-NOMINAL = load_scenario("nominal").with_changes(input_set="radial")
+#: Pinned to the seed-literal radial inputs (the Slimpod's ablation, SLIP's default) on the
+#: bilateral contact (an ablation too), where the stability these tests document was measured;
+#: the default's (traction SLIP-T, honest contact) is in tests/core/test_torque_input.py.
+NOMINAL = load_scenario("nominal").with_changes(input_set="radial", contact="bilateral")
 SLIP = NOMINAL.with_changes(plant="slip")
-S2 = load_scenario("stiffness_low_20_radial")
+S2 = load_scenario("stiffness_low_20_radial").with_changes(contact="bilateral")
 
 
 def with_gain(scenario: Scenario, gain: float) -> Scenario:

@@ -1,9 +1,12 @@
-"""The SLIP-T (torque) input set in the closed loop: Slimpod and SLIP, adaptive or not, |lambda|.
+"""The SLIP-T input sets in the closed loop: Slimpod and SLIP, adaptive or not, |lambda|.
 
-With the radial inputs the Slimpod's hip torques cannot make the rest-length switch's radial
-force, the non-adaptive loop settles ~25 % off target and is unstable, and the adapter drives
-k_hat to ~1.4 k. With (theta_td, tau) and r_td = r_lo = l0 the anchor follows the template
-closely: these tests hold the loop to what that buys (numbers measured at P6, V3, gamma 0.5).
+With the radial inputs the Slimpod's passive legs touch down 9-15 degrees steeper than theta
+(the touchdown geometry), the non-adaptive loop settles ~25 % off target and is unstable, and
+the adapter drives k_hat to ~1.4 k. With (theta_td, tau) and r_td = r_lo = l0 the anchor
+follows the template closely. The constant-torque tests run on the earlier sessions' bilateral
+contact, where they were measured (the constant torque is an ablation now; on the honest
+contact it asks for tangential force at touchdown, below); the default, traction inputs on the
+honest contact, is tested at the end (numbers measured at P6, V3, gamma 0.5).
 """
 
 from __future__ import annotations
@@ -18,8 +21,9 @@ from pronk_ros.core.stability import ClosedLoopMap, closed_loop_stability
 
 PAPER = ["nominal", "stiffness_low_20", "damping_low_10", "stiffness_high_20_damping_low_20",
          "bias_minus_5", "bias_plus_5"]
-NOMINAL = load_scenario("nominal_torque")
-S2 = load_scenario("stiffness_low_20_torque")
+NOMINAL = load_scenario("nominal_torque").with_changes(contact="bilateral")
+S2 = load_scenario("stiffness_low_20_torque").with_changes(contact="bilateral")
+DEFAULT = load_scenario("nominal")
 L0 = 0.175
 
 
@@ -31,12 +35,15 @@ def _radius(scenario: Scenario, adaptive: bool) -> float:
     return closed_loop_stability(ClosedLoopMap(scenario, adaptive)).spectral_radius
 
 
-def test_shipped_torque_scenarios_are_the_paper_ones_with_torque_inputs_pinned() -> None:
-    """The paper's scenarios take the Slimpod's default, the torque inputs; these pin them."""
-    for name, scenario in (("nominal", NOMINAL), ("stiffness_low_20", S2)):
+def test_shipped_torque_scenarios_are_the_paper_ones_with_constant_torque_pinned() -> None:
+    """The paper's scenarios take the Slimpod's default, the traction inputs; the ablations
+    pin the constant torque and change nothing else."""
+    for name in ("nominal", "stiffness_low_20"):
         paper = load_scenario(name)
-        assert scenario.input_set == paper.input_set == "torque"
-        assert scenario.with_changes(name=name, description=paper.description) == paper
+        ablation = load_scenario(f"{name}_torque")
+        assert (paper.input_set, ablation.input_set) == ("traction", "torque")
+        assert ablation.with_changes(name=name, description=paper.description,
+                                     input_set="traction") == paper
         assert paper.command_bounds().torque_inputs
         assert not paper.with_changes(input_set="radial").command_bounds().torque_inputs
 
@@ -92,7 +99,8 @@ def test_slimpod_adaptation_removes_a_20_percent_stiffness_error_with_torque_inp
 @pytest.mark.parametrize("name", PAPER)
 def test_paper_scenarios_with_torque_inputs_adaptive_no_worse_and_stable(plant: str,
                                                                         name: str) -> None:
-    scenario = load_scenario(name).with_changes(plant=plant, input_set="torque")
+    scenario = load_scenario(name).with_changes(plant=plant, input_set="torque",
+                                                contact="bilateral")
     fixed, adapted = _summary(scenario, False), _summary(scenario, True)
     assert not fixed.fell and not adapted.fell
     assert fixed.fixed_point and adapted.fixed_point
@@ -112,10 +120,9 @@ def test_on_honest_contact_the_traction_inputs_track_where_a_constant_torque_doe
     """Unilateral legs, mu = 0.8, 30 N m (measured): constant SLIP-T torque 39.4 % / 15.7 %
     (non-adaptive / adaptive), traction (torque proportional to the leg force) 11.3 % / 5.4 %.
     What is left is the pitch moment of the hip torque (see docs/results.md)."""
-    honest = NOMINAL.with_changes(contact="honest")
-    constant = _summary(honest, False)
-    traction = [_summary(honest.with_changes(input_set="traction"), mode)
-                for mode in (False, True)]
+    assert (DEFAULT.input_set, DEFAULT.contact) == ("traction", "honest")
+    constant = _summary(DEFAULT.with_changes(input_set="torque"), False)
+    traction = [_summary(DEFAULT, mode) for mode in (False, True)]
     assert not constant.fell and constant.weighted_error > 0.3
     assert not any(run.fell for run in traction)
     assert traction[0].weighted_error < 0.13 and traction[1].weighted_error < 0.06

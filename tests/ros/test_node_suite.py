@@ -67,7 +67,8 @@ def test_lockstep_nodes_equal_the_in_process_runner(plant, adaptive, law, ros_pr
         assert apex.pitch == pytest.approx(record.apex.pitch, abs=1e-9)
         u = record.solution.command
         assert command.touchdown_angle == pytest.approx(u.angle, abs=1e-9)
-        assert command.input_set == scenario.input_set == "torque"
+        assert command.input_set == scenario.input_set == "traction"
+        assert command.hip_torque == pytest.approx(u.torque, abs=1e-9)
         assert command.touchdown_length == pytest.approx(u.r_td, abs=1e-9)
         assert command.liftoff_length == pytest.approx(u.r_lo, abs=1e-9)
         assert command.map_stiffness == pytest.approx(record.stiffness, abs=1e-9)
@@ -91,14 +92,15 @@ def test_lockstep_nodes_equal_the_in_process_runner(plant, adaptive, law, ros_pr
     assert moved == (law == "mit2")
 
 
-def test_lockstep_traction_inputs_on_the_honest_contact_equal_the_runner(
+def test_lockstep_constant_torque_on_the_bilateral_contact_equals_the_runner(
         ros_processes, collector_factory, tmp_path) -> None:
-    """The traction input set's torque law reaches the simulator through LegCommand.input_set:
-    the honest Slimpod under the node suite is the in-process loop to 1e-9."""
+    """The earlier sessions' default, now an ablation (constant-torque SLIP-T on legs that may
+    pull): LegCommand.input_set carries it to the simulator; the node suite is the in-process
+    loop to 1e-9 (the default, traction on the honest contact, is the test above)."""
     strides = 15
-    path = tmp_path / "traction_honest.yaml"
-    path.write_text("strides: 15\nmap_stiffness_error: -0.2\ninput_set: traction\n"
-                    "contact: honest\n", encoding="utf-8")
+    path = tmp_path / "torque_bilateral.yaml"
+    path.write_text("strides: 15\nmap_stiffness_error: -0.2\ninput_set: torque\n"
+                    "contact: bilateral\n", encoding="utf-8")
     scenario = load_scenario(path)
     expected = run_closed_loop(scenario, adaptive=True)
     assert expected.failure is None, "the reference run must complete"
@@ -111,7 +113,7 @@ def test_lockstep_traction_inputs_on_the_honest_contact_equal_the_runner(
     commands = {m.stride: m for m in collector.messages[topics.LEG_COMMAND]}
     for record in expected.records:
         apex, command = apexes[record.stride], commands[record.stride]
-        assert command.input_set == "traction"
+        assert command.input_set == "torque"
         assert command.hip_torque == pytest.approx(record.solution.command.torque, abs=1e-9)
         assert apex.height == pytest.approx(record.apex.height, abs=1e-9)
         assert apex.speed == pytest.approx(record.apex.speed, abs=1e-9)
