@@ -34,6 +34,8 @@ BODY, LEGS, TOES, GROUND, FORCES = "body", "legs", "toes", "ground", "ground_for
 #: Friction coefficient of the SLIP toe marking for plants without a friction cone of their
 #: own (the SLIP, the bilateral Slimpod): the honest Slimpod contact's mu.
 FRICTION = 0.8
+#: Relative tolerance of the cone test: a force on the cone's edge to rounding is inside.
+CONE_TOLERANCE = 1e-9
 
 
 class ToeState(enum.IntEnum):
@@ -211,7 +213,8 @@ def toe_states(contact: npt.NDArray[np.bool_], ground_force: npt.NDArray[np.floa
     """`ToeState` codes: FLIGHT off the ground; in contact SLIP when |G_y| > mu G_z (which a
     pulling toe, G_z < 0, always is), else STANCE."""
     g_y, g_z = ground_force[..., 0], ground_force[..., 1]
-    slipping = np.abs(g_y) > friction * g_z
+    # A toe the honest plant holds on its cone's edge (friction binding) is not slipping.
+    slipping = np.abs(g_y) > friction * g_z + CONE_TOLERANCE * np.hypot(g_y, g_z)
     return np.where(contact, np.where(slipping, ToeState.SLIP, ToeState.STANCE),
                     ToeState.FLIGHT).astype(np.int8)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 from collections import defaultdict
@@ -9,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from pronk_ros.core.robot_geometry import FRICTION, ToeState
+from pronk_ros.core.robot_geometry import CONE_TOLERANCE, FRICTION, ToeState
 from pronk_ros.core.scenario import load_scenario
 from pronk_ros.ros import topics
 from pronk_ros.ros.environment import ros_environment
@@ -112,7 +113,8 @@ def test_a_recorded_run_shows_the_robot_where_the_body_state_puts_it(tmp_path: P
                 start, tip = arrow.points
                 assert (start.x, start.z) == (toe.x, toe.z)
                 # The force leaves the friction cone (or pulls): the toe is marked slipping.
-                outside = abs(tip.x - start.x) > FRICTION * (tip.z - start.z)
+                dx, dz = tip.x - start.x, tip.z - start.z
+                outside = abs(dx) > FRICTION * dz + CONE_TOLERANCE * math.hypot(dx, dz)
                 assert (state == ToeState.SLIP) == outside
     assert ToeState.FLIGHT in states_seen and len(states_seen) >= 2
 
