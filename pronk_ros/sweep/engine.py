@@ -286,17 +286,25 @@ def _dask_client(options: EngineOptions) -> Iterator[Any]:
 
 
 def local_worker_config(dashboard: bool) -> dict[str, Any]:
-    """Dask settings of the local cluster's workers (held while it runs: a worker restarted
-    after a death starts the same way).
+    """Dask settings of the local cluster (held while it runs: a worker restarted after a death
+    starts the same way).
 
     Workers are forked from this process, as the process pool's are, instead of spawned: a
     spawned worker is a fresh interpreter that imports distributed, the core, scipy, xarray and
-    matplotlib again (~2 s CPU each, measured in `pronk bench sweep --suite`) before its first
-    task, and takes seconds more to stop. Dask's sampling profiler (a thread walking the task
-    thread's stack every 10 ms) feeds only the dashboard: on only with it.
+    matplotlib again (~2 s CPU each) before its first task, and takes seconds more to stop.
+    Without the dashboard, what only feeds it is off or slowed: the workers' sampling profiler
+    (a thread walking the task's stack every 10 ms), the event-loop health ticks (every 20 ms in
+    the scheduler, each nanny and each worker), the system monitors (500 ms) and the memory
+    monitors (100 ms). Measured on an idle 2-worker cluster, they cost 8.5 % of a core (1.7 s
+    CPU in 20 s), against 1.2 % (0.25 s) with the settings here.
     """
+    if dashboard:
+        return {"distributed.worker.multiprocessing-method": "fork"}
     return {"distributed.worker.multiprocessing-method": "fork",
-            "distributed.worker.profile.enabled": dashboard}
+            "distributed.worker.profile.enabled": False,
+            "distributed.admin.tick.interval": "1s",
+            "distributed.admin.system-monitor.interval": "5s",
+            "distributed.worker.memory.monitor-interval": "1s"}
 
 
 def _ignore_interrupts() -> None:
