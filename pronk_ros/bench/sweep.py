@@ -16,8 +16,10 @@ beside: the machine may be shared.
 
 ``--suite NAME...`` instead runs those experiments (`pronk experiments run NAME... --quick`, on
 ``--plant``) through the serial engine, the process pool and a Dask LocalCluster at the same
-worker count (one after the other, in ``--order``: run both orders to see the load's drift),
-and prints each one's wall time with and without starting the engine, Dask's cost
+worker count, each engine started afresh, in ``--order``, ``--repeats`` times round-robin
+(interleaved: a change of load hits every engine), and prints each one's best wall time with
+and without starting the engine, its CPU time (this process and the engine's workers: the cost
+that a busy shared machine does not blur), its chunks and their mean wall time, Dask's cost
 over the pool, and whether every result file (JSON, NetCDF variables) equals the serial run's.
 """
 
@@ -26,6 +28,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import resource
 import tempfile
 import time
 from collections.abc import Callable
@@ -85,35 +88,59 @@ def _result_files(root: Path) -> dict[str, bytes]:
     return found
 
 
+def _cpu_seconds() -> float:
+    """CPU time of this process (every thread: the local Dask scheduler too) and of its
+    finished children (the pool's and the local cluster's workers, once stopped)."""
+    return sum(usage.ru_utime + usage.ru_stime for usage in
+               (resource.getrusage(resource.RUSAGE_SELF),
+                resource.getrusage(resource.RUSAGE_CHILDREN)))
+
+
 def suite_comparison(names: list[str], plant: str, workers: int,
-                     engines: tuple[str, ...] = ("serial", "processes", "dask")) -> int:
-    """Time the quick suite on every engine at ``workers`` workers; compare the results."""
+                     engines: tuple[str, ...] = ("serial", "processes", "dask"),
+                     repeats: int = 1) -> int:
+    """Time the quick suite on every engine at ``workers`` workers, ``repeats`` times
+    round-robin (best kept); compare the results."""
     from pronk_ros.analysis.results import experiment_names
     from pronk_ros.analysis.suite import run_suite
 
     selected = experiment_names(names)
     print(f"suite bench: pronk experiments run {' '.join(selected)} --quick --plant {plant}; "
-          f"{workers} workers, load average {os.getloadavg()[0]:.1f} at the start")
-    times: dict[str, tuple[float, float]] = {}
+          f"{workers} workers, {' '.join(engines)} x {repeats} round-robin, load average "
+          f"{os.getloadavg()[0]:.1f} at the start")
+    times: dict[str, list[tuple[float, float, float]]] = {engine: [] for engine in engines}
+    sweeps: dict[str, tuple[int, float]] = {}
     files: dict[str, dict[str, bytes]] = {}
     with tempfile.TemporaryDirectory(prefix="pronk-bench-suite-") as scratch:
-        for engine in engines:
-            out = Path(scratch) / engine
-            start = time.perf_counter()
-            with open_engine(EngineOptions(engine, 1 if engine == "serial" else workers)) as e:
-                opened = time.perf_counter()
-                run_suite(selected, out, plants=(plant,), quick=True, engine=e, report=False)
-                done = time.perf_counter()
-            times[engine] = (done - opened, time.perf_counter() - start)
-            files[engine] = _result_files(out)
-    for engine, (run, total) in times.items():
+        for repeat in range(repeats):
+            for engine in engines:
+                out = Path(scratch) / f"{engine}-{repeat}"
+                cpu, start = _cpu_seconds(), time.perf_counter()
+                with open_engine(EngineOptions(engine, 1 if engine == "serial" else workers)
+                                 ) as e:
+                    opened = time.perf_counter()
+                    run_suite(selected, out, plants=(plant,), quick=True, engine=e,
+                              report=False)
+                    done = time.perf_counter()
+                times[engine].append((done - opened, time.perf_counter() - start,
+                                      _cpu_seconds() - cpu))
+                sweeps[engine] = (sum(s.chunks for s in e.summaries),
+                                  sum(s.seconds for s in e.summaries))
+                found = _result_files(out)
+                files[engine] = found if engine not in files or found == files[engine] else {}
+    best = {engine: tuple(min(column) for column in zip(*rows, strict=True))
+            for engine, rows in times.items()}
+    for engine, (run, total, cpu) in best.items():
         same = "identical to serial" if files[engine] == files["serial"] else "DIFFERENT"
+        chunks, seconds = sweeps[engine]
         print(f"  {engine:<10} {run:7.1f} s running, {total:7.1f} s with engine start-up and "
-              f"shutdown; {len(files[engine])} results {same}")
-    (pool, pool_total), (dask, dask_total) = times["processes"], times["dask"]
-    print(f"  dask over the process pool: {100 * (dask / pool - 1):+.1f} % running, "
-          f"{100 * (dask_total / pool_total - 1):+.1f} % with start-up; load average "
-          f"{os.getloadavg()[0]:.1f} at the end")
+              f"shutdown, {cpu:7.1f} s CPU; {chunks} chunks ({1e3 * seconds / chunks:.0f} ms "
+              f"each on the sweeps' wall clock); {len(files[engine])} results {same}")
+    (pool, pool_total, pool_cpu), (dask, dask_total, dask_cpu) = best["processes"], best["dask"]
+    print(f"dask over the process pool: {100 * (dask / pool - 1):+.1f} % running, "
+          f"{100 * (dask_total / pool_total - 1):+.1f} % with start-up, "
+          f"{100 * (dask_cpu / pool_cpu - 1):+.1f} % CPU (best of {repeats}, same run); load "
+          f"average {os.getloadavg()[0]:.1f} at the end")
     return 0 if all(f == files["serial"] for f in files.values()) else 1
 
 
@@ -136,7 +163,8 @@ def main(argv: list[str]) -> int:
     if args.suite:
         if sorted(args.order) != sorted(ENGINES):
             parser.error(f"--order needs each of {ENGINES} once")
-        return suite_comparison(args.suite, args.plant, os.cpu_count() or 1, tuple(args.order))
+        return suite_comparison(args.suite, args.plant, os.cpu_count() or 1, tuple(args.order),
+                                args.repeats)
     if args.tasks < 2 or args.strides < 12 or args.overhead_tasks < 1 or args.repeats < 1:
         parser.error("needs --tasks >= 2, --strides >= 12, --overhead-tasks >= 1 and "
                      "--repeats >= 1")
@@ -186,10 +214,13 @@ def main(argv: list[str]) -> int:
     print(f"  best of {args.repeats}; start-up of the pool and the Dask cluster {startup:.1f} s "
           f"(not timed); results identical to serial on every engine; load average "
           f"{os.getloadavg()[0]:.1f} at the end")
-    pool_label = f"processes, {workers} workers"
+    pool_label, dask_label = f"processes, {workers} workers", "dask LocalCluster, 2 workers"
+    print(f"dask over the process pool: {100 * (best[dask_label] / best[pool_label] - 1):+.1f} % "
+          f"on the timed sweep ({workers} vs 2 workers, same run); scheduling overhead "
+          f"{1e3 * overhead[pool_label]:.2f} vs {1e3 * overhead[dask_label]:.2f} ms/task")
     print(f"speedup: {t1 / best[pool_label]:.3f}  ({pool_label} / serial, same run; efficiency "
           f"{t1 / (workers * best[pool_label]):.2f})")
-    overhead_dask = overhead["dask LocalCluster, 2 workers"]
+    overhead_dask = overhead[dask_label]
     full = StudySettings()
     runs = 2 * full.samples
     run_cost = t1 / strides * ExperimentSettings().sweep_strides
