@@ -21,6 +21,7 @@ from pronk_ros.core.stiffness_adapter import LAWS, AdapterSettings
 from pronk_ros.messages.conversions import apex_from_msg, command_answer_from_msg, estimate_msg
 from pronk_ros.ros import topics
 from pronk_ros.ros.diagnostics import NodeDiagnostics
+from pronk_ros.ros.envelope import screened_subscription
 from pronk_ros.ros.node_parameters import Spec, declare_parameters, scenario_parameter
 from pronk_ros.ros.run_identity import RunFollower
 from pronk_ros.ros.spin import SuiteNode, spin_node
@@ -69,11 +70,17 @@ class AdapterNode(SuiteNode):
         self.published: set[int] = set()
         self.publisher = self.create_publisher(StiffnessEstimate, topics.STIFFNESS,
                                                topics.ANSWER_QOS)
-        self.create_subscription(ApexState, topics.APEX, self.on_apex, topics.GAIT_QOS)
+        # Screened on their envelopes: another run's messages are rejected undecoded.
+        screened_subscription(
+            self, ApexState, topics.APEX, self.on_apex, topics.GAIT_QOS,
+            lambda m: self.run.foreign(m.run_id, m.stride),
+            lambda problem: self.diagnostics.count("rejected_apex", problem))
         # Every command, as deep as the apexes: the adapter is outside the stride loop when the
         # controller stops waiting for it, and a short history then drops commands it lags on.
-        self.create_subscription(LegCommand, topics.LEG_COMMAND, self.on_command,
-                                 topics.ANSWER_QOS)
+        screened_subscription(
+            self, LegCommand, topics.LEG_COMMAND, self.on_command,
+            topics.ANSWER_QOS, lambda m: self.run.answer_problem(m.run_id, m.stride, m.stamp),
+            lambda problem: self.diagnostics.count("rejected_command", problem))
         self.get_logger().info(f"adapting {self.adapted()} with the {self.step.settings.law} "
                                f"law, gain {self.step.settings.gain}")
 

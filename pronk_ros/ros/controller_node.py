@@ -28,6 +28,7 @@ from pronk_ros.core.states import Command
 from pronk_ros.messages.conversions import apex_from_msg, command_msg, estimate_from_msg
 from pronk_ros.ros import topics
 from pronk_ros.ros.diagnostics import NodeDiagnostics
+from pronk_ros.ros.envelope import screened_subscription
 from pronk_ros.ros.node_parameters import (
     Spec,
     declare_parameters,
@@ -79,9 +80,15 @@ class ControllerNode(SuiteNode):
         self.adapter_responsive = True
         self.adapter_writers = 0  # StiffnessEstimate writers matched with this node
         self.publisher = self.create_publisher(LegCommand, topics.LEG_COMMAND, topics.ANSWER_QOS)
-        self.create_subscription(ApexState, topics.APEX, self.on_apex, topics.GAIT_QOS)
-        self.create_subscription(
-            StiffnessEstimate, topics.STIFFNESS, self.on_estimate, topics.RECENT_ANSWER_QOS,
+        # Screened on their envelopes: another run's messages are rejected undecoded.
+        screened_subscription(
+            self, ApexState, topics.APEX, self.on_apex, topics.GAIT_QOS,
+            lambda m: self.run.foreign(m.run_id, m.stride),
+            lambda problem: self.diagnostics.count("rejected_apex", problem))
+        screened_subscription(
+            self, StiffnessEstimate, topics.STIFFNESS, self.on_estimate,
+            topics.ANSWER_QOS, lambda m: self.run.answer_problem(m.run_id, m.stride, m.stamp),
+            lambda problem: self.diagnostics.count("rejected_estimate", problem),
             event_callbacks=SubscriptionEventCallbacks(matched=self.on_adapter_matched))
         self.timeout = self.estimate_timer()
 

@@ -182,9 +182,10 @@ class Monitor:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from pronk_msgs.msg import ApexState, GaitEvent, StiffnessEstimate
-        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.experimental import EventsExecutor
 
         from pronk_ros.ros import topics
+        from pronk_ros.ros.envelope import screened_subscription
         from pronk_ros.ros.run_identity import RunFollower
 
         self.summary = summary
@@ -193,15 +194,21 @@ class Monitor:
         self.context = rclpy.Context()
         rclpy.init(args=[], context=self.context)
         self.node = rclpy.create_node("pronk_launch_monitor", context=self.context)
-        self.node.create_subscription(ApexState, topics.APEX, self.on_apex, topics.GAIT_QOS)
-        self.node.create_subscription(StiffnessEstimate, topics.STIFFNESS, self.on_estimate,
-                                      topics.GAIT_QOS)
+        # Screened on their envelopes (a flood of another run's messages is rejected undecoded)
+        # and spun by the events executor: a wait-set executor costs ~0.4 ms per message here.
+        screened_subscription(self.node, ApexState, topics.APEX, self.on_apex, topics.GAIT_QOS,
+                              lambda m: self.run.foreign(m.run_id, m.stride),
+                              lambda _: self.count("monitor.rejected_apex"))
+        screened_subscription(
+            self.node, StiffnessEstimate, topics.STIFFNESS, self.on_estimate, topics.GAIT_QOS,
+            lambda m: self.run.answer_problem(m.run_id, m.stride, m.stamp),
+            lambda _: self.count("monitor.rejected_estimate"))
         self.node.create_subscription(GaitEvent, topics.GAIT_EVENT, self.on_event,
                                       topics.GAIT_QOS)
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self.on_diagnostics,
                                       topics.DIAGNOSTICS_QOS)
         self._fall_kind = GaitEvent.FALL
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self.spin, name="monitor", daemon=True)
         self.thread.start()

@@ -76,13 +76,21 @@ class RunFollower:
         chain.append((stride, stamp))
         return len(chain) >= RESYNC
 
+    def foreign(self, run_id: int, stride: int) -> str | None:
+        """Why apex ``stride`` of run ``run_id`` belongs to another run than the one followed
+        (None: to this one, or it may begin a new one). Needs neither the apex's values nor its
+        stamp, so a node asks it before decoding the message."""
+        if self.run_id is None or run_id == self.run_id:
+            return None
+        if stride == 0 and time.monotonic() - self._since > NEW_RUN_SILENCE:
+            return None  # a new run after the previous one went silent
+        return f"of run {run_id}, not of this run {self.run_id}"
+
     def _apex_problem(self, run_id: int, stride: int, stamp: Time) -> str | None:
         if self.run_id is None:
             return None
         if run_id != self.run_id:
-            if stride == 0 and time.monotonic() - self._since > NEW_RUN_SILENCE:
-                return None  # a new run after the previous one went silent
-            return f"of run {run_id}, not of this run {self.run_id}"
+            return self.foreign(run_id, stride)
         if stride != self.stride + 1:
             return f"stride {stride} is not the next one ({self.stride + 1})"
         if not _follows(self.stamps[self.stride], stamp):

@@ -32,6 +32,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from pronk_msgs.msg import ApexState, BodyState, GaitEvent, LegCommand
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
@@ -54,6 +55,7 @@ from pronk_ros.messages.conversions import (
 )
 from pronk_ros.ros import topics
 from pronk_ros.ros.diagnostics import NodeDiagnostics
+from pronk_ros.ros.envelope import screened_subscription
 from pronk_ros.ros.node_parameters import (
     Spec,
     declare_parameters,
@@ -172,8 +174,11 @@ class SimNode(SuiteNode):
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
         self.view = (RobotView(self, s) if self.settings.robot_view and self.body_rate > 0.0
                      else None)
-        self.create_subscription(
-            LegCommand, topics.LEG_COMMAND, self.on_command, topics.RECENT_ANSWER_QOS,
+        # Screened on their envelopes: a command of another run or stride is rejected undecoded.
+        screened_subscription(
+            self, LegCommand, topics.LEG_COMMAND, self.on_command,
+            topics.ANSWER_QOS, lambda m: self.command_problem(m.run_id, m.stride, m.stamp),
+            lambda problem: self.diagnostics.count("rejected_command", problem),
             event_callbacks=SubscriptionEventCallbacks(matched=self.on_controller_matched))
         # Wall time, whatever the node's clock: the simulator drives /clock with this timer.
         self.create_timer(TICK if self.realtime else LOCKSTEP_TICK, self.tick,
@@ -201,10 +206,6 @@ class SimNode(SuiteNode):
             self.diagnostics.count("rejected_command",
                                    f"rejected LegCommand {message.stride}: {exc}")
             return
-        if problem := self.command_problem(message):
-            self.diagnostics.count("rejected_command",
-                                   f"rejected LegCommand {message.stride}: {problem}")
-            return
         self.controller_seen = True
         if self.state is SimState.DRAINING:
             self.finished = 0
@@ -221,14 +222,14 @@ class SimNode(SuiteNode):
     def on_controller_matched(self, info: QoSSubscriptionMatchedInfo) -> None:
         self.controller_writers = info.current_count
 
-    def command_problem(self, message: LegCommand) -> str | None:
-        """Why a command is not one of this run that answers an apex published so far."""
-        if message.run_id != self.run_id:
-            return f"of run {message.run_id}, not of this run {self.run_id}"
-        if message.stride > self.stride:
-            return f"answers stride {message.stride}, not reached yet (at {self.stride})"
-        if message.stride == self.stride and not same_stamp(message.header.stamp,
-                                                            time_msg(self.apex.time)):
+    def command_problem(self, run_id: int, stride: int, stamp: Time) -> str | None:
+        """Why a command (its envelope) is not one of this run answering an apex published so
+        far."""
+        if run_id != self.run_id:
+            return f"of run {run_id}, not of this run {self.run_id}"
+        if stride > self.stride:
+            return f"answers stride {stride}, not reached yet (at {self.stride})"
+        if stride == self.stride and not same_stamp(stamp, time_msg(self.apex.time)):
             return "not stamped with the stamp of the apex it answers"
         return None
 

@@ -22,15 +22,12 @@ GAIT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 #: Answers (LegCommand, StiffnessEstimate; one per stride): transient local, so a reader whose
-#: match completes late (discovery on a loaded machine can take a second) still gets them.
+#: match completes late (discovery on a loaded machine can take a second) still gets them. Deep
+#: on the readers' side too: a flood of hostile messages (5 kHz) must not push the real answer
+#: out of a reader's history before the node takes it (10 deep lasted 2 ms).
 ANSWER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: The simulator's and controller's subscriptions to answers (they need only the latest): a
-#: short history, so a restarted node catches up in a few strides, not a thousand.
-RECENT_ANSWER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                               reliability=ReliabilityPolicy.RELIABLE,
-                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Continuous state stream: reliable so recordings are complete.
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                         reliability=ReliabilityPolicy.RELIABLE,

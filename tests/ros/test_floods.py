@@ -4,10 +4,14 @@ at most a few /rosout lines per second to the bag.
 
 Before: every rejected message logged a warning (9367 /rosout lines in one flood run). Judged on
 counts only (rejections, log lines per second of flood), never on elapsed time. Not held yet:
-deadlines. On a loaded 2-core machine the flood starves the loop (the nodes cannot take 5 kHz
-per topic, and the real apex, estimate or command waits behind or is pushed out by hostile
-ones; rclpy of Jazzy has neither content filters nor the publisher's GID to drop them before
-Python), so the test prints the misses and does not assert them.
+deadlines. The nodes reject another run's messages on their envelope, undecoded (~29 us of CPU
+a message with rclpy's and DDS's share, against ~40 decoded; the launcher's monitor took ~400
+with a wait-set executor), but a 5 kHz flood on three topics still asks ~10,000 messages a
+second of each node; on a loaded 2-core machine (load 11-15, each node got ~14 % of a core)
+they take a fifth of them, the real apex, estimate or command waits behind hostile ones or is
+pushed out, and 9 of 40 strides missed (rclpy of Jazzy has neither content filters nor the
+publisher's GID to drop them before Python), so the test prints the misses and does not assert
+them.
 """
 
 from __future__ import annotations
