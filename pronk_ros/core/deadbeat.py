@@ -245,11 +245,14 @@ class _Box:
     def scaled(self, command: Command) -> list[float]:
         if self.torque:
             x = [command.angle, command.torque / self.torque_scale]
-        else:
+        elif self.three:
             x = [command.angle, command.r_td / self.l0, command.r_lo / self.l0]
-            x = x if self.three else x[:2]
-        return [min(max(v, lo), hi) for v, lo, hi in zip(x, self.lo_list, self.hi_list,
-                                                         strict=True)]
+        else:
+            x = [command.angle, command.r_td / self.l0]
+        lo, hi = self.lo_list, self.hi_list
+        for i in range(len(x)):
+            x[i] = min(max(x[i], lo[i]), hi[i])
+        return x
 
     def problem(self, apex: Apex, target: Apex, root_mu: float, kind: int,
                 start: Command | None, reference: Command | None,
