@@ -1,22 +1,32 @@
-"""Lockstep strides per second through the ROS pipeline against the in-process runner.
+"""Lockstep strides per second through the ROS pipeline against the in-process runner, in two
+configurations, each beside the in-process rate measured just before it:
 
-The baseline is `run_closed_loop` on the same scenario in this process. The pipeline is the
-real suite (pronk_sim, pronk_controller, pronk_adapter as separate processes over DDS, in a
-reserved domain, loopback only). A probe node receives every ApexState and LegCommand and
-timestamps them on arrival; the answer latency of stride n is the time from apex n to the
-command answering it (two DDS hops plus the adapter's update and the dead-beat solve).
+* stripped: pronk_sim, pronk_controller, pronk_adapter as separate processes over DDS (in a
+  reserved domain, loopback only), BodyState off, no recorder; a probe node receives every
+  ApexState and LegCommand;
+* main job: `pronk launch` as users run it (recorder on, BodyState at its default rate with the
+  robot view, the launcher's monitor), read back from its bag.
+
+The answer latency of stride n is from the apex's publication (its DDS source timestamp) to the
+reception of the command answering it (DDS receive time: the probe's, or the recorder's in the
+bag): two hops, the adapter's update and the dead-beat solve. The bag's sequence gaps are the
+recorder's (the launch summary's ``bag lost`` line).
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 from pronk_ros.core.closed_loop import run_closed_loop
 from pronk_ros.core.scenario import load_scenario
-from pronk_ros.ros.environment import domain_environment, reserved_domain
+from pronk_ros.ros.environment import domain_environment, reserved_domain, ros_environment
 from pronk_ros.ros.processes import ManagedProcess
 
 
@@ -55,11 +65,14 @@ def _pipeline(scenario_name: str, plant: str, strides: int, body_rate: float,
     node = probe.node
     apex_at: dict[int, float] = {}
     command_at: dict[int, float] = {}
+    # DDS times (ns, system clock): the apex's publication, the command's reception.
     node.create_subscription(ApexState, topics.APEX,
-                             lambda m: apex_at.setdefault(m.stride, time.perf_counter()),
+                             lambda m, info: apex_at.setdefault(m.stride,
+                                                                info["source_timestamp"]),
                              topics.GAIT_QOS)
     node.create_subscription(LegCommand, topics.LEG_COMMAND,
-                             lambda m: command_at.setdefault(m.stride, time.perf_counter()),
+                             lambda m, info: command_at.setdefault(m.stride,
+                                                                   info["received_timestamp"]),
                              topics.ANSWER_QOS)
     common = ["--ros-args", "-p", f"scenario:={scenario_name}"]
     processes = [
@@ -85,33 +98,95 @@ def _pipeline(scenario_name: str, plant: str, strides: int, body_rate: float,
         raise RuntimeError(f"the pipeline delivered {len(apex_at)} of {strides + 1} apexes:\n"
                            + processes[-1].output)
     print(f"probe received {len(apex_at)} apexes, {len(command_at)} commands", file=sys.stderr)
-    rate = strides / (apex_at[strides] - apex_at[0])
-    latency = [command_at[n] - apex_at[n] for n in range(strides) if n in command_at]
+    rate = strides / ((apex_at[strides] - apex_at[0]) * 1e-9)
+    latency = [(command_at[n] - apex_at[n]) * 1e-9 for n in range(strides) if n in command_at]
     return rate, latency
 
 
-def main(argv: list[str]) -> int:
+def main_job(scenario_name: str, plant: str, strides: int,
+             domain: int) -> tuple[float, list[float], str]:
+    """(strides/s, answer latencies [s], the summary's ``bag lost`` line) of a lockstep
+    `pronk launch` as the main job runs it, from its bag."""
+    from pronk_ros.bag.reader import read_messages
+    from pronk_ros.messages.introspection import message_class
+
+    with tempfile.TemporaryDirectory(prefix="pronk-bench-ros-") as tmp:
+        bag = Path(tmp) / "main_job"
+        done = subprocess.run(
+            [sys.executable, "-m", "pronk_ros.cli", "launch", "--scenario", scenario_name,
+             "--param", f"pronk_sim:plant:={plant}", "--strides", str(strides), "--no-colour",
+             "--bag", str(bag), "--domain-id", str(domain)],
+            env=ros_environment(domain_id=domain), capture_output=True, text=True, timeout=900)
+        lost = re.search(r"^bag lost: +(.*)$", done.stdout, re.MULTILINE)
+        if done.returncode not in (0, 1) or lost is None:
+            raise RuntimeError(f"pronk launch failed:\n{done.stdout[-3000:]}{done.stderr}")
+        from rclpy.serialization import deserialize_message
+
+        apex_at: dict[int, int] = {}
+        command_at: dict[int, int] = {}
+        for record in read_messages(bag, ["/pronk/apex", "/pronk/leg_command"]):
+            message = deserialize_message(record.data, message_class(record.type_name))
+            if record.topic == "/pronk/apex":
+                apex_at.setdefault(message.stride, record.publish_time_ns)
+            else:
+                command_at.setdefault(message.stride, record.log_time_ns)
+    last = max(apex_at)
+    rate = last / ((apex_at[last] - apex_at[0]) * 1e-9)
+    latency = [(command_at[n] - apex_at[n]) * 1e-9 for n in apex_at if n in command_at]
+    return rate, latency, lost[1]
+
+
+def report(label: str, baseline: float, rate: float, latency: list[float],
+           figures: dict[str, float], key: str) -> None:
+    figures.update({f"{key}_strides_per_s": rate, f"{key}_in_process_strides_per_s": baseline,
+                    f"{key}_ratio": rate / baseline,
+                    f"{key}_latency_p50_ms": percentile(latency, 0.5) * 1e3,
+                    f"{key}_latency_p99_ms": percentile(latency, 0.99) * 1e3})
+    print(f"{label}: in-process runner {baseline:8.1f} strides/s, ROS {rate:8.1f} strides/s "
+          f"= {rate / baseline:.3f} of in-process")
+    print(f"  apex -> command latency: p50 {percentile(latency, 0.5) * 1e3:.3f} ms, "
+          f"p99 {percentile(latency, 0.99) * 1e3:.3f} ms, "
+          f"mean {statistics.fmean(latency) * 1e3:.3f} ms over {len(latency)} strides")
+
+
+def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="pronk bench ros", description=__doc__)
     parser.add_argument("--scenario", default="stiffness_low_20")
     parser.add_argument("--plant", choices=("slip", "slimpod"), default="slimpod")
     parser.add_argument("--strides", type=int, default=600)
     parser.add_argument("--body-state-rate", type=float, default=0.0,
-                        help="BodyState rate during the run [Hz simulated] (0 = off)")
+                        help="stripped configuration: BodyState rate [Hz simulated] (0 = off)")
     parser.add_argument("--no-robot-view", action="store_true",
-                        help="no robot markers and TF with the BodyState stream")
+                        help="stripped configuration: no robot markers and TF with BodyState")
+    parser.add_argument("--no-main-job", action="store_true",
+                        help="only the stripped configuration")
     args = parser.parse_args(argv)
+    figures = {} if figures is None else figures
     scenario = load_scenario(args.scenario).with_changes(plant=args.plant)
-    baseline = in_process_rate(scenario, min(args.strides, 200), repeats=3)
+    baselines = min(args.strides, 200)
+    view = "off" if args.no_robot_view or not args.body_state_rate else "on"
+    print(f"scenario {args.scenario}, {args.plant} plant, {args.strides} lockstep strides")
     with reserved_domain() as domain:
+        baseline = in_process_rate(scenario, baselines, repeats=3)
         rate, latency = pipeline(args.scenario, args.plant, args.strides,
                                  args.body_state_rate, domain, not args.no_robot_view)
-    view = "off" if args.no_robot_view or not args.body_state_rate else "on"
-    print(f"scenario {args.scenario}, {args.plant} plant, {args.strides} lockstep strides, "
-          f"BodyState {args.body_state_rate:g} Hz, robot view {view}")
-    print(f"in-process runner:  {baseline:10.1f} strides/s")
-    print(f"ROS pipeline:       {rate:10.1f} strides/s")
-    print(f"apex -> command latency: p50 {percentile(latency, 0.5) * 1e3:.3f} ms, "
-          f"p99 {percentile(latency, 0.99) * 1e3:.3f} ms, "
-          f"mean {statistics.fmean(latency) * 1e3:.3f} ms over {len(latency)} strides")
-    print(f"speedup: {rate / baseline:.3f}  (ROS pipeline / in-process; < 1 is the DDS cost)")
+        report(f"stripped (BodyState {args.body_state_rate:g} Hz, robot view {view}, no "
+               "recorder)", baseline, rate, latency, figures, "stripped")
+        speedup = rate / baseline
+        if not args.no_main_job:
+            job_baseline = in_process_rate(scenario, baselines, repeats=3)
+            job_rate, job_latency, lost = main_job(args.scenario, args.plant, args.strides,
+                                                   domain)
+            report("main job (pronk launch: recorder, BodyState 100 Hz, robot view)",
+                   job_baseline, job_rate, job_latency, figures, "main_job")
+            print(f"  bag lost: {lost}")
+            if gaps := re.search(r"sequence gaps (\d+), DDS lost (\d+)", lost):
+                figures["main_job_sequence_gaps"] = float(gaps[1])
+                figures["main_job_dds_lost"] = float(gaps[2])
+            speedup = job_rate / job_baseline
+    print("targets: main job >= 0.5 of in-process, zero sequence gaps, p99 < 1 ms; stripped "
+          ">= 1000 strides/s")
+    figures["speedup"] = speedup
+    print(f"speedup: {speedup:.3f}  (ROS / in-process, the main job's unless --no-main-job; "
+          "< 1 is the DDS cost)")
     return 0
