@@ -7,9 +7,11 @@ configurations, each beside the in-process rate measured just before it:
 * main job: `pronk launch` as users run it (recorder on, BodyState at its default rate with the
   robot view, the launcher's monitor), read back from its bag.
 
-The answer latency of stride n is from the apex's publication (its DDS source timestamp) to the
-reception of the command answering it (DDS receive time: the probe's, or the recorder's in the
-bag): two hops, the adapter's update and the dead-beat solve. The bag's sequence gaps are the
+The answer latency of stride n is from the apex's publication to the publication of the command
+answering it (both DDS source timestamps, stored in the bag as publish times): the hops to the
+controller and the adapter, the adapter's update, its hop and the dead-beat solve; the last hop
+back to the simulator is not included (a receive time would be the probe's or the recorder's,
+late by however long their process waited for the CPU). The bag's sequence gaps are the
 recorder's (the launch summary's ``bag lost`` line).
 """
 
@@ -65,14 +67,14 @@ def _pipeline(scenario_name: str, plant: str, strides: int, body_rate: float,
     node = probe.node
     apex_at: dict[int, float] = {}
     command_at: dict[int, float] = {}
-    # DDS times (ns, system clock): the apex's publication, the command's reception.
+    # DDS source timestamps [ns, system clock]: the apex's and the command's publication.
     node.create_subscription(ApexState, topics.APEX,
                              lambda m, info: apex_at.setdefault(m.stride,
                                                                 info["source_timestamp"]),
                              topics.GAIT_QOS)
     node.create_subscription(LegCommand, topics.LEG_COMMAND,
                              lambda m, info: command_at.setdefault(m.stride,
-                                                                   info["received_timestamp"]),
+                                                                   info["source_timestamp"]),
                              topics.ANSWER_QOS)
     common = ["--ros-args", "-p", f"scenario:={scenario_name}"]
     processes = [
@@ -129,7 +131,7 @@ def main_job(scenario_name: str, plant: str, strides: int,
             if record.topic == "/pronk/apex":
                 apex_at.setdefault(message.stride, record.publish_time_ns)
             else:
-                command_at.setdefault(message.stride, record.log_time_ns)
+                command_at.setdefault(message.stride, record.publish_time_ns)
     last = max(apex_at)
     rate = last / ((apex_at[last] - apex_at[0]) * 1e-9)
     latency = [(command_at[n] - apex_at[n]) * 1e-9 for n in apex_at if n in command_at]
