@@ -46,7 +46,7 @@ from mcap.records import (
 from mcap.writer import LIBRARY_IDENTIFIER, MCAP0_MAGIC
 
 from pronk_ros import __version__
-from pronk_ros.bag.errors import BagError, BagExistsError, UnknownTopicError
+from pronk_ros.bag.errors import BagError, BagExistsError, BagFormatError, UnknownTopicError
 from pronk_ros.bag.metadata import (
     METADATA_RECORD_KEY,
     METADATA_RECORD_NAME,
@@ -59,6 +59,7 @@ from pronk_ros.bag.metadata import (
     write_metadata_file,
 )
 from pronk_ros.bag.qos import QosProfile, qos_profiles_yaml
+from pronk_ros.bag.reader import FileSummary, merged_topics, read_file_summary, storage_files
 from pronk_ros.bag.schema import TYPE_NAME_PATTERN, MessageDefinition, message_definition
 
 #: rosbag2's default MCAP chunk size [bytes].
@@ -375,7 +376,9 @@ class _Topic:
         self.metadata = metadata
         self.definition = definition
         self.channel_id = 0
-        self.message_count = 0  # all files; the next message's sequence number, mod 2**32
+        #: All files (with the earlier splits' when appending): the next message's sequence
+        #: number, mod 2**32.
+        self.message_count = 0
 
 
 def describe_failure(exc: BaseException) -> str:
@@ -383,6 +386,29 @@ def describe_failure(exc: BaseException) -> str:
     if isinstance(exc, OSError) and exc.errno is not None:
         return f"{exc.strerror or exc} ({errno.errorcode.get(exc.errno, exc.errno)})"
     return str(exc) or type(exc).__name__
+
+
+def earlier_splits(path: Path) -> tuple[FileSummary, ...]:
+    """The storage files already in the bag directory ``path`` that a new split follows, ()
+    when it holds none. Files a killed writer left unfinished are recovered first (as `pronk
+    bag recover` does: the original kept as `<file>.orig`); one with no message to recover is
+    moved aside to `<file>.orig`, so that every remaining file reads."""
+    from pronk_ros.bag.recover import recover_bag
+
+    if not path.is_dir() or not storage_files(path):
+        return ()
+    recover_bag(path)
+    summaries = []
+    for file in storage_files(path):
+        try:
+            summaries.append(read_file_summary(file))
+        except BagFormatError:
+            backup = file.with_name(file.name + ".orig")
+            if backup.exists():
+                raise BagExistsError(f"{backup} exists (from an earlier recovery?); move it "
+                                     f"away") from None
+            file.replace(backup)
+    return tuple(summaries)
 
 
 def create_bag_directory(path: Path) -> None:
@@ -422,6 +448,11 @@ class BagWriter:
         `max_bagfile_size` and `max_bagfile_duration`). A file holds at least one message.
     ros_distro, custom_data
         Stored in the bag metadata.
+    append
+        A bag directory that already holds storage files (a recorder killed mid-run and
+        respawned) is continued instead of refused: its files are recovered if unfinished
+        (`earlier_splits`) and new messages go to a new split after them; `metadata.yaml` then
+        lists every file and sums the counts.
 
     `write` is safe to call from several threads. Call `close` from normal control flow (after
     `spin` returns on SIGINT/SIGTERM), not from inside a signal handler.
@@ -430,7 +461,8 @@ class BagWriter:
     def __init__(self, path: Path, *, compression: str = "none",
                  chunk_size: int = DEFAULT_CHUNK_SIZE, flush_interval_s: float | None = 1.0,
                  split_size_bytes: int | None = None, split_duration_s: float | None = None,
-                 ros_distro: str = "jazzy", custom_data: Mapping[str, str] | None = None) -> None:
+                 ros_distro: str = "jazzy", custom_data: Mapping[str, str] | None = None,
+                 append: bool = False) -> None:
         if compression not in COMPRESSIONS:
             raise BagError(f"compression must be one of {', '.join(COMPRESSIONS)}; "
                            f"got {compression!r}")
@@ -440,7 +472,11 @@ class BagWriter:
             if value is not None and not value > 0:
                 raise BagError(f"{name} must be > 0; got {value!r}")
         path = Path(path)
-        create_bag_directory(path)
+        self._earlier = earlier_splits(path) if append else ()
+        self._earlier_counts = {t.metadata.name: t.message_count
+                                for t in merged_topics(self._earlier)}
+        if not self._earlier:
+            create_bag_directory(path)
         self.path = path
         self.compression = compression
         self.chunk_size = chunk_size
@@ -493,6 +529,7 @@ class BagWriter:
                                    f"hash or definition")
                 return
             topic.channel_id = self._file.add_topic(topic.metadata, definition)
+            topic.message_count = self._earlier_counts.get(name, 0)
             self._topics[name] = topic
 
     def write(self, topic: str, serialized_cdr: bytes, receive_time_ns: int,
@@ -592,7 +629,7 @@ class BagWriter:
                 and receive_time_ns - file.start_ns > self._split_duration_ns)
 
     def _open_file(self) -> StorageFileWriter:
-        path = self.path / f"{self.path.name}_{len(self._files)}.mcap"
+        path = self.path / f"{self.path.name}_{len(self._earlier) + len(self._files)}.mcap"
         self._file = StorageFileWriter(
             path, open_metadata=self._metadata(include_open_file=False, opening=path.name),
             compression=self.compression, chunk_size=self.chunk_size)
@@ -610,7 +647,7 @@ class BagWriter:
         return self._open_file()
 
     def _metadata(self, *, include_open_file: bool, opening: str | None = None) -> BagMetadata:
-        files = list(self._files)
+        files = [*(f.information() for f in self._earlier), *self._files]
         if include_open_file:
             files.append(self._file.information())
         if opening is not None:
@@ -622,13 +659,22 @@ class BagWriter:
             starting_time_ns=start,
             duration_ns=end - start,
             message_count=sum(f.message_count for f in files),
-            topics_with_message_count=tuple(
-                TopicInformation(t.metadata, t.message_count) for t in self._topics.values()),
+            topics_with_message_count=self._topic_counts(),
             relative_file_paths=tuple(f.path for f in files),
             files=tuple(files),
             custom_data=self.custom_data,
             ros_distro=self.ros_distro,
         )
+
+    def _topic_counts(self) -> tuple[TopicInformation, ...]:
+        """Each topic with its messages in every file: the earlier splits' topics first."""
+        counts = {t.metadata.name: TopicInformation(t.metadata, t.message_count)
+                  for t in merged_topics(self._earlier)}
+        for name, topic in self._topics.items():
+            known = counts.get(name)
+            counts[name] = TopicInformation(known.topic_metadata if known else topic.metadata,
+                                            topic.message_count)
+        return tuple(counts.values())
 
     def _flush_periodically(self) -> None:
         assert self.flush_interval_s is not None

@@ -46,10 +46,13 @@ class NodeSpec:
     module: str
     parameters: dict[str, object] = field(default_factory=dict)
     respawn: bool = False
+    #: Parameters a respawned process gets on top (the recorder appends to its bag).
+    respawn_parameters: dict[str, object] = field(default_factory=dict)
 
-    def argv(self) -> list[str]:
+    def argv(self, respawned: bool = False) -> list[str]:
         args = [sys.executable, "-m", self.module, "--ros-args"]
-        for key, value in self.parameters.items():
+        parameters = {**self.parameters, **(self.respawn_parameters if respawned else {})}
+        for key, value in parameters.items():
             args += ["-p", f"{key}:={format_value(value)}"]
         return args
 
@@ -110,7 +113,8 @@ def node_specs(options: LaunchOptions, scenario: Scenario) -> list[NodeSpec]:
     for spec in specs:
         parameters = {**spec.parameters, **options.overrides.get(spec.name, {})}
         out.append(NodeSpec(spec.name, spec.module, parameters,
-                            respawn=spec.name in options.respawn))
+                            respawn=spec.name in options.respawn,
+                            respawn_parameters=spec.respawn_parameters))
     return out
 
 
@@ -133,6 +137,7 @@ class LaunchSummary:
     missed_strides: int = 0  # strides the simulator ran on a fallback command
     miss_budget: float = 0.05  # fraction of the strides allowed to be missed
     bag_loss: tuple[int, int] | None = None  # the recorder's sequence gaps and DDS losses
+    recorder_respawns: int = 0  # each one a stretch of the run the bag does not hold
 
     @property
     def over_budget(self) -> bool:
@@ -143,7 +148,8 @@ class LaunchSummary:
         """Nothing died, nothing was interrupted, every process ended cleanly, the bag lost
         nothing and the missed strides stayed within the budget."""
         return (not self.deaths and not self.interrupted and all(r.clean for r in self.reports)
-                and not any(self.bag_loss or ()) and not self.over_budget)
+                and not any(self.bag_loss or ()) and not self.recorder_respawns
+                and not self.over_budget)
 
     def text(self, target: Apex) -> str:
         lines = [f"strides:          {self.strides}"]
@@ -164,8 +170,11 @@ class LaunchSummary:
                   f"{self.miss_budget:.0%}){over}"]
         if self.bag_loss is not None:
             gaps, lost = self.bag_loss
-            lines.append(f"bag lost:         {'none' if gaps + lost == 0 else 'MESSAGES'} "
-                         f"(sequence gaps {gaps}, DDS lost {lost})")
+            down = self.recorder_respawns
+            respawned = (f", recorder respawned {down}x: nothing recorded while it was down"
+                         if down else "")
+            lines.append(f"bag lost:         {'none' if gaps + lost + down == 0 else 'MESSAGES'} "
+                         f"(sequence gaps {gaps}, DDS lost {lost}{respawned})")
         lines += [f"falls:            {self.falls}",
                   f"respawns:         {self.respawns}",
                   f"wall time:        {self.wall_time:.1f} s"]
@@ -322,7 +331,7 @@ def launch(options: LaunchOptions, scenario: Scenario,
                         attempts[spec.name] = attempts.get(spec.name, 0) + 1
                         time.sleep(options.respawn_delay)
                         summary.replaced.append(process.report())
-                        running[spec.name] = ManagedProcess(spec.name, spec.argv(), env,
+                        running[spec.name] = ManagedProcess(spec.name, spec.argv(True), env,
                                                             on_line=emit)
                         summary.respawns += 1
                         emit("launch", f"respawned {spec.name} (pid {running[spec.name].pid}, "
@@ -385,6 +394,7 @@ def account_final_counts(summary: LaunchSummary, processes: Mapping[str, Managed
                                       + counts.get("missed_command", 0))
         if loss := re.search(r"sequence gaps (\d+), DDS lost (\d+)", output):
             summary.bag_loss = (int(loss[1]), int(loss[2]))
+            summary.recorder_respawns = sum(r.name == name for r in summary.replaced)
 
 
 def parse_overrides(items: Sequence[str]) -> dict[str, dict[str, object]]:

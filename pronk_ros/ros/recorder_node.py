@@ -169,7 +169,8 @@ def recorder_spec(output: Path, *, adapter: bool, robot_view: bool = False,
         parameters["custom_data"] = [f"pronk.scenario={scenario}"]
     if foxglove_port:
         parameters["foxglove_port"] = foxglove_port
-    return NodeSpec(NAME, "pronk_ros.ros.recorder_node", parameters)
+    return NodeSpec(NAME, "pronk_ros.ros.recorder_node", parameters,
+                    respawn_parameters={"append": True})
 
 
 class Recording:
@@ -256,6 +257,8 @@ class RecorderNode(Node):
                  "others are subscribed and matched", read_only=True),
             Spec("expected_timeout", 30.0, "longest wait for the expected topics before "
                  "subscribing to gate_topic anyway [s, wall]", 0.0, 3600.0, read_only=True),
+            Spec("append", False, "continue a bag directory that holds storage files (a "
+                 "respawned recorder): recover them, record into a new split", read_only=True),
             Spec("foxglove_port", 0, "also serve what is recorded live to Foxglove on "
                  "ws://127.0.0.1:PORT, 0 = off", 0, 65535, read_only=True),
         ]
@@ -281,7 +284,8 @@ class RecorderNode(Node):
             flush_interval_s=values["flush_interval"],
             split_size_bytes=values["max_bag_size"] or None,
             split_duration_s=values["max_bag_duration"] or None,
-            custom_data={"recorder": NAME, **dict(item.partition("=")[::2] for item in custom)})
+            custom_data={"recorder": NAME, **dict(item.partition("=")[::2] for item in custom)},
+            append=values["append"])
         self.diagnostics = NodeDiagnostics(self)
         self.live = live_server(self, values["foxglove_port"])
         self.recordings: dict[str, Recording] = {}

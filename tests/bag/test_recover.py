@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 from bag_samples import (
     TOPICS,
+    add_sample_topics,
     check_decoded,
     read_anyreader,
     read_mcap_ros2,
@@ -26,6 +27,7 @@ from bag_samples import (
     receive_time,
     sample_index,
     write_sample_bag,
+    write_samples,
 )
 from mcap.reader import make_reader
 from mcap.records import Chunk, Message
@@ -37,6 +39,7 @@ from pronk_ros.bag.errors import BagExistsError, BagFormatError
 from pronk_ros.bag.metadata import parse_metadata_yaml
 from pronk_ros.bag.reader import read_bag_summary, read_messages
 from pronk_ros.bag.recover import EXIT_FULL, EXIT_NOTHING, EXIT_PARTIAL, recover_bag
+from pronk_ros.bag.writer import BagWriter
 
 CRASH_WRITER = Path(__file__).with_name("crash_writer.py")
 FLUSH_INTERVAL_S = 0.05
@@ -127,6 +130,25 @@ def test_sigkill_split_bag(tmp_path: Path) -> None:
     assert statuses[-1] in ("recovered", "partial")
     assert result.message_count >= announced[-1]
     _check_prefix(bag, result.message_count)
+
+
+def test_a_killed_writers_bag_is_continued_in_a_new_split(tmp_path: Path) -> None:
+    """What a respawned recorder does (`append`): the killed file is recovered, new messages go
+    to the next split, metadata.yaml lists both with the counts summed and sequences go on.
+    Before: the bag directory was refused (it is, without `append`)."""
+    bag = tmp_path / "crashed"
+    _run_and_kill(bag, "zstd", flushes=3)
+    with pytest.raises(BagExistsError):
+        BagWriter(bag)
+    with BagWriter(bag, append=True) as writer:
+        kept = read_bag_summary(bag / "crashed_0.mcap").message_count  # recovered by now
+        add_sample_topics(writer)
+        write_samples(writer, 50, start=kept)
+    metadata = parse_metadata_yaml((bag / "metadata.yaml").read_text())
+    assert metadata.relative_file_paths == ("crashed_0.mcap", "crashed_1.mcap")
+    assert [f.message_count for f in metadata.files] == [kept, 50]
+    assert (bag / "crashed_0.mcap.orig").exists()
+    _check_prefix(bag, kept + 50)
 
 
 def _chunk_ends(mcap_file: Path) -> list[tuple[int, int, int]]:

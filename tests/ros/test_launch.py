@@ -301,3 +301,67 @@ def test_a_killed_controller_is_respawned_and_resumes_from_the_last_estimate(
           f"answered stride {resumed.stride} with k_hat {resumed.map_stiffness:.1f} N/m "
           f"(scenario {initial:.1f})")
 
+
+def test_a_killed_recorder_is_respawned_and_appends_a_split_to_the_same_bag(
+        tmp_path: Path, ros_domain: int, collector_factory) -> None:
+    """Before: the respawned recorder refused the existing bag directory and died again, so the
+    rest of the run was never recorded. Lockstep, stopped by Ctrl-C once the new recorder has
+    recorded apexes: independent of the machine's speed."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from pronk_ros.bag.reader import read_bag_summary, read_messages
+    from pronk_ros.ros import topics
+    from tests.bag.bag_samples import read_anyreader
+
+    bag = tmp_path / "respawned"
+    first, second = bag / "respawned_0.mcap", bag / "respawned_1.mcap"
+    collector = collector_factory({topics.DIAGNOSTICS: DiagnosticArray})
+    launcher = start_launch(ros_domain, "--param", "pronk_sim:plant:=slip", "--strides",
+                            "100000", "--bag", str(bag), "--respawn", "pronk_recorder",
+                            "--respawn-delay", "0")
+    lines: list[str] = []
+
+    def apexes_reach(storage: Path) -> None:
+        """Until the recorder started last says it recorded apexes and a chunk written after
+        that is on disk (every second)."""
+        since = len(collector.messages[topics.DIAGNOSTICS])
+        deadline = time.monotonic() + 120
+        while not any(v.key == "recorded /pronk/apex" for m in
+                      collector.messages[topics.DIAGNOSTICS][since:] for s in m.status
+                      if s.name == "/pronk_recorder" for v in s.values):
+            assert time.monotonic() < deadline and launcher.poll() is None, "".join(lines)
+            time.sleep(0.05)
+        size = storage.stat().st_size
+        while storage.stat().st_size == size:
+            assert time.monotonic() < deadline, "".join(lines)
+            time.sleep(0.05)
+
+    pid = int(read_until(launcher, r"pronk_recorder \(pid (\d+)\)", lines)[1])
+    apexes_reach(first)
+    os.kill(pid, signal.SIGKILL)
+    read_until(launcher, r"respawned pronk_recorder \(pid \d+, 1/3\)", lines)
+    apexes_reach(second)
+    launcher.send_signal(signal.SIGINT)
+    rest, _ = launcher.communicate(timeout=120)
+    output = "".join(lines) + rest
+    assert launcher.returncode == 130, output
+    assert re.search(r"bag lost: +MESSAGES \(sequence gaps \d+, DDS lost \d+, recorder "
+                     r"respawned 1x", output), output
+    summary = read_bag_summary(bag)  # what `pronk bag info` reads: metadata.yaml and each file
+    assert [f.path for f in summary.metadata.files] == [first.name, second.name]
+    assert not summary.warnings, summary.warnings
+    by_topic = {t.metadata.name: t.message_count for t in summary.topics}
+    assert summary.metadata.message_count == sum(by_topic.values())
+    strides = [d.message.stride for d in read_anyreader(bag) if d.topic == topics.APEX]
+    assert len(strides) == by_topic[topics.APEX]  # rosbags reads every file, all of each
+    per_file = [sum(1 for _ in read_messages(path, topics=[topics.APEX]))
+                for path in (first, second)]
+    assert sum(per_file) == len(strides) and min(per_file) > 0, (per_file, output)
+    jumps = [(a, b) for a, b in zip(strides, strides[1:], strict=False) if b != a + 1]
+    print(f"apexes {per_file} in the two files; strides {strides[0]}..{strides[-1]}, "
+          f"not recorded while the recorder was down: {jumps}")
+    assert len(jumps) == 1 and jumps[0][1] > jumps[0][0], jumps  # one hole, at the kill
+    info = subprocess.run([sys.executable, "-m", "pronk_ros.cli", "bag", "info", str(bag)],
+                          capture_output=True, text=True, timeout=60)
+    assert info.returncode == 0, info.stdout + info.stderr
+    assert f"Messages:          {summary.metadata.message_count}" in info.stdout, info.stdout
