@@ -18,9 +18,9 @@ missing. On Dask, a chunk whose worker dies is re-run elsewhere by the scheduler
 ``distributed.scheduler.allowed-failures`` retries); the summary counts those chunks.
 
 The local default is the process pool, not a `LocalCluster`: measured with `pronk bench sweep`
-on this 2-core machine, the pool schedules a task in ~0.2 ms against Dask's ~8-26 ms (load
-average 5-12) and starts in a fraction of a second against seconds for the cluster, and both
-reach the same throughput on coarse chunks; Dask is for its retries of lost workers, its
+on this 2-core machine, the pool schedules a task in ~0.2 ms against Dask's ~2 ms, and both
+reach the same throughput on coarse chunks once the cluster's workers are forked and its
+dashboard feeders are off (`local_worker_config`); Dask is for its retries of lost workers, its
 dashboard and clusters beyond this machine.
 """
 
@@ -291,7 +291,8 @@ def local_worker_config(dashboard: bool) -> dict[str, Any]:
 
     Workers are forked from this process, as the process pool's are, instead of spawned: a
     spawned worker is a fresh interpreter that imports distributed, the core, scipy, xarray and
-    matplotlib again (~2 s CPU each) before its first task, and takes seconds more to stop.
+    matplotlib again (~3.8 s CPU each, measured) before its first task, and takes seconds more
+    to stop.
     Without the dashboard, what only feeds it is off or slowed: the workers' sampling profiler
     (a thread walking the task's stack every 10 ms), the event-loop health ticks (every 20 ms in
     the scheduler, each nanny and each worker), the system monitors (500 ms) and the memory
