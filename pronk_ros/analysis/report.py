@@ -20,6 +20,7 @@ from pronk_ros.core.experiments import (
     RunSummary,
     ScenarioComparison,
 )
+from pronk_ros.core.scenario import Scenario
 from pronk_ros.sweep.datasets import read_dataset
 from pronk_ros.sweep.studies import study_summary
 
@@ -33,17 +34,29 @@ ZERO_CROSSING_TOLERANCE = 0.05
 #: How the report names each gait-level input set.
 INPUT_SET_LINES = {
     "radial": "Inputs: the paper's literal (theta_td, r_td, r_lo) with r_lo = l0.",
-    "torque": "Inputs: SLIP-T's (theta_td, constant stance hip torque) with r_td = r_lo = l0, "
-              "the SLIP -> SLIP-T -> Slimpod chain (the experiments of the paper state the "
-              "radial (theta_td, r_td, r_lo)).",
+    "torque": "Inputs: SLIP-T's (theta_td, constant stance hip torque) with r_td = r_lo = l0 "
+              "(an ablation: it asks for tangential force at touchdown).",
     "traction": "Inputs: SLIP-T's (theta_td, hip torque proportional to the leg force, tau(t) = "
-                "tau_cmd F_r(t)/(m g)) with r_td = r_lo = l0: the friction-feasible template.",
+                "tau_cmd F_r(t)/(m g)) with r_td = r_lo = l0: the SLIP -> SLIP-T -> Slimpod "
+                "chain, friction-feasible by design (the experiments of the paper state the "
+                "radial (theta_td, r_td, r_lo)).",
+}
+#: How the report names the Slimpod's contact model.
+CONTACT_LINES = {
+    "honest": "Slimpod contact: honest (unilateral legs, Coulomb cones mu = 0.8, 30 N m hip "
+              "torque limit per planar leg).",
+    "bilateral": "Slimpod contact: bilateral (an ablation: legs may pull on the ground, no "
+                 "friction cone).",
 }
 
 
 def input_set_lines(settings: ExperimentSettings, plants: tuple[str, ...]) -> str:
-    """Which gait-level inputs each plant's runs used."""
-    return " ".join(f"{plant}: {INPUT_SET_LINES[settings.inputs_of(plant)]}" for plant in plants)
+    """Which gait-level inputs each plant's runs used, and the Slimpod's contact."""
+    lines = " ".join(f"{plant}: {INPUT_SET_LINES[settings.inputs_of(plant)]}"
+                     for plant in plants)
+    if "slimpod" in plants:
+        lines += " " + CONTACT_LINES[settings.contact or Scenario().contact]
+    return lines
 
 
 @dataclass(frozen=True)
@@ -153,9 +166,11 @@ def _scenario_claims(label: str, c: ScenarioComparison, window: int) -> list[Cla
                             f"{ad.final_stiffness / ad.true_stiffness:.3f}"))
     elif label == "s-2":
         claims.append(Claim(label, plant, "non-adaptive: large steady-state error (e_z > 10 %)",
-                            _verdict(non.fell or non.error_height > 0.10), compare))
+                            _verdict(non.fell or non.error_height > 0.10),
+                            f"{compare} (threshold: non-adaptive e_z > +10.0 % or a fall)"))
         claims.append(Claim(label, plant, "adaptive: much smaller error (|e_z| < 2 %)",
-                            _verdict(not ad.fell and abs(ad.error_height) < 0.02), compare))
+                            _verdict(not ad.fell and abs(ad.error_height) < 0.02),
+                            f"{compare} (threshold: adaptive |e_z| < 2.0 %)"))
         long = c.non_adaptive_endurance
         unstable = c.radius_non_adaptive > 1.0 or not long.fixed_point
         claims.append(Claim(
@@ -164,7 +179,8 @@ def _scenario_claims(label: str, c: ScenarioComparison, window: int) -> list[Cla
             (f"fell: {long.failure} after {long.strides} strides" if long.fell else
              f"no fall in {long.strides} strides; non-adaptive |lambda|_max = "
              f"{_radius(c.radius_non_adaptive)}; reached a fixed point: {long.fixed_point} "
-             f"(apex spread over the last {window} apexes {long.spread:.1e})")))
+             f"(apex spread over the last {window} apexes {long.spread:.1e})")
+            + " (threshold: a fall; partly: |lambda|_max > 1 or no fixed point)"))
     elif label in ("d-1", "s2d-2"):
         statement = ("stiffness adaptation alone restores tracking" if label == "d-1" else
                      "adapting k lowers the estimation error and improves tracking")
@@ -229,7 +245,8 @@ def _deviation_claims(results: PlantResults) -> list[Claim]:
             f"{_pct(_at(k, k.error_height, -d))}/{_pct(_at(k, k.error_height, d))}; "
             f"at m -{100 * d:.0f} %/+{100 * d:.0f} %: {_pct(_at(m, m.error_height, -d))}/"
             f"{_pct(_at(m, m.error_height, d))}; monotone in z (k, m): {signs}, "
-            f"in y_dot: {speed_signs}"))
+            f"in y_dot: {speed_signs} (threshold: every step of e_z and e_y_dot strictly "
+            f"monotone, +1/-1, with opposite signs for k and m)"))
     if sweeps:
         parts, near = [], True
         for s in sweeps.values():
@@ -254,7 +271,8 @@ def _deviation_claims(results: PlantResults) -> list[Claim]:
             f"e_y_dot at b {100 * low:+.0f} % / 0 / {100 * high:+.0f} %: {_pct(e_low)} / "
             f"{_pct(e_0)} / {_pct(e_high)}; negative everywhere: {negative}; largest at 0 "
             f"deviation (quadratic-like): {peaked}; monotone: "
-            f"{_monotone(b.error_speed) != 0}"))
+            f"{_monotone(b.error_speed) != 0} (threshold: e_y_dot < 0 at every deviation and "
+            f"below its zero-deviation value at both ends; partly: negative only)"))
     if sweeps:
         large = np.concatenate([np.abs(s.deviations) >= LARGE_DEVIATION
                                 for s in sweeps.values()])
@@ -266,7 +284,8 @@ def _deviation_claims(results: PlantResults) -> list[Claim]:
                 _verdict(share_large < share_small),
                 f"runs reaching a fixed point: {100 * share_small:.0f} % at |deviation| < "
                 f"{100 * LARGE_DEVIATION:.0f} %, {100 * share_large:.0f} % at >= "
-                f"{100 * LARGE_DEVIATION:.0f} %"))
+                f"{100 * LARGE_DEVIATION:.0f} % (threshold: a smaller share at the large "
+                f"deviations)"))
     return claims
 
 
@@ -293,7 +312,9 @@ def _adaptive_deviation_claims(results: PlantResults) -> list[Claim]:
         return []
     return [Claim("Addev", results.plant,
                   "with adaptation: fixed points over a wider range, errors closer to 0",
-                  _verdict(wider and closer, wider or closer), "; ".join(parts))]
+                  _verdict(wider and closer, wider or closer),
+                  "; ".join(parts) + " (threshold: as many fixed points or more and a mean "
+                  "error no larger for every parameter; partly: one of the two)")]
 
 
 def _grid_claims(results: PlantResults, names: tuple[str, ...]) -> list[Claim]:
@@ -308,7 +329,8 @@ def _grid_claims(results: PlantResults, names: tuple[str, ...]) -> list[Claim]:
                             "the closed loop has fixed points throughout the Table 2 region",
                             _verdict(found == total, found > 0),
                             f"adaptive fixed points found at {found} of {total} targets; "
-                            f"|alpha*| <= {np.degrees(np.nanmax(np.abs(grid.pitch))):.2f} deg"))
+                            f"|alpha*| <= {np.degrees(np.nanmax(np.abs(grid.pitch))):.2f} deg "
+                            f"(threshold: a fixed point at every target; partly: at some)"))
     if "eigval" in names:
         stable = int((grid.radius < 1.0).sum())
         finite = grid.radius[np.isfinite(grid.radius)]
@@ -329,7 +351,8 @@ def _grid_claims(results: PlantResults, names: tuple[str, ...]) -> list[Claim]:
                             f"no fixed point at {total - finite.size}; stable targets by gain: "
                             f"{by_gain}; non-adaptive stable at "
                             f"{int((grid.radius_non_adaptive < 1.0).sum())} of {total}"
-                            f"{saturation}"))
+                            f"{saturation} (threshold: |lambda|_max < 1 at every target; "
+                            f"partly: at some)"))
     return claims
 
 
@@ -345,7 +368,8 @@ def _gain_claims(results: PlantResults) -> list[Claim]:
     return [Claim("eigval_stiffness", results.plant,
                   "stable over a wide range of stiffness and gain",
                   _verdict(bool(stable.mean() >= 0.5), bool(stable.any())),
-                  f"stable at {int(stable.sum())} of {stable.size} (k, gamma) pairs; {span}")]
+                  f"stable at {int(stable.sum())} of {stable.size} (k, gamma) pairs; {span} "
+                  f"(threshold: |lambda|_max < 1 at half the pairs or more; partly: at some)")]
 
 
 def _our_claims(results: PlantResults) -> list[Claim]:
@@ -359,7 +383,8 @@ def _our_claims(results: PlantResults) -> list[Claim]:
                      and not c.adaptive.fell),
             f"lag {drift.mean_lag:.2f} strides mean, {drift.max_lag:.2f} max over the ramp; "
             f"|k_hat - equilibrium| = {100 * drift.final_gap:.3f} % at the end; error at the "
-            f"end: non-adaptive {_errors(c.non_adaptive)}, adaptive {_errors(c.adaptive)}"))
+            f"end: non-adaptive {_errors(c.non_adaptive)}, adaptive {_errors(c.adaptive)} "
+            f"(threshold: a finite lag, |k_hat - equilibrium| < 1 % at the end, no fall)"))
     payload = results.payload
     if payload is not None:
         c = payload.comparison
@@ -371,7 +396,8 @@ def _our_claims(results: PlantResults) -> list[Claim]:
             f"{_norm(payload.before_adaptive)}, after: non-adaptive {_errors(c.non_adaptive)}"
             f", adaptive {_errors(c.adaptive)}; recovery {payload.recovery_non_adaptive} / "
             f"{payload.recovery_adaptive} strides (non-adaptive / adaptive); k_hat "
-            f"{payload.stiffness_before:.0f} -> {payload.stiffness_after:.0f} N/m"))
+            f"{payload.stiffness_before:.0f} -> {payload.stiffness_after:.0f} N/m (threshold: "
+            f"adaptive norm <= non-adaptive norm at the end, no fall)"))
     return claims
 
 
