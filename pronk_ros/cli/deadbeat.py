@@ -13,8 +13,9 @@ import argparse
 import json
 import math
 
-from pronk_ros.cli.arguments import UsageError, finite_float, one_line_errors
+from pronk_ros.cli.arguments import UsageError, one_line_errors
 from pronk_ros.cli.model_arguments import (
+    add_apex_arguments,
     add_json_argument,
     add_map_arguments,
     add_robot_arguments,
@@ -29,14 +30,8 @@ from pronk_ros.core.states import Apex
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     one_line_errors(parser)
     state = parser.add_argument_group("measured apex and target apex")
-    state.add_argument("--height", type=finite_float, required=True, metavar="H",
-                       help="measured apex height z_n [m], > 0")
-    state.add_argument("--speed", type=finite_float, required=True, metavar="V",
-                       help="measured apex forward speed [m/s]")
-    state.add_argument("--target-height", type=finite_float, required=True, metavar="H",
-                       help="target apex height z* [m]")
-    state.add_argument("--target-speed", type=finite_float, required=True, metavar="V",
-                       help="target apex forward speed [m/s], > 0")
+    add_apex_arguments(state, apex="measured apex")
+    add_apex_arguments(state, "target-", apex="target apex")
     add_robot_arguments(parser)
     add_map_arguments(parser, overrides=False)
     parser.add_argument("--mode", choices=MODES, default="pinned",

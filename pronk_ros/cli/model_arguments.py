@@ -23,10 +23,7 @@ def add_stride_arguments(parser: argparse.ArgumentParser) -> None:
                         help="damped SLIP / SLIP-T template, or the Slimpod anchor "
                              "(default slip)")
     state = parser.add_argument_group("apex state and command")
-    state.add_argument("--height", type=finite_float, required=True, metavar="H",
-                       help="apex height z [m], > 0")
-    state.add_argument("--speed", type=finite_float, required=True, metavar="V",
-                       help="apex forward speed y_dot [m/s]")
+    add_apex_arguments(state)
     state.add_argument("--angle", type=finite_float, required=True, metavar="THETA_RAD",
                        help="touchdown angle theta_td from vertical, toe ahead positive [rad]")
     state.add_argument("--r-td", type=finite_float, required=True, metavar="M",
@@ -43,6 +40,15 @@ def add_stride_arguments(parser: argparse.ArgumentParser) -> None:
         parser, "For --plant slip, stiffness and damping are the template (virtual) leg's k and "
         "b; for --plant slimpod they are each planar leg's k_i and b_i.",
         reading="k_i = 4000 N/m per planar leg, template k = 12000 N/m", leg="leg")
+
+
+def add_apex_arguments(group: argparse._ArgumentGroup, prefix: str = "",
+                       apex: str = "apex") -> None:
+    """``--{prefix}height`` and ``--{prefix}speed``: an apex state (``apex`` names which)."""
+    group.add_argument(f"--{prefix}height", type=finite_float, required=True, metavar="H",
+                       help=f"{apex} height z [m], > 0")
+    group.add_argument(f"--{prefix}speed", type=finite_float, required=True, metavar="V",
+                       help=f"{apex} forward speed y_dot [m/s]")
 
 
 def add_robot_arguments(parser: argparse.ArgumentParser, description: str | None = None, *,
