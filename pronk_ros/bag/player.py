@@ -7,6 +7,9 @@ The ROS shell (`pronk_ros.ros.player_node`) only creates publishers; everything 
   fight). Each played topic offers the QoS its recorded publishers offered (`playback_qos`).
 * Timing (`PlaybackTimeline`, `Player`): a message is published when the wall time since the
   start, times the rate, reaches its log time minus the window start; pausing freezes bag time.
+  The rate can change and playback can seek to another bag time while it plays (ros2 bag
+  play's `set_rate` and `seek`): bag time goes on from where it is at the new rate, or from the
+  new time, whose latched messages are delivered again as at a start offset.
   `/clock` carries the current bag time at a fixed wall rate, also while paused.
 * Latched topics: for each transient-local topic, the last message before the start offset is
   published at the start (rosbag2 skips it, so late-joining nodes never get their map or
@@ -23,7 +26,7 @@ import re
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import TracebackType
 from typing import Generic, Protocol, TypeVar, cast
@@ -125,6 +128,13 @@ class PlaybackPlan:
     options: PlaybackOptions
     #: (bag topic, why it is not played) for topics the selection kept but cannot be played.
     skipped: tuple[tuple[str, str], ...] = ()
+    #: The bag's first log time (a seek goes no earlier); None: the window start.
+    bag_start_ns: int | None = None
+
+    @property
+    def first_ns(self) -> int:
+        """The earliest bag time playback may seek to."""
+        return self.start_ns if self.bag_start_ns is None else self.bag_start_ns
 
     @property
     def outputs(self) -> dict[str, PlayedTopic]:
@@ -224,7 +234,8 @@ def playback_plan(summary: BagSummary, options: PlaybackOptions,
     start = summary.start_ns + round(options.start_offset_s * 1e9)
     end = (summary.end_ns if options.playback_duration_s is None
            else start + round(options.playback_duration_s * 1e9))
-    return PlaybackPlan(summary.path, tuple(played), start, end, options, tuple(skipped))
+    return PlaybackPlan(summary.path, tuple(played), start, end, options, tuple(skipped),
+                        summary.start_ns)
 
 
 @dataclass(frozen=True)
@@ -391,8 +402,9 @@ class Player:
     """Play a PlaybackPlan through `publish(output_topic, cdr_bytes)`.
 
     `publish_clock(bag_ns)` (with `options.clock_hz`) is called at the start of each pass and
-    then every 1/clock_hz s of wall time. `pause`, `resume`, `toggle_pause` and `stop` may be
-    called from any thread (a service, a keyboard reader, a signal handler's thread).
+    then every 1/clock_hz s of wall time. `set_paused`, `toggle_pause`, `set_rate`, `seek` and
+    `stop` may be called from any thread (a service, a keyboard reader, a signal handler's
+    thread).
     """
 
     def __init__(self, plan: PlaybackPlan, publish: Callable[[str, bytes], None], *,
@@ -410,6 +422,8 @@ class Player:
         self._timeline = PlaybackTimeline(plan.start_ns, plan.options.rate, self._clock.now(),
                                           paused=plan.options.start_paused)
         self._stopped = False
+        self._rate = plan.options.rate
+        self._seek_ns: int | None = None
         self._next_tick = math.inf
         self._clock_messages = 0
         self._outputs = {t.name: t.output for t in plan.topics}
@@ -448,6 +462,31 @@ class Player:
             self.set_paused(paused)
             return paused
 
+    @property
+    def rate(self) -> float:
+        with self._condition:
+            return self._rate
+
+    def set_rate(self, rate: float) -> None:
+        """Play on at `rate` bag seconds per wall second from the bag time reached now."""
+        if not (rate > 0 and math.isfinite(rate)):
+            raise PlaybackError(f"rate must be a finite number > 0; got {rate!r}")
+        with self._condition:
+            now = self._clock.now()
+            self._timeline = PlaybackTimeline(self._timeline.bag_ns(now), rate, now,
+                                              paused=self._timeline.paused)
+            self._rate = rate
+            self._condition.notify_all()
+
+    def seek(self, bag_ns: int) -> int:
+        """Play on from bag time `bag_ns`, held between the bag's start and the window's end;
+        the bag time it goes to."""
+        target = min(max(bag_ns, self.plan.first_ns), self.plan.end_ns)
+        with self._condition:
+            self._seek_ns = target
+            self._condition.notify_all()
+        return target
+
     def stop(self) -> None:
         """End playback as soon as possible (the current wait is cut short)."""
         with self._condition:
@@ -464,13 +503,15 @@ class Player:
         first = last = None
         if options.delay_s and not self._sleep(options.delay_s):
             return self._result(published, catch_up, loops, 0.0)
+        start = self.plan.start_ns
         while not self._stopped:
-            with ReadAhead(scheduled_messages(self.plan), options.read_ahead) as messages:
+            window = replace(self.plan, start_ns=start)
+            with ReadAhead(scheduled_messages(window), options.read_ahead) as messages:
                 for index, item in enumerate(messages):
                     if index == 0:
-                        self._restart()
+                        self._restart(start)
                     message = item.message
-                    due = self.plan.start_ns if item.catch_up else message.log_time_ns
+                    due = start if item.catch_up else message.log_time_ns
                     if not self._wait_until(due):
                         break
                     output = self._outputs[message.topic]
@@ -479,19 +520,25 @@ class Player:
                     first = last if first is None else first
                     published[output] += 1
                     catch_up += item.catch_up
+            with self._condition:
+                seek, self._seek_ns = self._seek_ns, None
             if self._stopped:
                 break
+            if seek is not None:
+                start = seek  # the same pass, on from there
+                continue
+            start = self.plan.start_ns
             loops += 1
             if not options.loop:
                 break
         wall = 0.0 if first is None or last is None else last - first
         return self._result(published, catch_up, loops, wall)
 
-    def _restart(self) -> None:
-        """Start a pass: the window start is due now (a pause carries over)."""
+    def _restart(self, start_ns: int) -> None:
+        """Start a pass or a seek: `start_ns` is due now (a pause carries over)."""
         with self._condition:
             now = self._clock.now()
-            self._timeline = PlaybackTimeline(self.plan.start_ns, self.plan.options.rate, now,
+            self._timeline = PlaybackTimeline(start_ns, self._rate, now,
                                               paused=self._timeline.paused)
             self._next_tick = now if self.plan.options.clock_hz is not None else math.inf
 
@@ -513,9 +560,10 @@ class Player:
             self._next_tick = now + 1.0 / hz
 
     def _wait_until(self, bag_ns: int) -> bool:
-        """Wait (ticking the clock) until `bag_ns` is due; False if stopped meanwhile."""
+        """Wait (ticking the clock) until `bag_ns` is due; False if stopped or asked to seek
+        meanwhile."""
         with self._condition:
-            while not self._stopped:
+            while not self._stopped and self._seek_ns is None:
                 now = self._clock.now()
                 self._tick(now)
                 due = self._timeline.wall_s(bag_ns)

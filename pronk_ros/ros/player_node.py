@@ -4,7 +4,10 @@ Publishers take the recorded serialized CDR as is (`Publisher.publish(bytes)`); 
 class of the recorded type is still needed for its type support, so a topic whose type is not
 installed here (or whose recorded type hash differs from the installed one) is skipped with a
 warning. Pause and resume: the `~/pause` service (std_srvs/SetBool, `data` true pauses, false
-resumes; `/pronk_player/pause` by default). Before exiting, the player waits until every
+resumes; `/pronk_player/pause` by default). Rate and seek while playing: set the parameters
+`rate` and `start_offset` (`pronk param set /pronk_player rate 2.0`; an offset from the bag's
+start, in s): rosbag2's `set_rate` and `seek` services need rosbag2_interfaces, which the
+Jazzy wheels lack. Before exiting, the player waits until every
 reliable reader has acknowledged what it published (at most ``ACK_TIMEOUT``).
 """
 
@@ -48,10 +51,13 @@ from pronk_ros.messages.introspection import UnknownTypeError, message_class
 from pronk_ros.ros import topics
 from pronk_ros.ros.environment import enforce_localhost
 from pronk_ros.ros.foxglove_live import FoxgloveLive
+from pronk_ros.ros.node_parameters import Spec, declare_parameters
 
 NAME = "pronk_player"
 #: Longest wait at the end for reliable readers to acknowledge everything [s, wall].
 ACK_TIMEOUT = 5.0
+#: The rates the `rate` parameter accepts [bag s per wall s].
+MIN_RATE, MAX_RATE = 1e-3, 1e3
 
 
 def rclpy_qos(profile: QosProfile) -> QoSProfile:
@@ -113,6 +119,19 @@ class PlayerNode(Node):
                              publish_clock=self.publish_clock if self._clock_publisher else None,
                              on_pause=on_pause)
         self.create_service(SetBool, "~/pause", self.on_pause_request)
+        options = plan.options
+        declare_parameters(self, [
+            Spec("rate", options.rate, "bag seconds per wall second; set it to change the rate "
+                 "while playing", MIN_RATE, MAX_RATE),
+            Spec("start_offset", options.start_offset_s, "where playback started, in s after "
+                 "the bag's start; set it to seek there while playing", 0.0, 1e9),
+        ], on_change=self.on_parameters)
+
+    def on_parameters(self, changes: dict[str, Any]) -> None:
+        if "rate" in changes:
+            self.player.set_rate(changes["rate"])
+        if "start_offset" in changes:
+            self.player.seek(self.player.plan.first_ns + round(changes["start_offset"] * 1e9))
 
     def publish(self, output: str, data: bytes) -> None:
         self._outputs[output].publish(data)

@@ -157,6 +157,40 @@ def test_pause_freezes_bag_time_and_resume_continues(bag: Path) -> None:
     assert recorder.times("/data") == pytest.approx(expected, abs=1e-9)
 
 
+def test_a_new_rate_plays_on_from_the_bag_time_reached(bag: Path) -> None:
+    """Before: the rate was fixed at the start (`--rate` only)."""
+    def setup(clock: FakeClock, player: Player) -> None:
+        clock.at(0.25, lambda: player.set_rate(2.0))
+        clock.at(0.55, lambda: player.set_paused(True))  # bag time 0.85 s
+        clock.at(1.55, lambda: player.set_rate(0.5))  # paused: bag time stays put
+        clock.at(2.0, lambda: player.set_paused(False))
+
+    recorder, _ = play(bag, setup)
+    expected = [t if t <= 0.25 else 0.25 + (t - 0.25) / 2 if t < 0.85 else 2.0 + (t - 0.85) / 0.5
+                for t in seconds(DATA_TIMES)]
+    assert recorder.times("/data") == pytest.approx(expected, abs=1e-9)
+    with pytest.raises(PlaybackError, match="rate must be a finite number > 0"):
+        Player(playback_plan(read_bag_summary(bag), PlaybackOptions()),
+               lambda *_: None).set_rate(math.inf)
+
+
+def test_seek_plays_on_from_another_bag_time_with_its_latched_messages(bag: Path) -> None:
+    """Forward to 700 ms at 0.25 s (the latched /map of 500 ms is delivered again), then back
+    before the start (held to it) at 0.4 s: the bag from its start."""
+    def setup(clock: FakeClock, player: Player) -> None:
+        clock.at(0.25, lambda: player.seek(T0 + 700 * MS))
+        clock.at(0.4, lambda: player.seek(T0 - 10**9))
+
+    recorder, result = play(bag, setup)
+    expected = [0.0, 0.1, 0.2, 0.25, 0.35] + [0.4 + t for t in seconds(DATA_TIMES)]
+    assert recorder.times("/data") == pytest.approx(expected, abs=1e-9)
+    data = [d for _, n, d in recorder.published if n == "/data"]
+    assert data[3:5] == [_string(f"data {i}") for i in (7, 8)]
+    assert [d for _, n, d in recorder.published if n == "/map"] == [
+        _string("map 0"), _string("map 1"), _string("map 0"), _string("map 1")]
+    assert result.loops == 1 and result.catch_up == 1
+
+
 def test_start_paused_publishes_nothing_until_resumed(bag: Path) -> None:
     def setup(clock: FakeClock, player: Player) -> None:
         assert player.paused

@@ -130,6 +130,40 @@ def test_recorded_run_is_reproduced_in_a_fresh_graph(recorded_run: Path, ros_pro
     assert f"played {total} messages on 3 topics" in player.output
 
 
+def test_rate_and_seek_set_live_on_a_recorded_run(recorded_run: Path, ros_processes,
+                                                 collector_factory) -> None:
+    """Before: the rate and the start were fixed at start (`--rate`, `--start-offset`). Seek
+    while paused to just before the 12th recorded apex, set the rate to 4, resume: exactly the
+    apexes from there on arrive; a rate out of range is refused with the reason."""
+    from rclpy.parameter_client import AsyncParameterClient
+
+    from pronk_ros.bag.reader import read_bag_summary
+
+    topic = "/player_seek_test/apex"
+    recorded = [(m.log_time_ns, deserialize_message(m.data, ApexState))
+                for m in read_messages(recorded_run, [topics.APEX])]
+    assert len(recorded) > 12
+    offset = (recorded[12][0] - 1000 - read_bag_summary(recorded_run).start_ns) / 1e9
+    collector = collector_factory({topic: ApexState}, VOLATILE_READER)
+    player = play(ros_processes, "player", recorded_run, "--start-paused", "--topics",
+                  topics.APEX, "--remap", f"{topics.APEX}:={topic}")
+    parameters = AsyncParameterClient(collector.node, "pronk_player")
+    assert parameters.wait_for_services(timeout_sec=60), player.output
+    refused = answered(lambda: parameters.set_parameters([Parameter("rate", value=0.0)]))
+    assert "rate out of range Min: 0.001, Max: 1000.0" in refused.results[0].reason
+    for name, value in (("start_offset", offset), ("rate", 4.0)):
+        result = answered(lambda name=name, value=value: parameters.set_parameters(
+            [Parameter(name, value=value)]))
+        assert result.results[0].successful, (name, result.results[0].reason)
+    assert answered(lambda: parameters.get_parameters(["rate"])).values[0].double_value == 4.0
+    resume_once_discovered(collector, player, [topic])
+    assert player.wait(60) == 0, player.output
+    expected = [apex for _, apex in recorded[12:]]
+    assert collector.wait_for(topic, len(expected), timeout=20), player.output
+    assert collector.messages[topic] == expected
+    assert f"played {len(expected)} messages on 1 topic" in player.output
+
+
 def test_rate_2_halves_the_wall_time(tmp_path: Path, ros_processes) -> None:
     bag = write_string_bag(tmp_path / "rate", {"/data": (VOLATILE, [i * 100 * MS
                                                                     for i in range(13)])})

@@ -3,8 +3,10 @@
 Each topic is published with the QoS its recorded publishers offered; latched topics also get
 their last message from before --start-offset. Pause and resume with the space key (on a
 terminal) or the service /pronk_player/pause (std_srvs/srv/SetBool: true pauses, false
-resumes). Topics whose type is not installed are skipped with a warning. Exit 0 when done or
-stopped by Ctrl-C, 1 on a bag or option error.
+resumes); the up and down arrow keys change the rate by 10 % (as in ros2 bag play); the
+parameters `rate` and `start_offset` of /pronk_player change the rate and seek while playing.
+Topics whose type is not installed are skipped with a warning. Exit 0 when done or stopped by
+Ctrl-C, 1 on a bag or option error.
 """
 
 from __future__ import annotations
@@ -133,9 +135,34 @@ def no_controls(player: Player) -> Iterator[None]:
     yield
 
 
+#: Keys read on a terminal: space, up arrow, down arrow (as ros2 bag play reads them).
+PAUSE, FASTER, SLOWER = b" ", b"\x1b[A", b"\x1b[B"
+RATE_STEP = 0.1  # one arrow key press: the rate times 1.1 or 0.9
+
+
+def press(player: Player, keys: bytes) -> None:
+    """Act on the keys read from the terminal: pause, or the rate up or down 10 %."""
+    from pronk_ros.ros.player_node import MAX_RATE, MIN_RATE
+
+    at = 0
+    while at < len(keys):
+        if keys.startswith(PAUSE, at):
+            player.toggle_pause()
+            at += len(PAUSE)
+        elif keys.startswith((FASTER, SLOWER), at):
+            faster = keys.startswith(FASTER, at)
+            rate = player.rate * (1 + RATE_STEP if faster else 1 - RATE_STEP)
+            player.set_rate(min(max(rate, MIN_RATE), MAX_RATE))
+            print(f"{PROG}: rate {player.rate:.3g}", file=sys.stderr, flush=True)
+            at += len(FASTER)
+        else:
+            at += 1
+
+
 @contextmanager
 def keyboard_controls(player: Player) -> Iterator[None]:
-    """While stdin is a terminal: space toggles pause (cbreak mode, restored afterwards)."""
+    """While stdin is a terminal: space toggles pause, the arrows up and down change the rate
+    (cbreak mode, restored afterwards)."""
     if not sys.stdin.isatty():
         yield
         return
@@ -149,8 +176,8 @@ def keyboard_controls(player: Player) -> Iterator[None]:
     def read_keys() -> None:
         while not stop.is_set():
             ready, _, _ = select.select([fd], [], [], 0.1)
-            if ready and os.read(fd, 1) == b" ":
-                player.toggle_pause()
+            if ready:
+                press(player, os.read(fd, 64))
 
     tty.setcbreak(fd)
     reader = threading.Thread(target=read_keys, name="pronk_player keys", daemon=True)
@@ -174,7 +201,7 @@ def _seconds(ns: int) -> str:
 
 def _announce(plan: PlaybackPlan) -> None:
     count = sum(t.message_count for t in plan.topics)
-    keys = ", space pauses" if sys.stdin.isatty() else ""
+    keys = ", space pauses, arrows up/down change the rate" if sys.stdin.isatty() else ""
     state = "paused" if plan.options.start_paused else "playing"
     print(f"{PROG}: {state} {plan.bag}: {_count(len(plan.topics), 'topic')}, "
           f"{_count(count, 'message')}, bag time "
