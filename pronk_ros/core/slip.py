@@ -26,6 +26,7 @@ from pronk_ros.core.states import (
     StrideResult,
     TorqueLaw,
     Trajectory,
+    unchecked,
 )
 
 #: Failure guards of physics.md B.3, as fractions of l0 and as cos(psi).
@@ -399,59 +400,64 @@ def simulate_stride(apex: Apex, command: Command, params: SlipParams, *,
                             params.damping, params.gravity, params.rest_length, STANCE_RTOL,
                             out, rec, trajectory)
     o = out.tolist()
-    if status == _OK and not all(map(math.isfinite, o)):
+    total = sum(o)  # finite when every entry is (the common case, checked first)
+    if status == _OK and total - total != 0.0 and not all(map(math.isfinite, o)):
         status = _INTEGRATION
     failure = KERNEL_FAILURES[status]
     t0 = apex.time
-    events = [] if status == _NO_TOUCHDOWN else [GaitEvent("touchdown", t0 + o[_T_TD])]
+    events = [] if status == _NO_TOUCHDOWN else [
+        unchecked(GaitEvent, kind="touchdown", time=t0 + o[_T_TD], leg=None)]
     if o[_T_B] > 0.0:
-        events.append(GaitEvent("bottom", t0 + o[_T_B]))
+        events.append(unchecked(GaitEvent, kind="bottom", time=t0 + o[_T_B], leg=None))
     if o[_T_LO] > 0.0:
-        events.append(GaitEvent("liftoff", t0 + o[_T_LO]))
+        events.append(unchecked(GaitEvent, kind="liftoff", time=t0 + o[_T_LO], leg=None))
     next_apex = None
     if failure is None:
-        events.append(GaitEvent("apex", t0 + o[_T_APEX]))
-        next_apex = Apex(height=o[_Z_APEX], speed=o[_YD_APEX],
-                         position=apex.position + o[_Y_APEX], time=t0 + o[_T_APEX])
+        events.append(unchecked(GaitEvent, kind="apex", time=t0 + o[_T_APEX], leg=None))
+        next_apex = Apex.from_kernel(o[_Z_APEX], o[_YD_APEX], position=apex.position + o[_Y_APEX],
+                                     time=t0 + o[_T_APEX])
     else:
-        events.append(GaitEvent("fall", t0 + o[_T_FAIL]))
+        events.append(unchecked(GaitEvent, kind="fall", time=t0 + o[_T_FAIL], leg=None))
     traj = None
     if trajectory and status != _NO_TOUCHDOWN:
         traj = _trajectory(apex, command, params, o, rec[: int(o[_RECORDS])], sample_period)
-    return StrideResult(next_apex=next_apex, failure=failure, events=tuple(events),
-                        trajectory=traj, diagnostics=_diagnostics(apex, command, params, o))
+    return unchecked(StrideResult, next_apex=next_apex, failure=failure, events=tuple(events),
+                     trajectory=traj, diagnostics=_diagnostics(apex, command, params, o),
+                     contact=())
 
 
 def _diagnostics(apex: Apex, command: Command, params: SlipParams,
                  out: list[float]) -> dict[str, float]:
-    diagnostics = {"touchdown_time": out[_T_TD], "touchdown_z_dot": out[_ZD_TD],
-                   "steps": out[_STEPS]}
-    if out[_T_B] > 0.0:
-        r_b = out[_R_B]
-        diagnostics.update(
-            compression_time=out[_T_B] - out[_T_TD], bottom_leg_length=r_b,
-            bottom_angle=out[_PSI_B],
-            bottom_compression=(params.rest_length - r_b) / params.rest_length,
-            energy_bottom_jump=0.5 * params.stiffness * ((command.r_lo - r_b) ** 2
-                                                        - (command.r_td - r_b) ** 2))
-    if out[_T_LO] > 0.0:
+    (t_td, t_b, t_lo, t_apex, _, _, zd_td, r_b, psi_b, psi_lo, rd_lo, psid_lo, yd_lo, zd_lo,
+     _, _, _, dissipated, steps, _) = out  # the output layout (_T_TD ... _RECORDS)
+    diagnostics = {"touchdown_time": t_td, "touchdown_z_dot": zd_td, "steps": steps}
+    if t_b > 0.0:
+        l0, r_td, r_lo = params.rest_length, command.r_td, command.r_lo
+        jump = 0.5 * params.stiffness * ((r_lo - r_b) ** 2 - (r_td - r_b) ** 2)
+        diagnostics["compression_time"] = t_b - t_td
+        diagnostics["bottom_leg_length"] = r_b
+        diagnostics["bottom_angle"] = psi_b
+        diagnostics["bottom_compression"] = (l0 - r_b) / l0
+        diagnostics["energy_bottom_jump"] = jump
+    if t_lo > 0.0:
         if command.torque_law == "constant":
-            torque_work = command.torque * (out[_PSI_LO] + command.angle)
+            torque_work = command.torque * (psi_lo + command.angle)
         else:  # the energy balance from the apex to the lift-off
             m, g, r_lo = params.mass, params.gravity, command.r_lo
-            lift = (0.5 * m * (out[_YD_LO] ** 2 + out[_ZD_LO] ** 2)
-                    + m * g * r_lo * math.cos(out[_PSI_LO]))
+            lift = 0.5 * m * (yd_lo ** 2 + zd_lo ** 2) + m * g * r_lo * math.cos(psi_lo)
             start = 0.5 * m * apex.speed**2 + m * g * apex.height
-            torque_work = (lift - start + out[_DISSIPATED]
-                           - diagnostics["energy_bottom_jump"])
-        diagnostics.update(
-            stance_time=out[_T_LO] - out[_T_TD], liftoff_angle=out[_PSI_LO],
-            liftoff_r_dot=out[_RD_LO], liftoff_psi_dot=out[_PSID_LO],
-            liftoff_y_dot=out[_YD_LO], liftoff_z_dot=out[_ZD_LO], torque_work=torque_work,
-            energy_injected=diagnostics["energy_bottom_jump"] + torque_work,
-            energy_dissipated=out[_DISSIPATED])
-    if out[_T_APEX] > 0.0:
-        diagnostics["flight_time"] = out[_T_TD] + out[_T_APEX] - out[_T_LO]
+            torque_work = lift - start + dissipated - jump
+        diagnostics["stance_time"] = t_lo - t_td
+        diagnostics["liftoff_angle"] = psi_lo
+        diagnostics["liftoff_r_dot"] = rd_lo
+        diagnostics["liftoff_psi_dot"] = psid_lo
+        diagnostics["liftoff_y_dot"] = yd_lo
+        diagnostics["liftoff_z_dot"] = zd_lo
+        diagnostics["torque_work"] = torque_work
+        diagnostics["energy_injected"] = jump + torque_work
+        diagnostics["energy_dissipated"] = dissipated
+    if t_apex > 0.0:
+        diagnostics["flight_time"] = t_td + t_apex - t_lo
     return diagnostics
 
 

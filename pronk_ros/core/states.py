@@ -5,7 +5,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -21,6 +21,25 @@ APEX_RANGES = {"height": (0.0, 10.0), "speed": (-50.0, 50.0), "pitch": (-math.pi
 COMMAND_RANGES = {"angle": (-0.5 * math.pi, 0.5 * math.pi), "r_td": (0.0, 10.0),
                   "r_lo": (0.0, 10.0), "torque": (-1e3, 1e3)}
 STIFFNESS_RANGE = (0.0, 1e8)  # N/m, a map or estimated template stiffness
+
+_Frozen = TypeVar("_Frozen")
+
+
+def unchecked(cls: type[_Frozen], **fields: Any) -> _Frozen:
+    """An instance of the frozen dataclass ``cls`` with these fields (every one, defaults too)
+    built without its __init__ and validation: for the wrappers of the kernels, on values the
+    kernel produced and the caller has checked (an __init__ costs ~1 us a frozen field)."""
+    instance = object.__new__(cls)
+    object.__setattr__(instance, "__dict__", fields)
+    return instance
+
+
+def _finite_floats(*values: object) -> bool:
+    """Whether every value is a finite builtin float (the case the fast constructors take)."""
+    for value in values:
+        if value.__class__ is not float or value - value != 0.0:  # type: ignore[operator]
+            return False
+    return True
 
 
 def require_sane(owner: str, ranges: dict[str, tuple[float, float]], **values: float) -> None:
@@ -65,6 +84,17 @@ class Apex:
                        pitch_rate=self.pitch_rate, position=self.position, time=self.time)
         if self.height <= 0.0:
             raise InvalidStateError(f"Apex.height must be > 0 m, got {self.height!r}")
+
+    @classmethod
+    def from_kernel(cls, height: float, speed: float, pitch: float = 0.0,
+                    pitch_rate: float = 0.0, position: float = 0.0, time: float = 0.0) -> Apex:
+        """The apex, validated as by the constructor (the same errors) at a fraction of its cost:
+        for the kernels' wrappers (floats only; anything else takes the constructor)."""
+        if (_finite_floats(height, speed, pitch, pitch_rate, position, time)
+                and height > 0.0):
+            return unchecked(cls, height=height, speed=speed, pitch=pitch,
+                             pitch_rate=pitch_rate, position=position, time=time)
+        return cls(height, speed, pitch, pitch_rate, position, time)
 
     def require_sane(self) -> Apex:
         """This apex; InvalidStateError if a value is outside its `APEX_RANGES`."""
@@ -119,6 +149,17 @@ class Command:
         if self.torque_law not in TORQUE_LAWS:
             raise InvalidStateError(f"Command.torque_law must be one of {TORQUE_LAWS}, "
                                     f"got {self.torque_law!r}")
+
+    @classmethod
+    def from_kernel(cls, angle: float, r_td: float, r_lo: float, torque: float = 0.0,
+                    torque_law: TorqueLaw = "constant") -> Command:
+        """The command, validated as by the constructor (the same errors) at a fraction of its
+        cost: for the kernels' wrappers (floats only; anything else takes the constructor)."""
+        if (_finite_floats(angle, r_td, r_lo, torque) and -0.5 * math.pi < angle < 0.5 * math.pi
+                and r_td > 0.0 and r_lo > 0.0 and torque_law in TORQUE_LAWS):
+            return unchecked(cls, angle=angle, r_td=r_td, r_lo=r_lo, torque=torque,
+                             torque_law=torque_law)
+        return cls(angle, r_td, r_lo, torque, torque_law)
 
     def require_sane(self) -> Command:
         """This command; InvalidStateError if a value is outside its `COMMAND_RANGES`."""
