@@ -87,7 +87,8 @@ class ControllerNode(SuiteNode):
             lambda problem: self.diagnostics.count("rejected_apex", problem))
         screened_subscription(
             self, StiffnessEstimate, topics.STIFFNESS, self.on_estimate,
-            topics.ANSWER_QOS, lambda m: self.run.answer_problem(m.run_id, m.stride, m.stamp),
+            topics.RECENT_ANSWER_QOS,
+            lambda m: self.run.answer_problem(m.run_id, m.stride, m.stamp),
             lambda problem: self.diagnostics.count("rejected_estimate", problem),
             event_callbacks=SubscriptionEventCallbacks(matched=self.on_adapter_matched))
         self.timeout = self.estimate_timer()

@@ -177,7 +177,7 @@ class SimNode(SuiteNode):
         # Screened on their envelopes: a command of another run or stride is rejected undecoded.
         screened_subscription(
             self, LegCommand, topics.LEG_COMMAND, self.on_command,
-            topics.ANSWER_QOS, lambda m: self.command_problem(m.run_id, m.stride, m.stamp),
+            topics.RECENT_ANSWER_QOS, lambda m: self.command_problem(m.run_id, m.stride, m.stamp),
             lambda problem: self.diagnostics.count("rejected_command", problem),
             event_callbacks=SubscriptionEventCallbacks(matched=self.on_controller_matched))
         # Wall time, whatever the node's clock: the simulator drives /clock with this timer.

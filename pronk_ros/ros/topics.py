@@ -22,12 +22,17 @@ GAIT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 #: Answers (LegCommand, StiffnessEstimate; one per stride): transient local, so a reader whose
-#: match completes late (discovery on a loaded machine can take a second) still gets them. Deep
-#: on the readers' side too: a flood of hostile messages (5 kHz) must not push the real answer
-#: out of a reader's history before the node takes it (10 deep lasted 2 ms).
+#: match completes late (discovery on a loaded machine can take a second) still gets them.
 ANSWER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: The simulator's and controller's subscriptions to answers (they need only the latest): a
+#: short history, so a restarted node catches up in a few strides, not a thousand, and an answer
+#: behind a flood of hostile messages waits behind at most ten (1000 deep, a 5 kHz flood the
+#: node cannot keep up with delays it 0.2 s, past every realtime deadline).
+RECENT_ANSWER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                               reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Continuous state stream: reliable so recordings are complete.
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                         reliability=ReliabilityPolicy.RELIABLE,

@@ -9,9 +9,9 @@ a message with rclpy's and DDS's share, against ~40 decoded; the launcher's moni
 with a wait-set executor), but a 5 kHz flood on three topics still asks ~10,000 messages a
 second of each node; on a loaded 2-core machine (load 11-15, each node got ~14 % of a core)
 they take a fifth of them, the real apex, estimate or command waits behind hostile ones or is
-pushed out, and 9 of 40 strides missed (rclpy of Jazzy has neither content filters nor the
-publisher's GID to drop them before Python), so the test prints the misses and does not assert
-them.
+pushed out, and 9 of 40 strides missed in two runs, 39 of 40 in three at load 10-17 (rclpy of
+Jazzy has neither content filters nor the publisher's GID to drop them before Python), so the
+test prints the misses and does not assert them.
 """
 
 from __future__ import annotations
