@@ -46,7 +46,7 @@ from pronk_ros.core.approximate_map import ApproximateMap, MapOutput, ReturnMap
 from pronk_ros.core.errors import InfeasibleTargetError, InvalidParameterError
 from pronk_ros.core.jit import JIT as _JIT
 from pronk_ros.core.parameters import SlipParams
-from pronk_ros.core.states import Apex, Command, FailureKind, TorqueLaw
+from pronk_ros.core.states import Apex, Command, FailureKind, TorqueLaw, unchecked
 
 Mode = Literal["pinned", "regularised"]
 MODES: tuple[str, ...] = ("pinned", "regularised")
@@ -279,9 +279,10 @@ class _Box:
 
     def command(self, x: list[float]) -> Command:
         if self.torque:
-            return Command(x[0], self.l0, self.l0, x[1] * self.torque_scale, self.torque_law)
+            return Command.from_kernel(x[0], self.l0, self.l0, x[1] * self.torque_scale,
+                                       self.torque_law)
         r_lo = x[2] * self.l0 if self.three else self.l0
-        return Command(angle=x[0], r_td=x[1] * self.l0, r_lo=r_lo)
+        return Command.from_kernel(x[0], x[1] * self.l0, r_lo)
 
 
 _DEFAULT_BOUNDS = CommandBounds()
@@ -714,10 +715,11 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
         return DeadbeatSolution(fallback, None, False, math.inf, iterations, evaluations,
                                 _KERNEL_FAILURES[kind][code])
     residual = math.hypot(res0, res1)
-    predicted = Apex(height=target.height * (1.0 + res0), speed=target.speed * (1.0 + res1))
-    return DeadbeatSolution(box.command([x0, x1, x2]), predicted,
-                            residual <= options.feasible_residual, residual, iterations,
-                            evaluations)
+    predicted = Apex.from_kernel(target.height * (1.0 + res0), target.speed * (1.0 + res1))
+    return unchecked(DeadbeatSolution, command=box.command([x0, x1, x2]),
+                     predicted_apex=predicted, feasible=residual <= options.feasible_residual,
+                     residual=residual, iterations=iterations, evaluations=evaluations,
+                     failure=None)
 
 
 class DeadbeatController:
