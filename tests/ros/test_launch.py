@@ -302,6 +302,21 @@ def test_a_killed_controller_is_respawned_and_resumes_from_the_last_estimate(
           f"(scenario {initial:.1f})")
 
 
+def test_a_respawned_recorder_is_told_to_append() -> None:
+    """The default suite's part of the SIGKILL test below (slow: ~30 s of launch): only a
+    respawned recorder gets ``append`` (a first one still refuses an existing directory)."""
+    from pronk_ros.core.scenario import load_scenario
+    from pronk_ros.ros.launch import LaunchOptions, node_specs
+    from pronk_ros.ros.recorder_node import recorder_spec
+
+    options = LaunchOptions(respawn=("pronk_recorder",),
+                            extra_nodes=(recorder_spec(Path("bag"), adapter=True),))
+    recorder = node_specs(options, load_scenario(options.scenario))[-1]
+    assert recorder.respawn and "append:=true" in recorder.argv(respawned=True)
+    assert not any("append" in arg for arg in recorder.argv())
+
+
+@pytest.mark.slow
 def test_a_killed_recorder_is_respawned_and_appends_a_split_to_the_same_bag(
         tmp_path: Path, ros_domain: int, collector_factory) -> None:
     """Before: the respawned recorder refused the existing bag directory and died again, so the
