@@ -37,7 +37,7 @@ def unchecked(cls: type[_Frozen], **fields: Any) -> _Frozen:
 def _finite_floats(*values: object) -> bool:
     """Whether every value is a finite builtin float (the case the fast constructors take)."""
     for value in values:
-        if value.__class__ is not float or value - value != 0.0:  # type: ignore[operator]
+        if value.__class__ is not float or value - value != 0.0:
             return False
     return True
 
