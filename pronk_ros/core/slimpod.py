@@ -54,6 +54,7 @@ from pronk_ros.core.states import (
     Phase,
     StrideResult,
     Trajectory,
+    unchecked,
 )
 
 
@@ -878,27 +879,29 @@ def simulate_stride(apex: Apex, command: Command, params: SlimpodParams, *,
     failure = _FAILURES[status]
     t0, y0 = apex.time, apex.position
     values = out.tolist()
-    gait_events = [GaitEvent(_EVENT_NAMES[int(kind)], t0 + time, None if leg < 0 else int(leg))
+    gait_events = [unchecked(GaitEvent, kind=_EVENT_NAMES[int(kind)], time=t0 + time,
+                             leg=None if leg < 0 else int(leg))
                    for kind, time, leg in events[: int(values[_O_EVENTS])].tolist()]
     next_apex = None
     if failure is None:
-        next_apex = Apex(height=values[_O_Z], speed=values[_O_YD], pitch=values[_O_AL],
-                         pitch_rate=values[_O_ALD], position=y0 + values[_O_Y],
-                         time=t0 + values[_O_T])
+        next_apex = Apex.from_kernel(values[_O_Z], values[_O_YD], values[_O_AL],
+                                     values[_O_ALD], y0 + values[_O_Y], t0 + values[_O_T])
     else:
-        gait_events.append(GaitEvent("fall", t0 + values[_O_T_FAIL]))
+        gait_events.append(unchecked(GaitEvent, kind="fall", time=t0 + values[_O_T_FAIL],
+                                     leg=None))
     traj = None
     if trajectory and values[_O_RECORDS] > 0:
         traj = _trajectory(rec[: int(values[_O_RECORDS])], t0, y0)
     contact: tuple[ContactExtremes, ...] = ()
     if embedding.mode != EmbeddingMode.IDEAL:
-        contact = tuple(ContactExtremes(touched=values[_O_TOUCHED + i] != 0.0,
-                                        min_normal_force=values[_O_FN_MIN + i],
-                                        max_friction_ratio=values[_O_RATIO + i],
-                                        peak_hip_torque=values[_O_TAU_PEAK + i])
+        contact = tuple(unchecked(ContactExtremes, touched=values[_O_TOUCHED + i] != 0.0,
+                                  min_normal_force=values[_O_FN_MIN + i],
+                                  max_friction_ratio=values[_O_RATIO + i],
+                                  peak_hip_torque=values[_O_TAU_PEAK + i])
                         for i in range(3))
-    return StrideResult(next_apex=next_apex, failure=failure, events=tuple(gait_events),
-                        trajectory=traj, diagnostics=_diagnostics(values), contact=contact)
+    return unchecked(StrideResult, next_apex=next_apex, failure=failure,
+                     events=tuple(gait_events), trajectory=traj,
+                     diagnostics=_diagnostics(values), contact=contact)
 
 
 def _diagnostics(out: list[float]) -> dict[str, float]:
