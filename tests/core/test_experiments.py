@@ -283,12 +283,18 @@ def test_full_table2_grid() -> None:
 
 @pytest.mark.slow
 def test_full_deviation_sweeps_keep_k_and_m_monotone() -> None:
+    """21 deviations, radial inputs on the bilateral contact (measured 2026-12-18: passes,
+    27 s alone)."""
     k, m = deviation_sweeps(NOMINAL, adaptive=False, parameters=("stiffness", "mass"))
     assert np.all(np.diff(k.error_height) < 0) and np.all(np.diff(m.error_height) > 0)
 
 
 @pytest.mark.slow
 def test_full_gain_stiffness_grid_band() -> None:
+    """Radial inputs on the bilateral contact, 8-20 kN/m: the Slimpod's critical gain measured
+    2.83-3.13 on 2026-12-18 (|lambda|_max first above 1 between gamma 2.5 and 3.0 at every
+    stiffness), inside the band; the 1.95-2.06 noted in session 4 does not come out on this
+    pinned scenario."""
     slip = gain_stiffness_grid(NOMINAL.with_changes(plant="slip"))
     assert np.all((slip.critical_gain > 1.9) & (slip.critical_gain < 2.3))
     slimpod = gain_stiffness_grid(NOMINAL)
