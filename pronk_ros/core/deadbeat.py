@@ -172,6 +172,8 @@ class SolverOptions:
     step: float = 1e-7
     #: The options part of the compiled solve's problem vector (_O_* entries).
     _values: list[float] = field(init=False, repr=False, compare=False)
+    #: The dataclass hash, computed once (the options key the problem vectors of every solve).
+    _hash: int = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         for name in ("tolerance", "feasible_residual", "regularisation", "step"):
@@ -185,6 +187,12 @@ class SolverOptions:
         object.__setattr__(self, "_values", [
             self.tolerance, self.tolerance**2, self.feasible_residual,
             float(self.max_iterations), self.step])
+        object.__setattr__(self, "_hash", hash((self.tolerance, self.feasible_residual,
+                                                 self.max_iterations, self.regularisation,
+                                                 self.step)))
+
+    def __hash__(self) -> int:
+        return self._hash
 
 
 @dataclass(frozen=True)
