@@ -198,11 +198,12 @@ def _scenario_claims(label: str, c: ScenarioComparison, window: int) -> list[Cla
         unstable = non.fell or c.radius_non_adaptive > 1.0 or not non.fixed_point
         claims.append(Claim(label, plant,
                             "non-adaptive: states drastically affected, unstable",
-                            _verdict(unstable and non.weighted_error > 0.05, unstable),
+                            _verdict(unstable and (non.fell or non.weighted_error > 0.05),
+                                     unstable),
                             f"{compare}; non-adaptive |lambda|_max = "
                             f"{_radius(c.radius_non_adaptive)}, fixed point: "
-                            f"{non.fixed_point} (threshold: fell, |lambda|_max > 1 or no "
-                            f"fixed point, and norm > 5 %)"))
+                            f"{non.fixed_point} (threshold: fell, or |lambda|_max > 1 or no "
+                            f"fixed point with norm > 5 %)"))
         stable = not ad.fell and c.radius_adaptive < 1.0
         claims.append(Claim(label, plant, "adaptive: compensates and stabilises to some extent",
                             _verdict(better and stable, better),
