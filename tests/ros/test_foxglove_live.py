@@ -141,7 +141,7 @@ def serve_markers(process: subprocess.Popen, port: int, count: int, server_pid: 
     finally:
         if process.poll() is None:
             process.kill()
-            process.communicate()
+            print(f"the served process was killed; its output:\n{process.communicate()[0]}")
     assert process.returncode == (130 if interrupt else 0), output
     return channels, payloads
 
