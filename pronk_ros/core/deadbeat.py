@@ -91,6 +91,7 @@ class CommandBounds:
     input_set: InputSet = "radial"
     #: The scaled boxes of the pinned and the regularised solve (built once, for the hot path).
     _boxes: tuple[_Box, _Box] = field(init=False, repr=False, compare=False)
+    _lowest_touchdown_height: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.input_set not in INPUT_SETS:
@@ -117,6 +118,8 @@ class CommandBounds:
             raise InvalidParameterError(f"CommandBounds torque must satisfy min < max [N m], "
                                         f"got [{self.torque_min!r}, {self.torque_max!r}]")
         object.__setattr__(self, "_boxes", (_Box(self, False), _Box(self, True)))
+        shortest = self.rest_length if self.torque_inputs else self.r_td_min
+        object.__setattr__(self, "_lowest_touchdown_height", shortest * math.cos(self.angle_max))
 
     @classmethod
     def for_leg(cls, rest_length: float, *, angle_deg: tuple[float, float] = (2.0, 45.0),
@@ -141,8 +144,7 @@ class CommandBounds:
     @property
     def lowest_touchdown_height(self) -> float:
         """The lowest hip height at which a bounded leg can touch down [m]."""
-        shortest = self.rest_length if self.torque_inputs else self.r_td_min
-        return shortest * math.cos(self.angle_max)
+        return self._lowest_touchdown_height
 
 
 @dataclass(frozen=True)
@@ -248,7 +250,7 @@ class _Box:
         self.lo_list, self.hi_list = lo, hi
         pad = [0.0] * (3 - len(lo))
         self.box_values = lo + pad + hi + pad
-        self._fixed: dict[tuple[float, int, SolverOptions], Vector] = {}
+        self._fixed: dict[tuple[int, SolverOptions], Vector] = {}
 
     def scaled(self, command: Command) -> list[float]:
         if self.torque:
@@ -262,13 +264,13 @@ class _Box:
             x[i] = min(max(x[i], lo[i]), hi[i])
         return x
 
-    def problem(self, apex: Apex, target: Apex, root_mu: float, kind: int,
-                start: Command | None, reference: Command | None,
-                options: SolverOptions) -> Vector:
+    def problem(self, apex: Apex, target: Apex, kind: int, start: Command | None,
+                reference: Command | None, options: SolverOptions) -> Vector:
         """The problem vector of `_solve` (_P_* entries)."""
-        key = (root_mu, kind, options)
+        key = (kind, options)
         fixed = self._fixed.get(key)
         if fixed is None:  # the entries that stay from solve to solve, once per options
+            root_mu = math.sqrt(options.regularisation)
             fixed = np.array([0.0] * 4 + [self.l0, self.torque_scale, root_mu, self.three,
                                           self.torque, kind] + [0.0] * 8 + self.box_values
                              + options._values)
@@ -711,8 +713,7 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
         pinned = deadbeat_command(apex, target, return_map, bounds=bounds, options=options)
         initial, iterations, evaluations = pinned.command, pinned.iterations, pinned.evaluations
     box = bounds._boxes[mode == "regularised"]
-    problem = box.problem(apex, target, math.sqrt(options.regularisation), kind, initial,
-                          reference or initial, options)
+    problem = box.problem(apex, target, kind, initial, reference or initial, options)
     found, x0, x1, x2, res0, res1, extra_iterations, extra_evaluations, code = _solve(
         problem, model)
     iterations += extra_iterations
