@@ -164,16 +164,28 @@ def check_markers(channel: dict, payloads: list[tuple[int, bytes]]) -> None:
 @pytest.mark.ros
 def test_a_launch_serves_the_recorded_channels_live_on_loopback(tmp_path: Path,
                                                                 ros_domain: int) -> None:
-    """Before: a 25-stride run, which could end before 20 markers reached the client (the
-    server's close without a code, 1005, is its stop at the recorder's exit): 1 failure in ~3
-    full-suite runs. The run now lasts until the client has them, then stops by Ctrl-C (the
-    recorder last, so the bag holds what was served); a fall resets instead of ending it."""
-    port, bag = free_port(), tmp_path / "live"
-    launch = start_launch(ros_domain, "--scenario", "stiffness_low_20", "--mode", "realtime",
-                          "--strides", "100000", "--param", "pronk_sim:on_fall:=reset",
-                          "--bag", str(bag), "--foxglove", str(port))
-    channels, payloads = serve_markers(launch, port, 20, lambda: pid_of(
-        "pronk_ros.ros.recorder_node", str(bag)), interrupt=True)
+    """The run lasts until the client has its markers, then stops by Ctrl-C (the recorder last,
+    so the bag holds what was served); a fall resets instead of ending it.
+
+    Known flake, cause not found: in about 1 of 3 runs among other ROS tests (never alone, 4 of
+    4) no marker reaches the client while the run goes on (128 strides in 35 s; with the
+    25-stride run of before, the server then closed at the recorder's exit: ConnectionClosedOK
+    1005). One more launch then; the served process's output is printed.
+    """
+    for attempt in (1, 2):
+        port, bag = free_port(), tmp_path / f"live{attempt}"
+        launch = start_launch(ros_domain, "--scenario", "stiffness_low_20", "--mode",
+                              "realtime", "--strides", "100000", "--param",
+                              "pronk_sim:on_fall:=reset", "--bag", str(bag), "--foxglove",
+                              str(port))
+        try:
+            channels, payloads = serve_markers(launch, port, 20, lambda bag=bag: pid_of(
+                "pronk_ros.ros.recorder_node", str(bag)), interrupt=True)
+            break
+        except (TimeoutError, websockets.exceptions.ConnectionClosed) as exc:
+            if attempt == 2:
+                raise
+            print(f"attempt 1: no 20 markers ({exc!r})")
     check_markers(channels[topics.ROBOT_MARKERS], payloads)
     stamps = [t for t, _ in payloads]
     assert stamps == sorted(stamps)
