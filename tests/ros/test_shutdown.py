@@ -57,10 +57,10 @@ def test_ctrl_c_ends_the_bag_on_a_complete_stride(tmp_path: Path, ros_domain: in
     assert last > 3 and apexes == list(range(last + 1)), output
     commands = [d.message.stride for d in run.anyreader[topics.LEG_COMMAND]]
     estimates = [d.message.stride for d in run.anyreader[topics.STIFFNESS]]
-    assert commands == apexes, "every apex is answered, the last one too"
+    assert commands == apexes, output  # every apex is answered, the last one too
     assert estimates == list(range(1, last + 1))
     body = {d.message.stride for d in run.anyreader[topics.BODY_STATE]}
-    assert max(body) == last - 1, "no stride starts after the last apex"
+    assert max(body) == last - 1, output  # no stride starts after the last apex
     _, gaps, lost = recorder_counts(output)
     assert (gaps, lost) == (0, 0), output
     print(f"Ctrl-C after {last} strides: {len(apexes)} apexes, {len(commands)} commands, "
