@@ -1,7 +1,9 @@
 # Gait-level command u_n answering apex n, with the dead-beat solve's prediction of apex n+1 and
-# its diagnostics. input_set says which inputs the solve chose: "torque" (SLIP-T: touchdown angle
-# and hip torque, touchdown_length = liftoff_length = l0) or "radial" (the seed's touchdown angle
-# and lengths, hip_torque = 0).
+# its diagnostics. input_set says which inputs the solve chose: "traction" (SLIP-T, the Slimpod
+# default: touchdown angle and a hip torque that follows the leg's radial force,
+# tau(t) = hip_torque F_r(t) / (m g), touchdown_length = liftoff_length = l0), "torque" (SLIP-T
+# with the constant stance hip torque hip_torque, lengths l0) or "radial" (the seed's touchdown
+# angle and lengths, hip_torque = 0).
 
 std_msgs/Header header      # stamp: simulated time of the apex this command answers
 uint32 stride               # index n of the ApexState this command answers
@@ -9,8 +11,8 @@ uint32 run_id               # run identity of the ApexState this command answers
 float64 touchdown_angle     # theta_td: virtual leg angle from vertical at touchdown, toe ahead [rad]
 float64 touchdown_length    # r_td: virtual leg length at touchdown, rest length until bottom [m]
 float64 liftoff_length      # r_lo: virtual leg length at lift-off, rest length after bottom [m]
-float64 hip_torque          # constant stance hip torque of a SLIP-T template, forward + [N m]
-string input_set            # "torque" or "radial": the inputs the solve chose (see above)
+float64 hip_torque          # SLIP-T hip torque: constant ("torque") or at F_r = m g ("traction"), forward + [N m]
+string input_set            # "traction", "torque" or "radial": the inputs the solve chose (see above)
 float64 predicted_height    # height of apex n+1 the approximate map predicts for this command [m]
 float64 predicted_speed     # forward speed of apex n+1 the map predicts [m/s]
 float64 map_stiffness       # template stiffness k_hat the map used for this solve [N/m]

@@ -713,12 +713,15 @@ def drift_tracking(comparison: ScenarioComparison, *, knots: int = 13,
     knot_strides = np.linspace(ramp.start, ramp.end, knots).round().astype(int)
     knot_k: list[float] = []
     for n in knot_strides:
-        # Started from the run at that stride (near the equilibrium, which lags a few strides):
-        # from the previous knot's point the iteration can leave the basin on the honest contact.
+        # Newton from the run at that stride (near the equilibrium, which lags a few strides),
+        # without plain iteration first: late in the ramp the equilibrium is unstable on the
+        # honest contact (|lambda|_max 1.08, 1.13, 1.18 at strides 187, 203, 220), and
+        # iterating from the run's state leaves it (residual 5e-2 after 400 strides at 203).
         loop = ClosedLoopMap(scenario, True, int(n))
         record = run.records[min(int(n), len(run.records) - 1)]
         point = closed_loop_fixed_point(loop, loop.state(record.apex, record.stiffness,
                                                          record.output_bias),
+                                        iterations=1, newton_steps=12,
                                         warm=record.solution.command)
         knot_k.append(point.value("stiffness"))
     knot_true = np.array([base_k * ramp.factor(int(n)) for n in knot_strides])

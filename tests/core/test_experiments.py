@@ -233,7 +233,7 @@ def test_gain_band_of_both_plants() -> None:
 def test_drift_is_tracked_with_a_bounded_lag(plant: str) -> None:
     comparison = compare_scenario(paper_scenario("drift", plant),
                                   settings=ExperimentSettings(endurance_strides=240))
-    drift = drift_tracking(comparison, knots=7)
+    drift = drift_tracking(comparison)  # 13 knots: stride 203 has an unstable equilibrium
     assert 1.0 < drift.mean_lag <= drift.max_lag < 4.0
     assert drift.final_gap < 0.01
     assert comparison.adaptive.weighted_error <= comparison.non_adaptive.weighted_error
