@@ -4,6 +4,8 @@ configurations, each beside the in-process rate measured just before it:
 * stripped: pronk_sim, pronk_controller, pronk_adapter as separate processes over DDS (in a
   reserved domain, loopback only), BodyState off, no recorder; a probe node receives every
   ApexState and LegCommand;
+* stripped, composed: the same with the controller and the adapter as two nodes of one process
+  on one executor (`pronk_ros.ros.composed`);
 * main job: `pronk launch` as users run it (recorder on, BodyState at its default rate with the
   robot view, the launcher's monitor), read back from its bag.
 
@@ -48,16 +50,17 @@ def in_process_rate(scenario, strides: int, repeats: int) -> float:
 
 
 def pipeline(scenario_name: str, plant: str, strides: int, body_rate: float,
-             domain: int, robot_view: bool = True) -> tuple[float, list[float]]:
-    """(strides/s, per-stride answer latencies [s]) of one lockstep run through ROS."""
-
-
+             domain: int, robot_view: bool = True,
+             composed: bool = False) -> tuple[float, list[float]]:
+    """(strides/s, per-stride answer latencies [s]) of one lockstep run through ROS;
+    ``composed``: the controller and the adapter in one process."""
     with domain_environment(domain) as env:
-        return _pipeline(scenario_name, plant, strides, body_rate, env, robot_view)
+        return _pipeline(scenario_name, plant, strides, body_rate, env, robot_view, composed)
 
 
 def _pipeline(scenario_name: str, plant: str, strides: int, body_rate: float,
-              env: dict[str, str], robot_view: bool) -> tuple[float, list[float]]:
+              env: dict[str, str], robot_view: bool,
+              composed: bool) -> tuple[float, list[float]]:
     from pronk_msgs.msg import ApexState, LegCommand
 
     from pronk_ros.ros import topics
@@ -77,11 +80,10 @@ def _pipeline(scenario_name: str, plant: str, strides: int, body_rate: float,
                                                                    info["source_timestamp"]),
                              topics.ANSWER_QOS)
     common = ["--ros-args", "-p", f"scenario:={scenario_name}"]
+    modules = ["composed"] if composed else ["controller_node", "adapter_node"]
     processes = [
-        ManagedProcess("controller", [sys.executable, "-m", "pronk_ros.ros.controller_node",
-                                      *common], env),
-        ManagedProcess("adapter", [sys.executable, "-m", "pronk_ros.ros.adapter_node",
-                                   *common], env),
+        *(ManagedProcess(module, [sys.executable, "-m", f"pronk_ros.ros.{module}", *common],
+                         env) for module in modules),
         ManagedProcess("sim", [sys.executable, "-m", "pronk_ros.ros.sim_node", *common,
                                "-p", f"plant:={plant}", "-p", f"strides:={strides}",
                                "-p", "subscribers:=3", "-p", f"body_state_rate:={body_rate}",
@@ -162,6 +164,8 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
                         help="stripped configuration: no robot markers and TF with BodyState")
     parser.add_argument("--no-main-job", action="store_true",
                         help="only the stripped configuration")
+    parser.add_argument("--no-composed", action="store_true",
+                        help="no stripped run with the controller and the adapter composed")
     args = parser.parse_args(argv)
     figures = {} if figures is None else figures
     scenario = load_scenario(args.scenario).with_changes(plant=args.plant)
@@ -175,6 +179,15 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
         report(f"stripped (BodyState {args.body_state_rate:g} Hz, robot view {view}, no "
                "recorder)", baseline, rate, latency, figures, "stripped")
         speedup = rate / baseline
+        if not args.no_composed:
+            composed_baseline = in_process_rate(scenario, baselines, repeats=3)
+            composed_rate, composed_latency = pipeline(
+                args.scenario, args.plant, args.strides, args.body_state_rate, domain,
+                not args.no_robot_view, composed=True)
+            report("stripped, composed (controller and adapter in one process)",
+                   composed_baseline, composed_rate, composed_latency, figures, "composed")
+            print(f"  composed / default: {composed_rate / rate:.3f} (rates), "
+                  f"{composed_rate / composed_baseline / speedup:.3f} (ratios to in-process)")
         if not args.no_main_job:
             job_baseline = in_process_rate(scenario, baselines, repeats=3)
             job_rate, job_latency, lost = main_job(args.scenario, args.plant, args.strides,

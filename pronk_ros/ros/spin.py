@@ -1,5 +1,6 @@
-"""The life of a node: a suite node's process (`spin_node`), or a node of its own in a process
-shared with others (`OwnNode`: tools, the launcher's monitor, rerun, benchmarks, tests).
+"""The life of a node: a suite node's process (`spin_node`; several in one: `spin_nodes`), or
+a node of its own in a process shared with others (`OwnNode`: tools, the launcher's monitor,
+rerun, benchmarks, tests).
 
 Both run loopback-only DDS. A suite node declares `SuiteNode`: it ends its own run by setting
 ``finished`` to an exit code, and `summary()` is logged when it stops.
@@ -12,7 +13,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from types import TracebackType
 from typing import Self
 
@@ -66,37 +67,48 @@ def spin_node(factory: Callable[[], SuiteNode], name: str,
     unknown parameters exit with 1 and a one-line reason; ``node.summary()`` is logged at the
     end.
     """
+    return spin_nodes([factory], name, args)
+
+
+def spin_nodes(factories: Sequence[Callable[[], SuiteNode]], name: str,
+               args: list[str] | None = None) -> int:
+    """`spin_node` for several nodes in one process, on one executor (composed mode): each is
+    built in turn, signals reach them all, the process ends once every node has finished (the
+    highest exit code) and logs each node's summary."""
     enforce_localhost()
     faulthandler.register(signal.SIGUSR1, all_threads=True)  # the last rung before SIGKILL
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node: SuiteNode | None = None
+    nodes: list[SuiteNode] = []
     received: list[int] = []
 
     def on_signal(number: int, _frame: object) -> None:
         received.append(number)
-        if node is None:
+        if len(nodes) < len(factories):
             raise KeyboardInterrupt
-        if number == signal.SIGINT and len(received) == 1:
-            node.stop()
-        else:
-            node.abandoned = True
-            node.finished = 0 if node.finished is None else node.finished
+        for node in nodes:
+            if number == signal.SIGINT and len(received) == 1:
+                node.stop()
+            else:
+                node.abandoned = True
+                node.finished = 0 if node.finished is None else node.finished
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     code = 0
     try:
-        node = factory()
-        refuse_unknown_overrides(node)
         executor = EventsExecutor()
-        executor.add_node(node)
-        while rclpy.ok() and node.finished is None:
+        for factory in factories:
+            node = factory()
+            nodes.append(node)
+            refuse_unknown_overrides(node)
+            executor.add_node(node)
+        while rclpy.ok() and any(node.finished is None for node in nodes):
             try:
                 executor.spin_once(timeout_sec=0.1)
             except RuntimeError:  # RCLError, or a pybind11 cast error of a half-torn-down wait
                 if rclpy.ok():
                     raise
                 break  # the context was shut down under the executor: a normal stop
-        code = int(node.finished or 0)
+        code = max(int(node.finished or 0) for node in nodes)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (PronkError, InvalidParameterValueException, ParameterException) as exc:
@@ -105,7 +117,7 @@ def spin_node(factory: Callable[[], SuiteNode], name: str,
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # the summary is printed in any case,
         signal.signal(signal.SIGTERM, signal.SIG_DFL)  # and SIGTERM still ends a stuck exit
-        if node is not None:
+        for node in nodes:
             print(node.summary(), file=sys.stderr, flush=True)
             node.destroy_node()
         rclpy.try_shutdown()

@@ -22,12 +22,25 @@ def start_suite(ros_processes, plant: str, strides: int, *, listeners: int,
                 sim_args: tuple[str, ...] = (), adapter: bool = True,
                 controller_args: tuple[str, ...] = (),
                 adapter_args: tuple[str, ...] = (),
-                scenario: str = "stiffness_low_20") -> None:
+                scenario: str = "stiffness_low_20", composed: bool = False) -> None:
+    """``composed``: the controller and the adapter as two nodes of one process, each node's
+    own parameters prefixed with its name."""
     common = ("--ros-args", "-p", f"scenario:={scenario}")
-    ros_processes.start_module("controller", "pronk_ros.ros.controller_node", *common,
-                               "-p", f"wait_for_estimate:={'true' if adapter else 'false'}",
-                               *controller_args)
-    if adapter:
+    controller_args = ("-p", f"wait_for_estimate:={'true' if adapter else 'false'}",
+                       *controller_args)
+    if composed:
+        assert adapter
+
+        def prefixed(node: str, args: tuple[str, ...]) -> list[str]:
+            return [f"{node}:{a}" if i % 2 else a for i, a in enumerate(args)]
+
+        ros_processes.start_module("composed", "pronk_ros.ros.composed", *common,
+                                   *prefixed("pronk_controller", controller_args),
+                                   *prefixed("pronk_adapter", adapter_args))
+    else:
+        ros_processes.start_module("controller", "pronk_ros.ros.controller_node", *common,
+                                   *controller_args)
+    if adapter and not composed:
         ros_processes.start_module("adapter", "pronk_ros.ros.adapter_node", *common,
                                    *adapter_args)
     ros_processes.start_module("sim", "pronk_ros.ros.sim_node", *common, "-p",
@@ -42,7 +55,8 @@ def start_suite(ros_processes, plant: str, strides: int, *, listeners: int,
 def test_lockstep_nodes_equal_the_in_process_runner(plant, adaptive, law, ros_processes,
                                                     collector_factory) -> None:
     """The paper's law, no adaptation, and our two-parameter law (the adapter's ``law``
-    option, which also moves the map's output bias)."""
+    option, which also moves the map's output bias). The two-parameter SLIP run has the
+    controller and the adapter composed in one process (`pronk_ros.ros.composed`)."""
     strides = 25
     scenario = load_scenario("stiffness_low_20").with_changes(plant=plant, strides=strides)
     scenario = scenario.with_changes(adapter=replace(scenario.adapter, law=law))
@@ -51,7 +65,8 @@ def test_lockstep_nodes_equal_the_in_process_runner(plant, adaptive, law, ros_pr
     controller = ControllerStep(scenario)
     collector = collector_factory(TOPICS)
     start_suite(ros_processes, plant, strides, listeners=3 if adaptive else 2,
-                adapter=adaptive, adapter_args=("-p", f"law:={law}"))
+                adapter=adaptive, adapter_args=("-p", f"law:={law}"),
+                composed=plant == "slip" and law == "mit2")
     sim = ros_processes.processes[-1]
     assert sim.wait(120) == 0, sim.output
     assert collector.wait_for(topics.LEG_COMMAND, strides + 1, timeout=10)
