@@ -15,8 +15,11 @@ import numpy as np
 from pronk_ros.analysis.results import EXPERIMENTS, PlantResults, SuiteResults
 from pronk_ros.analysis.series import StrideSeries
 from pronk_ros.core.experiments import (
+    LIFTED_FRICTION,
+    LIFTS,
     DeviationSweep,
     ExperimentSettings,
+    FixedPointGrid,
     RunSummary,
     ScenarioComparison,
 )
@@ -352,9 +355,53 @@ def _grid_claims(results: PlantResults, names: tuple[str, ...]) -> list[Claim]:
                             f"no fixed point at {total - finite.size}; stable targets by gain: "
                             f"{by_gain}; non-adaptive stable at "
                             f"{int((grid.radius_non_adaptive < 1.0).sum())} of {total}"
-                            f"{saturation} (threshold: |lambda|_max < 1 at every target; "
-                            f"partly: at some)"))
+                            f"{saturation}{_binding_counts(grid)} (threshold: |lambda|_max < "
+                            f"1 at every target; partly: at some)"))
     return claims
+
+
+def _bindings(grid: FixedPointGrid) -> dict[tuple[int, int], str]:
+    """The binding constraint of every target the adaptive loop does not hold."""
+    if not np.isfinite(grid.lifted_radius).any():
+        return {}
+    return {(i, j): grid.binding(i, j) for (i, j), r in np.ndenumerate(grid.radius)
+            if not r < 1.0}
+
+
+def _binding_counts(grid: FixedPointGrid) -> str:
+    names = list(_bindings(grid).values())
+    if not names:
+        return ""
+    counts = ", ".join(f"{name} at {names.count(name)}" for name in sorted(set(names)))
+    return (f"; binding constraint where it is not stable (the one whose lifting makes it "
+            f"stable): {counts}")
+
+
+def binding_table(grid: FixedPointGrid, window: int) -> list[str]:
+    """Markdown table: every target the adaptive loop does not hold, its binding constraint
+    and the numbers behind it (empty when every target is stable or none was tested)."""
+    bindings = _bindings(grid)
+    if not bindings:
+        return []
+    lifts = " | ".join(f"{name} lifted" for name in LIFTS)
+    lines = [f"The targets whose adaptive loop (gamma = {grid.gain:g}) is not stable, each "
+             f"with |lambda|_max when a constraint is lifted: the hip-torque limit doubled "
+             f"(torque), the friction cones opened to mu = {LIFTED_FRICTION:g} with the legs "
+             f"still unilateral (friction), and the legs also allowed to pull "
+             f"(friction+unilateral: the bilateral contact). Binding: the lift that makes "
+             f"|lambda|_max < 1 (torque or friction alone first; none: no lift does). Stance "
+             f"fractions: a hip torque at its limit / on a cone bound, last {window} strides "
+             f"of an adaptive run from the target.", "",
+             f"| z* [m] | y_dot* [m/s] | \\|lambda\\|_max | {lifts} | binding | at torque "
+             f"limit | on a cone bound |",
+             "|---|---|---|" + "---|" * len(LIFTS) + "---|---|---|"]
+    for (i, j), name in bindings.items():
+        lifted = " | ".join(_radius(r) for r in grid.lifted_radius[:, i, j])
+        lines.append(f"| {grid.heights[i]:.3f} | {grid.speeds[j]:.3f} | "
+                     f"{_radius(grid.radius[i, j])} | {lifted} | {name} | "
+                     f"{100 * grid.saturation[i, j]:.0f} % | "
+                     f"{100 * grid.friction_bound[i, j]:.0f} % |")
+    return lines
 
 
 def _gain_claims(results: PlantResults) -> list[Claim]:
@@ -560,6 +607,10 @@ def report_markdown(suite: SuiteResults, *, command: str = "") -> str:
     stability = _stability_lines(suite)
     if stability:
         lines += ["", "## Stability band of the adaptive gain", ""] + stability
+    for plant, results in suite.plants.items():
+        table = [] if results.grid is None else binding_table(results.grid, s.window)
+        if table:
+            lines += ["", f"## Binding constraints over the Table 2 grid ({plant})", ""] + table
     studies = _study_lines(suite)
     if studies:
         lines += ["", "## Studies (ours, from their sweep files)", ""] + studies

@@ -37,7 +37,7 @@ from pronk_ros.core.closed_loop import ClosedLoopRun, run_closed_loop
 from pronk_ros.core.controllable_region import TABLE2_HEIGHTS, TABLE2_SPEEDS
 from pronk_ros.core.deadbeat import INPUT_SETS, InputSet
 from pronk_ros.core.errors import InvalidParameterError, PronkError
-from pronk_ros.core.scenario import PlantChange, Scenario, load_scenario
+from pronk_ros.core.scenario import LimitedScenario, PlantChange, Scenario, load_scenario
 from pronk_ros.core.slimpod import CONTACT_MODELS
 from pronk_ros.core.stability import (
     ClosedLoopMap,
@@ -92,6 +92,9 @@ class ExperimentSettings:
         Adaptive gains gamma of Fig. "eigval_stiffness" [-].
     grid_gains : tuple of float
         Gains at which the Table 2 grid's |lambda|_max is also computed [-].
+    grid_lifts : bool
+        Whether the grid tests each target it does not hold with one constraint lifted at a
+        time (`LIFTS`; three more stability analyses per such target).
     gain : float
         The gain of everything else (the adapter's default).
     input_set : {"radial", "torque", "traction"} or None
@@ -115,6 +118,7 @@ class ExperimentSettings:
                                       20000.0)
     gains: tuple[float, ...] = (0.1, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
     grid_gains: tuple[float, ...] = (0.5, 1.5, 2.5)
+    grid_lifts: bool = True
     gain: float = 0.5
     input_set: InputSet | None = None
     contact: str | None = None
@@ -467,8 +471,12 @@ class FixedPointGrid:
     rad) and |lambda|_max at ``gain``, NaN where no fixed point was found;
     ``radius_by_gain[i]`` is |lambda|_max at ``gains[i]`` (the same fixed point: the MIT
     rule's rest point does not depend on gamma); ``radius_non_adaptive`` is the loop without
-    adaptation; ``saturation`` is the fraction of stance with a hip torque at its limit over
-    the last ``window`` strides of an adaptive run from the target (0 on SLIP).
+    adaptation; ``saturation`` and ``friction_bound`` are the fractions of stance with a hip
+    torque at its limit and at a friction-cone bound over the last ``window`` strides of an
+    adaptive run from the target (0 on SLIP). ``lifted_radius[l]`` is the adaptive
+    |lambda|_max with the constraint(s) ``LIFTS[l]`` lifted, computed only where the loop
+    is not stable (NaN elsewhere, where the lift does not apply, and where no fixed point
+    exists even then); `binding` names the constraint that holds the target back.
     """
 
     plant: str
@@ -486,6 +494,51 @@ class FixedPointGrid:
     gains: Array
     radius_by_gain: Array
     saturation: Array
+    friction_bound: Array
+    lifted_radius: Array
+
+    def binding(self, i: int, j: int) -> str:
+        """The binding constraint at target (i, j): the single `LIFTS` whose lifting makes the
+        adaptive loop stable ("torque or friction" when either does), else
+        "friction+unilateral" when only the bilateral contact does; "none" if no lift does;
+        "" where the loop is stable."""
+        if self.radius[i, j] < 1.0:
+            return ""
+        lifted = dict(zip(LIFTS, self.lifted_radius[:, i, j], strict=True))
+        single = [lift for lift in LIFTS[:2] if lifted[lift] < 1.0]
+        if single:
+            return " or ".join(single)
+        return LIFTS[2] if lifted[LIFTS[2]] < 1.0 else "none"
+
+
+#: The constraints a target's stability is tested against, lifted in turn: the hip-torque limit
+#: (doubled), the friction cones (mu = LIFTED_FRICTION, legs still unilateral), and both the
+#: cones and the unilateral legs (the bilateral contact: legs may pull, no cones).
+LIFTS: tuple[str, ...] = ("torque", "friction", "friction+unilateral")
+LIFTED_FRICTION = 100.0
+
+
+def lifted(scenario: Scenario, lift: str) -> Scenario | None:
+    """The scenario with the constraint ``lift`` lifted; None where the plant has no such
+    constraint (SLIP, or cones and unilateral legs on the bilateral contact)."""
+    if scenario.plant != "slimpod":
+        return None
+    fields = {name: getattr(scenario, name) for name in scenario.__dataclass_fields__}
+    if lift == "torque":
+        fields["torque_limit"] = 2.0 * scenario.slimpod_params().torque_limit
+        return LimitedScenario(**fields)
+    if CONTACT_MODELS[scenario.contact].friction is None:
+        return None
+    if lift == "friction":
+        fields["friction"] = LIFTED_FRICTION
+        return LimitedScenario(**fields)
+    if lift == "friction+unilateral":
+        return scenario.with_changes(contact="bilateral")
+    raise InvalidParameterError(f"unknown constraint {lift!r}; known: {LIFTS}")
+
+
+def _adaptive_radius(scenario: Scenario | None) -> float:
+    return math.nan if scenario is None else spectral_radius(scenario, adaptive=True)
 
 
 def _target_task(task: tuple[Scenario, float, float, ExperimentSettings]
@@ -509,8 +562,11 @@ def _target_task(task: tuple[Scenario, float, float, ExperimentSettings]
             for gain in settings.grid_gains]
     run = run_closed_loop(scenario.with_changes(strides=settings.sweep_strides))
     tail = run.records[-settings.window:]
-    out.append(float(np.mean([r.result.diagnostics.get("torque_saturation", 0.0)
-                              for r in tail])))
+    out += [float(np.mean([r.result.diagnostics.get(name, 0.0) for r in tail]))
+            for name in ("torque_saturation", "friction_bound")]
+    stable = out[4] < 1.0
+    out += [math.nan if stable or not settings.grid_lifts
+            else _adaptive_radius(lifted(scenario, lift)) for lift in LIFTS]
     return tuple(out)
 
 
@@ -537,7 +593,9 @@ def fixed_point_grid(base: Scenario, *, settings: ExperimentSettings = Experimen
     FixedPointGrid
         Adaptive fixed points (z, ydot, alpha, k_hat), both loops' |lambda|_max (the adaptive
         one also at ``settings.grid_gains``), whether plain iteration converged to them, and
-        the hip-torque saturation of an adaptive run from each target.
+        the hip-torque saturation and friction-cone binding of an adaptive run from each
+        target, and where the loop is not stable, its |lambda|_max with each `LIFTS`
+        constraint lifted.
 
     References
     ----------
@@ -548,11 +606,13 @@ def fixed_point_grid(base: Scenario, *, settings: ExperimentSettings = Experimen
     heights, speeds = settings.table2_targets()
     tasks = [(base, float(z), float(v), settings) for z in heights for v in speeds]
     rows = np.array(list(mapper(_target_task, tasks))).reshape(len(heights), len(speeds), -1)
-    by_gain = np.moveaxis(rows[..., 8:8 + len(settings.grid_gains)], -1, 0)
+    after = 8 + len(settings.grid_gains)
+    by_gain = np.moveaxis(rows[..., 8:after], -1, 0)
     return FixedPointGrid(base.plant, settings.gain, heights, speeds, rows[..., 0],
                           rows[..., 1], rows[..., 2], rows[..., 3], rows[..., 4],
                           rows[..., 5] == 1.0, rows[..., 6], rows[..., 7] == 1.0,
-                          np.array(settings.grid_gains), by_gain, rows[..., -1])
+                          np.array(settings.grid_gains), by_gain, rows[..., after],
+                          rows[..., after + 1], np.moveaxis(rows[..., after + 2:], -1, 0))
 
 
 def _with_gain(adapter: AdapterSettings, gain: float) -> AdapterSettings:

@@ -270,3 +270,32 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raise InvalidParameterError(f"scenario {str(name_or_path)!r} is not a YAML mapping")
     data.setdefault("name", path.stem if path.suffix else str(name_or_path))
     return scenario_from_mapping(data)
+
+
+@dataclass(frozen=True)
+class LimitedScenario(Scenario):
+    """A scenario whose Slimpod has its own hip-torque limit or friction coefficient.
+
+    ``torque_limit`` [N m per planar leg] replaces the robot's; ``friction`` (mu) the contact
+    model's, which must have friction cones (the honest contact). None keeps either as it is.
+    """
+
+    torque_limit: float | None = None
+    friction: float | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.friction is not None and CONTACT_MODELS[self.contact].friction is None:
+            raise InvalidParameterError(f"a friction coefficient needs a contact with friction "
+                                        f"cones, not {self.contact!r}")
+        self.slimpod_params()  # validates the torque limit
+        self.slimpod_options()  # and the friction coefficient
+
+    def slimpod_params(self, stride: int = 0) -> SlimpodParams:
+        params = super().slimpod_params(stride)
+        return (params if self.torque_limit is None
+                else params.with_changes(torque_limit=self.torque_limit))
+
+    def slimpod_options(self) -> SlimpodOptions:
+        options = super().slimpod_options()
+        return options if self.friction is None else replace(options, friction=self.friction)

@@ -36,9 +36,7 @@ from pronk_ros.core.experiments import (
     gain_stiffness_grid,
     run_summary,
 )
-from pronk_ros.core.parameters import SlimpodParams
-from pronk_ros.core.scenario import Scenario
-from pronk_ros.core.slimpod import CONTACT_MODELS, SlimpodOptions
+from pronk_ros.core.scenario import LimitedScenario, Scenario
 from pronk_ros.core.stability import ClosedLoopMap, closed_loop_stability
 from pronk_ros.core.stiffness_adapter import AdapterSettings
 
@@ -206,35 +204,6 @@ def gain_stiffness(base: Scenario, settings: ExperimentSettings, study: StudySet
     """`experiments.gain_stiffness_grid` over the study's stiffnesses and gains."""
     fine = replace(settings, stiffnesses=study.stiffnesses, gains=study.gains)
     return gain_stiffness_grid(base, settings=fine, mapper=mapper)
-
-
-@dataclass(frozen=True)
-class LimitedScenario(Scenario):
-    """A scenario whose Slimpod has its own hip-torque limit or friction coefficient.
-
-    ``torque_limit`` [N m per planar leg] replaces the robot's; ``friction`` (mu) the contact
-    model's, which must have friction cones (the honest contact). None keeps either as it is.
-    """
-
-    torque_limit: float | None = None
-    friction: float | None = None
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if self.friction is not None and CONTACT_MODELS[self.contact].friction is None:
-            raise InvalidParameterError(f"a friction coefficient needs a contact with friction "
-                                        f"cones, not {self.contact!r}")
-        self.slimpod_params()  # validates the torque limit
-        self.slimpod_options()  # and the friction coefficient
-
-    def slimpod_params(self, stride: int = 0) -> SlimpodParams:
-        params = super().slimpod_params(stride)
-        return (params if self.torque_limit is None
-                else params.with_changes(torque_limit=self.torque_limit))
-
-    def slimpod_options(self) -> SlimpodOptions:
-        options = super().slimpod_options()
-        return options if self.friction is None else replace(options, friction=self.friction)
 
 
 def limit_targets(study: StudySettings, base: Scenario) -> list[tuple[float, float]]:

@@ -4,17 +4,18 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 import xarray as xr
 
-from pronk_ros.analysis.report import NOT_REPRODUCED, REPRODUCED, plant_claims
+from pronk_ros.analysis.report import NOT_REPRODUCED, REPRODUCED, binding_table, plant_claims
 from pronk_ros.analysis.results import EXPERIMENTS, SuiteResults, experiment_names
 from pronk_ros.analysis.suite import json_ready, run_suite
 from pronk_ros.core.errors import InvalidParameterError
-from pronk_ros.core.experiments import ExperimentSettings
+from pronk_ros.core.experiments import ExperimentSettings, FixedPointGrid
 from pronk_ros.core.studies import StudySettings
 from pronk_ros.sweep.studies import SLIMPOD_STUDIES, STUDIES
 
@@ -131,3 +132,25 @@ def test_zero_crossings_of_an_error_curve_are_interpolated() -> None:
     assert zero_crossings(deviations, np.array([0.3, 0.2, 0.1, -0.1, -0.3])) == [0.125]
     assert zero_crossings(deviations, np.array([0.3, 0.2, 0.1, 0.05, 0.01])) == []
     assert zero_crossings(deviations, np.array([-1.0, np.nan, 0.0, 1.0, 2.0])) == [0.0]
+
+
+def test_binding_table_names_the_lift_that_stabilises_each_target() -> None:
+    """Values of a 1 x 4 grid as `fixed_point_grid` stores them (NaN: no fixed point)."""
+    nan = math.nan
+    shape = np.ones((1, 4))
+    radius = np.array([[0.6, nan, 1.3, nan]])
+    lifted = np.array([[[nan, 0.8, nan, nan]],    # torque doubled
+                       [[nan, 0.4, 1.1, nan]],    # cones opened
+                       [[nan, 0.5, 0.7, 1.2]]])   # bilateral
+    grid = FixedPointGrid("slimpod", 0.5, np.array([0.2]), np.linspace(1.3, 1.9, 4),
+                          shape, shape, shape, shape, radius, radius < 1.0, radius,
+                          radius < 1.0, np.array([0.5]), radius[None], 0.1 * shape,
+                          0.9 * shape, lifted)
+    assert [grid.binding(0, j) for j in range(4)] == [
+        "", "torque or friction", "friction+unilateral", "none"]
+    table = binding_table(grid, 10)
+    rows = [line for line in table if line.startswith("| 0.200")]
+    assert len(rows) == 3
+    assert rows[0].endswith("| none | 0.800 | 0.400 | 0.500 | torque or friction | 10 % | 90 % |")
+    assert rows[2].endswith("| none | none | none | 1.200 | none | 10 % | 90 % |")
+    assert binding_table(replace(grid, lifted_radius=np.full((3, 1, 4), nan)), 10) == []

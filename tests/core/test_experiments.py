@@ -214,6 +214,12 @@ def test_table2_grid_is_stable_on_slip_but_not_everywhere_on_the_slimpod() -> No
     low, high = grid.radius[:, 0]
     assert low < 1.0 < high
     assert np.all(grid.radius_by_gain[:, 1, 0] > 1.0)  # no gain in the band rescues it
+    # Radial inputs, bilateral contact: doubling the torque limit (the one constraint it has)
+    # lowers |lambda|_max (1.42 -> 1.29, measured) but does not make it stable.
+    assert np.all(np.isnan(grid.lifted_radius[:, 0, 0]))  # a stable target is not tested
+    assert 1.0 < grid.lifted_radius[0, 1, 0] < high
+    assert np.all(np.isnan(grid.lifted_radius[1:, 1, 0]))  # no cones, legs already pull
+    assert grid.binding(1, 0) == "none" and grid.binding(0, 0) == ""
     assert np.all(np.abs(grid.pitch) < 0.01)  # body pitch at apex stays below 0.6 deg
 
 
