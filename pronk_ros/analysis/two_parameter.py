@@ -5,8 +5,11 @@ two-parameter law (``"mit2"``: k_hat and the map's output bias) on the paper's s
 counts the Table 2 targets whose adaptive loop is locally stable for each law. The tables of
 docs/two_parameter_adaptation.md are its output::
 
-    python -m pronk_ros.analysis.two_parameter [--input-set torque|radial|traction]
-        [--contact bilateral|honest] [--grid 7]
+    python -m pronk_ros.analysis.two_parameter [--input-set traction|torque|radial]
+        [--contact honest|bilateral] [--grid 7]
+
+(default: the scenarios' traction inputs, then the radial ablation, on the scenarios' honest
+contact).
 """
 
 from __future__ import annotations
@@ -115,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-scenarios", action="store_true")
     parser.add_argument("--no-stability", action="store_true")
     args = parser.parse_args(argv)
-    for input_set in args.input_set or ["torque", "radial"]:
+    for input_set in args.input_set or [Scenario.input_set, "radial"]:  # default, ablation
         if not args.no_scenarios:
             print(f"\nScenarios, {input_set} inputs (final weighted error):")
             for row in scenario_table(input_set, args.strides, args.contact):
