@@ -14,13 +14,11 @@ refused rather than silently dropped.
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import ipaddress
 import os
-import random
-import socket
 import sys
 import tempfile
+import zlib
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 
@@ -118,13 +116,14 @@ def loopback_profile() -> str:
 
 
 def loopback_profile_file() -> Path:
-    """`loopback_profile` in a file of this user's (named by its content, written once)."""
+    """`loopback_profile` in a file of this user's (named by its content's CRC-32, written once;
+    zlib, not hashlib, which would add 4 ms to every tool's start)."""
     text = loopback_profile()
     folder = Path(tempfile.gettempdir()) / f"pronk_ros-{os.getuid()}"
     folder.mkdir(mode=0o700, exist_ok=True)
     if folder.is_symlink() or folder.lstat().st_uid != os.getuid():
         raise LoopbackError(f"{folder} is not this user's own directory: remove it")
-    path = folder / f"fastdds_loopback_{hashlib.sha256(text.encode()).hexdigest()[:12]}.xml"
+    path = folder / f"fastdds_loopback_{zlib.crc32(text.encode()):08x}.xml"
     if not path.is_file() or path.read_text(encoding="utf-8") != text:
         partial = folder / f".{path.name}.{os.getpid()}"
         partial.write_text(text, encoding="utf-8")
@@ -221,6 +220,9 @@ def reserved_domain(domain_id: int | None = None) -> Iterator[int]:
     if domain_id is not None:
         yield domain_id
         return
+    import random  # here: every tool imports this module, only a launch picks a domain
+    import socket
+
     candidates = list(AUTOMATIC_DOMAINS)
     start = random.randrange(len(candidates))
     for candidate in candidates[start:] + candidates[:start]:

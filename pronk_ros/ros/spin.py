@@ -22,6 +22,7 @@ from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from pronk_ros.core.errors import PronkError
@@ -131,8 +132,9 @@ class OwnNode:
 
     Spun by the caller (`spin_until`, `spin_for`) or in a background thread
     (`spin_in_background`); use as a context manager or call `close`. ``hidden`` makes a tool's
-    node: no rosout, no parameter services. ``period`` [s] is the longest single wait of a spin,
-    which bounds the reaction to a deadline or a condition.
+    node: no rosout, no parameter or type-description services (a service type's support
+    imports numpy, through service_msgs: ~0.1 s of a tool's start). ``period`` [s] is the
+    longest single wait of a spin, which bounds the reaction to a deadline or a condition.
     """
 
     def __init__(self, name: str, *, hidden: bool = False, period: float = SPIN_PERIOD) -> None:
@@ -140,8 +142,11 @@ class OwnNode:
         enforce_localhost()
         self.context = rclpy.Context()
         rclpy.init(args=[], context=self.context)
-        self.node = rclpy.create_node(name, context=self.context, enable_rosout=not hidden,
-                                      start_parameter_services=not hidden)
+        self.node = rclpy.create_node(
+            name, context=self.context, enable_rosout=not hidden,
+            start_parameter_services=not hidden,
+            parameter_overrides=[Parameter("start_type_description_service", value=False)]
+            if hidden else None)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._thread: threading.Thread | None = None

@@ -61,3 +61,23 @@ def test_a_wrong_flag_prints_the_sub_verbs_usage(argv: list[str], usage: str, ca
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
     assert err.startswith(usage) and "unrecognized arguments: --bogus" in err
+
+
+#: Imports a graph verb's whole run must not make: the numerical stack, numpy (every service
+#: type's support imports it through service_msgs), rosidl's code generator (lark).
+NOT_AT_RUN = ("numpy", "scipy", "numba", "matplotlib", "lark", "rosidl_parser.parser",
+              "service_msgs")
+RUN_PROBE = ("import sys; from pronk_ros.cli import main; code = main({argv!r}); "
+             f"print(code, *(m for m in {NOT_AT_RUN!r} if m in sys.modules))")
+
+
+@pytest.mark.parametrize("argv", [["topic", "list", "--spin-time", "0.01"],
+                                  ["node", "list", "--spin-time", "0.01"]])
+def test_a_graph_verbs_run_imports_neither_numpy_nor_the_code_generator(argv, ros_domain):
+    """Before: 0.1 s for numpy (the node's type-description service) and 0.04 s for lark."""
+    from pronk_ros.ros.environment import ros_environment
+
+    done = subprocess.run([sys.executable, "-c", RUN_PROBE.format(argv=argv)],
+                          env=ros_environment(domain_id=ros_domain), capture_output=True,
+                          text=True, timeout=120, check=True)
+    assert done.stdout.split()[-1:] == ["0"], done.stdout + done.stderr

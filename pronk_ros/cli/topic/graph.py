@@ -12,8 +12,8 @@ import re
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from pronk_ros.cli.startup import without_message_code_generator
 from pronk_ros.core.errors import PronkError
-from pronk_ros.messages.introspection import message_class
 from pronk_ros.ros.spin import OwnNode
 
 POLL_PERIOD = 0.05  # s: longest single wait of the executor, bounds the reaction to deadlines
@@ -34,6 +34,7 @@ class ToolNode(OwnNode):
     """A hidden node and its executor for one CLI verb; use as a context manager."""
 
     def __init__(self, verb: str) -> None:
+        without_message_code_generator()
         super().__init__(f"_pronk_topic_{verb}_{os.getpid()}", hidden=True, period=POLL_PERIOD)
 
     # -- the graph ------------------------------------------------------------------------
@@ -80,6 +81,8 @@ class ToolNode(OwnNode):
 
     def topic_class(self, topic: str, type_name: str | None, timeout: float) -> type:
         """The message class of ``topic``: ``type_name`` if given, else the graph's one type."""
+        from pronk_ros.messages.introspection import message_class  # not for list, info, ...
+
         if type_name is not None:
             return message_class(type_name)
         names = self.wait_for_topic(topic, timeout)
