@@ -384,6 +384,6 @@ def test_anyreader_hash_check_is_live(tmp_path: Path) -> None:
 
 def test_library_imports_no_rclpy() -> None:
     # info/recover (and the writer) must run without ROS: rclpy is only the tests' message source.
-    code = ("import sys, pronk_ros.bag, pronk_ros.cli.bag.info, pronk_ros.cli.bag.recover; "
-            "sys.exit('rclpy' in sys.modules)")
+    code = ("import sys, pronk_ros.bag.writer, pronk_ros.cli.bag.info, "
+            "pronk_ros.cli.bag.recover; sys.exit('rclpy' in sys.modules)")
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
