@@ -3,10 +3,15 @@
 Each verb is started as a whole process (interpreter, imports, argument parsing, DDS
 participant where it has one, exit), alternating with the baseline run by run, and the ratio
 is taken pair by pair so that drifting load cancels; medians are printed. The goal is <= 1.5x
-the baseline. A second yardstick, rclpy init plus create_node, shows what a graph verb cannot
-avoid (the DDS participant). Graph verbs run in a reserved, empty domain with a short
---spin-time: what is measured is the start, not discovery. `bag info` reads a small bag and
-a split bag of --files storage files (written here, like a long recording split by size).
+the baseline. Two yardsticks: rclpy init plus a default create_node, and plus a node made as a
+graph verb makes its own (hidden, no services, no code generator: what no verb can go below).
+Graph verbs run in a reserved, empty domain with a short --spin-time: what is measured is the
+start, not discovery. `bag info` reads a small bag and a split bag of --files storage files
+(written here, like a long recording split by size). Bytecode is cached as Python does by
+default (PYTHONDONTWRITEBYTECODE is dropped: with it, every start compiles pronk's modules).
+
+Then the phases of a node's start inside one process (median of --runs processes), wall and
+CPU (all threads): where a default node's start goes, and which parts a graph verb skips.
 """
 
 from __future__ import annotations
@@ -23,6 +28,38 @@ from pathlib import Path
 BASELINE = "import rclpy"
 NODE = ("import rclpy; rclpy.init(); node = rclpy.create_node('bench_cli'); "
         "node.destroy_node(); rclpy.shutdown()")
+TOOL_NODE = ("from pronk_ros.cli.startup import without_message_code_generator; "
+             "without_message_code_generator(); import rclpy; "
+             "from rclpy.parameter import Parameter; rclpy.init(); "
+             "node = rclpy.create_node('bench_cli', enable_rosout=False, "
+             "start_parameter_services=False, parameter_overrides=["
+             "Parameter('start_type_description_service', value=False)]); "
+             "node.destroy_node(); rclpy.shutdown()")
+#: In-process phases of a node's start: printed as JSON {phase: [wall, cpu]} by the child.
+PHASES = """
+import json, sys, time
+phases, since = {}, [time.perf_counter(), time.process_time()]
+def mark(name):
+    phases[name] = [time.perf_counter() - since[0], time.process_time() - since[1]]
+    since[:] = [time.perf_counter(), time.process_time()]
+import rclpy
+mark("import rclpy")
+import rclpy.node, rclpy.executors
+from rclpy.parameter import Parameter
+mark("import rclpy.node")
+rclpy.init()
+mark("rclpy.init")
+import rosidl_generator_py
+mark("import rosidl_generator_py: code generator (a verb skips it)")
+tool = rclpy.create_node("bench_tool", enable_rosout=False, start_parameter_services=False,
+    parameter_overrides=[Parameter("start_type_description_service", value=False)])
+mark("DDS participant + a verb's hidden node")
+full = rclpy.create_node("bench_full")
+mark("+ a default node: rosout, services (numpy)")
+full.destroy_node(); tool.destroy_node(); rclpy.shutdown()
+mark("destroy both, shutdown")
+print(json.dumps(phases))
+"""
 GOAL = 1.5
 T0_NS = 1_700_000_000_000_000_000
 #: The topics of a launch's recording (without the robot view), with their types.
@@ -102,6 +139,7 @@ def main(argv: list[str]) -> int:
         count = sum(1 for _ in split.glob("*.mcap"))
         verbs = {
             "rclpy init + create_node": [sys.executable, "-c", NODE],
+            "rclpy init + a verb's node": [sys.executable, "-c", TOOL_NODE],
             "pronk topic list": [*pronk, "topic", "list", "--spin-time", "0.01"],
             "pronk param list": [*pronk, "param", "list", "--spin-time", "0.01"],
             "pronk bag info (1 file)": [*pronk, "bag", "info", str(small)],
@@ -110,6 +148,7 @@ def main(argv: list[str]) -> int:
         baseline = [sys.executable, "-c", BASELINE]
         with reserved_domain() as domain, domain_environment(domain) as env:
             env = {**env, "NO_COLOR": "1"}
+            env.pop("PYTHONDONTWRITEBYTECODE", None)
             timed(baseline, env)  # warm the page cache and the bytecode
             for command in verbs.values():
                 timed(command, env)
@@ -121,6 +160,7 @@ def main(argv: list[str]) -> int:
                     wall_b, cpu_b = timed(baseline, env)
                     base_walls.append(wall_b)
                     runs[name].append((wall_a, cpu_a, wall_a / wall_b, cpu_a / max(cpu_b, 1e-3)))
+            phases = [phases_of_a_start(env) for _ in range(args.runs)]
     print(f"pronk bench cli: {args.runs} paired runs per verb, load {os.getloadavg()[0]:.1f}, "
           f"baseline `python -c \"{BASELINE}\"` median {statistics.median(base_walls):.3f} s "
           "wall")
@@ -135,4 +175,20 @@ def main(argv: list[str]) -> int:
     verdict = "met" if worst <= GOAL else "not met"
     print(f"goal: every pronk verb <= {GOAL:g}x the baseline (median wall ratio): {verdict} "
           f"(worst {worst:.2f}x)")
+    print(f"phases of a node's start in one process (median of {args.runs}):")
+    print(f"{'phase':<56} {'wall [s]':>9} {'cpu [s]':>8}")
+    for name in phases[0]:
+        wall, cpu = (statistics.median(p[name][i] for p in phases) for i in (0, 1))
+        print(f"{name:<56} {wall:>9.3f} {cpu:>8.3f}")
     return 0
+
+
+def phases_of_a_start(env: dict[str, str]) -> dict[str, list[float]]:
+    """{phase: [wall, cpu]} of one process running `PHASES`."""
+    import json
+    import subprocess
+
+    done = subprocess.run([sys.executable, "-c", PHASES], env=env, capture_output=True,
+                          text=True, check=True)
+    phases: dict[str, list[float]] = json.loads(done.stdout.splitlines()[-1])
+    return phases
