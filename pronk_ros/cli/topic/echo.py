@@ -50,7 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="print arrays, sequences and strings whole (no --truncate-length)")
     parser.add_argument("--filter", metavar="EXPR", dest="filter_expr",
                         help="print only messages for which this Python expression of the "
-                             "message m is true, e.g. 'm.stride % 10 == 0'")
+                             "message m is true, e.g. 'm.stride %% 10 == 0'")
     parser.add_argument("-i", "--include-message-info", action="store_true",
                         help="after each message, its DDS message info (source and received "
                              "timestamps, sequence numbers)")
