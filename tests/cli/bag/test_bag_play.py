@@ -101,8 +101,9 @@ def test_bag_from_another_tool_plays_installed_types_and_skips_the_rest(
 
 
 @pytest.mark.ros
-def test_space_key_resumes_on_a_terminal_and_the_terminal_is_restored(
+def test_arrow_keys_set_the_rate_space_resumes_and_the_terminal_is_restored(
         bag: Path, ros_domain: int) -> None:
+    """ros2 bag play's keys: up/down arrows rate x1.1/x0.9, space toggles the pause."""
     master, slave = os.openpty()
     before = termios.tcgetattr(slave)
     player = subprocess.Popen(
@@ -119,7 +120,7 @@ def test_space_key_resumes_on_a_terminal_and_the_terminal_is_restored(
         while not any("space pauses" in line for line in lines):
             assert time.monotonic() < deadline and player.poll() is None, "".join(lines)
             time.sleep(0.05)
-        os.write(master, b" ")
+        os.write(master, b"\x1b[A\x1b[A\x1b[B ")  # up, up, down, space
         assert player.wait(30) == 0, "".join(lines)
     finally:
         if player.poll() is None:
@@ -130,6 +131,8 @@ def test_space_key_resumes_on_a_terminal_and_the_terminal_is_restored(
         os.close(slave)
     output = "".join(lines)
     assert "resumed at bag time" in output and "played 10 messages on 1 topic" in output
+    rates = [line.split()[-1] for line in output.splitlines() if ": rate " in line]
+    assert rates == ["1.1", "1.21", "1.09"], output
     assert after[3] == before[3], "the terminal's local modes (echo, canonical) not restored"
 
 
