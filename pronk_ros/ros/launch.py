@@ -7,19 +7,25 @@ The controller and the adapter are respawned by default (`DEFAULT_RESPAWN`, at m
 ``respawn_limit`` times each): the simulator's fallback keeps the robot pronking meanwhile and
 the new process resumes from the adapter's last estimate (transient local).
 The launch ends when the simulator finishes or a node dies (unless it is to be respawned),
-stopping everything with SIGINT -> SIGTERM -> SIGKILL escalation; Ctrl-C does the same.
+stopping everything with SIGINT -> SIGTERM -> SIGKILL escalation; Ctrl-C does the same. The
+simulator stops first, then the rest of the suite; each node waits for its readers'
+acknowledgements and logs what it published per topic; the recorder, stopped last, is told those
+counts (`published_counts`) and takes messages until it has the last one of each topic.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import re
 import signal
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 from pronk_ros.core.closed_loop import weighted_error
 from pronk_ros.core.errors import PronkError
@@ -48,6 +54,8 @@ class NodeSpec:
     respawn: bool = False
     #: Parameters a respawned process gets on top (the recorder appends to its bag).
     respawn_parameters: dict[str, object] = field(default_factory=dict)
+    #: An observer told the suite's final publish counts by its ``published_counts`` file.
+    published_counts: bool = False
 
     def argv(self, respawned: bool = False) -> list[str]:
         args = [sys.executable, "-m", self.module, "--ros-args"]
@@ -112,9 +120,7 @@ def node_specs(options: LaunchOptions, scenario: Scenario) -> list[NodeSpec]:
     out = []
     for spec in specs:
         parameters = {**spec.parameters, **options.overrides.get(spec.name, {})}
-        out.append(NodeSpec(spec.name, spec.module, parameters,
-                            respawn=spec.name in options.respawn,
-                            respawn_parameters=spec.respawn_parameters))
+        out.append(replace(spec, parameters=parameters, respawn=spec.name in options.respawn))
     return out
 
 
@@ -137,6 +143,7 @@ class LaunchSummary:
     missed_strides: int = 0  # strides the simulator ran on a fallback command
     miss_budget: float = 0.05  # fraction of the strides allowed to be missed
     bag_loss: tuple[int, int] | None = None  # the recorder's sequence gaps and DDS losses
+    bag_unrecorded: int = 0  # messages published at the end that the recorder never got
     recorder_respawns: int = 0  # each one a stretch of the run the bag does not hold
 
     @property
@@ -148,7 +155,8 @@ class LaunchSummary:
         """Nothing died, nothing was interrupted, every process ended cleanly, the bag lost
         nothing and the missed strides stayed within the budget."""
         return (not self.deaths and not self.interrupted and all(r.clean for r in self.reports)
-                and not any(self.bag_loss or ()) and not self.recorder_respawns
+                and not any(self.bag_loss or ()) and not self.bag_unrecorded
+                and not self.recorder_respawns
                 and not self.over_budget)
 
     def text(self, target: Apex) -> str:
@@ -170,11 +178,13 @@ class LaunchSummary:
                   f"{self.miss_budget:.0%}){over}"]
         if self.bag_loss is not None:
             gaps, lost = self.bag_loss
-            down = self.recorder_respawns
+            down, tail = self.recorder_respawns, self.bag_unrecorded
             respawned = (f", recorder respawned {down}x: nothing recorded while it was down"
                          if down else "")
-            lines.append(f"bag lost:         {'none' if gaps + lost + down == 0 else 'MESSAGES'} "
-                         f"(sequence gaps {gaps}, DDS lost {lost}{respawned})")
+            end = f", missing at the end {tail}" if tail else ""
+            lines.append(f"bag lost:         "
+                         f"{'none' if gaps + lost + down + tail == 0 else 'MESSAGES'} "
+                         f"(sequence gaps {gaps}, DDS lost {lost}{end}{respawned})")
         lines += [f"falls:            {self.falls}",
                   f"respawns:         {self.respawns}",
                   f"wall time:        {self.wall_time:.1f} s"]
@@ -295,12 +305,16 @@ def launch(options: LaunchOptions, scenario: Scenario,
     """Run the suite until the simulator finishes or a node dies; return what happened."""
     summary = LaunchSummary()
     emit = printer(options.colour and sys.stdout.isatty())
-    specs = node_specs(options, scenario)
     started = time.monotonic()
     interrupted = threading.Event()
     previous = signal.signal(signal.SIGINT, lambda *_: interrupted.set())
     previous_term = signal.signal(signal.SIGTERM, lambda *_: interrupted.set())
-    with reserved_domain(options.domain_id) as domain, domain_environment(domain) as env:
+    with (reserved_domain(options.domain_id) as domain, domain_environment(domain) as env,
+          tempfile.TemporaryDirectory(prefix="pronk_launch_") as scratch):
+        counts_file = Path(scratch) / "published_counts.json"
+        specs = [replace(spec, parameters={**spec.parameters,
+                                           "published_counts": str(counts_file)})
+                 if spec.published_counts else spec for spec in node_specs(options, scenario)]
         monitor = Monitor(summary, scenario.target)
         running: dict[str, ManagedProcess] = {}
         attempts: dict[str, int] = {}
@@ -345,11 +359,13 @@ def launch(options: LaunchOptions, scenario: Scenario,
         finally:
             # The simulator first: it ends on a complete stride and waits for its answers (a
             # controller stopped before it would leave it pronking on its fallback); then the
-            # rest of the suite, observers (the recorder) last, so they see the final messages.
+            # rest of the suite, observers (the recorder) last, told what the suite published.
             observers = [spec.name for spec in options.extra_nodes]
-            suite = [n for n in reversed(list(running)) if n not in observers + [SIM]]
-            order = [SIM, *suite, *observers]
-            for name in order:
+            suite = [SIM, *(n for n in reversed(list(running)) if n not in observers + [SIM])]
+            for name in suite:
+                summary.reports.append(running[name].stop())
+            write_published_counts(counts_file, [running[name] for name in suite])
+            for name in observers:
                 summary.reports.append(running[name].stop())
             monitor.close()
             account_final_counts(summary, running, options.miss_budget)
@@ -369,6 +385,29 @@ def status_line(summary: LaunchSummary, strides: int, elapsed: float) -> str:
     misses = sum(summary.misses.values())
     parts += [f"misses {misses}", f"falls {summary.falls}"]
     return "status: " + ", ".join(parts)
+
+
+def published_counts(output: str, name: str) -> dict[str, int]:
+    """{topic: messages} of the ``NAME: published TOPIC N, ...`` line a suite node logs when it
+    stops (`SuiteNode.published_line`); {} if it logged none (it was killed)."""
+    for line in reversed(output.splitlines()):
+        if line.startswith(f"{name}: published "):
+            return {topic: int(n) for topic, n in re.findall(r"(/\S+) (\d+)", line)}
+    return {}
+
+
+def write_published_counts(path: Path, processes: Sequence[ManagedProcess]) -> None:
+    """The final count of every topic one of ``processes`` alone published, as JSON (the
+    recorder's ``published_counts``: it then waits for the last message of each)."""
+    counts: dict[str, int] = {}
+    shared: set[str] = set()
+    for process in processes:
+        for topic, n in published_counts(process.output, process.name).items():
+            if topic in counts:
+                shared.add(topic)
+            counts[topic] = n
+    path.write_text(json.dumps({t: n for t, n in counts.items() if t not in shared}),
+                    encoding="utf-8")
 
 
 def final_counts(output: str, name: str) -> dict[str, int]:
@@ -392,8 +431,10 @@ def account_final_counts(summary: LaunchSummary, processes: Mapping[str, Managed
         if name == "pronk_sim":
             summary.missed_strides = (counts.get("missed_deadline", 0)
                                       + counts.get("missed_command", 0))
-        if loss := re.search(r"sequence gaps (\d+), DDS lost (\d+)", output):
+        if loss := re.search(r"sequence gaps (\d+), DDS lost (\d+)"
+                             r"(?:, missing at the end (\d+))?", output):
             summary.bag_loss = (int(loss[1]), int(loss[2]))
+            summary.bag_unrecorded = int(loss[3] or 0)
             summary.recorder_respawns = sum(r.name == name for r in summary.replaced)
 
 

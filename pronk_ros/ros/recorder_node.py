@@ -21,13 +21,17 @@ What `ros2 bag record` does, on the project's own storage library (`pronk_ros.ba
 * Shutdown: SIGINT and SIGTERM set a flag (rclpy's own handlers would shut the context down and
   lose what is still queued); the node then keeps taking messages until the graph is quiet for
   ``QUIET`` (at most ``MAX_DRAIN``), finalises the bag (last chunk, summary, footer,
-  metadata.yaml), prints what it recorded per topic and exits with 0.
+  metadata.yaml), prints what it recorded per topic and exits with 0. With ``published_counts``
+  (a launch: the file its publishers' final counts are written to once they stopped) it takes
+  messages until it has each topic's last one instead (at most ``complete_timeout``), and
+  exits with 1 naming the topics whose end it never got.
 * Live view: with ``foxglove_port``, every recorded message also goes to Foxglove clients over
   a WebSocket server on 127.0.0.1 (`foxglove_live`), with the bag's channels and schemas.
 """
 
 from __future__ import annotations
 
+import json
 import re
 import signal
 import sys
@@ -170,7 +174,7 @@ def recorder_spec(output: Path, *, adapter: bool, robot_view: bool = False,
     if foxglove_port:
         parameters["foxglove_port"] = foxglove_port
     return NodeSpec(NAME, "pronk_ros.ros.recorder_node", parameters,
-                    respawn_parameters={"append": True})
+                    respawn_parameters={"append": True}, published_counts=True)
 
 
 class Recording:
@@ -261,6 +265,11 @@ class RecorderNode(Node):
                  "respawned recorder): recover them, record into a new split", read_only=True),
             Spec("foxglove_port", 0, "also serve what is recorded live to Foxglove on "
                  "ws://127.0.0.1:PORT, 0 = off", 0, 65535, read_only=True),
+            Spec("published_counts", "", "at the stop, a JSON file {topic: messages its one "
+                 "publisher published} (a launch writes it once its publishers stopped): take "
+                 "messages until each topic's last one is recorded", read_only=True),
+            Spec("complete_timeout", 10.0, "with published_counts: the longest wait at the "
+                 "stop for the last messages [s, wall]", 0.0, 3600.0, read_only=True),
         ]
         values = declare_parameters(self, specs)
         listed = _string_array(self, "topics", "topics to record")
@@ -276,6 +285,9 @@ class RecorderNode(Node):
         self.expected = {absolute_topic(t) for t in expected} - {self.gate_topic}
         self.gate_open = not expected
         self.expected_timeout = values["expected_timeout"]
+        self.published_counts = values["published_counts"]
+        self.complete_timeout = values["complete_timeout"]
+        self.unrecorded: dict[str, tuple[int, int]] = {}  # topic: (last recorded, published)
         self.sim_time = bool(self.get_parameter("use_sim_time").value)
         output = values["output"] or timestamped_name("rosbag2")
         self.path = Path(output).expanduser().absolute()
@@ -417,7 +429,15 @@ class RecorderNode(Node):
         return sum(r.count for r in self.recordings.values())
 
     def drain(self, executor: SingleThreadedExecutor) -> None:
-        """Take what is still arriving until QUIET passes without a message (MAX_DRAIN at most)."""
+        """Take what is still arriving: until the last message of every topic in
+        ``published_counts`` is recorded (``complete_timeout`` at most; `unrecorded` keeps what
+        is not), without that file until QUIET passes without a message (MAX_DRAIN at most)."""
+        if published := self.read_published_counts():
+            deadline = time.monotonic() + self.complete_timeout
+            while (unrecorded := self.missing_ends(published)) and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.05)
+            self.unrecorded = unrecorded
+            return
         deadline = time.monotonic() + MAX_DRAIN
         seen = self.message_count
         while time.monotonic() < deadline:
@@ -427,6 +447,33 @@ class RecorderNode(Node):
             if self.message_count == seen:
                 return
             seen = self.message_count
+
+    def read_published_counts(self) -> dict[str, int]:
+        """{topic: messages published} from the ``published_counts`` file ({} without one)."""
+        if not self.published_counts:
+            return {}
+        try:
+            counts = json.loads(Path(self.published_counts).read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            return {}  # the launch ended before its publishers stopped
+        except (OSError, ValueError) as exc:
+            self.get_logger().error(f"unreadable published_counts {self.published_counts}: "
+                                    f"{exc}")
+            return {}
+        return {str(topic): int(n) for topic, n in counts.items()}
+
+    def missing_ends(self, published: dict[str, int]) -> dict[str, tuple[int, int]]:
+        """The recorded topics whose last published message (sequence number ``published``) is
+        not recorded yet: {topic: (last sequence number recorded, published)}."""
+        missing = {}
+        for name, count in published.items():
+            if count == 0 or name in self.skipped or not self.selection.selects(name):
+                continue
+            recording = self.recordings.get(name)
+            last = max(recording.streams, default=0) if recording is not None else 0
+            if last < count:
+                missing[name] = (last, count)
+        return missing
 
     def close(self) -> str | None:
         """Finalise the bag: last chunk, summary, footer, metadata.yaml; or why it could not."""
@@ -448,8 +495,10 @@ class RecorderNode(Node):
         recordings = sorted(self.recordings.values(), key=lambda r: r.name)
         gaps = sum(r.gaps for r in recordings)
         lost = sum(r.lost for r in recordings)
+        tail = sum(count - last for last, count in self.unrecorded.values())
         lines = [f"{NAME}: {self.path}: {self.message_count} messages on {len(recordings)} "
-                 f"topics, sequence gaps {gaps}, DDS lost {lost}"]
+                 f"topics, sequence gaps {gaps}, DDS lost {lost}"
+                 + (f", missing at the end {tail}" if tail else "")]
         lines += [f"{NAME}:   {r.name}: {r.count} ({r.type_name})" for r in recordings]
         if self.skipped:
             lines.append(f"{NAME}: skipped {', '.join(sorted(self.skipped))}")
@@ -472,6 +521,11 @@ def main(args: list[str] | None = None) -> int:
         while not stop.is_set():
             executor.spin_once(timeout_sec=0.1)
         node.drain(executor)
+        if node.unrecorded:
+            print(f"{NAME}: error: the bag lacks the last messages of " + ", ".join(
+                f"{topic} (recorded up to {last} of {count})"
+                for topic, (last, count) in sorted(node.unrecorded.items())), file=sys.stderr)
+            code = 1
     except (PronkError, ParameterException) as exc:
         if node is None or node.writer.failure is None:  # else close() reports it, once
             print(f"{NAME}: error: {exc}", file=sys.stderr)

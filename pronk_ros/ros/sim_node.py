@@ -36,7 +36,6 @@ from builtin_interfaces.msg import Time
 from pronk_msgs.msg import ApexState, BodyState, GaitEvent, LegCommand
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
-from rclpy.duration import Duration
 from rclpy.event_handler import QoSSubscriptionMatchedInfo, SubscriptionEventCallbacks
 from rosgraph_msgs.msg import Clock
 
@@ -70,10 +69,7 @@ from pronk_ros.ros.spin import SuiteNode, spin_node
 
 TICK = 0.002  # s, wall clock: realtime, the pace of what is published in flight
 LOCKSTEP_TICK = 0.02  # s, wall clock: lockstep, how soon a timeout, Ctrl-C or the start is seen
-DRAIN_TIMEOUT = 1.0  # s, wall clock: longest wait for the answer to the final apex
-ACK_TIMEOUT = 5.0  # s, wall clock: longest wait for the readers' acknowledgements at the end
-ACK_SLICE = 0.1  # s, wall clock: the longest single wait for them (signals run in between)
-STOP_ACK_TIMEOUT = 2.0  # s, wall clock: the same after Ctrl-C (a dead reader never answers)
+DRAIN_TIMEOUT = 3.0  # s, wall clock: longest wait for the answer to the final apex
 OVERRUN_SLACK = 0.002  # s, wall clock: how far the simulator may lag before it slips its clock
 
 
@@ -398,33 +394,10 @@ class SimNode(SuiteNode):
             self.publish_apex()
 
     def finish(self) -> None:
-        """Stop once every reader has acknowledged everything and the final apex is answered.
-
-        Without the acknowledgements a slow reader (a recorder, a test collector) would lose the
-        samples still in flight when this node's writers are destroyed.
-        """
-        deadline = time.monotonic() + (STOP_ACK_TIMEOUT if self.stopping else ACK_TIMEOUT)
-        views = self.view.publishers if self.view else ()
-        for publisher in (self.apex_pub, self.event_pub, self.body_pub, *views):
-            left = deadline - time.monotonic()
-            if publisher.get_subscription_count() > 0 and left > 0.0:
-                if not self.acknowledged(publisher, left):
-                    self.diagnostics.count("unacknowledged", f"{publisher.topic_name}: not "
-                                           "every reader acknowledged the final messages")
+        """Stop once the final apex is answered (the process then waits for its readers'
+        acknowledgements, `SuiteNode.unacknowledged`)."""
         self.state = SimState.DRAINING
         self.since = time.monotonic()
-
-    def acknowledged(self, publisher, timeout: float) -> bool:
-        """Wait up to ``timeout`` [s] until every reader acknowledged what ``publisher`` sent.
-
-        In slices of ACK_SLICE: a signal's Python handler runs only between them, so SIGTERM
-        is answered within a slice even when a reader never acknowledges (it is stopped).
-        """
-        deadline = time.monotonic() + timeout
-        while not publisher.wait_for_all_acked(Duration(seconds=min(ACK_SLICE, timeout))):
-            if self.abandoned or (timeout := deadline - time.monotonic()) <= 0.0:
-                return False
-        return True
 
     # -- messages -------------------------------------------------------------------------
     def apex_message(self) -> ApexState:

@@ -3,7 +3,8 @@ a node of its own in a process shared with others (`OwnNode`: tools, the launche
 rerun, benchmarks, tests).
 
 Both run loopback-only DDS. A suite node declares `SuiteNode`: it ends its own run by setting
-``finished`` to an exit code, and `summary()` is logged when it stops.
+``finished`` to an exit code; when it stops it waits for its readers' acknowledgements, then logs
+what it published per topic (`published_line`) and `summary()`.
 """
 
 from __future__ import annotations
@@ -15,20 +16,24 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from types import TracebackType
-from typing import Self
+from typing import Any, Self
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 
 from pronk_ros.core.errors import PronkError
 from pronk_ros.ros.environment import enforce_localhost
 
 SPIN_PERIOD = 0.01  # s: longest wait of one spin while polling a condition
+ACK_TIMEOUT = 3.0  # s, wall clock: longest wait at the end for the readers' acknowledgements
+ACK_SLICE = 0.1  # s, wall clock: the longest single wait for them (signals run in between)
 
 def refuse_unknown_overrides(node: Node) -> None:
     """PronkError if --ros-args set a parameter the node never declared (rclpy ignores it)."""
@@ -39,6 +44,16 @@ def refuse_unknown_overrides(node: Node) -> None:
                          f"{', '.join(sorted(declared))})")
 
 
+class CountedPublisher(Publisher):
+    """A publisher that counts its messages: the count is its writer's last sequence number."""
+
+    published = 0
+
+    def publish(self, msg: object) -> None:
+        super().publish(msg)
+        self.published += 1
+
+
 class SuiteNode(Node):
     """The contract of a node run by `spin_node`."""
 
@@ -46,6 +61,36 @@ class SuiteNode(Node):
     finished: int | None = None
     #: Set by a second SIGINT or by SIGTERM: end at once; long waits give up between slices.
     abandoned: bool = False
+
+    def create_publisher(self, *args: Any, **kwargs: Any) -> Publisher:
+        """Node.create_publisher, counting (`published_line`)."""
+        kwargs.setdefault("publisher_class", CountedPublisher)
+        return super().create_publisher(*args, **kwargs)
+
+    def unacknowledged(self, timeout: float) -> list[str]:
+        """Wait up to ``timeout`` [s] until every reader acknowledged everything; the topics
+        some reader did not. Until then a sample a reader lost (a datagram dropped at its full
+        socket buffer) can still be sent again; once this node is gone it is lost for good.
+
+        In slices of ACK_SLICE: SIGTERM (`abandoned`) ends the wait within one, also when a
+        reader never acknowledges (it is stopped).
+        """
+        deadline = time.monotonic() + timeout
+        late = []
+        for publisher in self.publishers:
+            if not publisher.get_subscription_count():
+                continue
+            while not publisher.wait_for_all_acked(Duration(seconds=ACK_SLICE)):
+                if self.abandoned or time.monotonic() > deadline:
+                    late.append(publisher.topic_name)
+                    break
+        return late
+
+    def published_line(self) -> str:
+        """``NAME: published TOPIC N, ...``: what each counted publisher published."""
+        counts = sorted((p.topic_name, p.published) for p in self.publishers
+                        if isinstance(p, CountedPublisher))
+        return f"{self.get_name()}: published " + ", ".join(f"{t} {n}" for t, n in counts)
 
     def stop(self) -> None:
         """Ctrl-C (a first SIGINT): end the run; a node with more to finish overrides it."""
@@ -110,6 +155,10 @@ def spin_nodes(factories: Sequence[Callable[[], SuiteNode]], name: str,
                     raise
                 break  # the context was shut down under the executor: a normal stop
         code = max(int(node.finished or 0) for node in nodes)
+        for node in nodes:
+            if rclpy.ok() and not node.abandoned and (late := node.unacknowledged(ACK_TIMEOUT)):
+                print(f"{node.get_name()}: warning: not acknowledged by every reader within "
+                      f"{ACK_TIMEOUT:g} s: {', '.join(late)}", file=sys.stderr)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (PronkError, InvalidParameterValueException, ParameterException) as exc:
@@ -119,6 +168,7 @@ def spin_nodes(factories: Sequence[Callable[[], SuiteNode]], name: str,
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # the summary is printed in any case,
         signal.signal(signal.SIGTERM, signal.SIG_DFL)  # and SIGTERM still ends a stuck exit
         for node in nodes:
+            print(node.published_line(), file=sys.stderr)
             print(node.summary(), file=sys.stderr, flush=True)
             node.destroy_node()
         rclpy.try_shutdown()

@@ -5,18 +5,24 @@ Real launches and nodes over DDS; the bag is read back by rosbags (`read_run`).
 
 from __future__ import annotations
 
+import json
 import re
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
+from xml.etree import ElementTree
 
 import pytest
 from pronk_msgs.msg import ApexState, LegCommand
+from rclpy.duration import Duration
 
+from pronk_ros.core.states import Apex
 from pronk_ros.ros import topics
-from pronk_ros.ros.environment import ros_environment
+from pronk_ros.ros.environment import loopback_profile_file, ros_environment
+from pronk_ros.ros.launch import LaunchSummary, write_published_counts
+from pronk_ros.ros.processes import ManagedProcess
 from pronk_ros.ros.recorder_node import suite_topics
 from tests.ros.test_launch import read_until
 from tests.ros.test_node_suite import start_suite
@@ -29,7 +35,10 @@ def test_ctrl_c_ends_the_bag_on_a_complete_stride(tmp_path: Path, ros_domain: in
                                                   collector_factory) -> None:
     """Before: the controller and adapter were stopped first; the simulator ran on its
     fallback command meanwhile (33 extra strides in one run), the bag ended on apexes
-    nobody answered."""
+    nobody answered. Then (5 of 10 runs at load 7-10) the bag lacked the tail of a topic,
+    "bag lost: none": the simulator's wait for its readers' acknowledgements gave up after
+    2 s, each came only with a writer's heartbeat (every 3 s), and a datagram the recorder's
+    full socket buffer had dropped was never sent again once the simulator was gone."""
     bag = tmp_path / "interrupted"
     # Not on /pronk/apex: the simulator counts its readers there to start the run.
     collector = collector_factory({topics.LEG_COMMAND: LegCommand})
@@ -63,8 +72,61 @@ def test_ctrl_c_ends_the_bag_on_a_complete_stride(tmp_path: Path, ros_domain: in
     assert max(body) == last - 1, output  # no stride starts after the last apex
     _, gaps, lost = recorder_counts(output)
     assert (gaps, lost) == (0, 0), output
+    assert "missing at the end" not in output, output
     print(f"Ctrl-C after {last} strides: {len(apexes)} apexes, {len(commands)} commands, "
           f"{len(estimates)} estimates in the bag")
+
+
+def test_the_recorder_waits_for_each_topics_last_message_and_names_those_it_never_got(
+        tmp_path: Path, ros_processes, collector_factory) -> None:
+    """A launch tells the stopping recorder what its publishers published: it takes messages
+    until it has each topic's last one; one it never gets is named and fails it (exit 1)."""
+    counts = tmp_path / "published.json"
+    recorder = ros_processes.start_module(
+        "recorder", "pronk_ros.ros.recorder_node", "--ros-args", "-p",
+        f"output:={tmp_path / 'short'}", "-p", f"topics:=['{topics.APEX}']", "-p",
+        f"published_counts:={counts}", "-p", "complete_timeout:=1.0")
+    publisher = collector_factory({}).node.create_publisher(ApexState, topics.APEX,
+                                                            topics.GAIT_QOS)
+    deadline = time.monotonic() + 60
+    while not publisher.get_subscription_count() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    for stride in range(3):
+        publisher.publish(ApexState(stride=stride, height=0.2, speed=1.6))
+    assert publisher.wait_for_all_acked(Duration(seconds=30)), recorder.output
+    counts.write_text(json.dumps({topics.APEX: 4, "/not/recorded": 9}))  # one never sent
+    ros_processes.allow_abnormal_exit("recorder")
+    recorder.send(signal.SIGINT)
+    assert recorder.wait(30) == 1, recorder.output
+    assert ("the bag lacks the last messages of /pronk/apex (recorded up to 3 of 4)"
+            in recorder.output), recorder.output
+    assert "sequence gaps 0, DDS lost 0, missing at the end 1" in recorder.output
+
+
+def test_the_launch_passes_on_what_one_node_alone_published(tmp_path: Path) -> None:
+    sim, controller = (ManagedProcess(name, [sys.executable, "-c", f"print({line!r})"], {})
+                       for name, line in [
+                           ("pronk_sim", "pronk_sim: published /diagnostics 3, /pronk/apex 6"),
+                           ("pronk_controller", "pronk_controller: published /diagnostics 7, "
+                                                "/pronk/leg_command 6")])
+    for process in (sim, controller):
+        process.wait(30)
+        process.stop()  # the output read to its end
+    counts = tmp_path / "counts.json"
+    write_published_counts(counts, [sim, controller])
+    assert json.loads(counts.read_text()) == {"/pronk/apex": 6, "/pronk/leg_command": 6}
+    summary = LaunchSummary(strides=6, bag_loss=(0, 0), bag_unrecorded=2)
+    assert not summary.ok
+    assert "bag lost:         MESSAGES (sequence gaps 0, DDS lost 0, missing at the end 2)" \
+        in summary.text(Apex(0.2, 1.6))
+
+
+def test_every_writer_heartbeats_well_within_a_second() -> None:
+    """Acknowledgements and repairs wait for a heartbeat (Fast DDS's default period: 3 s)."""
+    root = ElementTree.parse(loopback_profile_file()).getroot()
+    (period,) = (e for e in root.iter() if e.tag.endswith("heartbeatPeriod"))
+    seconds, nanoseconds = (int(child.text or "0") for child in period)
+    assert seconds == 0 and 0 < nanoseconds <= 200_000_000
 
 
 def test_every_node_answers_sigterm_at_once(tmp_path: Path, ros_processes,
