@@ -19,11 +19,14 @@ from dataclasses import dataclass
 _PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h)
 _SIG_DFL = 0  # signal.h: the default disposition
 
-#: The escalation ladder and how long each rung waits for the process to exit [s]. SIGUSR1
-#: before SIGKILL: a suite node then prints every thread's stack (`spin_node` registers
-#: faulthandler, which answers even while the interpreter is stuck in C), so a hang says where.
+#: The escalation ladder and how long each rung waits for the process to exit [s]. The first
+#: SIGINT is an orderly stop: the simulator's wait for its final answer (1 s) and every node's
+#: for its readers' acknowledgements (2 s), then the teardown; at load 15 a simulator that had
+#: printed its summary had still not exited 5 s after it. SIGUSR1 before SIGKILL: a node then
+#: prints every thread's stack (`spin_node` registers faulthandler, which answers even while
+#: the interpreter is stuck in C), so a hang says where.
 ESCALATION: tuple[tuple[signal.Signals, float], ...] = (
-    (signal.SIGINT, 5.0),
+    (signal.SIGINT, 10.0),
     (signal.SIGINT, 3.0),
     (signal.SIGTERM, 3.0),
     (signal.SIGUSR1, 1.0),

@@ -69,7 +69,7 @@ from pronk_ros.ros.spin import SuiteNode, spin_node
 
 TICK = 0.002  # s, wall clock: realtime, the pace of what is published in flight
 LOCKSTEP_TICK = 0.02  # s, wall clock: lockstep, how soon a timeout, Ctrl-C or the start is seen
-DRAIN_TIMEOUT = 3.0  # s, wall clock: longest wait for the answer to the final apex
+DRAIN_TIMEOUT = 1.0  # s, wall clock: longest wait for the answer to the final apex
 OVERRUN_SLACK = 0.002  # s, wall clock: how far the simulator may lag before it slips its clock
 
 

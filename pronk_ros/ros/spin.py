@@ -32,7 +32,10 @@ from pronk_ros.core.errors import PronkError
 from pronk_ros.ros.environment import enforce_localhost
 
 SPIN_PERIOD = 0.01  # s: longest wait of one spin while polling a condition
-ACK_TIMEOUT = 3.0  # s, wall clock: longest wait at the end for the readers' acknowledgements
+#: Longest wait at the end for the readers' acknowledgements [s, wall clock]. A dead reader stays
+#: matched until its lease ends (~20 s) and never acknowledges: with the simulator's wait for the
+#: final answer, a stop must stay well within what the launcher gives the first SIGINT.
+ACK_TIMEOUT = 2.0
 ACK_SLICE = 0.1  # s, wall clock: the longest single wait for them (signals run in between)
 
 def refuse_unknown_overrides(node: Node) -> None:
