@@ -13,15 +13,15 @@ import sys
 from dataclasses import replace
 
 from builtin_interfaces.msg import Time
-from pronk_msgs.msg import ApexState, LegCommand, StiffnessEstimate
+from pronk_msgs.msg import LegCommand, StiffnessEstimate
 
 from pronk_ros.core.errors import PronkError
 from pronk_ros.core.exchange import AdapterStep, ApexSample, CommandAnswer
 from pronk_ros.core.stiffness_adapter import LAWS, AdapterSettings
-from pronk_ros.messages.conversions import apex_from_msg, command_answer_from_msg, estimate_msg
+from pronk_ros.messages.conversions import command_answer_from_msg, estimate_msg
 from pronk_ros.ros import topics
 from pronk_ros.ros.diagnostics import NodeDiagnostics
-from pronk_ros.ros.envelope import screened_subscription
+from pronk_ros.ros.envelope import apex_subscription, screened_subscription
 from pronk_ros.ros.node_parameters import Spec, declare_parameters, scenario_parameter
 from pronk_ros.ros.run_identity import RunFollower
 from pronk_ros.ros.spin import SuiteNode, spin_node
@@ -71,10 +71,7 @@ class AdapterNode(SuiteNode):
         self.publisher = self.create_publisher(StiffnessEstimate, topics.STIFFNESS,
                                                topics.ANSWER_QOS)
         # Screened on their envelopes: another run's messages are rejected undecoded.
-        screened_subscription(
-            self, ApexState, topics.APEX, self.on_apex, topics.GAIT_QOS,
-            lambda m: self.run.foreign(m.run_id, m.stride),
-            lambda problem: self.diagnostics.count("rejected_apex", problem))
+        apex_subscription(self, self.run, self.diagnostics, self.on_apex)
         # Every command, as deep as the apexes: the adapter is outside the stride loop when the
         # controller stops waiting for it, and a short history then drops commands it lags on.
         screened_subscription(
@@ -96,17 +93,8 @@ class AdapterNode(SuiteNode):
         self.enabled = changes.get("enabled", self.enabled)
         return None
 
-    def on_apex(self, message: ApexState) -> None:
-        try:
-            sample = apex_from_msg(message)
-        except PronkError as exc:
-            self.diagnostics.count("rejected_apex", f"rejected ApexState {message.stride}: {exc}")
-            return
-        if problem := self.run.admit_apex(message.run_id, sample.stride, message.header.stamp):
-            self.diagnostics.count("rejected_apex", f"rejected ApexState {message.stride}: "
-                                   f"{problem}")
-            return
-        self.apexes[sample.stride] = (sample, message.header.stamp)
+    def on_apex(self, sample: ApexSample, stamp: Time, _new_run: bool) -> None:
+        self.apexes[sample.stride] = (sample, stamp)
         self.try_update(sample.stride)
 
     def on_command(self, message: LegCommand) -> None:

@@ -18,17 +18,17 @@ import time
 from dataclasses import dataclass
 
 from builtin_interfaces.msg import Time
-from pronk_msgs.msg import ApexState, LegCommand, StiffnessEstimate
+from pronk_msgs.msg import LegCommand, StiffnessEstimate
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import QoSSubscriptionMatchedInfo, SubscriptionEventCallbacks
 
 from pronk_ros.core.errors import PronkError
 from pronk_ros.core.exchange import ApexSample, ControllerStep
 from pronk_ros.core.states import Command
-from pronk_ros.messages.conversions import apex_from_msg, command_msg, estimate_from_msg
+from pronk_ros.messages.conversions import command_msg, estimate_from_msg
 from pronk_ros.ros import topics
 from pronk_ros.ros.diagnostics import NodeDiagnostics
-from pronk_ros.ros.envelope import screened_subscription
+from pronk_ros.ros.envelope import apex_subscription, screened_subscription
 from pronk_ros.ros.node_parameters import (
     Spec,
     declare_parameters,
@@ -81,10 +81,7 @@ class ControllerNode(SuiteNode):
         self.adapter_writers = 0  # StiffnessEstimate writers matched with this node
         self.publisher = self.create_publisher(LegCommand, topics.LEG_COMMAND, topics.ANSWER_QOS)
         # Screened on their envelopes: another run's messages are rejected undecoded.
-        screened_subscription(
-            self, ApexState, topics.APEX, self.on_apex, topics.GAIT_QOS,
-            lambda m: self.run.foreign(m.run_id, m.stride),
-            lambda problem: self.diagnostics.count("rejected_apex", problem))
+        apex_subscription(self, self.run, self.diagnostics, self.on_apex)
         screened_subscription(
             self, StiffnessEstimate, topics.STIFFNESS, self.on_estimate,
             topics.RECENT_ANSWER_QOS,
@@ -124,20 +121,9 @@ class ControllerNode(SuiteNode):
             self.try_solve()
         return None
 
-    def on_apex(self, message: ApexState) -> None:
-        try:
-            sample = apex_from_msg(message)
-        except PronkError as exc:
-            self.diagnostics.count("rejected_apex", f"rejected ApexState {message.stride}: {exc}")
-            return
-        stamp = message.header.stamp
-        followed = self.run.run_id
-        if problem := self.run.admit_apex(message.run_id, sample.stride, stamp):
-            self.diagnostics.count("rejected_apex", f"rejected ApexState {message.stride}: "
-                                   f"{problem}")
-            return
-        if message.run_id != followed:
-            self.follow(message.run_id)
+    def on_apex(self, sample: ApexSample, stamp: Time, new_run: bool) -> None:
+        if new_run:
+            self.follow(self.run.run_id)
         if self.pending is not None:
             self.diagnostics.count("missed_estimate", f"apex {sample.stride} arrived before "
                                    f"apex {self.pending[0].stride} was answered")

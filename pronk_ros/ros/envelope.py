@@ -13,10 +13,19 @@ import struct
 from collections.abc import Callable
 from typing import NamedTuple
 
+from builtin_interfaces.msg import Time
+from pronk_msgs.msg import ApexState
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
+
+from pronk_ros.core.errors import PronkError
+from pronk_ros.core.exchange import ApexSample
+from pronk_ros.messages.conversions import apex_from_msg
+from pronk_ros.ros import topics
+from pronk_ros.ros.diagnostics import NodeDiagnostics
+from pronk_ros.ros.run_identity import RunFollower
 
 _ENCAPSULATION = 4  # bytes: the CDR encapsulation header (its second byte: 1 little endian)
 _HEAD = {0: struct.Struct(">iII"), 1: struct.Struct("<iII")}  # sec, nanosec, frame_id length
@@ -74,3 +83,30 @@ def screened_subscription(node: Node, message_type: type, topic: str, callback: 
         callback(message)
 
     return node.create_subscription(message_type, topic, take, qos, raw=True, **options)
+
+
+def apex_subscription(node: Node, run: RunFollower, diagnostics: NodeDiagnostics,
+                      callback: Callable[[ApexSample, Time, bool], None]) -> Subscription:
+    """The ApexState subscription of a node that follows a run (the controller, the adapter):
+    an apex of another run is rejected undecoded, a decoded one must be valid and the next of
+    its run (`RunFollower.admit_apex`); every rejection is counted as ``rejected_apex``.
+    ``callback`` gets the admitted apex, its stamp and whether it began another run."""
+
+    def on_apex(message: ApexState) -> None:
+        try:
+            sample = apex_from_msg(message)
+        except PronkError as exc:
+            diagnostics.count("rejected_apex", f"rejected ApexState {message.stride}: {exc}")
+            return
+        stamp = message.header.stamp
+        followed = run.run_id
+        if problem := run.admit_apex(message.run_id, sample.stride, stamp):
+            diagnostics.count("rejected_apex", f"rejected ApexState {message.stride}: "
+                              f"{problem}")
+            return
+        callback(sample, stamp, message.run_id != followed)
+
+    return screened_subscription(
+        node, ApexState, topics.APEX, on_apex, topics.GAIT_QOS,
+        lambda m: run.foreign(m.run_id, m.stride),
+        lambda problem: diagnostics.count("rejected_apex", problem))
