@@ -7,11 +7,14 @@ counts only (rejections, log lines per second of flood), never on elapsed time. 
 deadlines. The nodes reject another run's messages on their envelope, undecoded (~29 us of CPU
 a message with rclpy's and DDS's share, against ~40 decoded; the launcher's monitor took ~400
 with a wait-set executor), but a 5 kHz flood on three topics still asks ~10,000 messages a
-second of each node; on a loaded 2-core machine (load 11-15, each node got ~14 % of a core)
-they take a fifth of them, the real apex, estimate or command waits behind hostile ones or is
-pushed out, and 9 of 40 strides missed in two runs, 39 of 40 in three at load 10-17 (rclpy of
-Jazzy has neither content filters nor the publisher's GID to drop them before Python), so the
-test prints the misses and does not assert them.
+second of each node; on a loaded 2-core machine (load 11-19, each node got 10-14 % of a core)
+they take a fifth to a third of them, the real apex, estimate or command waits behind hostile
+ones or is pushed out (as a model: a reader that takes r of the λ messages a second arriving
+at its full KEEP_LAST queue keeps a given one with probability r / (r + λ), whatever the
+depth; a deeper queue only delays it more), and 9 of 40 strides missed in two runs, 39 of 40
+in seven at load 10-19, 19 of 40 in one (rclpy of Jazzy has neither content filters nor the
+publisher's GID to drop them before Python), so the test prints the misses and does not
+assert them.
 """
 
 from __future__ import annotations
