@@ -3,6 +3,10 @@
 Each topic is a channel exactly as in a bag: schema name ``pkg/msg/Type``, the complete
 definition (`pronk_ros.bag.schema`) and ``cdr`` messages, the same serialized bytes the bag
 stores, stamped with the log time. Foxglove connects with ``ws://127.0.0.1:PORT``.
+
+foxglove-sdk (0.30.3) queues a new channel's advertisement to a connected client before it
+enters the channel in that client's table: a subscription that arrives in between is refused
+("Unknown channel ID") and must be sent again (Foxglove: reopen the panel or reconnect).
 """
 
 from __future__ import annotations

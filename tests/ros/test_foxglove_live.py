@@ -40,7 +40,14 @@ async def _receive(port: int, topic: str, count: int, timeout: float,
                    on_connect: Callable[[], None], on_received: Callable[[], None]):
     """Connect, call ``on_connect`` (the server is up then), wait for ``topic`` to be
     advertised, subscribe, take ``count`` messages, call ``on_received`` (the connection is
-    still open then)."""
+    still open then).
+
+    A subscription the server answers with "Unknown channel ID" is sent again: foxglove-sdk
+    (0.30.3, `ConnectedClient::advertise_channels`) queues a channel's advertisement to a
+    client before it enters the channel in that client's table, and refuses a subscription
+    that arrives in between (seen in 1 of 10 launches at load 9: the subscription sent on the
+    advertisement was refused, the run went on, no marker ever came).
+    """
     deadline = time.monotonic() + timeout
     while True:
         try:
@@ -64,6 +71,10 @@ async def _receive(port: int, topic: str, count: int, timeout: float,
                 message = json.loads(frame)
                 if message["op"] == "advertise":
                     channels.update({c["topic"]: c for c in message["channels"]})
+                if (message["op"] == "status" and topic in channels and message["message"]
+                        == f"Unknown channel ID: {channels[topic]['id']}"):
+                    print(f"subscription to {topic} refused, sent again: {message}")
+                    subscribed = False
                 if topic in channels and not subscribed:
                     await connection.send(json.dumps({"op": "subscribe", "subscriptions": [
                         {"id": 7, "channelId": channels[topic]["id"]}]}))
@@ -167,25 +178,15 @@ def test_a_launch_serves_the_recorded_channels_live_on_loopback(tmp_path: Path,
     """The run lasts until the client has its markers, then stops by Ctrl-C (the recorder last,
     so the bag holds what was served); a fall resets instead of ending it.
 
-    Known flake, cause not found: in about 1 of 3 runs among other ROS tests (never alone, 4 of
-    4) no marker reaches the client while the run goes on (128 strides in 35 s; with the
-    25-stride run of before, the server then closed at the recorder's exit: ConnectionClosedOK
-    1005). One more launch then; the served process's output is printed.
+    Before: in about 1 of 3 runs among other ROS tests no marker reached the client while the
+    run went on (the server had refused its subscription, `_receive`); a retry-once hid it.
     """
-    for attempt in (1, 2):
-        port, bag = free_port(), tmp_path / f"live{attempt}"
-        launch = start_launch(ros_domain, "--scenario", "stiffness_low_20", "--mode",
-                              "realtime", "--strides", "100000", "--param",
-                              "pronk_sim:on_fall:=reset", "--bag", str(bag), "--foxglove",
-                              str(port))
-        try:
-            channels, payloads = serve_markers(launch, port, 20, lambda bag=bag: pid_of(
-                "pronk_ros.ros.recorder_node", str(bag)), interrupt=True)
-            break
-        except (TimeoutError, websockets.exceptions.ConnectionClosed) as exc:
-            if attempt == 2:
-                raise
-            print(f"attempt 1: no 20 markers ({exc!r})")
+    port, bag = free_port(), tmp_path / "live"
+    launch = start_launch(ros_domain, "--scenario", "stiffness_low_20", "--mode", "realtime",
+                          "--strides", "100000", "--param", "pronk_sim:on_fall:=reset",
+                          "--bag", str(bag), "--foxglove", str(port))
+    channels, payloads = serve_markers(launch, port, 20, lambda: pid_of(
+        "pronk_ros.ros.recorder_node", str(bag)), interrupt=True)
     check_markers(channels[topics.ROBOT_MARKERS], payloads)
     stamps = [t for t, _ in payloads]
     assert stamps == sorted(stamps)
