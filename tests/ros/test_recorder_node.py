@@ -264,7 +264,9 @@ def printed_bag(output: str) -> Path:
 
 
 @pytest.mark.ros
-@pytest.mark.parametrize("compression", ["none", "zstd", "lz4"])
+@pytest.mark.parametrize("compression", [  # each one a launch: by default one, compressed
+    pytest.param("none", marks=pytest.mark.slow), "zstd",  # (tests/bag: every compression)
+    pytest.param("lz4", marks=pytest.mark.slow)])
 def test_launched_run_is_recorded_completely(compression: str, tmp_path: Path, ros_domain: int,
                                              collector_factory) -> None:
     strides, rate = 15, 100.0
