@@ -16,6 +16,7 @@ ours), since at rtol 1e-10 it is two orders of magnitude less accurate than the 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
 import subprocess
@@ -42,6 +43,8 @@ SLIP_TARGET = 15e-6
 SPEEDUP_TARGET = 300.0
 #: Target of the report: Slimpod stride on the default (honest) contact [s].
 SLIMPOD_TARGET = 100e-6
+#: Tolerance at which the Slimpod's opt-in adaptive integrator is timed beside the default.
+ADAPTIVE_TOLERANCE = 1e-6
 
 
 def cases() -> list[tuple[Apex, Command]]:
@@ -232,7 +235,9 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
         anchor = nominal_slimpod(args.reading)
         print(f"Slimpod stride, reading {args.reading}, same strides, per contact model "
               f"(CPU time, fastest of {args.rounds} interleaved rounds):")
-        models = slimpod.CONTACT_MODELS
+        models = dict(slimpod.CONTACT_MODELS)
+        models.update({f"{name}+bs3": dataclasses.replace(options, tolerance=ADAPTIVE_TOLERANCE)
+                       for name, options in slimpod.CONTACT_MODELS.items()})
         per_model = cpu_per_stride(
             {name: lambda a, c, o=options: slimpod.simulate_stride(a, c, anchor, options=o)
              for name, options in models.items()}, strides, args.min_time, args.rounds)
@@ -242,10 +247,12 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
             failed = sum(not r.ok for r in results)
             rhs = sum(r.diagnostics["rhs_evaluations"] for r in results) / len(results)
             per_anchor = per_model[name]
-            print(f"  {name:<10} {1.0 / per_anchor:8.0f} strides/s  ({per_anchor * 1e6:8.1f} "
+            print(f"  {name:<14} {1.0 / per_anchor:8.0f} strides/s  ({per_anchor * 1e6:8.1f} "
                   f"us/stride; {rhs:.0f} right-hand sides per stride, {failed} of "
                   f"{len(strides)} fail)")
-            figures[f"slimpod_{name}_stride_us"] = per_anchor * 1e6
+            figures[f"slimpod_{name.replace('+', '_')}_stride_us"] = per_anchor * 1e6
+        print(f"  (+bs3: the opt-in adaptive integrator, SlimpodOptions(tolerance="
+              f"{ADAPTIVE_TOLERANCE:g}); its stride map is too rough for Newton)")
         default = next(n for n, o in models.items() if o == slimpod.DEFAULT_OPTIONS)
         slimpod_us = per_model[default] * 1e6
         figures["slimpod_stride_us"] = slimpod_us

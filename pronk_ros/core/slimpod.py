@@ -9,10 +9,20 @@ flight to the next apex (z_dot = 0), which carries pitch and pitch rate.
 Flight is ballistic and solved in closed form. Stance is integrated by fixed-step classical
 Runge-Kutta with every event located by an Illinois (safeguarded secant) iteration on the length
 of the last step; the whole stride is one numba-compiled kernel. The right-hand side contains
-the active-set least-squares solve, continuous but only piecewise smooth, so error control would
-buy little: with the default step the apex is accurate to ~1e-6 relative under the embedding
-(first order in the step, from the active-set kinks) and ~1e-9 in the ideal embedding (fourth
-order), and the stride map stays a deterministic, continuous function of the apex.
+the active-set least-squares solve, continuous but only piecewise smooth: with the default step
+the apex is accurate to ~1e-6 relative under the embedding (first order in the step, from the
+active-set kinks) and ~1e-9 in the ideal embedding (fourth order), and the stride map stays a
+deterministic, continuous function of the apex.
+
+With `SlimpodOptions.tolerance` the stance is integrated instead by the embedded
+Bogacki-Shampine 3(2) pair with step-size control, events located by the same iteration on the
+step's cubic Hermite interpolant (third order as the step): at tolerance 1e-6 it takes 295
+right-hand sides per stride where RK4 takes 596 (honest contact, Table 2 grid) for an apex of
+about the same accuracy. Its stride map is not smooth enough for Newton: a step over the
+tolerance is redone with a shorter length, and on the unilateral contact that length moves
+steeply with the apex (by 0.1 % for an apex 1e-7 m higher; the cause is not isolated), so that
+the next apex moves by up to ~1e-5 between apexes 1e-7 m apart (without redos the map is smooth
+but the kinks' error goes uncontrolled: 2-8x RK4's error at half its cost).
 
 Template stance (the virtual leg from the COM to the virtual toe) runs from the template
 touchdown (COM at r_td cos theta_td) through the virtual bottom (r_v_dot = 0, where the
@@ -77,12 +87,18 @@ class SlimpodOptions:
         Coulomb coefficient mu of every toe. The stance embedding's least squares takes the
         cone |F_t| <= mu F_n as a bound on each hip torque (an interval per leg, exact), so
         the wrench is fitted by priority within the cones. A toe that no torque within the
-        motor limit keeps in its cone ends the stride as a `slip` failure (detected at the
-        integrator step where it first happens, ~1 ms): with massless legs a sliding toe has
-        no dynamics of its own, and a gait that needs more friction than mu is not one the
-        robot can run. None: no cone (the ablation).
+        motor limit keeps in its cone ends the stride as a `slip` failure (at the end of the
+        integrator step in one of whose stages it first happens): with massless legs a
+        sliding toe has no dynamics of its own, and a gait that needs more friction than mu
+        is not one the robot can run. None: no cone (the ablation).
+    tolerance : float or None
+        None (the default): fixed-step classical Runge-Kutta. A number: the adaptive
+        Bogacki-Shampine 3(2) integrator with this relative tolerance (absolute: times the
+        state's scales l0, 1 rad, sqrt(g l0), sqrt(g / l0), m g l0) and steps of at most 0.2
+        over the fastest natural frequency; faster, but its stride map is only continuous
+        to ~1e-5 (module docstring), too rough for the Newton fixed points of stability.py.
     step_fraction : float
-        Runge-Kutta step as a fraction of the fastest natural time scale of the stance.
+        Fixed Runge-Kutta step as a fraction of the fastest natural time scale of the stance.
     """
 
     pitch_limit: float = math.radians(60.0)
@@ -90,6 +106,7 @@ class SlimpodOptions:
     body_height: float = 0.1
     unilateral: bool = True
     friction: float | None = 0.8
+    tolerance: float | None = None
     step_fraction: float = 0.05
 
     def __post_init__(self) -> None:
@@ -105,6 +122,9 @@ class SlimpodOptions:
                                               and self.friction >= 0.0):
             raise InvalidParameterError(f"SlimpodOptions.friction must be finite and >= 0 or "
                                         f"None, got {self.friction!r}")
+        if self.tolerance is not None and not 0.0 < self.tolerance <= 1e-2:
+            raise InvalidParameterError(f"SlimpodOptions.tolerance must lie in (0, 1e-2], "
+                                        f"got {self.tolerance!r}")
         if not 0.0 < self.step_fraction <= 0.2:
             raise InvalidParameterError(f"SlimpodOptions.step_fraction must lie in (0, 0.2], "
                                         f"got {self.step_fraction!r}")
@@ -146,7 +166,8 @@ _STEP, _T_LIMIT, _THETA, _R_TD, _R_LO, _TAU_CMD = 27, 28, 29, 30, 31, 32
 _AHEAD = 33  # three entries
 _MU = 36  # Coulomb coefficient, < 0 for no friction cone
 _LAW = 37  # SLIP-T torque law: 0 constant, 1 proportional to the template's radial force
-_N_PAR = 38
+_RTOL = 38  # relative tolerance of the step-size control
+_N_PAR = 39
 
 # Mode of the hybrid system: per-leg contact state, then the template phase (a Phase code).
 _WAITING, _CONTACT, _RETIRED = 0, 1, 2
@@ -177,7 +198,8 @@ _MAX_EVENTS = 16
 # Per-leg contact extremes over the leg's contact: min normal force, max |tangential| / normal,
 # peak |hip torque|, contact flag.
 _O_FN_MIN, _O_RATIO, _O_TAU_PEAK, _O_TOUCHED = 22, 25, 28, 31
-_N_OUT = 34
+_O_SLIP_SEEN = 34  # a stage of the last accepted step found a toe out of its cone
+_N_OUT = 35
 # Normal force below which the friction ratio of a sample is not taken (lift-off) [m g].
 _RATIO_FLOOR = 1e-6
 # Trajectory record: t, y, z, alpha, y_dot, z_dot, alpha_dot, phase, r (3), tau (3), phi (3).
@@ -186,6 +208,16 @@ _N_COLS = 17
 _FLIGHT_SAMPLES = 200
 _FLIGHT_CHECKS = 16
 _MAX_STANCE_STEPS = 20000
+# Bogacki-Shampine 3(2), first same as last: stages (the last row holds the third-order
+# weights), the error weights (third- minus second-order) and the error's order.
+_TABLEAU = np.array([[0.0, 0.0, 0.0, 0.0],
+                     [1 / 2, 0.0, 0.0, 0.0],
+                     [0.0, 3 / 4, 0.0, 0.0],
+                     [2 / 9, 1 / 3, 4 / 9, 0.0]])
+_ERROR = np.array([-5 / 72, 1 / 12, 1 / 9, -1 / 8])
+_ERROR_ORDER = 3
+_MAX_REDOS = 3  # redone steps per step, each with the length its predecessor's error asks
+_ADAPTIVE_MAX_STEP = 0.2  # largest adaptive step over the fastest natural frequency
 
 
 @njit(**_JIT)
@@ -377,6 +409,58 @@ def _rk4(s: npt.NDArray[np.float64], h: float, k1: npt.NDArray[np.float64],
 
 
 @njit(**_JIT)
+def _trial_step(s: npt.NDArray[np.float64], h: float, k: npt.NDArray[np.float64],
+                legs: npt.NDArray[np.int64], geo: npt.NDArray[np.float64],
+                par: npt.NDArray[np.float64], out: npt.NDArray[np.float64],
+                tmp: npt.NDArray[np.float64], tau: npt.NDArray[np.float64],
+                aux: npt.NDArray[np.float64], sc: npt.NDArray[np.float64],
+                active: npt.NDArray[np.bool_], free: npt.NDArray[np.int64],
+                scale: npt.NDArray[np.float64], stats: npt.NDArray[np.float64]) -> float:
+    """One embedded Runge-Kutta step (_TABLEAU) of length h from s (k[0] = f(s) given) into out.
+
+    On exit k[-1] = f(out) (the first stage of the next step) and tau, aux are out's. Returns
+    the RMS error estimate over the tolerance rtol (scale_i + |s_i|) (<= 1 accepts the step).
+    stats[_O_SLIP_SEEN] is 1 if a stage found a toe out of its friction cone, else 0.
+    """
+    n = _TABLEAU.shape[0]
+    slip = 0.0
+    for stage in range(1, n):
+        for j in range(_N_STATE):
+            acc = 0.0
+            for i in range(stage):
+                acc += _TABLEAU[stage, i] * k[i, j]
+            tmp[j] = s[j] + h * acc
+        if stage == n - 1:
+            out[:] = tmp
+        _rhs(tmp, legs, geo, par, k[stage], tau, aux, sc, active, free)
+        stats[_O_RHS] += 1.0
+        slip = max(slip, aux[_AUX_SLIP])
+    stats[_O_SLIP_SEEN] = slip
+    err = 0.0
+    for j in range(_N_STATE):
+        e = 0.0
+        for i in range(n):
+            e += _ERROR[i] * k[i, j]
+        err += (h * e / (scale[j] + max(abs(s[j]), abs(out[j])))) ** 2
+    return float(math.sqrt(err / _N_STATE) / par[_RTOL])
+
+
+@njit(**_JIT)
+def _dense(s: npt.NDArray[np.float64], s_new: npt.NDArray[np.float64],
+           f: npt.NDArray[np.float64], f_new: npt.NDArray[np.float64], h: float, dt: float,
+           out: npt.NDArray[np.float64]) -> None:
+    """The state dt into a step of length h from s to s_new (derivatives f, f_new): the cubic
+    Hermite interpolant, third order as the step."""
+    th = dt / h
+    h00 = (1.0 + 2.0 * th) * (1.0 - th) ** 2
+    h10 = th * (1.0 - th) ** 2 * h
+    h01 = th * th * (3.0 - 2.0 * th)
+    h11 = th * th * (th - 1.0) * h
+    for j in range(_N_STATE):
+        out[j] = h00 * s[j] + h10 * f[j] + h01 * s_new[j] + h11 * f_new[j]
+
+
+@njit(**_JIT)
 def _body_clearance(z: float, al: float, par: npt.NDArray[np.float64]) -> float:
     """Height of the lowest bottom corner or hip above the ground [m]."""
     ca, sa = math.cos(al), math.sin(al)
@@ -526,7 +610,7 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
                    record: bool) -> int:
     """One stride from an apex at y = 0, t = 0; fills out, events, rec; returns a status."""
     out[:] = 0.0
-    g, l0, h = par[_G], par[_L0], par[_STEP]
+    g, l0 = par[_G], par[_L0]
     theta, r_td = par[_THETA], par[_R_TD]
     ideal = par[_MODE] == _IDEAL
     z_td = r_td * math.cos(theta)
@@ -565,8 +649,7 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
             if not _leg_touchdown(i, s, legs, geo, par):
                 _add_event(events, out, _EV_LIFTOFF, t, i)
     # Stance.
-    k1 = np.empty(_N_STATE)
-    k = np.empty((3, _N_STATE))
+    k = np.empty((_TABLEAU.shape[0], _N_STATE))
     tmp = np.empty(_N_STATE)
     s_new = np.empty(_N_STATE)
     s_try = np.empty(_N_STATE)
@@ -583,10 +666,18 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
     g_hi_all = np.empty(_N_GUARDS)
     t_stance0 = t
     t_end = t + par[_T_LIMIT]
+    # Step size: error-controlled, at most par[_STEP]; error scales per state component.
+    h = h_max = par[_STEP]
+    adaptive = par[_RTOL] > 0.0
+    h_min = 1e-10 * h_max
+    v, e = math.sqrt(g * l0), par[_M] * g * l0
+    scale = np.array([l0, l0, 1.0, v, v, v / l0, e, e])
     r_min = MIN_LEG_FRACTION * l0
+    fresh = False  # whether k[0], tau and aux hold f(s) in the current mode
     while True:
-        _rhs(s, legs, geo, par, k1, tau, aux, sc, active, free)
-        out[_O_RHS] += 1.0
+        if not fresh:
+            _rhs(s, legs, geo, par, k[0], tau, aux, sc, active, free)
+            out[_O_RHS] += 1.0
         if record:
             _record_stance(rec, out, t, s, legs, geo, par, tau, aux)
         for i in range(3):
@@ -635,13 +726,35 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
         if in_stance:
             for i in range(3):
                 out[_O_TAU_MAX] = max(out[_O_TAU_MAX], abs(tau[i]))
-        _guards(s, legs, geo, par, g_old)
-        _rk4(s, h, k1, legs, geo, par, s_new, k, tmp, tau, aux, sc, active, free, out)
+        if fresh:
+            g_old[:] = g_full  # the guards of the last step's end, in the same mode
+        else:
+            _guards(s, legs, geo, par, g_old)
+        fresh = False
+        if not adaptive:
+            _rk4(s, h, k[0], legs, geo, par, s_new, k[1:], tmp, tau, aux, sc, active, free, out)
+            h_try = h_next = h
+        else:
+            # A step over the tolerance is redone with h err^(-1/3), which tends to h as err
+            # tends to 1 (a redo does not jump); the last redo is kept whatever its error.
+            h_try = h
+            err = _trial_step(s, h, k, legs, geo, par, s_new, tmp, tau, aux, sc, active, free,
+                              scale, out)
+            for _ in range(_MAX_REDOS):
+                if err <= 1.0 or h < h_min:
+                    break
+                h *= max(0.2, err ** (-1.0 / _ERROR_ORDER)) if err == err else 0.2
+                err = _trial_step(s, h, k, legs, geo, par, s_new, tmp, tau, aux, sc, active,
+                                  free, scale, out)
+            if not (err == err and h >= h_min):
+                out[_O_T_FAIL] = t
+                return _INTEGRATION
+            h_next = min(h_max, h * min(5.0, 0.9 * max(err, 1e-12) ** (-1.0 / _ERROR_ORDER)))
         out[_O_STEPS] += 1.0
         _guards(s_new, legs, geo, par, g_full)
-        # Earliest crossing: locate each crossing guard on the step length, keep the first.
-        # The state and guards at the earliest crossing so far are kept (s_hi, g_hi_all), so
-        # that neither a later guard's check nor the step to the event integrates again.
+        # Earliest crossing: locate each crossing guard on the step's cubic interpolant, keep
+        # the first. The state and guards at the earliest crossing so far are kept (s_hi,
+        # g_hi_all), so that a later guard's check does not interpolate again.
         step = h
         first = -1
         have_hi = False
@@ -656,13 +769,16 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
                     continue
             side = 0
             for _ in range(60):
-                if hi - lo <= 1e-13 * h:
+                if hi - lo <= 1e-13 * h_max:
                     break
                 mid = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
                 if not lo < mid < hi:
                     mid = 0.5 * (lo + hi)
-                _rk4(s, mid, k1, legs, geo, par, s_try, k, tmp, tau, aux, sc, active, free,
-                     out)
+                if adaptive:
+                    _dense(s, s_new, k[0], k[_TABLEAU.shape[0] - 1], h, mid, s_try)
+                else:
+                    _rk4(s, mid, k[0], legs, geo, par, s_try, k[1:], tmp, tau, aux, sc, active,
+                         free, out)
                 _guards(s_try, legs, geo, par, g_try)
                 gm = g_try[j]
                 if gm < 0.0:
@@ -692,6 +808,18 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
             out[_O_MERR] += step * merr0
         out[_O_AL_MIN] = min(out[_O_AL_MIN], s[2])
         out[_O_AL_MAX] = max(out[_O_AL_MAX], s[2])
+        # After an event at the fraction theta of the step, the next step's length moves from
+        # the step's own (theta -> 0: as if the event began the next step) to h_next.
+        h = h_try + step / h * (h_next - h_try) if first >= 0 else h_next
+        if first < 0 and adaptive:
+            # First same as last: the step's last stage is f(s), and tau, aux are s's.
+            k[0, :] = k[_TABLEAU.shape[0] - 1]
+            fresh = True
+            if out[_O_SLIP_SEEN] != 0.0:
+                out[_O_T_FAIL] = t
+                if record:
+                    _record_stance(rec, out, t, s, legs, geo, par, tau, aux)
+                return _SLIP
         if first < 0:
             continue
         # Apply every event that has fired at this instant (simultaneous legs by symmetry).
@@ -735,7 +863,7 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
         if status != _OK:
             out[_O_T_FAIL] = t
             if record:
-                _rhs(s, legs, geo, par, k1, tau, aux, sc, active, free)
+                _rhs(s, legs, geo, par, k[0], tau, aux, sc, active, free)
                 _record_stance(rec, out, t, s, legs, geo, par, tau, aux)
             return status
     # Flight to the next apex.
@@ -799,6 +927,10 @@ def _plant_parameters(params: SlimpodParams, embedding: EmbeddingSettings,
                 math.sqrt(template.stiffness * d_max**2 / params.inertia),
                 math.sqrt(k_alpha / params.inertia), d_alpha / params.inertia)
     par[_STEP] = options.step_fraction / omega
+    par[_RTOL] = 0.0
+    if options.tolerance is not None:
+        par[_STEP] = _ADAPTIVE_MAX_STEP / omega
+        par[_RTOL] = options.tolerance
     bounce = math.pi * math.sqrt(params.mass / template.stiffness)
     par[_T_LIMIT] = 20.0 * bounce
     par[_AHEAD:_AHEAD + 3] = embedding.toe_ahead
@@ -868,8 +1000,8 @@ def simulate_stride(apex: Apex, command: Command, params: SlimpodParams, *,
     out = np.empty(_N_OUT)
     events = np.empty((_MAX_EVENTS, 3))
     if trajectory:
-        rows = 2 * (_FLIGHT_SAMPLES + 1) + int(par[_T_LIMIT] / par[_STEP]) + 2 * _MAX_EVENTS + 8
-        rec = np.empty((min(rows, _MAX_STANCE_STEPS + 500), _N_COLS))
+        rows = 2 * (_FLIGHT_SAMPLES + 1) + _MAX_STANCE_STEPS + 2 * _MAX_EVENTS + 8
+        rec = np.empty((rows, _N_COLS))
     else:
         rec = _NO_RECORDS
     status = _stride_kernel(apex.height, apex.speed, apex.pitch, apex.pitch_rate, par, out,

@@ -40,8 +40,9 @@ def test_the_slimpod_is_timed_on_every_contact_model(capsys) -> None:
                        figures) == 0
     out = capsys.readouterr().out
     for name in slimpod.CONTACT_MODELS:
-        assert figures[f"slimpod_{name}_stride_us"] > 0.0
-        assert re.search(rf"^  {name} .* right-hand sides per stride, 0 of 8 fail\)$", out,
-                         re.MULTILINE)
+        for integrator in (name, f"{name}+bs3"):  # the default RK4, the adaptive option
+            assert figures[f"slimpod_{integrator.replace('+', '_')}_stride_us"] > 0.0
+            assert re.search(rf"^  {re.escape(integrator)} .* right-hand sides per stride, "
+                             r"0 of 8 fail\)$", out, re.MULTILINE)
     assert figures["slimpod_stride_us"] == figures["slimpod_honest_stride_us"]
     assert re.search(r"Slimpod stride \(honest\) <= 100 us: (met|NOT met)", out)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 
@@ -113,6 +114,36 @@ def test_halving_the_step_changes_the_apex_little() -> None:
                                options=SlimpodOptions(step_fraction=0.0125)))
     assert coarse.height == pytest.approx(fine.height, rel=1e-5)
     assert coarse.speed == pytest.approx(fine.speed, rel=1e-5)
+
+
+@pytest.mark.parametrize("contact", sorted(CONTACT_MODELS))
+@pytest.mark.parametrize("command", [U_SWITCH, U_TORQUE], ids=["switch", "slip_t"])
+def test_adaptive_integrator_gives_the_apex_to_its_stated_accuracy(command: Command,
+                                                                    contact: str) -> None:
+    """SlimpodOptions.tolerance: at 1e-6 the apex is within 2e-5 relative (height, speed) and
+    2e-5 rad (pitch) of the stride at 1e-10 (measured <= 9e-6), with fewer right-hand sides
+    than the fixed-step RK4."""
+    options = CONTACT_MODELS[contact]
+    rk4 = simulate_stride(X_STAR, command, PARAMS, options=options)
+    coarse = simulate_stride(X_STAR, command, PARAMS,
+                             options=dataclasses.replace(options, tolerance=1e-6))
+    fine = _ok(simulate_stride(X_STAR, command, PARAMS,
+                               options=dataclasses.replace(options, tolerance=1e-10)))
+    apex = _ok(coarse)
+    assert apex.height == pytest.approx(fine.height, rel=2e-5)
+    assert apex.speed == pytest.approx(fine.speed, rel=2e-5)
+    assert apex.pitch == pytest.approx(fine.pitch, abs=2e-5)
+    assert coarse.diagnostics["rhs_evaluations"] < 0.7 * rk4.diagnostics["rhs_evaluations"]
+
+
+@pytest.mark.parametrize("command", [U_SWITCH, U_TORQUE], ids=["switch", "slip_t"])
+def test_adaptive_integrator_keeps_the_energy_books(command: Command) -> None:
+    apex = Apex(height=0.2, speed=1.5, pitch=0.03, pitch_rate=0.4)
+    result = simulate_stride(apex, command, PARAMS, options=SlimpodOptions(tolerance=1e-10))
+    d = result.diagnostics
+    change = _energy(_ok(result)) - _energy(apex)
+    books = d["motor_work"] - d["damping_loss"] - d["release_loss"]
+    assert change == pytest.approx(books, abs=1e-8 * _energy(apex))
 
 
 # --- The least-squares embedding ------------------------------------------------------------
@@ -286,7 +317,8 @@ def test_each_failure_is_typed(apex: Apex, command: Command, kind: FailureKind) 
 
 @pytest.mark.parametrize("changes", [{"pitch_limit": 0.0}, {"pitch_limit": 2.0},
                                      {"body_length": -1.0}, {"step_fraction": 0.0},
-                                     {"step_fraction": 0.5}, {"friction": -0.1},
+                                     {"step_fraction": 0.5}, {"tolerance": 0.0},
+                                     {"tolerance": 0.1}, {"friction": -0.1},
                                      {"friction": math.inf}])
 def test_options_reject_invalid_values(changes: dict[str, float]) -> None:
     with pytest.raises(InvalidParameterError):
