@@ -23,16 +23,24 @@ def _objective(a: np.ndarray, b: np.ndarray, w: np.ndarray, lam: float, x: np.nd
     return float(np.sum((w * (a @ x - b)) ** 2) + lam * np.sum(x**2))
 
 
+def random_problem(rng: np.random.Generator
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float, np.ndarray]:
+    """A random box least squares (A, b, W, lambda, limit, active columns), ~1 in 5 columns
+    inactive."""
+    a = rng.normal(size=(3, 3))
+    b = 3.0 * rng.normal(size=3)
+    w = rng.uniform(0.1, 3.0, size=3)
+    lam = 10.0 ** rng.uniform(-6.0, 0.0)
+    limit = rng.uniform(0.1, 2.0)
+    active = rng.random(3) < 0.8
+    return a, b, w, lam, limit, active
+
+
 def test_box_least_squares_matches_scipy_bounded_solver() -> None:
     """Cross-check against scipy's BVLS on random problems, some columns inactive."""
     rng = np.random.default_rng(7)
     for _ in range(300):
-        a = rng.normal(size=(3, 3))
-        b = 3.0 * rng.normal(size=3)
-        w = rng.uniform(0.1, 3.0, size=3)
-        lam = 10.0 ** rng.uniform(-6.0, 0.0)
-        limit = rng.uniform(0.1, 2.0)
-        active = rng.random(3) < 0.8
+        a, b, w, lam, limit, active = random_problem(rng)
         x = box_least_squares(a, b, w, lam, limit, active)
         assert np.all(x[~active] == 0.0)
         assert np.all(np.abs(x) <= limit * (1.0 + 1e-12))
@@ -170,12 +178,7 @@ def test_box_least_squares_warm_start_changes_nothing_but_the_cost() -> None:
     rng = np.random.default_rng(11)
     statuses = [(a, b, c) for a in (0, 1, -1) for b in (0, 1, -1) for c in (0, 1, -1)]
     for _ in range(200):
-        a = rng.normal(size=(3, 3))
-        b = 3.0 * rng.normal(size=3)
-        w = rng.uniform(0.1, 3.0, size=3)
-        lam = 10.0 ** rng.uniform(-6.0, 0.0)
-        limit = rng.uniform(0.1, 2.0)
-        active = rng.random(3) < 0.8
+        a, b, w, lam, limit, active = random_problem(rng)
         low = rng.uniform(-limit, 0.5 * limit, size=3)
         high = low + rng.uniform(0.0, limit, size=3)
         cold = box_least_squares(a, b, w, lam, limit, active, bounds=(low, high))
