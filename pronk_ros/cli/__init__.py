@@ -109,6 +109,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     typed(argv)
     parser = build_parser(argv[0] if argv and argv[0] in VERBS else None)
+    typed(())  # a later build_parser() in this process (tests, tools) is whole again
     prog = parser.prog
     try:
         args, unknown = parser.parse_known_args(argv)

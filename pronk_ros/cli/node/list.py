@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from pronk_ros.cli.topic.arguments import add_spin_time_argument
-
-SPIN_TIME = 1.0  # s: time to watch the graph for nodes
+from pronk_ros.cli.topic.arguments import LIST_SPIN_TIME, add_spin_time_argument
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -14,7 +12,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="display all nodes even hidden ones")
     parser.add_argument("-c", "--count-nodes", action="store_true",
                         help="only display the number of nodes discovered")
-    add_spin_time_argument(parser, SPIN_TIME, "time to watch the graph for discovery")
+    add_spin_time_argument(parser, LIST_SPIN_TIME, "time to watch the graph for discovery")
 
 
 def run(args: argparse.Namespace) -> int:

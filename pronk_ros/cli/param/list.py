@@ -8,9 +8,7 @@ import time
 
 from pronk_ros.cli.arguments import UsageError
 from pronk_ros.cli.param.arguments import add_node_arguments
-from pronk_ros.cli.topic.arguments import add_spin_time_argument
-
-SPIN_TIME = 1.0  # s: without a node name, time to watch the graph for nodes
+from pronk_ros.cli.topic.arguments import LIST_SPIN_TIME, add_spin_time_argument
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -21,7 +19,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="print parameter types with parameter names")
     parser.add_argument("--filter", metavar="REGEX",
                         help="only list parameters whose names match the regular expression")
-    add_spin_time_argument(parser, SPIN_TIME, "without a node name: time to watch the graph "
+    add_spin_time_argument(parser, LIST_SPIN_TIME, "without a node name: time to watch the graph "
                                               "for nodes")
 
 

@@ -6,11 +6,9 @@ import argparse
 
 from pronk_ros.cli.topic.arguments import add_listing_arguments as add_topic_listing_arguments
 
-SPIN_TIME = 1.0  # s: time list and find watch the graph for services
-
 
 def add_listing_arguments(parser: argparse.ArgumentParser) -> None:
-    add_topic_listing_arguments(parser, "service", SPIN_TIME)
+    add_topic_listing_arguments(parser, "service")
 
 
 def watched_services(args: argparse.Namespace, verb: str) -> dict[str, list[str]]:

@@ -7,17 +7,22 @@ import argparse
 from pronk_ros.cli.arguments import positive_float, positive_int
 
 #: Longest wait for a topic to appear in the graph [s, wall] (--spin-time's default). A new
-#: participant is usually discovered within 0.2 s, but may wait for the next FastDDS
-#: announcement (every 3 s).
+#: participant may learn of the others only from their next announcement (every 1 s: the
+#: loopback profile's ANNOUNCEMENT_PERIOD_S).
 DISCOVERY_TIMEOUT = 5.0
-#: How long `list` and `find` watch the graph by default [s, wall].
-LIST_SPIN_TIME = 3.5  # a new participant may wait for the next 3 s announcement
+#: How long the `list` and `find` verbs (topic, node, service, param) watch the graph by
+#: default [s, wall]: one announcement period and the endpoints' exchange after it (ros2's
+#: 0.5 s missed publishers here in 15 of 15 runs, 1.5 s in none).
+LIST_SPIN_TIME = 1.5
 
 
 def add_spin_time_argument(parser: argparse.ArgumentParser, default: float = DISCOVERY_TIMEOUT,
                            what: str = "longest wait for the topic to appear") -> None:
     parser.add_argument("--spin-time", type=positive_float, default=default, metavar="S",
                         help=f"{what} [s] (default {default:g})")
+    parser.add_argument("--no-daemon", action="store_true",
+                        help="taken as ros2 takes it: pronk has no graph daemon, every verb "
+                             "watches the graph itself")
 
 
 #: ros2's QoS preset profiles (rclpy's QoSPresetProfiles short keys), for --qos-profile.

@@ -59,7 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     refuse(parser, "--raw", takes_value=False,
            reason="print the CDR bytes with `pronk bag export` of a recording instead")
     refuse(parser, "--flow-style", "--lost-messages", "--no-lost-messages", "--clear",
-           "--no-daemon", takes_value=False, reason="not implemented in pronk topic echo")
+           takes_value=False, reason="not implemented in pronk topic echo")
 
 
 def run(args: argparse.Namespace) -> int:

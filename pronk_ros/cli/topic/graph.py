@@ -9,15 +9,18 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import time
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from pronk_ros.cli.node_names import settled
 from pronk_ros.cli.startup import without_message_code_generator
+from pronk_ros.cli.topic.arguments import LIST_SPIN_TIME
 from pronk_ros.core.errors import PronkError
 from pronk_ros.ros.spin import OwnNode
 
 POLL_PERIOD = 0.05  # s: longest single wait of the executor, bounds the reaction to deadlines
-SETTLE_TIME = 0.25  # s: after a topic appears, time for the rest of its endpoints to show
+SETTLE_TIME = 0.25  # s: endpoints unchanged this long count as all discovered (with a watch)
 #: rmw's node name for an endpoint whose node information has not been discovered yet.
 UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
 
@@ -36,6 +39,7 @@ class ToolNode(OwnNode):
     def __init__(self, verb: str) -> None:
         without_message_code_generator()
         super().__init__(f"_pronk_topic_{verb}_{os.getpid()}", hidden=True, period=POLL_PERIOD)
+        self.started = time.monotonic()
 
     # -- the graph ------------------------------------------------------------------------
     def resolve(self, topic: str) -> str:
@@ -66,18 +70,29 @@ class ToolNode(OwnNode):
     def endpoints(self, topic: str, timeout: float) -> tuple[list, list]:
         """Publishers and subscriptions (TopicEndpointInfo) of ``topic``, nodes named.
 
-        A node's name arrives after its endpoints; wait for it until the deadline.
+        Peers are discovered one by one, each at its next announcement: the view is taken
+        once this node has watched the graph for a listing's time (LIST_SPIN_TIME), the
+        endpoints have not changed for SETTLE_TIME and every node's name has arrived (it comes
+        after the endpoints), or at the deadline. Before: 0.25 s after the topic appeared,
+        which counted 0-2 of 4 live subscriptions in 5 of 10 runs.
         """
         found: tuple[list, list] = ([], [])
 
-        def named() -> bool:
+        def snapshot() -> tuple[tuple[str, ...], ...]:
             found[0][:] = self.node.get_publishers_info_by_topic(topic)
             found[1][:] = self.node.get_subscriptions_info_by_topic(topic)
-            return all(info.node_name != UNKNOWN_NODE for info in (*found[0], *found[1]))
+            return tuple(tuple(sorted(f"{i.node_namespace}/{i.node_name}:{i.endpoint_gid}"
+                                      for i in side)) for side in found)
 
-        self.spin_for(SETTLE_TIME)
-        self.spin_until(named, timeout)
-        return found
+        deadline = time.monotonic() + timeout
+        self.spin_until(lambda: time.monotonic() - self.started >= LIST_SPIN_TIME, timeout)
+        while True:
+            view = settled(self, snapshot, SETTLE_TIME, max(0.0, deadline - time.monotonic()))
+            if all(UNKNOWN_NODE not in name for side in view for name in side):
+                return found
+            if not self.spin_until(lambda seen=view: snapshot() != seen,
+                                   deadline - time.monotonic()):
+                return found
 
     def topic_class(self, topic: str, type_name: str | None, timeout: float) -> type:
         """The message class of ``topic``: ``type_name`` if given, else the graph's one type."""

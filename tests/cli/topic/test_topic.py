@@ -130,6 +130,13 @@ def test_usage_errors_exit_2(argv: list[str], capsys) -> None:
     assert "usage: pronk topic" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("verb", [["topic", "list"], ["node", "list"], ["service", "list"]])
+def test_no_daemon_is_taken_as_ros2_takes_it(verb: list[str], capfd) -> None:
+    """ros2's --no-daemon asks for what pronk always does: watch the graph itself."""
+    assert main([*verb, "--no-daemon", "--spin-time", "0.01"]) == 0
+    assert "error" not in capfd.readouterr().err
+
+
 @pytest.mark.parametrize(("argv", "says"), [
     (["nosuch_pkg/msg/Thing", "{}"], "no message package 'nosuch_pkg'"),
     (["pronk_msgs/msg/Apex", "{}"], "has no message 'Apex'"),

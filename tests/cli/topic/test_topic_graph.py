@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import io
 import re
+import time
 from collections.abc import Iterator
 
 import pytest
@@ -61,12 +62,45 @@ def test_list_shows_the_sim_topics_with_types(waiting_sim, capfd) -> None:
     assert code == 0 and int(out) == len(lines)
 
 
+def test_list_with_its_default_watch_sees_the_sim(waiting_sim, capfd) -> None:
+    """Before: list watched 3.5 s by default, peers announced themselves every 3 s; now every
+    1 s (ros/environment.py) and list watches 1.5 s (ros2: 0.5 s, which missed peers here)."""
+    for _ in range(2):
+        code, out, _ = run_cli(capfd, "list")
+        assert code == 0 and {topics.APEX, topics.BODY_STATE, topics.CLOCK} <= set(out.split())
+
+
 def test_type_and_info(waiting_sim, capfd) -> None:
     assert run_cli(capfd, "type", topics.BODY_STATE, "--spin-time", DEADLINE) == (
         0, "pronk_msgs/msg/BodyState\n", "")
     code, out, _ = run_cli(capfd, "info", topics.APEX, "--spin-time", DEADLINE)
     assert code == 0
     assert out == "Type: pronk_msgs/msg/ApexState\nPublisher count: 1\nSubscription count: 0\n"
+
+
+def test_info_counts_the_endpoints_of_every_participant(capfd) -> None:
+    """Before: info looked 0.25 s after the topic appeared and counted 0-2 of 4 live
+    subscriptions in 5 of 10 runs (peers are discovered one by one, each at its announcement)."""
+    from std_msgs.msg import String
+
+    from pronk_ros.ros.spin import OwnNode
+
+    peers: list[OwnNode] = []
+    try:
+        for i in range(5):  # 0.3 s apart: each announces itself at another phase
+            peers.append(OwnNode(f"info_peer_{i}"))
+            if i == 0:
+                peers[0].node.create_publisher(String, "/info_probe", 10)
+            else:
+                peers[i].node.create_subscription(String, "/info_probe", lambda _: None, 10)
+            time.sleep(0.3)
+        time.sleep(0.7)  # past the last one's initial announcements
+        code, out, _ = run_cli(capfd, "info", "/info_probe", "--spin-time", DEADLINE)
+        assert (code, out) == (0, "Type: std_msgs/msg/String\nPublisher count: 1\n"
+                                  "Subscription count: 4\n")
+    finally:
+        for peer in peers:
+            peer.close()
 
 
 def test_info_verbose_lists_the_sim_endpoint_with_hash_and_qos(waiting_sim, capfd) -> None:
