@@ -107,11 +107,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         line = os.environ.get("COMP_LINE", "")[:int(os.environ.get("COMP_POINT", "0") or 0)]
         argcomplete.autocomplete(completion_parser(line))  # answers and exits
     argv = list(sys.argv[1:] if argv is None else argv)
-    typed(argv)
-    parser = build_parser(argv[0] if argv and argv[0] in VERBS else None)
-    typed(())  # a later build_parser() in this process (tests, tools) is whole again
-    prog = parser.prog
-    try:
+    prog = "pronk"
+    try:  # building the parser imports the verb: Ctrl-C there ends quietly too
+        typed(argv)
+        parser = build_parser(argv[0] if argv and argv[0] in VERBS else None)
+        typed(())  # a later build_parser() in this process (tests, tools) is whole again
+        prog = parser.prog
         args, unknown = parser.parse_known_args(argv)
         if unknown:  # with the sub-verb's usage, not the top-level one
             args._parser.error(f"unrecognized arguments: {' '.join(unknown)}")

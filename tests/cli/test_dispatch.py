@@ -81,3 +81,38 @@ def test_a_graph_verbs_run_imports_neither_numpy_nor_the_code_generator(argv, ro
                           env=ros_environment(domain_id=ros_domain), capture_output=True,
                           text=True, timeout=120, check=True)
     assert done.stdout.split()[-1:] == ["0"], done.stdout + done.stderr
+
+
+#: Ctrl-C (a SIGINT from another thread) DELAY seconds after `main` was entered: while the
+#: parser imports the verb, while the node starts, or while it waits for a topic.
+CTRL_C_PROBE = """
+import os, signal, sys, threading, time
+from pronk_ros.cli import main
+MAIN = threading.get_ident()
+
+def in_main():
+    frame = sys._current_frames().get(MAIN)
+    while frame is not None and frame.f_code is not main.__code__:
+        frame = frame.f_back
+    return frame is not None
+
+def interrupt():
+    while not in_main():
+        time.sleep(0.0005)
+    time.sleep({delay})
+    os.kill(os.getpid(), signal.SIGINT)
+
+threading.Thread(target=interrupt, daemon=True).start()
+sys.exit(main(["topic", "echo", "/pronk/nothing_here", "--spin-time", "30"]))
+"""
+
+
+@pytest.mark.parametrize("delay", [0.0, 0.02, 0.1, 0.3, 1.0])
+def test_ctrl_c_at_any_point_of_a_verbs_start_ends_with_130_and_no_traceback(delay, ros_domain):
+    """Before: Ctrl-C while the verb's modules were imported printed a traceback."""
+    from pronk_ros.ros.environment import ros_environment
+
+    done = subprocess.run([sys.executable, "-c", CTRL_C_PROBE.format(delay=delay)],
+                          env=ros_environment(domain_id=ros_domain), capture_output=True,
+                          text=True, timeout=120, check=False)
+    assert done.returncode == 130 and "Traceback" not in done.stderr, done.stderr
