@@ -7,8 +7,11 @@ are events, never polls: the timeout is a one-shot timer armed by the apex, and 
 presence is the count of matched StiffnessEstimate writers its matched events keep.
 
 It answers only the next apex of its run and takes only estimates of that run's apexes within
-the adapter's projection band (`run_identity`); a restarted controller resumes from the last
-estimate the adapter published (they are transient local).
+the adapter's projection band (`run_identity`). A restarted controller resumes from the last
+estimate the adapter published: they are transient local, so the adapter's recent estimates
+reach a new reader when it matches, oldest first. Its first apex therefore waits (bounded by
+``estimate_timeout``) for that history, and for ``HISTORY_SETTLE`` without a further estimate,
+then is answered with the latest one.
 """
 
 from __future__ import annotations
@@ -40,6 +43,7 @@ from pronk_ros.ros.node_parameters import (
 from pronk_ros.ros.run_identity import RunFollower
 from pronk_ros.ros.spin import SuiteNode, spin_node
 
+HISTORY_SETTLE = 0.1  # s, wall clock: a restart's estimate history has all arrived after this
 
 @dataclass(frozen=True)
 class ControllerSettings:
@@ -89,6 +93,9 @@ class ControllerNode(SuiteNode):
             lambda problem: self.diagnostics.count("rejected_estimate", problem),
             event_callbacks=SubscriptionEventCallbacks(matched=self.on_adapter_matched))
         self.timeout = self.estimate_timer()
+        self.settle = self.create_timer(HISTORY_SETTLE, self.on_history_settled,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.settle.cancel()
 
     def estimate_timer(self):
         """The one-shot estimate timeout, stopped until an apex arms it. Wall time, whatever the
@@ -197,10 +204,26 @@ class ControllerNode(SuiteNode):
             else:
                 self.solve(k_hat, output_bias)
                 return
+        if self.answered < 0 < stride and self.waiting_for_adapter():
+            # A restart: the adapter's history answers, not an estimate of this apex.
+            if any(s <= stride for s in self.estimates):
+                self.settle.reset()
+            return
         # The estimate of apex n needs this node's answer to apex n - 1: without one (a
-        # restarted controller) there is none to wait for.
+        # missed answer) there is none to wait for.
         if stride == 0 or stride - 1 != self.answered or not self.waiting_for_adapter():
             self.solve(self.k_hat)
+
+    def on_history_settled(self) -> None:
+        """Answer a restart's first apex with the latest estimate of the adapter's history."""
+        self.settle.cancel()
+        if self.pending is None or self.answered >= 0:
+            return
+        latest = max(s for s in self.estimates if s <= self.pending[0].stride)
+        k_hat, output_bias, _, _ = self.estimates[latest]
+        self.get_logger().info(f"resuming from the estimate of stride {latest}: "
+                               f"k_hat = {k_hat:.6g} N/m")
+        self.solve(k_hat, output_bias)
 
     def on_adapter_matched(self, info: QoSSubscriptionMatchedInfo) -> None:
         self.adapter_writers = info.current_count
@@ -222,6 +245,7 @@ class ControllerNode(SuiteNode):
         assert self.pending is not None
         (sample, stamp), self.pending = self.pending, None
         self.timeout.cancel()
+        self.settle.cancel()
         self.k_hat = k_hat
         if output_bias is not None:
             self.output_bias = output_bias

@@ -117,6 +117,38 @@ def test_killed_adapter_is_survived_and_a_restarted_one_resumes(
     assert sim.running(), sim.output
 
 
+def test_a_restarted_controller_answers_with_the_latest_estimate_of_the_adapters_history(
+        ros_processes, collector_factory) -> None:
+    """Before: a restarted controller whose first apex came before the adapter's transient-local
+    history answered at once with the scenario's k_hat (9600 N/m; seen in a loaded suite run).
+    Here the history is offered only after the apex, so the answer must wait for it."""
+    from pronk_ros.messages.conversions import time_msg
+
+    run, stride, stamp = 77, 5, 3.0
+    collector = collector_factory({topics.LEG_COMMAND: LegCommand})
+    controller = ros_processes.start_module("controller", "pronk_ros.ros.controller_node",
+                                            "--ros-args", "-p", "scenario:=stiffness_low_20",
+                                            "-p", "wait_for_estimate:=true")
+    node = collector.node
+    apexes = node.create_publisher(ApexState, topics.APEX, topics.GAIT_QOS)
+    assert wait_for_matched(apexes, 1, timeout=60), controller.output
+    message = ApexState(stride=stride, run_id=run, height=0.2, speed=1.6)
+    message.header.stamp = time_msg(stamp)
+    apexes.publish(message)
+    time.sleep(1.0)
+    assert not collector.messages[topics.LEG_COMMAND], "answered before the adapter's history"
+    history = node.create_publisher(StiffnessEstimate, topics.STIFFNESS, topics.ANSWER_QOS)
+    stiffnesses = [11000.0, 11500.0, 12000.0, 12500.0]
+    for n, k in enumerate(stiffnesses, start=1):
+        estimate = StiffnessEstimate(stride=n, run_id=run, stiffness=k, previous_stiffness=k,
+                                     accepted=True)
+        estimate.header.stamp = time_msg(stamp - (stride - n) * 0.3)
+        history.publish(estimate)
+    assert collector.wait_for(topics.LEG_COMMAND, 1, timeout=30), controller.output
+    answer = collector.messages[topics.LEG_COMMAND][0]
+    assert (answer.stride, answer.map_stiffness) == (stride, stiffnesses[-1]), controller.output
+
+
 def test_killed_controller_makes_the_simulator_fall_back(ros_processes) -> None:
     start_suite(ros_processes, "slip", 150, listeners=1, adapter=False,
                 sim_args=("-p", "mode:=realtime", "-p", "rate_factor:=8.0",
