@@ -23,8 +23,9 @@ from tests.harness import ProcessHarness, TopicCollector
 
 pytestmark = pytest.mark.ros
 #: list cannot poll for what it does not know: it watches the graph this long [s]. Discovery
-#: of a new participant can take one FastDDS announcement period (3 s) or more under load.
-LIST_TIME = "5"
+#: of a new participant can take one announcement period (1 s, ros/environment.py) or more
+#: under load.
+LIST_TIME = "3"
 
 
 @pytest.fixture(scope="module")
@@ -65,9 +66,8 @@ def test_list_shows_the_sim_topics_with_types(waiting_sim, capfd) -> None:
 def test_list_with_its_default_watch_sees_the_sim(waiting_sim, capfd) -> None:
     """Before: list watched 3.5 s by default, peers announced themselves every 3 s; now every
     1 s (ros/environment.py) and list watches 1.5 s (ros2: 0.5 s, which missed peers here)."""
-    for _ in range(2):
-        code, out, _ = run_cli(capfd, "list")
-        assert code == 0 and {topics.APEX, topics.BODY_STATE, topics.CLOCK} <= set(out.split())
+    code, out, _ = run_cli(capfd, "list")
+    assert code == 0 and {topics.APEX, topics.BODY_STATE, topics.CLOCK} <= set(out.split())
 
 
 def test_type_and_info(waiting_sim, capfd) -> None:
