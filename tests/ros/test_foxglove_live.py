@@ -28,6 +28,7 @@ from tests.harness import start_launch
 
 SUBPROTOCOL = "foxglove.sdk.v1"
 MESSAGE_DATA = 0x01  # server binary opcode: subscription id (u32), log time (u64), payload
+CLOSE_TIMEOUT = 1.0  # s: the client's wait for the server's answer to its close frame
 
 
 def free_port() -> int:
@@ -52,7 +53,8 @@ async def _receive(port: int, topic: str, count: int, timeout: float,
     while True:
         try:
             connection = await websockets.connect(f"ws://127.0.0.1:{port}",
-                                                  subprotocols=[SUBPROTOCOL], max_size=None)
+                                                  subprotocols=[SUBPROTOCOL], max_size=None,
+                                                  close_timeout=CLOSE_TIMEOUT)
             break
         except OSError:
             if time.monotonic() > deadline:
@@ -137,7 +139,7 @@ def serve_markers(process: subprocess.Popen, port: int, count: int, server_pid: 
     130 (killed if the test fails first).
 
     The listening sockets are read as soon as the server accepts the client: `receive` returns
-    only after the close handshake, which the server leaves to websockets' 10 s timeout, and
+    only after the close handshake, which the server leaves unanswered (CLOSE_TIMEOUT), and
     the process may have exited by then.
     """
     listening: set[tuple[str, int]] = set()
