@@ -14,13 +14,16 @@ measured cost per stride and the Dask overhead per chunk, with the engine's chun
 wall(W) = ceil(chunks / W) x (chunk x run cost + overhead). The load average is printed
 beside: the machine may be shared.
 
-``--suite NAME...`` instead runs those experiments (`pronk experiments run NAME... --quick`, on
-``--plant``) through the serial engine, the process pool and a Dask LocalCluster at the same
-worker count, each engine started afresh, in ``--order``, ``--repeats`` times round-robin
-(interleaved: a change of load hits every engine), and prints each one's best wall time with
-and without starting the engine, its CPU time (this process and the engine's workers: the cost
-that a busy shared machine does not blur), its chunks and their mean wall time, Dask's cost
-over the pool, and whether every result file (JSON, NetCDF variables) equals the serial run's.
+``--suite NAME...`` instead runs those experiments (``all``: every one, as `pronk experiments
+all`; ``--quick`` sizes unless ``--full``; on both plants unless ``--plant``) through the process
+pool and a Dask LocalCluster at the same worker count, each engine started afresh, in
+``--order``, ``--repeats`` rounds interleaved (a change of load hits both engines), and once
+through the serial engine (in the first round: the reference results). Each round prints its
+wall time with and without starting the engine, its CPU time (this process and the engine's
+workers: the cost that a busy shared machine does not blur) and the load average; then each
+engine's best, its chunks and their mean wall time, Dask's cost over the pool (best of the
+rounds, and CPU summed over all rounds), and whether every result file (JSON, NetCDF variables)
+equals the serial run's.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ import argparse
 import math
 import os
 import resource
+import shutil
 import tempfile
 import time
 from collections.abc import Callable
@@ -36,7 +40,7 @@ from pathlib import Path
 from typing import Any
 
 from pronk_ros.core.experiments import ExperimentSettings
-from pronk_ros.core.scenario import load_scenario
+from pronk_ros.core.scenario import PLANTS, load_scenario
 from pronk_ros.core.studies import (
     RUN_FIELDS,
     StudySettings,
@@ -88,59 +92,72 @@ def _result_files(root: Path) -> dict[str, bytes]:
     return found
 
 
-def _cpu_seconds() -> float:
-    """CPU time of this process (every thread: the local Dask scheduler too) and of its
-    finished children (the pool's and the local cluster's workers, once stopped)."""
-    return sum(usage.ru_utime + usage.ru_stime for usage in
-               (resource.getrusage(resource.RUSAGE_SELF),
-                resource.getrusage(resource.RUSAGE_CHILDREN)))
+def _cpu_seconds() -> tuple[float, float]:
+    """CPU time of this process (every thread: the local Dask scheduler and nannies too) and of
+    its finished children (the pool's and the local cluster's workers, once stopped)."""
+    own, children = (resource.getrusage(who) for who in (resource.RUSAGE_SELF,
+                                                          resource.RUSAGE_CHILDREN))
+    return own.ru_utime + own.ru_stime, children.ru_utime + children.ru_stime
 
 
-def suite_comparison(names: list[str], plant: str, workers: int,
+def suite_comparison(names: list[str], plants: tuple[str, ...], workers: int,
                      engines: tuple[str, ...] = ("serial", "processes", "dask"),
-                     repeats: int = 1) -> int:
-    """Time the quick suite on every engine at ``workers`` workers, ``repeats`` times
-    round-robin (best kept); compare the results."""
-    from pronk_ros.analysis.results import experiment_names
+                     repeats: int = 1, quick: bool = True) -> int:
+    """Time the suite on the pool and on Dask at ``workers`` workers, ``repeats`` rounds
+    interleaved in the order of ``engines``, and once serially (the first round: the reference
+    results); compare every result with the serial run's."""
+    from pronk_ros.analysis.results import EXPERIMENTS, experiment_names
     from pronk_ros.analysis.suite import run_suite
 
-    selected = experiment_names(names)
-    print(f"suite bench: pronk experiments run {' '.join(selected)} --quick --plant {plant}; "
-          f"{workers} workers, {' '.join(engines)} x {repeats} round-robin, load average "
-          f"{os.getloadavg()[0]:.1f} at the start")
+    selected = experiment_names(EXPERIMENTS if names == ["all"] else names)
+    command = ("all" if set(selected) == set(EXPERIMENTS) else f"run {' '.join(selected)}")
+    print(f"suite bench: pronk experiments {command}{' --quick' if quick else ''} "
+          f"{' '.join(f'--plant {plant}' for plant in plants)}; {workers} workers, "
+          f"{' '.join(engines)} x {repeats} rounds interleaved (serial in the first only), "
+          f"load average {os.getloadavg()[0]:.1f} at the start")
     times: dict[str, list[tuple[float, float, float]]] = {engine: [] for engine in engines}
     sweeps: dict[str, tuple[int, float]] = {}
     files: dict[str, dict[str, bytes]] = {}
     with tempfile.TemporaryDirectory(prefix="pronk-bench-suite-") as scratch:
         for repeat in range(repeats):
             for engine in engines:
+                if engine == "serial" and repeat > 0:
+                    continue
                 out = Path(scratch) / f"{engine}-{repeat}"
-                cpu, start = _cpu_seconds(), time.perf_counter()
+                load, cpu, start = os.getloadavg()[0], _cpu_seconds(), time.perf_counter()
                 with open_engine(EngineOptions(engine, 1 if engine == "serial" else workers)
                                  ) as e:
                     opened = time.perf_counter()
-                    run_suite(selected, out, plants=(plant,), quick=True, engine=e,
+                    run_suite(selected, out, plants=plants, quick=quick, engine=e,
                               report=False)
                     done = time.perf_counter()
-                times[engine].append((done - opened, time.perf_counter() - start,
-                                      _cpu_seconds() - cpu))
+                own, workers_cpu = (b - a for a, b in zip(cpu, _cpu_seconds(), strict=True))
+                row = (done - opened, time.perf_counter() - start, own + workers_cpu)
+                times[engine].append(row)
                 sweeps[engine] = (sum(s.chunks for s in e.summaries),
                                   sum(s.seconds for s in e.summaries))
                 found = _result_files(out)
                 files[engine] = found if engine not in files or found == files[engine] else {}
+                shutil.rmtree(out)
+                print(f"  round {repeat + 1} {engine:<10} {row[0]:7.1f} s running, "
+                      f"{row[1]:7.1f} s with start-up and shutdown, {row[2]:7.1f} s CPU (this "
+                      f"process {own:.1f} s, workers {workers_cpu:.1f} s); load average "
+                      f"{load:.1f} -> {os.getloadavg()[0]:.1f}", flush=True)
     best = {engine: tuple(min(column) for column in zip(*rows, strict=True))
             for engine, rows in times.items()}
     for engine, (run, total, cpu) in best.items():
         same = "identical to serial" if files[engine] == files["serial"] else "DIFFERENT"
         chunks, seconds = sweeps[engine]
-        print(f"  {engine:<10} {run:7.1f} s running, {total:7.1f} s with engine start-up and "
-              f"shutdown, {cpu:7.1f} s CPU; {chunks} chunks ({1e3 * seconds / chunks:.0f} ms "
-              f"each on the sweeps' wall clock); {len(files[engine])} results {same}")
+        print(f"  {engine:<10} best {run:7.1f} s running, {total:7.1f} s with start-up and "
+              f"shutdown, {cpu:7.1f} s CPU; {chunks} chunks ({1e3 * seconds / max(chunks, 1):.0f}"
+              f" ms each on the sweeps' wall clock); {len(files[engine])} results {same}")
     (pool, pool_total, pool_cpu), (dask, dask_total, dask_cpu) = best["processes"], best["dask"]
+    cpu_sums = [sum(row[2] for row in times[engine]) for engine in ("processes", "dask")]
     print(f"dask over the process pool: {100 * (dask / pool - 1):+.1f} % running, "
           f"{100 * (dask_total / pool_total - 1):+.1f} % with start-up, "
-          f"{100 * (dask_cpu / pool_cpu - 1):+.1f} % CPU (best of {repeats}, same run); load "
-          f"average {os.getloadavg()[0]:.1f} at the end")
+          f"{100 * (dask_cpu / pool_cpu - 1):+.1f} % CPU (best of {repeats}, same run); "
+          f"{100 * (cpu_sums[1] / cpu_sums[0] - 1):+.1f} % CPU over all rounds; load average "
+          f"{os.getloadavg()[0]:.1f} at the end")
     return 0 if all(f == files["serial"] for f in files.values()) else 1
 
 
@@ -151,11 +168,15 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--strides", type=int, default=60, help="strides per run (default 60)")
     parser.add_argument("--repeats", type=int, default=3,
                         help="round-robin repetitions, best kept (default 3)")
-    parser.add_argument("--plant", choices=("slimpod", "slip"), default="slimpod")
+    parser.add_argument("--plant", action="append", choices=PLANTS, default=None,
+                        help="the plant (default: slimpod; --suite: both, repeatable)")
     parser.add_argument("--overhead-tasks", type=int, default=200,
                         help="no-op tasks of the overhead measurement (default 200)")
     parser.add_argument("--suite", nargs="+", metavar="NAME",
-                        help="compare the engines on these experiments instead (see above)")
+                        help="compare the engines on these experiments instead, 'all' for "
+                             "every one (see above)")
+    parser.add_argument("--full", action="store_true",
+                        help="--suite at the experiments' full sizes (default: --quick)")
     parser.add_argument("--order", nargs=3, choices=ENGINES, default=list(ENGINES),
                         metavar="ENGINE", help="the order --suite runs the engines in "
                                                "(default: serial processes dask)")
@@ -163,19 +184,23 @@ def main(argv: list[str]) -> int:
     if args.suite:
         if sorted(args.order) != sorted(ENGINES):
             parser.error(f"--order needs each of {ENGINES} once")
-        return suite_comparison(args.suite, args.plant, os.cpu_count() or 1, tuple(args.order),
-                                args.repeats)
+        plants = tuple(dict.fromkeys(args.plant or PLANTS))
+        return suite_comparison(args.suite, plants, os.cpu_count() or 1, tuple(args.order),
+                                args.repeats, quick=not args.full)
+    if args.plant is not None and len(args.plant) > 1:
+        parser.error("the timed sweep runs on one --plant")
+    plant = "slimpod" if args.plant is None else args.plant[0]
     if args.tasks < 2 or args.strides < 12 or args.overhead_tasks < 1 or args.repeats < 1:
         parser.error("needs --tasks >= 2, --strides >= 12, --overhead-tasks >= 1 and "
                      "--repeats >= 1")
     workers = os.cpu_count() or 1
     settings = ExperimentSettings(sweep_strides=args.strides)
-    base = load_scenario("nominal").with_changes(plant=args.plant)
+    base = load_scenario("nominal").with_changes(plant=plant)
     draws = StudySettings(samples=math.ceil(args.tasks / 2) + 2 * workers, seed=5)
     every = miscalibration_tasks(base, settings, draws)
     tasks, warm = every[:args.tasks], every[args.tasks:args.tasks + 4 * workers]
     load = os.getloadavg()[0]
-    print(f"sweep bench: {args.tasks} Monte Carlo runs on {args.plant}, <= {args.strides} "
+    print(f"sweep bench: {args.tasks} Monte Carlo runs on {plant}, <= {args.strides} "
           f"strides each; {workers} cores, load average {load:.1f} at the start")
 
     start = time.perf_counter()
