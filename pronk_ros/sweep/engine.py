@@ -278,7 +278,7 @@ def _dask_client(options: EngineOptions) -> Iterator[Any]:
                          host=LOOPBACK, dashboard_address=f"{LOOPBACK}:0",
                          scheduler_kwargs={"dashboard": options.dashboard},
                          worker_dashboard_address=None) as cluster, \
-            Client(cluster, set_as_default=False) as client:
+            Client(cluster, set_as_default=False, direct_to_workers=True) as client:
         # The workers share the terminal's process group: a Ctrl-C is this process's to handle
         # (it stops the cluster), not theirs to print tracebacks about.
         client.run(_ignore_interrupts)
@@ -393,16 +393,20 @@ def _dask_chunks(client: Any, function: Callable[[Any], Any], tasks: list[Any],
 
     label = "".join(c if c.isalnum() else "-" for c in description)
     stamp = f"{os.getpid()}-{time.monotonic_ns()}"
-    futures = {client.submit(run_chunk, function, [tasks[i] for i in indices],
-                             key=f"pronk-{label}-{stamp}-{indices[0]}", pure=False): indices
-               for indices in chunks}
+    # One `map`: the whole sweep reaches the scheduler in one graph update, and each result
+    # is fetched by the client's event loop as its chunk completes.
+    futures = client.map(run_chunk, [function] * len(chunks),
+                         [[tasks[i] for i in indices] for indices in chunks],
+                         key=[f"pronk-{label}-{stamp}-{indices[0]}" for indices in chunks],
+                         pure=False)
+    indices_of = {future.key: indices for future, indices in zip(futures, chunks, strict=True)}
     try:
-        for future in as_completed(futures, loop=client.loop):
-            finished(futures[future], future.result())
-        counts = client.run_on_scheduler(_suspicious_counts, keys=[f.key for f in futures])
+        for future, result in as_completed(futures, loop=client.loop, with_results=True):
+            finished(indices_of[future.key], result)
+        counts = client.run_on_scheduler(_suspicious_counts, keys=list(indices_of))
         return sum(1 for count in counts.values() if count > 0)
     finally:
-        client.cancel(list(futures))
+        client.cancel(futures)
 
 
 def _suspicious_counts(dask_scheduler: Any, keys: list[str]) -> dict[str, int]:
