@@ -50,7 +50,7 @@ mark("import rclpy.node")
 rclpy.init()
 mark("rclpy.init")
 import rosidl_generator_py
-mark("import rosidl_generator_py: code generator (a verb skips it)")
+mark("import rosidl_generator_py (code generator; verbs skip)")
 tool = rclpy.create_node("bench_tool", enable_rosout=False, start_parameter_services=False,
     parameter_overrides=[Parameter("start_type_description_service", value=False)])
 mark("DDS participant + a verb's hidden node")
