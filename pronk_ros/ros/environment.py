@@ -235,13 +235,19 @@ def reserved_domain(domain_id: int | None = None) -> Iterator[int]:
 
     A domain counts as free when its lock port (shared with domain_coordinator) can be taken
     and no socket is bound on its RTPS ports (a ``ros2`` process started by hand, another
-    launch with an explicit ``--domain-id``).
+    launch with an explicit ``--domain-id``). A given domain is locked too when its lock is
+    free, so that no automatic pick takes it before its first socket is bound; a held lock is
+    another run of the same domain, which the caller chose to join.
     """
+    import socket  # here: every tool imports this module, only a launch reserves a domain
+
     if domain_id is not None:
-        yield domain_id
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as lock:
+            with contextlib.suppress(OSError):
+                lock.bind(("127.0.0.1", LOCK_BASE + domain_id))
+            yield domain_id
         return
-    import random  # here: every tool imports this module, only a launch picks a domain
-    import socket
+    import random
 
     candidates = list(AUTOMATIC_DOMAINS)
     start = random.randrange(len(candidates))

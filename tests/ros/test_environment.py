@@ -94,7 +94,8 @@ def test_the_launcher_refuses_a_static_peer_off_the_host(ros_domain: int) -> Non
 
 
 def test_an_automatic_domain_is_never_one_with_dds_traffic() -> None:
-    """Before: domain_coordinator handed out domains that a process outside it was using."""
+    """Before: domain_coordinator handed out domains that a process outside it was using, and
+    an explicit domain was not locked."""
     held: list[socket.socket] = []
     try:
         for domain in AUTOMATIC_DOMAINS:
@@ -110,6 +111,12 @@ def test_an_automatic_domain_is_never_one_with_dds_traffic() -> None:
         freed = held.pop()
         domain = (freed.getsockname()[1] - PORT_BASE) // DOMAIN_GAIN
         freed.close()
+        # An explicit domain (`--domain-id`) is locked too (before: not, so an automatic pick
+        # could take it until the run bound its first socket); a locked one is still joined.
+        with reserved_domain(domain) as explicit, reserved_domain(domain) as joined:
+            assert explicit == joined == domain
+            with pytest.raises(PronkError, match="no free ROS domain"), reserved_domain():
+                pass
         with reserved_domain() as picked:
             assert picked == domain
             lock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
