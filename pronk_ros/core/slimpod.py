@@ -87,18 +87,19 @@ class SlimpodOptions:
         Coulomb coefficient mu of every toe. The stance embedding's least squares takes the
         cone |F_t| <= mu F_n as a bound on each hip torque (an interval per leg, exact), so
         the wrench is fitted by priority within the cones. A toe that no torque within the
-        motor limit keeps in its cone ends the stride as a `slip` failure (at the end of the
-        integrator step in one of whose stages it first happens): with massless legs a
-        sliding toe has no dynamics of its own, and a gait that needs more friction than mu
-        is not one the robot can run. None: no cone (the ablation).
+        motor limit keeps in its cone ends the stride as a `slip` failure (detected at the
+        integrator step where it first happens, ~1 ms; adaptive: at the end of the step in one
+        of whose stages it does): with massless legs a sliding toe has no dynamics of its own,
+        and a gait that needs more friction than mu is not one the robot can run. None: no
+        cone (the ablation).
+    step_fraction : float
+        Fixed Runge-Kutta step as a fraction of the fastest natural time scale of the stance.
     tolerance : float or None
         None (the default): fixed-step classical Runge-Kutta. A number: the adaptive
         Bogacki-Shampine 3(2) integrator with this relative tolerance (absolute: times the
         state's scales l0, 1 rad, sqrt(g l0), sqrt(g / l0), m g l0) and steps of at most 0.2
-        over the fastest natural frequency; faster, but its stride map is only continuous
-        to ~1e-5 (module docstring), too rough for the Newton fixed points of stability.py.
-    step_fraction : float
-        Fixed Runge-Kutta step as a fraction of the fastest natural time scale of the stance.
+        over the fastest natural frequency; faster, but its stride map jumps by up to ~1e-5
+        between nearby apexes (module docstring), too rough for stability.py's Newton.
     """
 
     pitch_limit: float = math.radians(60.0)
@@ -106,8 +107,8 @@ class SlimpodOptions:
     body_height: float = 0.1
     unilateral: bool = True
     friction: float | None = 0.8
-    tolerance: float | None = None
     step_fraction: float = 0.05
+    tolerance: float | None = None
 
     def __post_init__(self) -> None:
         if not 0.0 < self.pitch_limit < 0.5 * math.pi:
