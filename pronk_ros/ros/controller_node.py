@@ -72,6 +72,7 @@ class ControllerNode(SuiteNode):
         self.diagnostics = NodeDiagnostics(self)
         self.k_hat = self.step.initial_stiffness
         self.output_bias = self.step.initial_output_bias
+        self.warm_up()
         self.warm: Command | None = None
         self.answered = -1  # the stride of the last apex answered
         self.run = RunFollower()
@@ -96,6 +97,19 @@ class ControllerNode(SuiteNode):
         self.settle = self.create_timer(HISTORY_SETTLE, self.on_history_settled,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.settle.cancel()
+
+    def warm_up(self) -> None:
+        """Solve the scenario's initial apex once, before the ApexState reader exists: the
+        first solve loads the compiled kernels and lazy imports (over 5 s under load, which cost
+        a lockstep run its first stride), and the simulator starts the run only once this
+        reader is matched. The answer is dropped; the map it built is the one apex 0 uses."""
+        start = time.perf_counter()
+        try:
+            self.step.answer(ApexSample(0, self.step.scenario.initial), self.k_hat, None,
+                             self.output_bias)
+        except Exception as exc:  # noqa: BLE001  (the first apex reports a failing solve)
+            self.get_logger().warning(f"warm-up solve failed: {type(exc).__name__}: {exc}")
+        self.get_logger().info(f"ready: warm-up solve {time.perf_counter() - start:.3g} s")
 
     def estimate_timer(self):
         """The one-shot estimate timeout, stopped until an apex arms it. Wall time, whatever the

@@ -134,3 +134,23 @@ def test_lockstep_constant_torque_on_the_bilateral_contact_equals_the_runner(
         assert apex.speed == pytest.approx(record.apex.speed, abs=1e-9)
         assert apex.pitch == pytest.approx(record.apex.pitch, abs=1e-9)
     assert apexes[strides].height == pytest.approx(expected.apexes[-1].height, abs=1e-9)
+
+
+def test_the_controller_loads_its_kernels_before_the_run_can_start(ros_processes) -> None:
+    """The controller's first solve loads its compiled kernels (over 5 s under load: a lockstep
+    run missed its first command). It does it before its ApexState reader exists, so nothing is
+    loaded once the simulator, which waits for that reader, has started the run."""
+    controller = ros_processes.start_module(
+        "controller", "pronk_ros.ros.controller_node", "--ros-args", "-p",
+        "scenario:=stiffness_low_20", "-p", "wait_for_estimate:=false",
+        env={"NUMBA_DEBUG_CACHE": "1", "PYTHONUNBUFFERED": "1"})
+    sim = ros_processes.start_module(
+        "sim", "pronk_ros.ros.sim_node", "--ros-args", "-p", "scenario:=stiffness_low_20",
+        "-p", "plant:=slip", "-p", "strides:=2", "-p", "subscribers:=1", "-p",
+        "body_state_rate:=0.0")
+    assert sim.wait(120) == 0, sim.output
+    assert "missed_command" not in sim.output, sim.output
+    lines = controller.output.splitlines()
+    ready = next(i for i, line in enumerate(lines) if "ready: warm-up solve" in line)
+    loads = [i for i, line in enumerate(lines) if line.startswith("[cache] ")]  # or compiled
+    assert loads and max(loads) < ready, controller.output
