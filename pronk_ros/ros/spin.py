@@ -112,9 +112,9 @@ def spin_node(factory: Callable[[], SuiteNode], name: str,
     stride); a second one, or SIGTERM, abandons the run (`SuiteNode.abandoned`): it ends after
     the running callback, within a spin (0.1 s). No exception is raised into a callback and
     rclpy's own handlers are not installed: they shut the context down under a running
-    callback (a FATAL timer traceback when it was waiting for acknowledgements). Invalid or
-    unknown parameters exit with 1 and a one-line reason; ``node.summary()`` is logged at the
-    end.
+    callback (a FATAL timer traceback when it was waiting for acknowledgements). Once the nodes
+    have stopped, SIGINT is ignored until the process exits. Invalid or unknown parameters exit
+    with 1 and a one-line reason; ``node.summary()`` is logged at the end.
     """
     return spin_nodes([factory], name, args)
 
@@ -175,8 +175,10 @@ def spin_nodes(factories: Sequence[Callable[[], SuiteNode]], name: str,
             print(node.summary(), file=sys.stderr, flush=True)
             node.destroy_node()
         rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        signal.signal(signal.SIGTERM, previous[signal.SIGTERM])
+        # SIGINT stays ignored until the process has exited: there is nothing left to stop. Put
+        # back, Python's handler is reset to the default action at finalization, and a second
+        # Ctrl-C during the slow end of DDS (the launcher's after 10 s) killed the node: -2.
     return code
 
 
