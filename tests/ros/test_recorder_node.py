@@ -347,15 +347,18 @@ def test_sigkill_then_recover_keeps_a_gapless_prefix(tmp_path: Path, ros_process
     kept = len(apexes)
     assert apexes == list(range(kept)) and kept >= seen_before
     commands = [d.message.stride for d in run.anyreader[topics.LEG_COMMAND]]
-    # As surely on disk as the apexes seen before the kill (under load the recorder can lag
-    # on one topic: commands ran 19 strides behind the apexes in the lost last chunk once).
+    # As surely on disk as the apexes seen before the kill. With Fast DDS's 3 s heartbeat a
+    # datagram the recorder's full socket dropped stalled that topic until it was sent again:
+    # commands 0..1 kept of 40+ apexes in a loaded suite run. Reproduced with a 3 s heartbeat
+    # (102 commands of 249 apexes, 10 datagrams dropped); with the loopback profile's 100 ms,
+    # every apex's command was kept in 5 of 5 runs (850-6077 datagrams dropped, load 5-7).
     assert commands == list(range(len(commands))) and len(commands) >= seen_before - 1
     grid = run.stamps(topics.BODY_STATE, rate)
     assert grid == list(range(grid[0], grid[0] + len(grid))) and grid[0] == 1
     events = [d.message.stride for d in run.anyreader[topics.GAIT_EVENT]]
     assert sorted(set(events)) == list(range(max(events) + 1))
     print(f"SIGKILL after {seen_before}+ strides: recovered {sum(run.counts.values())} "
-          f"messages, strides 0..{kept - 1} without a gap")
+          f"messages, strides 0..{kept - 1} without a gap, commands 0..{len(commands) - 1}")
     # Later tests count /pronk/apex subscribers: outwait the killed recorder's DDS lease.
     started = time.monotonic()
     assert wait_until_gone(collector, "pronk_recorder", timeout=60)
