@@ -65,6 +65,7 @@ from pronk_ros.ros.environment import enforce_localhost
 from pronk_ros.ros.foxglove_live import LOOPBACK, FoxgloveLive, LiveViewError
 from pronk_ros.ros.launch import NodeSpec
 from pronk_ros.ros.node_parameters import Spec, declare_parameters
+from pronk_ros.ros.spin import signals_for_the_exit
 
 NAME = "pronk_recorder"
 DISCOVERY_PERIOD = 0.1  # s, wall clock
@@ -540,8 +541,7 @@ def main(args: list[str] | None = None) -> int:
             node.destroy_node()
         executor.shutdown()
         rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        signals_for_the_exit(previous)
     return code
 
 

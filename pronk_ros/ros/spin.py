@@ -175,11 +175,18 @@ def spin_nodes(factories: Sequence[Callable[[], SuiteNode]], name: str,
             print(node.summary(), file=sys.stderr, flush=True)
             node.destroy_node()
         rclpy.try_shutdown()
-        signal.signal(signal.SIGTERM, previous[signal.SIGTERM])
-        # SIGINT stays ignored until the process has exited: there is nothing left to stop. Put
-        # back, Python's handler is reset to the default action at finalization, and a second
-        # Ctrl-C during the slow end of DDS (the launcher's after 10 s) killed the node: -2.
+        signals_for_the_exit(previous)
     return code
+
+
+def signals_for_the_exit(previous: dict[int, Any]) -> None:
+    """At the end of a node's process: SIGTERM back to its ``previous`` handler (it ends a stuck
+    exit), SIGINT ignored until the process has exited (there is nothing left to stop). Python's
+    own SIGINT handler, put back, is reset to the default action at finalization, and a second
+    Ctrl-C during the slow end of DDS (the stop ladder's, 10 s after the first) killed a node
+    that had stopped: -2."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, previous[signal.SIGTERM])
 
 
 class OwnNode:
