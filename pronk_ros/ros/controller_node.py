@@ -156,6 +156,7 @@ class ControllerNode(SuiteNode):
     def follow(self, run_id: int) -> None:
         """Serve run ``run_id`` from now on, resuming from its latest estimate if one came."""
         self.estimates = {n: e for n, e in self.estimates.items() if e[2] == run_id}
+        self.adapter_seen = bool(self.estimates)  # another run's (stale) answers do not count
         if self.estimates:
             self.k_hat, output_bias, _, _ = self.estimates[max(self.estimates)]
             if output_bias is not None:

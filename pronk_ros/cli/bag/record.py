@@ -8,6 +8,7 @@ rosbag2-convention MCAP directory readable by `pronk bag info` and rosbag2-compa
 from __future__ import annotations
 
 import argparse
+import signal
 from collections.abc import Sequence
 
 from pronk_ros.bag.writer import COMPRESSIONS
@@ -118,4 +119,10 @@ def run(args: argparse.Namespace) -> int:
     from pronk_ros.ros.recorder_node import NAME, main
 
     argv: Sequence[str] = [NAME, *ros_arguments(args)]
-    return main(list(argv))
+    interrupt = signal.getsignal(signal.SIGINT)
+    try:
+        return main(list(argv))
+    finally:
+        # The recorder leaves SIGINT ignored for its process's exit; this process goes on
+        # (and its children would inherit the ignored SIGINT).
+        signal.signal(signal.SIGINT, interrupt)

@@ -199,9 +199,13 @@ def test_existing_bag_is_not_overwritten(tmp_path: Path,
                                          capsys: pytest.CaptureFixture[str]) -> None:
     (tmp_path / "taken").mkdir()
     (tmp_path / "taken" / "keep.txt").write_text("mine")
+    interrupt = signal.getsignal(signal.SIGINT)
     assert pronk(["bag", "record", "-a", "-o", str(tmp_path / "taken")]) == 1
     assert "already exists" in capsys.readouterr().err
     assert (tmp_path / "taken" / "keep.txt").read_text() == "mine"
+    # Before: the recorder left SIGINT ignored in this process, and every process the suite
+    # started afterwards inherited it (Ctrl-C tests ended 0 or 1 instead of 130).
+    assert signal.getsignal(signal.SIGINT) is interrupt
 
 
 def test_ros_arguments_keep_strings_strings() -> None:
