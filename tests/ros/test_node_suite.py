@@ -70,6 +70,9 @@ def test_lockstep_nodes_equal_the_in_process_runner(plant, adaptive, law, ros_pr
     sim = ros_processes.processes[-1]
     assert sim.wait(120) == 0, sim.output
     assert collector.wait_for(topics.LEG_COMMAND, strides + 1, timeout=10)
+    # The adapter's estimates come from another writer: a datagram repaired late holds them back
+    # after every command is in (CI: estimate 19 missing when the commands were all there).
+    assert not adaptive or collector.wait_for(topics.STIFFNESS, strides, timeout=10)
     apexes = {m.stride: m for m in collector.messages[topics.APEX]}
     commands = {m.stride: m for m in collector.messages[topics.LEG_COMMAND]}
     estimates = {m.stride: m for m in collector.messages[topics.STIFFNESS]}
