@@ -5,7 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
 from pronk_ros.ros.environment import ros_environment
 from pronk_ros.ros.processes import ManagedProcess, StopReport
@@ -68,7 +68,9 @@ class TopicCollector:
     """An in-process node that records every message of some topics, spun in a thread.
 
     ``qos`` None subscribes each topic with the profile it is published with (transient local
-    for topics of no suite node).
+    for topics of no suite node). ``infos[topic][i]`` is the DDS message info of
+    ``messages[topic][i]`` (``publication_sequence_number`` starts at 1 for each new writer).
+    A test reads only what it waited for: `wait_until` a predicate over what it will read.
     """
 
     def __init__(self, topics: dict[str, type], qos=None) -> None:
@@ -78,17 +80,23 @@ class TopicCollector:
         self.own = OwnNode("test_collector")
         self.node = self.own.node
         self.messages: dict[str, list] = {topic: [] for topic in topics}
+        self.infos: dict[str, list[dict]] = {topic: [] for topic in topics}
         self.subscriptions = {
-            topic: self.node.create_subscription(message_type, topic,
-                                                 self.messages[topic].append,
+            topic: self.node.create_subscription(message_type, topic, self._keeper(topic),
                                                  qos or TOPIC_QOS.get(topic, ANSWER_QOS))
             for topic, message_type in topics.items()}
         self.own.spin_in_background()
 
+    def _keeper(self, topic: str) -> Callable[[object, dict], None]:
+        messages, infos = self.messages[topic], self.infos[topic]
+
+        def keep(message: object, info: dict) -> None:
+            infos.append(info)  # first: a reader of messages[topic][i] finds infos[topic][i]
+            messages.append(message)
+        return keep
+
     def wait_matched(self, topic: str, publishers: int, timeout: float) -> bool:
         """True once the subscription to ``topic`` is matched with ``publishers`` writers."""
-        import time
-
         deadline = time.monotonic() + timeout
         while self.subscriptions[topic].get_publisher_count() < publishers:
             if time.monotonic() > deadline:
@@ -97,15 +105,65 @@ class TopicCollector:
         return True
 
     def wait_for(self, topic: str, count: int, timeout: float) -> bool:
-        import time
-
+        """True once ``count`` messages of ``topic`` are in (to read only those)."""
         deadline = time.monotonic() + timeout
         while len(self.messages[topic]) < count and time.monotonic() < deadline:
             time.sleep(0.02)
         return len(self.messages[topic]) >= count
 
+    def wait_until(self, holds: Callable[[], object], timeout: float, what: str,
+                   context: Callable[[], str] = lambda: "") -> None:
+        """Wait until ``holds()`` is true; else fail naming ``what`` with everything collected
+        (and ``context()``, e.g. a process's output)."""
+        deadline = time.monotonic() + timeout
+        while not holds():
+            if time.monotonic() > deadline:
+                raise AssertionError(f"not within {timeout:g} s: {what}\n"
+                                     f"collected: {self.describe()}\n{context()}")
+            time.sleep(0.02)
+
+    def wait_for_strides(self, strides: dict[str, Iterable[int]], timeout: float,
+                         context: Callable[[], str] = lambda: "") -> None:
+        """Wait until every topic has a message of each of its strides (field ``stride``)."""
+        wanted = {topic: set(numbers) for topic, numbers in strides.items()}
+
+        def missing() -> dict[str, list[int]]:
+            return {topic: sorted(numbers - {m.stride for m in self.messages[topic]})
+                    for topic, numbers in wanted.items()}
+        self.wait_until(lambda: not any(missing().values()), timeout,
+                        f"strides still missing {missing()}", context)
+
+    def describe(self) -> str:
+        """Per topic: how many messages, and the strides they carry (if they carry one)."""
+        parts = []
+        for topic, messages in self.messages.items():
+            strides = [m.stride for m in list(messages) if hasattr(m, "stride")]
+            parts.append(f"{topic}: {len(messages)}"
+                         + (f" (strides {spans(strides)})" if strides else ""))
+        return "; ".join(parts)
+
     def close(self) -> None:
         self.own.close()
+
+
+def published(output: str, node: str) -> dict[str, int]:
+    """{topic: messages} node ``node`` says it published as it stopped (its `published_line`),
+    in its process's output or in a launch's (lines prefixed ``[node] ``); {} if none (it was
+    killed, or has not stopped yet). What a collector must have once the node is gone."""
+    from pronk_ros.ros.launch import published_counts
+
+    return published_counts(output.replace(f"[{node}] ", ""), node)
+
+
+def spans(numbers: Iterable[int]) -> str:
+    """``0-4,6,9-10`` for 0 1 2 3 4 6 9 10 (sorted, duplicates kept once)."""
+    out: list[list[int]] = []
+    for n in sorted(set(numbers)):
+        if out and out[-1][1] == n - 1:
+            out[-1][1] = n
+        else:
+            out.append([n, n])
+    return ",".join(f"{a}" if a == b else f"{a}-{b}" for a, b in out)
 
 
 def answered(send: Callable[[], object], timeout: float = 30.0, attempt: float = 3.0):

@@ -60,25 +60,28 @@ def test_malformed_messages_are_rejected_counted_and_nothing_is_lost(
                                "-p", f"strides:={strides}", "-p", "subscribers:=3",
                                "-p", "body_state_rate:=0.0")
     assert ros_processes.processes[-1].wait(120) == 0
-    assert collector.wait_for(topics.LEG_COMMAND, strides + 1, timeout=10)
     expected = run_closed_loop(load_scenario("stiffness_low_20").with_changes(
         plant="slip", strides=strides))
+    collector.wait_for_strides({topics.LEG_COMMAND: [r.stride for r in expected.records]},
+                               timeout=30)
     commands = {m.stride: m for m in collector.messages[topics.LEG_COMMAND]}
     for record in expected.records:
         assert commands[record.stride].touchdown_angle == pytest.approx(
             record.solution.command.angle, abs=1e-9)
         assert commands[record.stride].map_stiffness == pytest.approx(record.stiffness,
                                                                       abs=1e-9)
-    deadline = time.monotonic() + 10
-    while time.monotonic() < deadline:
-        controller = counters(diagnostics.messages[topics.DIAGNOSTICS], "pronk_controller")
-        adapter = counters(diagnostics.messages[topics.DIAGNOSTICS], "pronk_adapter")
-        if controller.get("rejected_estimate") == 2 and adapter.get("rejected_apex") == 2:
-            break
-        time.sleep(0.2)
-    assert controller.get("rejected_apex") == 2 and controller.get("rejected_estimate") == 2
-    assert adapter.get("rejected_apex") == 2
-    assert "rejected StiffnessEstimate 1" in ros_processes.processes[0].output
+    rejected = {"pronk_controller": {"rejected_apex": 2, "rejected_estimate": 2},
+                "pronk_adapter": {"rejected_apex": 2}}
+
+    def reported() -> dict[str, dict[str, int]]:
+        return {node: {key: counters(diagnostics.messages[topics.DIAGNOSTICS], node).get(key)
+                       for key in keys} for node, keys in rejected.items()}
+    diagnostics.wait_until(lambda: reported() == rejected, timeout=30,
+                           what=f"the rejection counters {rejected} on /diagnostics",
+                           context=lambda: f"latest: {reported()}")
+    controller = ros_processes.processes[0]
+    assert controller.wait_for_output("rejected StiffnessEstimate 1", timeout=30), \
+        controller.output
 
 
 def test_killed_adapter_is_survived_and_a_restarted_one_resumes(
@@ -97,7 +100,7 @@ def test_killed_adapter_is_survived_and_a_restarted_one_resumes(
     assert collector.wait_for(topics.APEX, killed_at + 40, timeout=60), "the run stalled"
     assert (controller.wait_for_output("not waiting until it answers", timeout=10)
             or "adapter gone" in controller.output), controller.output
-    restarted_at = len(collector.messages[topics.APEX])
+    restarted_at = max(m.stride for m in collector.messages[topics.APEX])
     restarted = ros_processes.start_module("adapter2", "pronk_ros.ros.adapter_node",
                                            "--ros-args", "-p", "scenario:=stiffness_low_20")
 
@@ -107,8 +110,9 @@ def test_killed_adapter_is_survived_and_a_restarted_one_resumes(
     deadline = time.monotonic() + 60
     while len(fresh()) < 20 and time.monotonic() < deadline:
         time.sleep(0.1)
-    resumed = fresh()
-    assert len(resumed) >= 20, restarted.output
+    resumed = fresh()[:20]
+    assert len(resumed) == 20, restarted.output
+    collector.wait_for_strides({topics.LEG_COMMAND: [m.stride for m in resumed]}, timeout=30)
     used = {m.stride: m.map_stiffness for m in collector.messages[topics.LEG_COMMAND]}
     later = [m for m in resumed if m.stride in used]
     # Realtime: an estimate that comes after its deadline is not used, most are.
@@ -149,12 +153,14 @@ def test_a_restarted_controller_answers_with_the_latest_estimate_of_the_adapters
     assert (answer.stride, answer.map_stiffness) == (stride, stiffnesses[-1]), controller.output
 
 
-def test_killed_controller_makes_the_simulator_fall_back(ros_processes) -> None:
+def test_killed_controller_makes_the_simulator_fall_back(ros_processes,
+                                                         collector_factory) -> None:
+    collector = collector_factory({topics.LEG_COMMAND: LegCommand})
     start_suite(ros_processes, "slip", 150, listeners=1, adapter=False,
                 sim_args=("-p", "mode:=realtime", "-p", "rate_factor:=8.0",
                           "-p", "on_fall:=reset"))
     controller, sim = ros_processes.processes
-    time.sleep(3.0)
+    assert collector.wait_for(topics.LEG_COMMAND, 5, timeout=120), sim.output  # was: 3 s
     controller.send(signal.SIGKILL)
     ros_processes.allow_abnormal_exit("controller")
     assert sim.wait(120) == 0, sim.output

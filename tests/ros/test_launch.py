@@ -17,7 +17,7 @@ import pytest
 from pronk_ros.cli import main
 from pronk_ros.ros.environment import ros_environment
 from pronk_ros.ros.launch import format_value, parse_overrides
-from tests.harness import start_launch
+from tests.harness import published, start_launch
 
 pytestmark = pytest.mark.ros
 
@@ -284,16 +284,25 @@ def test_a_killed_controller_is_respawned_and_resumes_from_the_last_estimate(
     pid = int(read_until(launcher, r"pronk_controller \(pid (\d+)\)", lines)[1])
     assert collector.wait_for(topics.LEG_COMMAND, 30, timeout=120), "".join(lines)
     os.kill(pid, signal.SIGKILL)
-    answered = max(m.stride for m in collector.messages[topics.LEG_COMMAND])
     read_until(launcher, r"respawned pronk_controller \(pid \d+, 1/3\)", lines)
     rest, _ = launcher.communicate(timeout=240)
     output = "".join(lines) + rest
     assert launcher.returncode == 0, output
     assert "respawns:         1" in output and "pronk_sim: 150 strides" in output, output
+    # Every node has stopped: what the respawned controller (a new writer: its sequence
+    # numbers start again at 1) and the adapter say they published is all in, or on its way.
+    answers = published(output, "pronk_controller")[topics.LEG_COMMAND]
+    sent = published(output, "pronk_adapter")[topics.STIFFNESS]
+    collector.wait_until(
+        lambda: (len(collector.messages[topics.STIFFNESS]) >= sent and [
+            i["publication_sequence_number"] for i in collector.infos[topics.LEG_COMMAND][
+                -answers:]] == list(range(1, answers + 1))),
+        timeout=30, what=f"the respawned controller's {answers} commands and {sent} estimates",
+        context=lambda: output)
     commands = collector.messages[topics.LEG_COMMAND]
     estimates = collector.messages[topics.STIFFNESS]
-    # The first answer of the new process (the killed one may have sent one more in flight).
-    resumed = next(m for m in commands if m.stride > answered + 1)
+    resumed = commands[-answers]  # the first answer of the new process
+    answered = commands[-answers - 1].stride  # the last one of the killed process
     before = [m.stiffness for m in estimates if m.stride <= resumed.stride]
     initial = load_scenario("stiffness_low_20").map_params().stiffness
     assert resumed.map_stiffness == before[-1] != initial, (resumed, before[-3:])

@@ -69,10 +69,13 @@ def test_lockstep_nodes_equal_the_in_process_runner(plant, adaptive, law, ros_pr
                 composed=plant == "slip" and law == "mit2")
     sim = ros_processes.processes[-1]
     assert sim.wait(120) == 0, sim.output
-    assert collector.wait_for(topics.LEG_COMMAND, strides + 1, timeout=10)
-    # The adapter's estimates come from another writer: a datagram repaired late holds them back
-    # after every command is in (CI: estimate 19 missing when the commands were all there).
-    assert not adaptive or collector.wait_for(topics.STIFFNESS, strides, timeout=10)
+    # Three writers: a datagram repaired late holds one topic back after another is all in
+    # (CI: estimate 19 missing when the commands were all there). Wait for every stride read.
+    answered = [r.stride for r in expected.records]
+    collector.wait_for_strides({topics.APEX: range(strides + 1),
+                                topics.LEG_COMMAND: {*answered, strides},
+                                topics.STIFFNESS: [n for n in answered if n > 0 and adaptive]},
+                               timeout=30)
     apexes = {m.stride: m for m in collector.messages[topics.APEX]}
     commands = {m.stride: m for m in collector.messages[topics.LEG_COMMAND]}
     estimates = {m.stride: m for m in collector.messages[topics.STIFFNESS]}
@@ -126,7 +129,9 @@ def test_lockstep_constant_torque_on_the_bilateral_contact_equals_the_runner(
     start_suite(ros_processes, "slimpod", strides, listeners=3, scenario=str(path))
     sim = ros_processes.processes[-1]
     assert sim.wait(120) == 0, sim.output
-    assert collector.wait_for(topics.LEG_COMMAND, strides + 1, timeout=10)
+    collector.wait_for_strides({topics.APEX: range(strides + 1),
+                                topics.LEG_COMMAND: [r.stride for r in expected.records]},
+                               timeout=30)
     apexes = {m.stride: m for m in collector.messages[topics.APEX]}
     commands = {m.stride: m for m in collector.messages[topics.LEG_COMMAND]}
     for record in expected.records:
