@@ -74,22 +74,30 @@ def collector_factory(ros_domain: int) -> Iterator:
 
 
 RECORDED_SCENARIO = "stiffness_low_20"
+SLIMPOD_STRIDES = 4
 
 
 @pytest.fixture(scope="session")
 def recorded_run_bag(tmp_path_factory, ros_domain: int):
     """A real recording: `pronk launch` of 15 SLIP strides of RECORDED_SCENARIO, with bag."""
-    import sys
-
-    from pronk_ros.ros.environment import ros_environment
+    from tests.harness import launch_with_bag
 
     bag = tmp_path_factory.mktemp("recorded") / "run"
-    result = subprocess.run(
-        [sys.executable, "-m", "pronk_ros.cli", "launch", "--scenario", RECORDED_SCENARIO,
-         "--param", "pronk_sim:plant:=slip", "--strides", "15", "--bag", str(bag),
-         "--no-colour", "--domain-id", str(ros_domain)],
-        env=ros_environment(domain_id=ros_domain), capture_output=True, text=True, timeout=180)
-    assert result.returncode == 0, result.stdout + result.stderr
+    launch_with_bag(bag, ros_domain, "--scenario", RECORDED_SCENARIO, "--param",
+                    "pronk_sim:plant:=slip", "--strides", "15")
+    return bag
+
+
+@pytest.fixture(scope="session")
+def slimpod_run_bag(tmp_path_factory, ros_domain: int):
+    """A real recording of the default plant and its robot view: `pronk launch` of
+    SLIMPOD_STRIDES Slimpod strides of RECORDED_SCENARIO, with bag (read it, never change it:
+    the robot-view and the Foxglove tests share it)."""
+    from tests.harness import launch_with_bag
+
+    bag = tmp_path_factory.mktemp("slimpod") / "run"
+    launch_with_bag(bag, ros_domain, "--scenario", RECORDED_SCENARIO, "--strides",
+                    str(SLIMPOD_STRIDES))
     return bag
 
 

@@ -6,6 +6,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
 
 from pronk_ros.ros.environment import ros_environment
 from pronk_ros.ros.processes import ManagedProcess, StopReport
@@ -19,6 +20,17 @@ def start_launch(domain_id: int, *args: str, cwd: str | None = None) -> subproce
          str(domain_id), *args],
         env=ros_environment(domain_id=domain_id), stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT, text=True, cwd=cwd)
+
+
+def launch_with_bag(bag: Path, domain_id: int, *args: str) -> str:
+    """``pronk launch --no-colour --domain-id DOMAIN ARGS --bag BAG`` run to its end in the
+    test's ROS domain; its stdout, after checking it exited 0."""
+    result = subprocess.run(
+        [sys.executable, "-m", "pronk_ros.cli", "launch", "--no-colour", "--domain-id",
+         str(domain_id), *args, "--bag", str(bag)],
+        env=ros_environment(domain_id=domain_id), capture_output=True, text=True, timeout=240)
+    assert result.returncode == 0, result.stdout + result.stderr
+    return result.stdout
 
 
 class ProcessHarness:

@@ -203,13 +203,8 @@ def test_a_launch_serves_the_recorded_channels_live_on_loopback(tmp_path: Path,
 
 
 @pytest.mark.ros
-def test_bag_play_serves_the_bag_live(tmp_path: Path, ros_domain: int) -> None:
-    bag = tmp_path / "played"
-    recorded = subprocess.run(
-        [sys.executable, "-m", "pronk_ros.cli", "launch", "--scenario", "stiffness_low_20",
-         "--strides", "6", "--bag", str(bag), "--no-colour", "--domain-id", str(ros_domain)],
-        env=ros_environment(domain_id=ros_domain), capture_output=True, text=True, timeout=240)
-    assert recorded.returncode == 0, recorded.stdout + recorded.stderr
+def test_bag_play_serves_the_bag_live(slimpod_run_bag: Path, ros_domain: int) -> None:
+    bag = slimpod_run_bag
     port = free_port()
     play = subprocess.Popen(
         [sys.executable, "-m", "pronk_ros.cli", "bag", "play", str(bag), "--foxglove",

@@ -11,6 +11,7 @@ import pytest
 from pronk_msgs.msg import ApexState
 
 from pronk_ros.ros import topics
+from tests.harness import published
 from tests.ros.test_node_suite import start_suite
 
 pytestmark = pytest.mark.ros
@@ -72,6 +73,9 @@ def test_sim_time_is_monotonic_when_the_simulator_overruns(ros_processes,
     assert sim.wait(120) == 0, sim.output
     overruns = re.search(r"sim_overrun=(\d+)", sim.output)
     assert overruns and int(overruns.group(1)) >= 1, sim.output
+    clocks = published(sim.output, "pronk_sim")[topics.CLOCK]
+    collector.wait_until(lambda: len(collector.messages[topics.CLOCK]) >= clocks, timeout=30,
+                         what=f"the {clocks} /clock messages the simulator published")
     stamps = [m.clock.sec + 1e-9 * m.clock.nanosec for m in collector.messages[topics.CLOCK]]
     assert len(stamps) > 100
     backwards = [(a, b) for a, b in zip(stamps, stamps[1:], strict=False) if b < a]

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 from collections import defaultdict
 from pathlib import Path
 
@@ -13,7 +11,6 @@ import pytest
 from pronk_ros.core.robot_geometry import CONE_TOLERANCE, FRICTION, ToeState
 from pronk_ros.core.scenario import load_scenario
 from pronk_ros.ros import topics
-from pronk_ros.ros.environment import ros_environment
 from pronk_ros.ros.robot_markers import (
     BODY,
     FORCES,
@@ -24,22 +21,12 @@ from pronk_ros.ros.robot_markers import (
     pitch_of,
 )
 from tests.bag.bag_samples import read_anyreader
-
-STRIDES = 4
+from tests.conftest import RECORDED_SCENARIO, SLIMPOD_STRIDES
+from tests.harness import launch_with_bag
 
 
 def stamp_ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
-
-
-def launch(bag: Path, domain: int, *args: str) -> str:
-    result = subprocess.run(
-        [sys.executable, "-m", "pronk_ros.cli", "launch", "--scenario", "stiffness_low_20",
-         "--strides", str(STRIDES), "--bag", str(bag), "--no-colour", "--domain-id",
-         str(domain), *args],
-        env=ros_environment(domain_id=domain), capture_output=True, text=True, timeout=240)
-    assert result.returncode == 0, result.stdout + result.stderr
-    return result.stdout
 
 
 def recorded(bag: Path) -> dict[str, list]:
@@ -68,16 +55,13 @@ def colour_state(marker) -> ToeState:
 
 
 @pytest.mark.ros
-def test_a_recorded_run_shows_the_robot_where_the_body_state_puts_it(tmp_path: Path,
-                                                                     ros_domain: int) -> None:
-    bag = tmp_path / "run"
-    launch(bag, ros_domain)
-    messages = recorded(bag)
+def test_a_recorded_run_shows_the_robot_where_the_body_state_puts_it(slimpod_run_bag) -> None:
+    messages = recorded(slimpod_run_bag)
     bodies, arrays, tfs = (messages[topics.BODY_STATE], messages[topics.ROBOT_MARKERS],
                            messages[topics.TF])
     events = messages[topics.GAIT_EVENT]
     assert len(bodies) > 50 and len(arrays) == len(tfs) == len(bodies)
-    hip_offsets = load_scenario("stiffness_low_20").slimpod_params().hip_offsets
+    hip_offsets = load_scenario(RECORDED_SCENARIO).slimpod_params().hip_offsets
     (static,) = messages[topics.TF_STATIC]
     assert [(t.header.frame_id, t.child_frame_id, t.transform.translation.x)
             for t in static.transforms] == [("body", hip_frame(i), d)
@@ -122,7 +106,8 @@ def test_a_recorded_run_shows_the_robot_where_the_body_state_puts_it(tmp_path: P
 @pytest.mark.ros
 def test_no_robot_view_records_no_markers_and_no_tf(tmp_path: Path, ros_domain: int) -> None:
     bag = tmp_path / "plain"
-    launch(bag, ros_domain, "--no-robot-view")
+    launch_with_bag(bag, ros_domain, "--scenario", RECORDED_SCENARIO, "--strides",
+                    str(SLIMPOD_STRIDES), "--no-robot-view")
     messages = recorded(bag)
     assert messages[topics.BODY_STATE]
     assert not {topics.ROBOT_MARKERS, topics.TF, topics.TF_STATIC} & set(messages)
