@@ -276,6 +276,40 @@ def _solve_on(status: npt.NDArray[np.int64], h: npt.NDArray[np.float64],
 
 
 @njit(**_JIT)
+def normal_equations(a: npt.NDArray[np.float64], target: npt.NDArray[np.float64],
+                     weights: npt.NDArray[np.float64], regularisation: float,
+                     work: npt.NDArray[np.float64]) -> None:
+    """H = A^T W^2 A + lambda I into work[:, 0:3] and g = A^T W^2 b into work[:, 6]."""
+    h = work[:, 0:3]
+    g = work[:, 6]
+    n = a.shape[1]
+    for i in range(n):
+        for j in range(i, n):
+            acc = 0.0
+            for r in range(3):
+                acc += a[r, i] * weights[r] * weights[r] * a[r, j]
+            h[i, j] = acc
+            h[j, i] = acc
+        h[i, i] += regularisation
+        acc = 0.0
+        for r in range(3):
+            acc += a[r, i] * weights[r] * weights[r] * target[r]
+        g[i] = acc
+
+
+@njit(**_JIT)
+def solve_on_active_set(status: npt.NDArray[np.int64], lower: npt.NDArray[np.float64],
+                        upper: npt.NDArray[np.float64], active: npt.NDArray[np.bool_],
+                        x: npt.NDArray[np.float64], work: npt.NDArray[np.float64],
+                        free: npt.NDArray[np.int64]) -> None:
+    """The box least squares of work's normal equations (normal_equations) on one given active
+    set (status per unknown: 0 free, +1 at upper, -1 at lower) into x, whether or not that set
+    satisfies the KKT conditions: a smooth function of H, g and the bounds."""
+    _solve_on(status, work[:, 0:3], work[:, 6], lower, upper, active, x, work[:, 7],
+              work[:, 3:6], free, math.inf, math.inf)
+
+
+@njit(**_JIT)
 def _box_least_squares(a: npt.NDArray[np.float64], target: npt.NDArray[np.float64],
                        weights: npt.NDArray[np.float64], regularisation: float,
                        lower: npt.NDArray[np.float64], upper: npt.NDArray[np.float64],
@@ -301,18 +335,7 @@ def _box_least_squares(a: npt.NDArray[np.float64], target: npt.NDArray[np.float6
     for i in range(n):
         if active[i]:
             n_active += 1
-    for i in range(n):
-        for j in range(i, n):
-            acc = 0.0
-            for r in range(3):
-                acc += a[r, i] * weights[r] * weights[r] * a[r, j]
-            h[i, j] = acc
-            h[j, i] = acc
-        h[i, i] += regularisation
-        acc = 0.0
-        for r in range(3):
-            acc += a[r, i] * weights[r] * weights[r] * target[r]
-        g[i] = acc
+    normal_equations(a, target, weights, regularisation, work)
     scale = 1e-12 * (1.0 + abs(g[0]) + abs(g[1]) + abs(g[2]))
     slack = 0.0
     for i in range(n):

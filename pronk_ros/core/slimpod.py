@@ -16,13 +16,17 @@ deterministic, continuous function of the apex.
 
 With `SlimpodOptions.tolerance` the stance is integrated instead by the embedded
 Bogacki-Shampine 3(2) pair with step-size control, events located by the same iteration on the
-step's cubic Hermite interpolant (third order as the step): at tolerance 1e-6 it takes 295
-right-hand sides per stride where RK4 takes 596 (honest contact, Table 2 grid) for an apex of
-about the same accuracy. Its stride map is not smooth enough for Newton: a step over the
-tolerance is redone with a shorter length, and on the unilateral contact that length moves
-steeply with the apex (by 0.1 % for an apex 1e-7 m higher; the cause is not isolated), so that
-the next apex moves by up to ~1e-5 between apexes 1e-7 m apart (without redos the map is smooth
-but the kinks' error goes uncontrolled: 2-8x RK4's error at half its cost).
+step's cubic Hermite interpolant (third order as the step). Its right-hand side is smooth
+within every step: the active set of the least squares (each torque free, at its motor limit or
+at its friction-cone bound) and the unclipped leg forces are frozen from step to step, and each
+leg's distance to its next switch (a free torque reaching a bound, a bound's multiplier
+reaching zero, the cone and limit bounds crossing, the cone closing: a slip) is a guard. A
+switch is located by two secant steps (a fixed number, so that the stride map stays smooth;
+the right-hand side is continuous across it) and the new set is the exact solve's just after
+it (at the switch both sets solve the problem). The next apex is then a smooth function of the
+apex (second differences over 1e-7 m ~1e-14; with the active set chosen at every evaluation
+they were up to 1e-6, which stalled Newton): at tolerance 1e-6 it takes 356 right-hand sides
+per stride where RK4 takes 631 (honest contact, the P6 fixed point's command).
 
 Template stance (the virtual leg from the COM to the virtual toe) runs from the template
 touchdown (COM at r_td cos theta_td) through the virtual bottom (r_v_dot = 0, where the
@@ -49,6 +53,8 @@ from pronk_ros.core.embedding import (
     EmbeddingSettings,
     _box_least_squares,
     cone_torque_interval,
+    normal_equations,
+    solve_on_active_set,
     touchdown_leg_angle,
 )
 from pronk_ros.core.errors import InvalidParameterError
@@ -88,8 +94,8 @@ class SlimpodOptions:
         cone |F_t| <= mu F_n as a bound on each hip torque (an interval per leg, exact), so
         the wrench is fitted by priority within the cones. A toe that no torque within the
         motor limit keeps in its cone ends the stride as a `slip` failure (detected at the
-        integrator step where it first happens, ~1 ms; adaptive: at the end of the step in one
-        of whose stages it does): with massless legs a sliding toe has no dynamics of its own,
+        integrator step where it first happens, ~1 ms; adaptive: located as the event of the
+        cone closing): with massless legs a sliding toe has no dynamics of its own,
         and a gait that needs more friction than mu is not one the robot can run. None: no
         cone (the ablation).
     step_fraction : float
@@ -97,9 +103,9 @@ class SlimpodOptions:
     tolerance : float or None
         None (the default): fixed-step classical Runge-Kutta. A number: the adaptive
         Bogacki-Shampine 3(2) integrator with this relative tolerance (absolute: times the
-        state's scales l0, 1 rad, sqrt(g l0), sqrt(g / l0), m g l0) and steps of at most 0.2
-        over the fastest natural frequency; faster, but its stride map jumps by up to ~1e-5
-        between nearby apexes (module docstring), too rough for stability.py's Newton.
+        state's scales l0, 1 rad, sqrt(g l0), sqrt(g / l0), m g l0), steps of at most 0.2
+        over the fastest natural frequency and the least squares' active-set switches located
+        as events (module docstring).
     """
 
     pitch_limit: float = math.radians(60.0)
@@ -184,10 +190,14 @@ _N_STATE = 8
 _AUX_SAT, _AUX_FERR, _AUX_MERR, _AUX_R = 0, 1, 2, 3  # leg lengths: three entries
 # Per-leg ground reaction on the toe (normal, tangential) [N]; friction-bound and slip flags.
 _AUX_FN, _AUX_FT, _AUX_CONE, _AUX_SLIP = 6, 9, 12, 13
-_N_AUX = 14
-# Guards, event when a value goes from >= 0 to < 0: legs (3), bottom, virtual lift-off, apex.
-_G_BOTTOM, _G_LIFTOFF, _G_APEX = 3, 4, 5
-_N_GUARDS = 6
+# Per-leg distance to the next active-set switch and which switch it is (_SW_*).
+_AUX_MARGIN, _AUX_KIND = 14, 17
+_N_AUX = 20
+_SW_LOWER, _SW_UPPER, _SW_FREE, _SW_SOURCE, _SW_SLIP = 0, 1, 2, 3, 4
+# Guards, event when a value goes from >= 0 to < 0: legs (3), bottom, virtual lift-off, apex,
+# the adaptive integrator's active-set switches per leg (3; _rhs's margins).
+_G_BOTTOM, _G_LIFTOFF, _G_APEX, _G_SWITCH = 3, 4, 5, 6
+_N_GUARDS = 9
 # Event kinds.
 _EV_TOUCHDOWN, _EV_BOTTOM, _EV_LIFTOFF, _EV_APEX = 0, 1, 2, 3
 _EVENT_NAMES = ("touchdown", "bottom", "liftoff", "apex")
@@ -199,8 +209,7 @@ _MAX_EVENTS = 16
 # Per-leg contact extremes over the leg's contact: min normal force, max |tangential| / normal,
 # peak |hip torque|, contact flag.
 _O_FN_MIN, _O_RATIO, _O_TAU_PEAK, _O_TOUCHED = 22, 25, 28, 31
-_O_SLIP_SEEN = 34  # a stage of the last accepted step found a toe out of its cone
-_N_OUT = 35
+_N_OUT = 34
 # Normal force below which the friction ratio of a sample is not taken (lift-off) [m g].
 _RATIO_FLOOR = 1e-6
 # Trajectory record: t, y, z, alpha, y_dot, z_dot, alpha_dot, phase, r (3), tau (3), phi (3).
@@ -217,8 +226,58 @@ _TABLEAU = np.array([[0.0, 0.0, 0.0, 0.0],
                      [2 / 9, 1 / 3, 4 / 9, 0.0]])
 _ERROR = np.array([-5 / 72, 1 / 12, 1 / 9, -1 / 8])
 _ERROR_ORDER = 3
+# After an active-set switch the new set is chosen this many largest steps ahead; margins
+# this far below zero at a step's start count as zero.
+_SWITCH_LOOKAHEAD = 1e-3
+_SWITCH_ITERATIONS = 2  # secant steps that locate a switch (a fixed number: smooth)
+_MARGIN_ROUNDING = 1e-9
 _MAX_REDOS = 3  # redone steps per step, each with the length its predecessor's error asks
 _ADAPTIVE_MAX_STEP = 0.2  # largest adaptive step over the fastest natural frequency
+
+
+@njit(**_JIT)
+def _switch_margins(x: npt.NDArray[np.float64], status: npt.NDArray[np.int64],
+                    source: npt.NDArray[np.int64], lower: npt.NDArray[np.float64],
+                    upper: npt.NDArray[np.float64], cone_lo: npt.NDArray[np.float64],
+                    cone_hi: npt.NDArray[np.float64], load: npt.NDArray[np.float64],
+                    active: npt.NDArray[np.bool_], work: npt.NDArray[np.float64],
+                    fitted: bool, limit: float, constrained: bool,
+                    aux: npt.NDArray[np.float64]) -> None:
+    """Each leg's distance to the next switch of its active set into aux (_rhs's margins).
+
+    x, status and source are the solution on the frozen set, lower and upper the torque
+    bounds (limit and cone intersected), cone_lo and cone_hi the cone's interval, load the
+    leg force over m g; fitted: the torques fit the wrench (multipliers from work's normal
+    equations), else they are the torques nearest zero (multiplier x).
+    """
+    for i in range(3):
+        if not active[i]:
+            continue
+        st = status[i]
+        if st == 0:
+            margin, kind = x[i] - lower[i], _SW_LOWER
+            if upper[i] - x[i] < margin:
+                margin, kind = upper[i] - x[i], _SW_UPPER
+        else:
+            grad = x[i]
+            if fitted:
+                grad = -work[i, 6]
+                for j in range(3):
+                    grad += work[i, j] * x[j]
+            margin, kind = -st * grad, _SW_FREE
+            if st > 0:
+                other = limit - cone_hi[i] if source[i] != 0 else cone_hi[i] - limit
+            else:
+                other = cone_lo[i] + limit if source[i] != 0 else -limit - cone_lo[i]
+            if other < margin:
+                margin, kind = other, _SW_SOURCE
+        if constrained and load[i] > 0.0:
+            # The cone closes (it shrinks to {0} with the load: measured relative to it).
+            width = (min(limit, cone_hi[i]) - max(-limit, cone_lo[i])) / load[i]
+            if width < margin:
+                margin, kind = width, _SW_SLIP
+        aux[_AUX_MARGIN + i] = margin
+        aux[_AUX_KIND + i] = kind
 
 
 @njit(**_JIT)
@@ -226,15 +285,25 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
          geo: npt.NDArray[np.float64], par: npt.NDArray[np.float64],
          ds: npt.NDArray[np.float64], tau: npt.NDArray[np.float64],
          aux: npt.NDArray[np.float64], sc: npt.NDArray[np.float64],
-         active: npt.NDArray[np.bool_], free: npt.NDArray[np.int64]) -> None:
+         active: npt.NDArray[np.bool_], free: npt.NDArray[np.int64], select: bool) -> None:
     """Body accelerations under the leg forces and the embedding controller's hip torques.
 
-    sc (3, 16) is scratch: the scaled wrench matrix, target, solver workspace, solution, joint
-    rates and the torque bounds; free (6,) the solver's index scratch and its warm start (the
-    active set of the previous solve). tau receives the hip torques [N m], aux the diagnostics
-    listed at _AUX_*. With constrained contact (unilateral or a friction cone) each leg's torque is
-    bounded by its motor limit and by the interval that keeps its toe in the cone; after the
-    virtual lift-off the legs hold the torque nearest zero in that interval.
+    sc (3, 21) is scratch: the scaled wrench matrix, target, solver workspace, solution, joint
+    rates, the torque bounds, the cone's torque interval, the frozen bounds and the leg loads;
+    free (9,) the solver's index scratch, its active set (per leg 0 free, +1 at the upper
+    bound, -1 at the lower) and each bound's source (1 the cone, 0 the limit). tau receives the
+    hip torques [N m], aux the diagnostics listed at _AUX_*. With constrained contact
+    (unilateral or a friction cone) each leg's torque is bounded by its motor limit and by the
+    interval that keeps its toe in the cone; after the virtual lift-off the legs hold the
+    torque nearest zero in that interval.
+
+    select: the active set is chosen by the exact solve (the previous one tried first), the
+    unilateral leg force is clipped at 0 and a toe no torque keeps in its cone is a slip.
+    Otherwise the active set and the bound sources are frozen: the torques solve the least
+    squares on that set, the leg forces are not clipped, and aux[_AUX_MARGIN + i] is leg i's
+    distance to its next switch (free torque to a bound, a bound's multiplier to 0, the cone
+    and limit bounds crossing, the cone closing; aux[_AUX_KIND + i] says which): a smooth
+    right-hand side whose switches are located as events (margins are computed either way).
     """
     y, z, al, yd, zd, ald = s[0], s[1], s[2], s[3], s[4], s[5]
     m, g, l0 = par[_M], par[_G], par[_L0]
@@ -270,6 +339,8 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
     aux[_AUX_CONE] = 0.0
     n_contact = 0
     for i in range(3):
+        aux[_AUX_MARGIN + i] = 1.0
+        aux[_AUX_KIND + i] = -1.0
         tau[i] = 0.0
         aux[_AUX_FN + i] = aux[_AUX_FT + i] = 0.0
         d = par[_D + i]
@@ -292,7 +363,7 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
         hyd, hzd = yd - ez * ald, zd + ey * ald
         rd = ny * hyd + nz * hzd
         f = par[_K + i] * (l0 - r) - par[_B + i] * rd
-        if par[_UNILATERAL] != 0.0 and f < 0.0:
+        if par[_UNILATERAL] != 0.0 and f < 0.0 and select:
             f = 0.0
         fy += f * ny
         fz += f * nz
@@ -307,28 +378,55 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
         aux[_AUX_FN + i] = f * nz
         aux[_AUX_FT + i] = f * ny
         lower[i], upper[i] = -limit, limit
+        sc[i, 16], sc[i, 17] = -math.inf, math.inf
         if constrained:
             c_lo, c_hi = cone_torque_interval(f, ny, nz, r, mu)
+            sc[i, 16], sc[i, 17] = c_lo / mgl, c_hi / mgl
             lower[i] = max(lower[i], c_lo / mgl)
             upper[i] = min(upper[i], c_hi / mgl)
-            if lower[i] > upper[i] + 1e-12 * (limit + 1e-3):
+            if select and lower[i] > upper[i] + 1e-12 * (limit + 1e-3):
                 slip = True  # the stride ends at this step; keep a torque within the limit
                 lower[i] = upper[i] = min(limit, max(-limit, lower[i]))
-            upper[i] = max(upper[i], lower[i])
+            if select:
+                upper[i] = max(upper[i], lower[i])
+        sc[i, 20] = f / mg  # the leg's load, for the cone's margin
     if mode == _IDEAL:
         fy, fz, mm = gy, gz, moment_star
     elif torque_free and n_contact > 0:
         x = sc[:, 12]
+        work = sc[:, 4:12]
+        status, source = free[3:6], free[6:9]
+        bound_lo, bound_hi = sc[:, 16], sc[:, 17]  # the cone's interval (scaled)
+        if not select:  # the frozen bounds: each bound from its source
+            for i in range(3):
+                sc[i, 18] = bound_lo[i] if source[i] != 0 else -limit
+                sc[i, 19] = bound_hi[i] if source[i] != 0 else limit
         if tphase != _FLIGHT:
             target = sc[:, 3]
             target[0] = (gy - fy) / mg
             target[1] = (gz - fz) / mg
             target[2] = (moment_star - mm) / mgl
-            _box_least_squares(a, target, par[_W:_W + 3], par[_LAMBDA], lower, upper, active,
-                               x, sc[:, 4:12], free[0:3], free[3:6])
+            if select:
+                _box_least_squares(a, target, par[_W:_W + 3], par[_LAMBDA], lower, upper,
+                                   active, x, work, free[0:3], status)
+            else:
+                normal_equations(a, target, par[_W:_W + 3], par[_LAMBDA], work)
+                solve_on_active_set(status, sc[:, 18], sc[:, 19], active, x, work, free[0:3])
         else:
             for i in range(3):
+                if not select:
+                    x[i] = 0.0 if status[i] == 0 else (sc[i, 19] if status[i] > 0
+                                                      else sc[i, 18])
+                    continue
                 x[i] = min(upper[i], max(lower[i], 0.0)) if active[i] else 0.0
+                status[i] = 0 if not active[i] or lower[i] <= 0.0 <= upper[i] else (
+                    1 if upper[i] < 0.0 else -1)
+        if select:
+            for i in range(3):
+                source[i] = 1 if ((status[i] > 0 and upper[i] < limit)
+                                  or (status[i] < 0 and lower[i] > -limit)) else 0
+        _switch_margins(x, status, source, lower, upper, bound_lo, bound_hi, sc[:, 20], active,
+                        work, tphase != _FLIGHT, limit, constrained, aux)
         cone_bound = False
         for i in range(3):
             if active[i]:
@@ -387,6 +485,8 @@ def _guards(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
     out[_G_BOTTOM] = -(vy * yd + z * zd) / rv if tphase == _COMPRESSION else 1.0
     out[_G_LIFTOFF] = par[_R_LO] - rv if tphase == _DECOMPRESSION else 1.0
     out[_G_APEX] = zd if tphase == _FLIGHT else 1.0
+    for i in range(3):
+        out[_G_SWITCH + i] = 1.0  # the adaptive kernel sets the active-set margins
 
 
 @njit(**_JIT)
@@ -403,7 +503,7 @@ def _rk4(s: npt.NDArray[np.float64], h: float, k1: npt.NDArray[np.float64],
         prev = k1 if stage == 0 else k[stage - 1]
         for j in range(_N_STATE):
             tmp[j] = s[j] + c * prev[j]
-        _rhs(tmp, legs, geo, par, k[stage], tau, aux, sc, active, free)
+        _rhs(tmp, legs, geo, par, k[stage], tau, aux, sc, active, free, True)
     for j in range(_N_STATE):
         out[j] = s[j] + h / 6.0 * (k1[j] + 2.0 * k[0, j] + 2.0 * k[1, j] + k[2, j])
     stats[_O_RHS] += 3.0
@@ -421,10 +521,8 @@ def _trial_step(s: npt.NDArray[np.float64], h: float, k: npt.NDArray[np.float64]
 
     On exit k[-1] = f(out) (the first stage of the next step) and tau, aux are out's. Returns
     the RMS error estimate over the tolerance rtol (scale_i + |s_i|) (<= 1 accepts the step).
-    stats[_O_SLIP_SEEN] is 1 if a stage found a toe out of its friction cone, else 0.
     """
     n = _TABLEAU.shape[0]
-    slip = 0.0
     for stage in range(1, n):
         for j in range(_N_STATE):
             acc = 0.0
@@ -433,10 +531,8 @@ def _trial_step(s: npt.NDArray[np.float64], h: float, k: npt.NDArray[np.float64]
             tmp[j] = s[j] + h * acc
         if stage == n - 1:
             out[:] = tmp
-        _rhs(tmp, legs, geo, par, k[stage], tau, aux, sc, active, free)
+        _rhs(tmp, legs, geo, par, k[stage], tau, aux, sc, active, free, False)
         stats[_O_RHS] += 1.0
-        slip = max(slip, aux[_AUX_SLIP])
-    stats[_O_SLIP_SEEN] = slip
     err = 0.0
     for j in range(_N_STATE):
         e = 0.0
@@ -656,14 +752,15 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
     s_try = np.empty(_N_STATE)
     tau = np.zeros(3)
     aux = np.zeros(_N_AUX)
-    sc = np.zeros((3, 16))
+    sc = np.zeros((3, 21))
     active = np.zeros(3, dtype=np.bool_)
-    free = np.zeros(6, dtype=np.int64)  # least-squares scratch, then its warm start
+    free = np.zeros(9, dtype=np.int64)  # least-squares scratch, its active set, bound sources
     free[3] = NO_WARM_START
     g_old = np.empty(_N_GUARDS)
     g_full = np.empty(_N_GUARDS)
     g_try = np.empty(_N_GUARDS)
     s_hi = np.empty(_N_STATE)
+    ahead = np.empty(_N_STATE)
     g_hi_all = np.empty(_N_GUARDS)
     t_stance0 = t
     t_end = t + par[_T_LIMIT]
@@ -675,9 +772,15 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
     scale = np.array([l0, l0, 1.0, v, v, v / l0, e, e])
     r_min = MIN_LEG_FRACTION * l0
     fresh = False  # whether k[0], tau and aux hold f(s) in the current mode
+    # Adaptive: the active set is chosen at the stance's start and after each contact or
+    # phase event, and frozen in between; its switches are events (flipped, not chosen: at a
+    # switch both sets solve the problem).
+    select = True
+    switched = False  # the last step ended at an active-set switch
     while True:
         if not fresh:
-            _rhs(s, legs, geo, par, k[0], tau, aux, sc, active, free)
+            _rhs(s, legs, geo, par, k[0], tau, aux, sc, active, free, select or not adaptive)
+            select = False
             out[_O_RHS] += 1.0
         if record:
             _record_stance(rec, out, t, s, legs, geo, par, tau, aux)
@@ -731,7 +834,20 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
             g_old[:] = g_full  # the guards of the last step's end, in the same mode
         else:
             _guards(s, legs, geo, par, g_old)
+            if adaptive:
+                if not switched and min(aux[_AUX_MARGIN], aux[_AUX_MARGIN + 1],
+                                        aux[_AUX_MARGIN + 2]) < -_MARGIN_ROUNDING:
+                    # The set chosen ahead of a switch is already wrong here: choose it here.
+                    _rhs(s, legs, geo, par, k[0], tau, aux, sc, active, free, True)
+                    out[_O_RHS] += 1.0
+                for i in range(3):
+                    # A margin rounded below zero at its switch still fires when it crosses.
+                    # (After a switch the step may start a little before it: at zero too.)
+                    margin = aux[_AUX_MARGIN + i]
+                    rounded = switched or -_MARGIN_ROUNDING < margin
+                    g_old[_G_SWITCH + i] = 0.0 if rounded and margin < 0.0 else margin
         fresh = False
+        switched = False
         if not adaptive:
             _rk4(s, h, k[0], legs, geo, par, s_new, k[1:], tmp, tau, aux, sc, active, free, out)
             h_try = h_next = h
@@ -753,6 +869,11 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
             h_next = min(h_max, h * min(5.0, 0.9 * max(err, 1e-12) ** (-1.0 / _ERROR_ORDER)))
         out[_O_STEPS] += 1.0
         _guards(s_new, legs, geo, par, g_full)
+        switching = False
+        if adaptive:
+            g_full[_G_SWITCH:] = aux[_AUX_MARGIN:_AUX_MARGIN + 3]  # s_new's (FSAL stage)
+            for j in range(_G_SWITCH, _N_GUARDS):
+                switching = switching or (g_old[j] >= 0.0 and g_full[j] < 0.0)
         # Earliest crossing: locate each crossing guard on the step's cubic interpolant, keep
         # the first. The state and guards at the earliest crossing so far are kept (s_hi,
         # g_hi_all), so that a later guard's check does not interpolate again.
@@ -769,7 +890,8 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
                 if not g_hi < 0.0:
                     continue
             side = 0
-            for _ in range(60):
+            n_iterations = _SWITCH_ITERATIONS if j >= _G_SWITCH else 60
+            for iteration in range(n_iterations):
                 if hi - lo <= 1e-13 * h_max:
                     break
                 mid = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
@@ -777,10 +899,15 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
                     mid = 0.5 * (lo + hi)
                 if adaptive:
                     _dense(s, s_new, k[0], k[_TABLEAU.shape[0] - 1], h, mid, s_try)
+                    if switching:  # the margins need the right-hand side (into tmp, unused)
+                        _rhs(s_try, legs, geo, par, tmp, tau, aux, sc, active, free, False)
+                        out[_O_RHS] += 1.0
                 else:
                     _rk4(s, mid, k[0], legs, geo, par, s_try, k[1:], tmp, tau, aux, sc, active,
                          free, out)
                 _guards(s_try, legs, geo, par, g_try)
+                if switching:
+                    g_try[_G_SWITCH:] = aux[_AUX_MARGIN:_AUX_MARGIN + 3]
                 gm = g_try[j]
                 if gm < 0.0:
                     hi, g_hi = mid, gm
@@ -795,8 +922,21 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
                     if side == 1:
                         g_hi *= 0.5
                     side = 1
+                    if iteration == n_iterations - 1 and j >= _G_SWITCH:
+                        # A switch ends the step at the last secant point, either side of its
+                        # margin's zero (the right-hand side is continuous across it).
+                        hi = mid
+                        s_hi[:] = s_try
+                        g_hi_all[:] = g_try
+                        have_hi = True
             step = hi
             first = j
+            # The secant's next estimate of the zero, where a switch's new set is chosen.
+            zero = (lo * g_hi - hi * g_lo) / (g_hi - g_lo) if g_hi < g_lo else hi
+            zero = zero if lo <= zero <= hi else hi
+        if first >= _G_SWITCH:  # the state just after the switch, where the new set is chosen
+            _dense(s, s_new, k[0], k[_TABLEAU.shape[0] - 1], h,
+                   max(step, zero) + _SWITCH_LOOKAHEAD * h_max, ahead)
         if have_hi:
             s_new[:] = s_hi
             g_full[:] = g_hi_all
@@ -816,18 +956,18 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
             # First same as last: the step's last stage is f(s), and tau, aux are s's.
             k[0, :] = k[_TABLEAU.shape[0] - 1]
             fresh = True
-            if out[_O_SLIP_SEEN] != 0.0:
-                out[_O_T_FAIL] = t
-                if record:
-                    _record_stance(rec, out, t, s, legs, geo, par, tau, aux)
-                return _SLIP
         if first < 0:
             continue
         # Apply every event that has fired at this instant (simultaneous legs by symmetry).
         status = _OK
+        flips = 0  # legs whose active-set margin crossed, as bits
         for j in range(_N_GUARDS):
             if not (j == first or (g_old[j] > 0.0 and g_full[j] < 1e-12 * l0)):
                 continue
+            if j >= _G_SWITCH:
+                flips |= 1 << (j - _G_SWITCH)
+                continue
+            select = True  # a contact or phase event: the active set is chosen anew
             if j < 3:
                 if legs[j] == _WAITING:
                     _add_event(events, out, _EV_TOUCHDOWN, t, j)
@@ -861,10 +1001,19 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
             else:
                 status = _NO_LIFTOFF  # the apex came with a leg still on the ground
                 break
+        if status == _OK and flips and not select:
+            # An active-set switch (aux: the margins at it): at it both sets solve the problem,
+            # so the new set is the exact solve's a little ahead, unless a cone closed.
+            for i in range(3):
+                if flips & (1 << i) and int(aux[_AUX_KIND + i]) == _SW_SLIP:
+                    status = _SLIP
+            _rhs(ahead, legs, geo, par, tmp, tau, aux, sc, active, free, True)
+            out[_O_RHS] += 1.0
+            switched = True
         if status != _OK:
             out[_O_T_FAIL] = t
             if record:
-                _rhs(s, legs, geo, par, k[0], tau, aux, sc, active, free)
+                _rhs(s, legs, geo, par, k[0], tau, aux, sc, active, free, True)
                 _record_stance(rec, out, t, s, legs, geo, par, tau, aux)
             return status
     # Flight to the next apex.

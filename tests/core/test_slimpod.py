@@ -136,6 +136,20 @@ def test_adaptive_integrator_gives_the_apex_to_its_stated_accuracy(command: Comm
     assert coarse.diagnostics["rhs_evaluations"] < 0.7 * rk4.diagnostics["rhs_evaluations"]
 
 
+@pytest.mark.parametrize("contact", sorted(CONTACT_MODELS))
+def test_adaptive_stride_map_is_smooth_in_the_apex(contact: str) -> None:
+    """The active set of the stance least squares is frozen within a step and its switches are
+    events: the next apex is a smooth function of the apex. Second differences over apexes
+    1e-7 m apart measure <= 2e-14 (before, on the honest contact: up to 4e-7 m in height,
+    2e-6 m/s in speed, 4e-6 rad in pitch)."""
+    options = dataclasses.replace(CONTACT_MODELS[contact], tolerance=1e-6)
+    apexes = [_ok(simulate_stride(Apex(0.195 + 1e-7 * i, 1.6), U_SWITCH, PARAMS,
+                                  options=options)) for i in range(5)]
+    values = np.array([(a.height, a.speed, a.pitch) for a in apexes])
+    assert np.abs(np.diff(values, 2, axis=0)).max() < 1e-11
+    assert np.abs(np.diff(values, axis=0)).min() > 1e-9  # the apexes do move
+
+
 @pytest.mark.parametrize("command", [U_SWITCH, U_TORQUE], ids=["switch", "slip_t"])
 def test_adaptive_integrator_keeps_the_energy_books(command: Command) -> None:
     apex = Apex(height=0.2, speed=1.5, pitch=0.03, pitch_rate=0.4)
