@@ -28,6 +28,7 @@ from tests.harness import start_launch
 
 SUBPROTOCOL = "foxglove.sdk.v1"
 MESSAGE_DATA = 0x01  # server binary opcode: subscription id (u32), log time (u64), payload
+LEAD = 2.0  # s of bag time played before the first marker: 4 s of wall at 0.5x
 CLOSE_TIMEOUT = 1.0  # s: the client's wait for the server's answer to its close frame
 
 
@@ -206,9 +207,16 @@ def test_a_launch_serves_the_recorded_channels_live_on_loopback(tmp_path: Path,
 def test_bag_play_serves_the_bag_live(slimpod_run_bag: Path, ros_domain: int) -> None:
     bag = slimpod_run_bag
     port = free_port()
+    # Played from LEAD s of bag time before the first marker to the last one (the bag's start
+    # and end are the launch's start-up and stop: seconds without markers, played at 0.5x).
+    start_ns = min(m.log_time_ns for m in read_messages(bag))
+    marker_ns = [m.log_time_ns for m in read_messages(bag, topics=[topics.ROBOT_MARKERS])]
+    offset = max(0.0, (marker_ns[0] - start_ns) * 1e-9 - LEAD)
+    duration = (marker_ns[-1] - start_ns) * 1e-9 - offset + 0.1
     play = subprocess.Popen(
         [sys.executable, "-m", "pronk_ros.cli", "bag", "play", str(bag), "--foxglove",
-         str(port), "--delay", "4", "--rate", "0.5"],
+         str(port), "--delay", "4", "--rate", "0.5", "--start-offset", f"{offset:.3f}",
+         "--playback-duration", f"{duration:.3f}"],
         env=ros_environment(domain_id=ros_domain), stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT, text=True)
     channels, payloads = serve_markers(play, port, 10, lambda: play.pid)
