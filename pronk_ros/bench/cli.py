@@ -3,15 +3,18 @@
 Each verb is started as a whole process (interpreter, imports, argument parsing, DDS
 participant where it has one, exit), alternating with the baseline run by run, and the ratio
 is taken pair by pair so that drifting load cancels; medians are printed. The goal is <= 1.5x
-the baseline. Two yardsticks: rclpy init plus a default create_node, and plus a node made as a
-graph verb makes its own (hidden, no services, no code generator: what no verb can go below).
+the baseline, wall and CPU (the split bag's: under 2 s). Yardsticks: rclpy init plus a default
+create_node; plus a node made as a graph verb makes its own (hidden, no services, no code
+generator), with Python's exit, and ended as a graph verb ends (`os._exit`: without Fast DDS's
+100 ms sleep at exit, pronk_ros/cli/process_end.py): what no graph verb can go below.
 Graph verbs run in a reserved, empty domain with a short --spin-time: what is measured is the
 start, not discovery. `bag info` reads a small bag and a split bag of --files storage files
 (written here, like a long recording split by size). Bytecode is cached as Python does by
 default (PYTHONDONTWRITEBYTECODE is dropped: with it, every start compiles pronk's modules).
 
 Then the phases of a node's start inside one process (median of --runs processes), wall and
-CPU (all threads): where a default node's start goes, and which parts a graph verb skips.
+CPU (all threads): where a default node's start goes, which parts a graph verb skips, and the
+process's exit after its last line (seen from outside).
 """
 
 from __future__ import annotations
@@ -35,6 +38,8 @@ TOOL_NODE = ("from pronk_ros.cli.startup import without_message_code_generator; 
              "start_parameter_services=False, parameter_overrides=["
              "Parameter('start_type_description_service', value=False)]); "
              "node.destroy_node(); rclpy.shutdown()")
+#: The floor ended as a graph verb ends (pronk_ros.cli.process_end), without the exit handlers.
+TOOL_NODE_ENDED = TOOL_NODE + "; import os; os._exit(0)"
 #: In-process phases of a node's start: printed as JSON {phase: [wall, cpu]} by the child.
 PHASES = """
 import json, sys, time
@@ -58,9 +63,13 @@ full = rclpy.create_node("bench_full")
 mark("+ a default node: rosout, services (numpy)")
 full.destroy_node(); tool.destroy_node(); rclpy.shutdown()
 mark("destroy both, shutdown")
-print(json.dumps(phases))
+print(json.dumps({"phases": phases, "end": [time.monotonic(), time.process_time()]}))
 """
+#: The last phase, measured from outside: the child's Python finalization and C exit handlers.
+EXIT_PHASE = "exit (finalization, C exit handlers)"
 GOAL = 1.5
+#: The split bag's own goal [s, wall]: reading --files storage files is work, not start-up.
+SPLIT_BAG_GOAL = 2.0
 T0_NS = 1_700_000_000_000_000_000
 #: The topics of a launch's recording (without the robot view), with their types.
 SUITE_TOPICS = {
@@ -137,13 +146,15 @@ def main(argv: list[str]) -> int:
         small = write_split_bag(Path(tmp) / "small", 1)
         split = write_split_bag(Path(tmp) / "split", args.files)
         count = sum(1 for _ in split.glob("*.mcap"))
+        split_name = f"pronk bag info ({count} files)"
         verbs = {
             "rclpy init + create_node": [sys.executable, "-c", NODE],
             "rclpy init + a verb's node": [sys.executable, "-c", TOOL_NODE],
+            "  ... ended as a verb ends": [sys.executable, "-c", TOOL_NODE_ENDED],
             "pronk topic list": [*pronk, "topic", "list", "--spin-time", "0.01"],
             "pronk param list": [*pronk, "param", "list", "--spin-time", "0.01"],
             "pronk bag info (1 file)": [*pronk, "bag", "info", str(small)],
-            f"pronk bag info ({count} files)": [*pronk, "bag", "info", str(split)],
+            split_name: [*pronk, "bag", "info", str(split)],
         }
         baseline = [sys.executable, "-c", BASELINE]
         with reserved_domain() as domain, domain_environment(domain) as env:
@@ -169,12 +180,16 @@ def main(argv: list[str]) -> int:
     for name, values in runs.items():
         wall, cpu, ratio_wall, ratio_cpu = (statistics.median(v) for v in zip(*values,
                                                                               strict=True))
-        if name.startswith("pronk"):
-            worst = max(worst, ratio_wall)
+        if name.startswith("pronk") and name != split_name:
+            worst = max(worst, ratio_wall, ratio_cpu)
+        if name == split_name:
+            split_wall = wall
         print(f"{name:<32} {wall:>9.3f} {cpu:>8.3f} {ratio_wall:>7.2f} {ratio_cpu:>6.2f}")
     verdict = "met" if worst <= GOAL else "not met"
-    print(f"goal: every pronk verb <= {GOAL:g}x the baseline (median wall ratio): {verdict} "
-          f"(worst {worst:.2f}x)")
+    print(f"goal: every pronk verb but the split bag <= {GOAL:g}x the baseline (median ratios, "
+          f"wall and CPU): {verdict} (worst {worst:.2f}x)")
+    verdict = "met" if split_wall < SPLIT_BAG_GOAL else "not met"
+    print(f"goal: {split_name} < {SPLIT_BAG_GOAL:g} s: {verdict} ({split_wall:.3f} s)")
     print(f"phases of a node's start in one process (median of {args.runs}):")
     print(f"{'phase':<56} {'wall [s]':>9} {'cpu [s]':>8}")
     for name in phases[0]:
@@ -184,11 +199,18 @@ def main(argv: list[str]) -> int:
 
 
 def phases_of_a_start(env: dict[str, str]) -> dict[str, list[float]]:
-    """{phase: [wall, cpu]} of one process running `PHASES`."""
+    """{phase: [wall, cpu]} of one process running `PHASES`, its exit included (from its last
+    line to its end: the monotonic clock is the system's, the CPU the child's rusage)."""
     import json
     import subprocess
 
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     done = subprocess.run([sys.executable, "-c", PHASES], env=env, capture_output=True,
                           text=True, check=True)
-    phases: dict[str, list[float]] = json.loads(done.stdout.splitlines()[-1])
+    ended = time.monotonic()
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    report = json.loads(done.stdout.splitlines()[-1])
+    phases: dict[str, list[float]] = report["phases"]
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    phases[EXIT_PHASE] = [ended - report["end"][0], cpu - report["end"][1]]
     return phases

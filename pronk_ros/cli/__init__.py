@@ -16,6 +16,7 @@ import os
 import sys
 from collections.abc import Sequence
 
+from pronk_ros.cli import process_end
 from pronk_ros.cli.arguments import INTERRUPTED, UsageError
 from pronk_ros.core.errors import PronkError
 
@@ -100,13 +101,24 @@ def completion_parser(line: str) -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the `pronk` console script."""
+    """Entry point of the `pronk` console script: the exit code of the command ``argv``.
+
+    Without ``argv`` (the script, `python -m pronk_ros.cli`) the process is the command's own:
+    a graph verb ends it at once (`process_end`); a caller that passes ``argv`` goes on.
+    """
+    code = dispatch(list(sys.argv[1:] if argv is None else argv))
+    if argv is None:
+        process_end.end(code)
+    return code
+
+
+def dispatch(argv: list[str]) -> int:
+    """Run the verb ``argv`` names; its exit code."""
     if "_ARGCOMPLETE" in os.environ:  # argcomplete's shell hook asks for completions
         import argcomplete
 
         line = os.environ.get("COMP_LINE", "")[:int(os.environ.get("COMP_POINT", "0") or 0)]
         argcomplete.autocomplete(completion_parser(line))  # answers and exits
-    argv = list(sys.argv[1:] if argv is None else argv)
     prog = "pronk"
     try:  # building the parser imports the verb: Ctrl-C there ends quietly too
         typed(argv)

@@ -13,6 +13,7 @@ import time
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from pronk_ros.cli import process_end
 from pronk_ros.cli.node_names import settled
 from pronk_ros.cli.startup import without_message_code_generator
 from pronk_ros.cli.topic.arguments import LIST_SPIN_TIME
@@ -40,6 +41,11 @@ class ToolNode(OwnNode):
         without_message_code_generator()
         super().__init__(f"_pronk_topic_{verb}_{os.getpid()}", hidden=True, period=POLL_PERIOD)
         self.started = time.monotonic()
+
+    def close(self) -> None:
+        """Leave the graph (`OwnNode.close`); the process may then end at once (process_end)."""
+        super().close()
+        process_end.node_left()
 
     # -- the graph ------------------------------------------------------------------------
     def resolve(self, topic: str) -> str:
