@@ -3,6 +3,7 @@ project(pronk_msgs)
 
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
@@ -11,7 +12,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/StiffnessEstimate.msg"
   "msg/GaitEvent.msg"
   "msg/BodyState.msg"
-  DEPENDENCIES std_msgs
+  "msg/BodyStateBatch.msg"
+  DEPENDENCIES builtin_interfaces std_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -1,9 +1,10 @@
 """The gait animated from a bag: the robot's recorded markers drawn in the sagittal plane.
 
-Reads /pronk/robot_markers (visualization_msgs/MarkerArray, `pronk_ros.ros.robot_markers`)
-and the ApexState stream of a bag and draws, frame by frame, the body box at its pitch, each
-leg from hip to toe, the toes in their recorded colours (stance, flight, slip), the ground,
-the ground-force arrows, the stride counter, the apexes reached so far and the target apex
+Reads /pronk/robot_markers (visualization_msgs/MarkerArray, `pronk_ros.ros.robot_markers`:
+one instant per array, or a lockstep stride's every instant in one) and the ApexState stream
+of a bag and draws, frame by frame, the body box at its pitch, each leg from hip to toe, the
+toes in their recorded colours (stance, flight, slip), the ground, the ground-force arrows, the
+stride counter, the apexes reached so far and the target apex
 height. Frame k shows bag time start + k * speed / fps, the latest recorded markers at or before
 it; ``duration`` seconds of bag time make round(duration * fps / speed) frames. GIF through
 Pillow, MP4 through ffmpeg (when it is installed); the camera follows the body.
@@ -96,20 +97,21 @@ def read_recorded_gait(bag: Path, target: Apex | None = None) -> RecordedGait:
             apexes.append((decoded.stride, _stamp(decoded.header), decoded.position,
                            decoded.height))
             continue
-        by_id = {(m.ns, m.id): m for m in decoded.markers}
-        body = by_id[(BODY, 0)]
-        size = (body.scale.x, body.scale.z)
-        legs = sorted(i for ns, i in by_id if ns == LEGS)
-        leg_lines = [by_id[(LEGS, i)].points for i in legs]
-        toe_colours = [by_id[(TOES, i)].color for i in legs]
-        arrows = [by_id.get((FORCES, i)) for i in legs]
-        rows.append((_stamp(body.header), [
-            (body.pose.position.x, body.pose.position.z,
-             pitch_from_quaternion(body.pose.orientation.y, body.pose.orientation.w)),
-            [((a.x, a.z), (b.x, b.z)) for a, b in leg_lines],
-            [(c.r, c.g, c.b, c.a) for c in toe_colours],
-            [(a.points[1].x, a.points[1].z) if a is not None and a.action == a.ADD
-             and len(a.points) == 2 else (math.nan, math.nan) for a in arrows]]))
+        for instant in _instants(decoded.markers):
+            by_id = {(m.ns, m.id): m for m in instant}
+            body = by_id[(BODY, 0)]
+            size = (body.scale.x, body.scale.z)
+            legs = sorted(i for ns, i in by_id if ns == LEGS)
+            leg_lines = [by_id[(LEGS, i)].points for i in legs]
+            toe_colours = [by_id[(TOES, i)].color for i in legs]
+            arrows = [by_id.get((FORCES, i)) for i in legs]
+            rows.append((_stamp(body.header), [
+                (body.pose.position.x, body.pose.position.z,
+                 pitch_from_quaternion(body.pose.orientation.y, body.pose.orientation.w)),
+                [((a.x, a.z), (b.x, b.z)) for a, b in leg_lines],
+                [(c.r, c.g, c.b, c.a) for c in toe_colours],
+                [(a.points[1].x, a.points[1].z) if a is not None and a.action == a.ADD
+                 and len(a.points) == 2 else (math.nan, math.nan) for a in arrows]]))
     rows.sort(key=lambda row: row[0])
     start = rows[0][0]
     lines = np.array([r[1][1] for r in rows], dtype=float)  # (N, legs, 2 ends, 2)
@@ -121,6 +123,17 @@ def read_recorded_gait(bag: Path, target: Apex | None = None) -> RecordedGait:
                         toe_colours=np.array([r[1][2] for r in rows], dtype=float),
                         force_tips=np.array([r[1][3] for r in rows], dtype=float),
                         body_size=size, apexes=apex_rows, target=target)
+
+
+def _instants(markers: list) -> list[list]:
+    """The instants of a MarkerArray, each starting at a body marker: one (a realtime run's) or
+    a lockstep stride's every sample (`RobotMessages.encode_stride`)."""
+    instants: list[list] = []
+    for marker in markers:
+        if marker.ns == BODY or not instants:
+            instants.append([])
+        instants[-1].append(marker)
+    return instants
 
 
 def frame_times(gait: RecordedGait, *, start: float = 0.0, duration: float | None = None,

@@ -313,8 +313,8 @@ def _live(root: Path, sweep_seconds: float, suite_strides: int) -> int:
 
 
 def _suite(root: Path, strides: int) -> None:
-    """A lockstep `pronk launch` at full speed, recorded: one ApexState and LegCommand per
-    stride and, in lockstep, one /clock per BodyState and per apex but the last."""
+    """A lockstep `pronk launch` at full speed, recorded: one ApexState, LegCommand and
+    BodyStateBatch per stride, one /clock per apex but the last."""
     bag = root / "suite"
     started = time.monotonic()
     result = subprocess.run([sys.executable, "-m", "pronk_ros.cli", "launch", "--param",
@@ -333,8 +333,8 @@ def _suite(root: Path, strides: int) -> None:
           f"{summary.message_count / span:.0f} msg/s {summary.size_bytes / span / 1e6:.2f} "
           f"MB/s over {span:.1f} s; ApexState {apexes}/{strides + 1}, "
           f"LegCommand {counts.get('/pronk/leg_command', 0)}/{strides + 1}, "
-          f"BodyState {counts.get('/pronk/body_state', 0)}, "
-          f"/clock {counts.get('/clock', 0)} (lockstep: BodyState + {strides} expected)")
+          f"BodyStateBatch {counts.get('/pronk/body_state_batch', 0)}/{strides}, "
+          f"/clock {counts.get('/clock', 0)}/{strides}")
 
 
 def main(argv: list[str]) -> int:

@@ -8,10 +8,19 @@ bad as NaN.
 
 from __future__ import annotations
 
+import array
 import math
 
+import numpy as np
 from builtin_interfaces.msg import Time
-from pronk_msgs.msg import ApexState, BodyState, GaitEvent, LegCommand, StiffnessEstimate
+from pronk_msgs.msg import (
+    ApexState,
+    BodyState,
+    BodyStateBatch,
+    GaitEvent,
+    LegCommand,
+    StiffnessEstimate,
+)
 
 from pronk_ros.core.deadbeat import INPUT_TORQUE_LAWS, DeadbeatSolution
 from pronk_ros.core.errors import InvalidStateError, PronkError
@@ -143,7 +152,7 @@ def _output_bias(value: float, name: str) -> float:
     return value
 
 
-# -- GaitEvent and BodyState --------------------------------------------------------------
+# -- GaitEvent, BodyState and BodyStateBatch ---------------------------------------------
 def gait_event_msg(event: CoreGaitEvent, stride: int,
                    failure: FailureKind | None = None) -> GaitEvent:
     """A gait event of stride ``stride``; a fall carries its failure kind as the detail."""
@@ -171,3 +180,46 @@ def body_state_msgs(samples: BodySamples, stride: int) -> list[BodyState]:
                                leg_in_contact=samples.leg_in_contact[i].tolist()),
                      time_msg(samples.time[i]))
             for i in range(len(samples))]
+
+
+def body_state_batch_msg(samples: BodySamples, stride: int) -> BodyStateBatch:
+    """The samples of stride ``stride`` in one BodyStateBatch, stamped with the first one."""
+    n, legs = samples.leg_length.shape
+
+    def doubles(values: np.ndarray) -> array.array:
+        return array.array("d", np.ascontiguousarray(values, dtype="<f8").tobytes())
+
+    stamps = [time_msg(t) for t in samples.time.tolist()]
+    return _stamped(BodyStateBatch(
+        stride=stride, legs=legs, stamps=stamps, y=doubles(samples.y), z=doubles(samples.z),
+        pitch=doubles(samples.pitch), y_dot=doubles(samples.y_dot),
+        z_dot=doubles(samples.z_dot), pitch_rate=doubles(samples.pitch_rate),
+        phase=array.array("B", samples.phase.astype(np.uint8).tobytes()),
+        leg_length=doubles(samples.leg_length), hip_torque=doubles(samples.hip_torque),
+        leg_in_contact=samples.leg_in_contact.reshape(-1).tolist()),
+        stamps[0] if stamps else time_msg(0.0))
+
+
+def body_samples_from_batch(message: BodyStateBatch) -> BodySamples:
+    """The samples a BodyStateBatch carries; InvalidStateError when its arrays disagree in
+    length (``stamps`` and the per-sample fields n, the per-leg ones n * legs)."""
+    n, legs = len(message.stamps), message.legs
+    for name in ("y", "z", "pitch", "y_dot", "z_dot", "pitch_rate", "phase"):
+        if len(getattr(message, name)) != n:
+            raise InvalidStateError(f"BodyStateBatch.{name} has {len(getattr(message, name))} "
+                                    f"values for {n} stamps")
+    for name in ("leg_length", "hip_torque", "leg_in_contact"):
+        if len(getattr(message, name)) != n * legs:
+            raise InvalidStateError(f"BodyStateBatch.{name} has {len(getattr(message, name))} "
+                                    f"values for {n} stamps of {legs} legs")
+
+    def column(name: str) -> np.ndarray:
+        return np.array(getattr(message, name), dtype=np.float64)
+
+    def per_leg(name: str, dtype: type = np.float64) -> np.ndarray:
+        return np.array(getattr(message, name), dtype=dtype).reshape(n, legs)
+
+    return BodySamples(np.array([seconds(t) for t in message.stamps]), column("y"), column("z"),
+                       column("pitch"), column("y_dot"), column("z_dot"), column("pitch_rate"),
+                       np.array(message.phase, dtype=np.int8), per_leg("leg_length"),
+                       per_leg("hip_torque"), per_leg("leg_in_contact", bool))

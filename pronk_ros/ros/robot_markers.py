@@ -11,6 +11,13 @@ Building rclpy message objects costs milliseconds per MarkerArray, more than a l
 so each message is built and serialized once with a distinct sentinel in every field that
 changes (`SerializedTemplate`); the instants of a stride are then the template's CDR bytes with
 their values written over the sentinels, all at once, and are published raw.
+
+`encode` gives one MarkerArray and one TFMessage per instant (a realtime run's robot view);
+`encode_stride` gives the whole stride in one of each (a lockstep run's): a TFMessage with every
+instant's ``world -> body`` transform (tf2 buffers each at its own stamp) and a MarkerArray with
+every instant's markers in time order under the same namespaces and ids, so a live viewer, which
+replaces a marker by (ns, id), shows the stride's last instant, and a reader that splits the
+array at each body marker (`pronk bag animate`) gets every instant.
 """
 
 from __future__ import annotations
@@ -76,6 +83,9 @@ class SerializedTemplate:
     "i" int32, "I" uint32) to put into a field of the message; `compile(message)` serializes
     it and finds each sentinel exactly once in the bytes; `pack(values)`, with one row of
     values per instance in the order of the ``add`` calls, gives each instance's CDR bytes.
+    `repeated(message, copies)` is the template of a message holding the sentinel fields
+    ``copies`` times in a sequence (each sentinel found exactly that often, in order): a row
+    of its values is copy 0's slots, then copy 1's, ...
     """
 
     _BASES = {"d": 7.0e12, "f": 3.0e6, "i": 0x3A5E0000, "I": 0x3B6F0000}
@@ -92,21 +102,32 @@ class SerializedTemplate:
         self.slots.append((kind, sentinel))
         return sentinel
 
-    def compile(self, message: object) -> None:
+    def repeated(self, message: object, copies: int) -> SerializedTemplate:
+        template = SerializedTemplate()
+        template.slots = self.slots
+        template.compile(message, copies)
+        return template
+
+    def compile(self, message: object, copies: int = 1) -> None:
         data = serialize_message(message)
-        offsets = []
+        found = []  # per slot: the offsets of its copies, in order
         for index, (kind, sentinel) in enumerate(self.slots):
             pattern = struct.pack("<" + kind, sentinel)
-            offset = data.find(pattern)
-            if offset < 0 or data.find(pattern, offset + 1) >= 0:
-                raise RuntimeError(f"sentinel {sentinel} of slot {index} is not unique in the "
+            offsets = [data.find(pattern)]
+            while offsets[-1] >= 0:
+                offsets.append(data.find(pattern, offsets[-1] + 1))
+            if len(offsets) != copies + 1:
+                raise RuntimeError(f"sentinel {sentinel} of slot {index} is found "
+                                   f"{len(offsets) - 1} times, not {copies}, in the "
                                    f"serialized {type(message).__name__}")
-            offsets.append(offset)
+            found.append(offsets[:-1])
+        kinds = [kind for _ in range(copies) for kind, _ in self.slots]
+        offsets = [found[j][k] for k in range(copies) for j in range(len(self.slots))]
         self._data = np.frombuffer(data, dtype=np.uint8)
         # Per kind: the slots' columns and the byte positions they are written to.
         self._kinds = []
         for kind, dtype in self._DTYPES.items():
-            columns = [i for i, (k, _) in enumerate(self.slots) if k == kind]
+            columns = [i for i, k in enumerate(kinds) if k == kind]
             if columns:
                 positions = np.array([offsets[i] for i in columns])[:, None] + np.arange(
                     dtype.itemsize)
@@ -138,8 +159,14 @@ class RobotMessages:
 
     def __init__(self, legs: int) -> None:
         self.legs = legs
-        self._markers = self._marker_template(legs)
-        self._transform = self._transform_template()
+        self._markers = SerializedTemplate()
+        self._marker_list = self._instant_markers(self._markers, legs)
+        self._markers.compile(MarkerArray(markers=self._marker_list))
+        self._transform = SerializedTemplate()
+        self._transform_message = self._instant_transform(self._transform)
+        self._transform.compile(TFMessage(transforms=[self._transform_message]))
+        #: Templates of a stride's messages, by the number of instants they hold.
+        self._stride_templates: dict[int, tuple[SerializedTemplate, SerializedTemplate]] = {}
 
     @staticmethod
     def _marker(template: SerializedTemplate, ns: str, marker_id: int, kind: int,
@@ -154,8 +181,7 @@ class RobotMessages:
             marker.color = _colour(rgba)
         return marker
 
-    def _marker_template(self, legs: int) -> SerializedTemplate:
-        t = SerializedTemplate()
+    def _instant_markers(self, t: SerializedTemplate, legs: int) -> list[Marker]:
         body = self._marker(t, BODY, 0, Marker.CUBE, BODY_COLOUR, BODY_SIZE)
         body.pose.position = _point(t)
         body.pose.orientation = Quaternion(x=0.0, y=t.add("d"), z=0.0, w=t.add("d"))
@@ -175,23 +201,40 @@ class RobotMessages:
             arrow.action = t.add("i")
             arrow.points = [_point(t), _point(t)]
             markers += [line, toe, arrow]
-        t.compile(MarkerArray(markers=markers))
-        return t
+        return markers
 
     @staticmethod
-    def _transform_template() -> SerializedTemplate:
-        t = SerializedTemplate()
+    def _instant_transform(t: SerializedTemplate) -> TransformStamped:
         transform = TransformStamped(child_frame_id=BODY_FRAME)
         transform.header.frame_id = FRAME_ID
         _stamped(t, transform.header)
         transform.transform.translation = Vector3(x=t.add("d"), y=0.0, z=t.add("d"))
         transform.transform.rotation = Quaternion(x=0.0, y=t.add("d"), z=0.0, w=t.add("d"))
-        t.compile(TFMessage(transforms=[transform]))
-        return t
+        return transform
 
     def encode(self, poses: RobotPoses) -> tuple[list[bytes], list[bytes]]:
         """The serialized MarkerArray and TFMessage (``world -> body``) of every instant of
         ``poses``, stamped with its time."""
+        markers, transforms = self._values(poses)
+        return self._markers.pack(markers), self._transform.pack(transforms)
+
+    def encode_stride(self, poses: RobotPoses) -> tuple[bytes, bytes]:
+        """One serialized MarkerArray and one TFMessage holding every instant of ``poses``
+        in time order (a stride of a lockstep run; see the module's docstring)."""
+        n = len(poses)
+        if n not in self._stride_templates:
+            self._stride_templates[n] = (
+                self._markers.repeated(MarkerArray(markers=self._marker_list * n), n),
+                self._transform.repeated(TFMessage(transforms=[self._transform_message] * n),
+                                         n))
+        marker_template, transform_template = self._stride_templates[n]
+        markers, transforms = self._values(poses)
+        return (marker_template.pack(markers.reshape(1, -1))[0],
+                transform_template.pack(transforms.reshape(1, -1))[0])
+
+    def _values(self, poses: RobotPoses) -> tuple[npt.NDArray[np.float64],
+                                                  npt.NDArray[np.float64]]:
+        """The markers' and the transform's slot values, one row per instant."""
         n = len(poses)
         nanoseconds = np.maximum(np.rint(poses.time * 1e9), 0.0)
         head = [np.floor(nanoseconds / 1e9), np.mod(nanoseconds, 1e9)]
@@ -210,7 +253,7 @@ class RobotMessages:
         matrix = np.empty((n, len(values)))
         for column, value in enumerate(values):
             matrix[:, column] = value
-        return self._markers.pack(matrix), self._transform.pack(matrix[:, :len(body)])
+        return matrix, matrix[:, :len(body)]
 
 
 def hip_transforms(hip_offsets: npt.NDArray[np.float64], stamp: Time) -> TFMessage:

@@ -1,4 +1,5 @@
-"""The simulator's robot view: markers and TF published with every BodyState sample."""
+"""The simulator's robot view: markers and TF with every BodyState sample (realtime) or with
+every stride's BodyStateBatch, the stride in one message each (lockstep)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from visualization_msgs.msg import MarkerArray
 
 from pronk_ros.core.robot_geometry import (
     FRICTION,
+    RobotPoses,
     held_loads,
     leg_loads,
     leg_set,
@@ -48,6 +50,21 @@ class RobotView:
                  command: Command | None = None) -> list[tuple[bytes, bytes]]:
         """(markers, transform) of each sample of ``stride``, serialized: the robot from the
         stride's result and command, or with the legs held (the flight before the command)."""
+        poses = self._poses(samples, stride, result, command)
+        if poses is None:
+            return []
+        markers, transforms = self.encoder.encode(poses)
+        return list(zip(markers, transforms, strict=True))
+
+    def stride_messages(self, samples: BodySamples, stride: int, result: StrideResult,
+                        command: Command) -> tuple[bytes, bytes] | None:
+        """(markers, transforms) of every sample of ``stride`` in one message each, serialized
+        (`RobotMessages.encode_stride`); None without samples."""
+        poses = self._poses(samples, stride, result, command)
+        return None if poses is None else self.encoder.encode_stride(poses)
+
+    def _poses(self, samples: BodySamples, stride: int, result: StrideResult | None,
+               command: Command | None) -> RobotPoses | None:
         if result is None or result.trajectory is None or command is None:
             loads = held_loads(self.leg_angle, samples.time)
         else:
@@ -55,11 +72,9 @@ class RobotView:
             loads = leg_loads(result.trajectory, result.events, legs, command).at(
                 samples.time, samples.leg_in_contact)
         if not len(samples):
-            return []
+            return None
         self.leg_angle = loads.leg_angle[-1]
-        markers, transforms = self.encoder.encode(robot_poses(samples, loads, self.hip_offsets,
-                                                         self.friction))
-        return list(zip(markers, transforms, strict=True))
+        return robot_poses(samples, loads, self.hip_offsets, self.friction)
 
     def publish(self, markers: bytes, transform: bytes) -> None:
         self.marker_pub.publish(markers)

@@ -1,7 +1,8 @@
 """pronk_sim: owns the plant and its true (possibly changing) parameters.
 
-Publishes ApexState at every apex, GaitEvents, BodyState at ``body_state_rate`` and /clock;
-applies the LegCommand answering each apex. Two timing modes:
+Publishes ApexState at every apex, GaitEvents, the body state sampled at ``body_state_rate``
+(with the robot view's markers and TF) and /clock; applies the LegCommand answering each apex.
+Two timing modes:
 
 * ``lockstep``: after each apex wait for its command (at most ``command_timeout`` of wall
   time, then apply the previous command and count a miss); as fast as the machine allows.
@@ -10,10 +11,15 @@ applies the LegCommand answering each apex. Two timing modes:
   length l0, the highest possible touchdown); otherwise the previous command is applied and a
   deadline miss is counted, as on a real robot.
 
-Lockstep publishes the next ApexState first and the stride that led to it after it (gait events,
-samples), so the controller and the adapter work while the rest goes out; a topic without
-readers is not built. No graph query: the controller's presence is the count of matched
-LegCommand writers its matched events keep.
+Realtime publishes each sample as it falls due: a BodyState, a MarkerArray, a TFMessage, and
+/clock at every tick. Lockstep runs as fast as the machine allows, where a message per sample
+(~100 a Slimpod stride at 100 Hz) cost more than the stride: each stride's samples go out as one
+BodyStateBatch, one MarkerArray and one TFMessage holding all of them (`RobotMessages.
+encode_stride`), and /clock once per stride, at each apex (lockstep's simulated time jumps from
+apex to apex anyway). It publishes the next ApexState first and the stride that led to it after
+it (gait events, samples), so the controller and the adapter work while the rest goes out; a
+topic without readers is not built. No graph query: the controller's presence is the count of
+matched LegCommand writers its matched events keep.
 
 Every ApexState carries the run identity the simulator drew at its start; it applies only a
 command of its run answering the current apex (its stride and stamp), any other is rejected.
@@ -33,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from pronk_msgs.msg import ApexState, BodyState, GaitEvent, LegCommand
+from pronk_msgs.msg import ApexState, BodyState, BodyStateBatch, GaitEvent, LegCommand
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 from rclpy.event_handler import QoSSubscriptionMatchedInfo, SubscriptionEventCallbacks
@@ -47,6 +53,7 @@ from pronk_ros.core.scenario import PLANTS
 from pronk_ros.core.states import Apex, Command, StrideResult
 from pronk_ros.messages.conversions import (
     apex_msg,
+    body_state_batch_msg,
     body_state_msgs,
     command_answer_from_msg,
     gait_event_msg,
@@ -167,6 +174,8 @@ class SimNode(SuiteNode):
         self.apex_pub = self.create_publisher(ApexState, topics.APEX, topics.GAIT_QOS)
         self.event_pub = self.create_publisher(GaitEvent, topics.GAIT_EVENT, topics.GAIT_QOS)
         self.body_pub = self.create_publisher(BodyState, topics.BODY_STATE, topics.STREAM_QOS)
+        self.batch_pub = self.create_publisher(BodyStateBatch, topics.BODY_STATE_BATCH,
+                                               topics.STREAM_QOS)
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
         self.view = (RobotView(self, s) if self.settings.robot_view and self.body_rate > 0.0
                      else None)
@@ -337,8 +346,12 @@ class SimNode(SuiteNode):
         if result.trajectory is not None and self.streamed():
             times = sample_times(after, end, self.body_rate)
             samples = resample(result.trajectory, result.events, times)
-            self.enqueue_samples(samples, self.view and self.view.messages(samples, self.stride,
-                                                                           result, command))
+            if self.realtime:
+                self.enqueue_samples(samples, self.view and self.view.messages(
+                    samples, self.stride, result, command))
+            elif len(samples):
+                self.enqueue_batch(samples, self.view and self.view.stride_messages(
+                    samples, self.stride, result, command))
             self.legs = np.asarray(result.trajectory.leg_length[-1], dtype=float).reshape(-1)
         if self.event_pub.get_subscription_count():
             for event in result.events:
@@ -355,9 +368,11 @@ class SimNode(SuiteNode):
             self.flush()
 
     def streamed(self) -> bool:
-        """Whether the BodyState stream or the robot view has readers (else it is not built)."""
+        """Whether the body state stream (this mode's) or the robot view has readers (else it is
+        not built)."""
         views = self.view.publishers[:2] if self.view else ()
-        return any(p.get_subscription_count() for p in (self.body_pub, *views))
+        stream = self.body_pub if self.realtime else self.batch_pub
+        return any(p.get_subscription_count() for p in (stream, *views))
 
     def flush(self) -> None:
         while self.queue and self.finished is None:
@@ -413,20 +428,31 @@ class SimNode(SuiteNode):
         return lambda: self.event_pub.publish(message)
 
     def enqueue_samples(self, samples: BodySamples, views: list | None = None) -> None:
-        clock = not self.realtime and self.clock_pub.get_subscription_count() > 0
+        """Realtime: a BodyState (and the robot view's markers and TF) per sample."""
         for i, message in enumerate(body_state_msgs(samples, self.stride)):
             self.enqueue(float(samples.time[i]),
-                         self.sample_publisher(message, views[i] if views else None, clock))
+                         self.sample_publisher(message, views[i] if views else None))
 
-    def sample_publisher(self, message: BodyState, view: tuple[bytes, bytes] | None,
-                         clock: bool) -> Callable[[], None]:
+    def sample_publisher(self, message: BodyState,
+                         view: tuple[bytes, bytes] | None) -> Callable[[], None]:
         def publish() -> None:
             self.body_pub.publish(message)
             if view:
                 self.view.publish(*view)
-            if clock:
-                self.clock_pub.publish(Clock(clock=message.header.stamp))
         return publish
+
+    def enqueue_batch(self, samples: BodySamples, view: tuple[bytes, bytes] | None) -> None:
+        """Lockstep: the stride's samples in one BodyStateBatch (and one of each view message),
+        due at the first sample."""
+        batch = (body_state_batch_msg(samples, self.stride)
+                 if self.batch_pub.get_subscription_count() else None)
+
+        def publish() -> None:
+            if batch is not None:
+                self.batch_pub.publish(batch)
+            if view:
+                self.view.publish(*view)
+        self.enqueue(float(samples.time[0]), publish)
 
     def summary(self) -> str:
         return (f"pronk_sim: {self.stride} strides, {self.falls} falls, "

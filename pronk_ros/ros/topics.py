@@ -8,11 +8,12 @@ APEX = "/pronk/apex"  # pronk_msgs/ApexState, once per stride
 LEG_COMMAND = "/pronk/leg_command"  # pronk_msgs/LegCommand, answering each apex
 STIFFNESS = "/pronk/stiffness"  # pronk_msgs/StiffnessEstimate, once per stride
 GAIT_EVENT = "/pronk/gait_event"  # pronk_msgs/GaitEvent
-BODY_STATE = "/pronk/body_state"  # pronk_msgs/BodyState at a fixed simulated rate
+BODY_STATE = "/pronk/body_state"  # pronk_msgs/BodyState at a fixed simulated rate (realtime)
+BODY_STATE_BATCH = "/pronk/body_state_batch"  # pronk_msgs/BodyStateBatch, a stride's (lockstep)
 CLOCK = "/clock"  # rosgraph_msgs/Clock from the simulator
 DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray from every node
-ROBOT_MARKERS = "/pronk/robot_markers"  # visualization_msgs/MarkerArray, with BodyState
-TF = "/tf"  # tf2_msgs/TFMessage: world -> body, with BodyState
+ROBOT_MARKERS = "/pronk/robot_markers"  # visualization_msgs/MarkerArray, with the body state
+TF = "/tf"  # tf2_msgs/TFMessage: world -> body, with the body state
 TF_STATIC = "/tf_static"  # tf2_msgs/TFMessage: body -> hip_i, once
 
 #: Apexes and gait events (simulator -> everyone): reliable and deep enough for a lockstep
@@ -56,6 +57,7 @@ TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 #: The profile each topic is published with (readers that want everything use it too).
 TOPIC_QOS: dict[str, QoSProfile] = {
     APEX: GAIT_QOS, GAIT_EVENT: GAIT_QOS, LEG_COMMAND: ANSWER_QOS, STIFFNESS: ANSWER_QOS,
-    BODY_STATE: STREAM_QOS, CLOCK: CLOCK_QOS, DIAGNOSTICS: DIAGNOSTICS_QOS,
-    ROBOT_MARKERS: STREAM_QOS, TF: STREAM_QOS, TF_STATIC: TF_STATIC_QOS,
+    BODY_STATE: STREAM_QOS, BODY_STATE_BATCH: STREAM_QOS, CLOCK: CLOCK_QOS,
+    DIAGNOSTICS: DIAGNOSTICS_QOS, ROBOT_MARKERS: STREAM_QOS, TF: STREAM_QOS,
+    TF_STATIC: TF_STATIC_QOS,
 }

@@ -4,15 +4,21 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
-from pronk_msgs.msg import ApexState, LegCommand, StiffnessEstimate
+from pronk_msgs.msg import ApexState, BodyStateBatch, LegCommand, StiffnessEstimate
+from rclpy.serialization import deserialize_message, serialize_message
 
 from pronk_ros.core.errors import InvalidStateError
+from pronk_ros.core.sampling import resample, sample_times
 from pronk_ros.messages.conversions import (
     apex_from_msg,
+    body_samples_from_batch,
+    body_state_batch_msg,
     command_answer_from_msg,
     estimate_from_msg,
 )
+from tests.core.test_robot_geometry import stride
 
 
 def apex(**changes: float) -> ApexState:
@@ -60,3 +66,22 @@ def test_absurd_commands_are_refused(changes: dict, fragment: str) -> None:
 def test_absurd_estimates_are_refused(stiffness: float) -> None:
     with pytest.raises(InvalidStateError, match="StiffnessEstimate.stiffness"):
         estimate_from_msg(StiffnessEstimate(stride=4, stiffness=stiffness))
+
+
+def test_a_stride_of_samples_round_trips_through_one_batch() -> None:
+    scenario, _, result = stride("slimpod")
+    samples = resample(result.trajectory, result.events,
+                       sample_times(scenario.initial.time, result.next_apex.time, 100.0))
+    message = body_state_batch_msg(samples, 7)
+    assert (message.stride, message.legs, len(message.stamps)) == (7, 3, len(samples))
+    assert message.header.stamp == message.stamps[0]
+    back = body_samples_from_batch(deserialize_message(serialize_message(message),
+                                                       BodyStateBatch))
+    for name, want in vars(samples).items():
+        got = getattr(back, name)
+        assert got.shape == want.shape and got.dtype == want.dtype, name
+        tolerance = 1e-9 if name == "time" else 0.0  # stamps: whole nanoseconds
+        assert np.allclose(got, want, rtol=0.0, atol=tolerance), name
+    message.hip_torque = message.hip_torque[:-1]
+    with pytest.raises(InvalidStateError, match="BodyStateBatch.hip_torque has"):
+        body_samples_from_batch(message)

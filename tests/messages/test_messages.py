@@ -30,14 +30,16 @@ def distinctive_value(field_type: str, index: int) -> object:
     if field_type.startswith("sequence<"):
         inner = field_type[len("sequence<"):-1]
         return [distinctive_value(inner, index + k) for k in range(3)]
+    if field_type == "builtin_interfaces/Time":
+        return Time(sec=1234 + index, nanosec=567_890_123)
     if field_type == "std_msgs/Header":
         return Header(stamp=Time(sec=1234 + index, nanosec=567_890_123), frame_id="world")
     raise AssertionError(f"no test value for field type {field_type}")
 
 
 def test_message_set_is_complete() -> None:
-    assert MESSAGE_TYPES == ["ApexState", "BodyState", "GaitEvent", "LegCommand",
-                             "StiffnessEstimate"]
+    assert MESSAGE_TYPES == ["ApexState", "BodyState", "BodyStateBatch", "GaitEvent",
+                             "LegCommand", "StiffnessEstimate"]
 
 
 @pytest.mark.parametrize("type_name", MESSAGE_TYPES)

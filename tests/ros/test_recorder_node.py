@@ -5,8 +5,8 @@ Every bag is read back by the independent readers: rosbags' AnyReader on the dir
 its RIHS01 type-hash check), rosbags' MCAP storage on each bare file, and the mcap library with
 mcap-ros2-support's decoder. Completeness is checked against what the publishers sent: a
 TopicCollector subscribed alongside, and the run's own structure (one ApexState per stride,
-commands = apexes, BodyState on the fixed grid k / rate, in lockstep one /clock per BodyState
-and per apex but the last).
+commands = apexes, the lockstep BodyStateBatch samples on the fixed grid k / rate, one batch
+per stride, one /clock per apex but the last).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from pronk_msgs.msg import ApexState, BodyState, GaitEvent, LegCommand, StiffnessEstimate
+from pronk_msgs.msg import ApexState, BodyStateBatch, GaitEvent, LegCommand, StiffnessEstimate
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
@@ -50,10 +50,11 @@ from tests.ros.test_node_suite import start_suite
 
 #: Published by the suite: what a complete recording must hold besides /rosout etc.
 GAIT_TOPICS = (topics.APEX, topics.LEG_COMMAND, topics.STIFFNESS, topics.GAIT_EVENT,
-               topics.BODY_STATE, topics.CLOCK)
+               topics.BODY_STATE_BATCH, topics.CLOCK)
 #: The collector's topics, /pronk/apex last: the simulator starts when it sees that one.
-COLLECTED = {topics.BODY_STATE: BodyState, topics.CLOCK: Clock, topics.GAIT_EVENT: GaitEvent,
-             topics.LEG_COMMAND: LegCommand, topics.STIFFNESS: StiffnessEstimate,
+COLLECTED = {topics.BODY_STATE_BATCH: BodyStateBatch, topics.CLOCK: Clock,
+             topics.GAIT_EVENT: GaitEvent, topics.LEG_COMMAND: LegCommand,
+             topics.STIFFNESS: StiffnessEstimate,
              topics.APEX: ApexState}
 #: Volatile matches every publisher (a transient-local reader would refuse volatile writers).
 COLLECTOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
@@ -75,10 +76,10 @@ class RecordedRun:
     def counts(self) -> dict[str, int]:
         return {topic: len(messages) for topic, messages in self.anyreader.items()}
 
-    def stamps(self, topic: str, rate: float) -> list[int]:
-        """Header stamps of a topic as grid indices round(t * rate)."""
-        return [round(stamp_seconds(d.message.header.stamp) * rate)
-                for d in self.anyreader[topic]]
+    def sample_grid(self, rate: float) -> list[int]:
+        """The BodyStateBatch samples' stamps as grid indices round(t * rate), in order."""
+        return [round(stamp_seconds(stamp) * rate)
+                for d in self.anyreader[topics.BODY_STATE_BATCH] for stamp in d.message.stamps]
 
 
 def stamp_seconds(stamp: Any) -> float:
@@ -128,7 +129,8 @@ def check_types_and_qos(run: RecordedRun) -> None:
 
 
 def check_complete(run: RecordedRun, strides: int, rate: float) -> None:
-    """Nothing of the run is missing: every stride, every sample of the grid, every clock."""
+    """Nothing of the run is missing: every stride, every sample of the grid in one batch per
+    stride, a clock at every apex but the last."""
     apexes = [d.message.stride for d in run.anyreader[topics.APEX]]
     assert apexes == list(range(strides + 1))
     assert [d.message.stride for d in run.anyreader[topics.LEG_COMMAND]] == apexes
@@ -137,20 +139,21 @@ def check_complete(run: RecordedRun, strides: int, rate: float) -> None:
     assert events == dict.fromkeys(range(strides), EVENTS_PER_STRIDE)
     first, last = (stamp_seconds(run.anyreader[topics.APEX][i].message.header.stamp)
                    for i in (0, -1))
-    grid = run.stamps(topics.BODY_STATE, rate)
+    grid = run.sample_grid(rate)
     assert grid == list(range(math.floor(first * rate) + 1, math.floor(last * rate) + 1))
-    clocks = [round(stamp_seconds(d.message.clock) * rate) for d in run.anyreader[topics.CLOCK]]
-    apex_grid = [stamp_seconds(d.message.header.stamp) * rate
-                 for d in run.anyreader[topics.APEX][:-1]]
-    assert len(clocks) == len(grid) + len(apex_grid)
-    assert set(clocks) >= set(grid)
+    assert [d.message.stride for d in run.anyreader[topics.BODY_STATE_BATCH]] == apexes[:-1]
+    clocks = [d.message.clock for d in run.anyreader[topics.CLOCK]]
+    assert [(c.sec, c.nanosec) for c in clocks] == [
+        (d.message.header.stamp.sec, d.message.header.stamp.nanosec)
+        for d in run.anyreader[topics.APEX][:-1]]
 
 
 APEX_FIELDS = ("stride", "height", "speed", "pitch", "pitch_rate", "position")
 COMMAND_FIELDS = ("stride", "touchdown_angle", "touchdown_length", "liftoff_length",
                   "hip_torque", "input_set", "predicted_height", "predicted_speed",
                   "map_stiffness", "feasible", "residual", "solve_time")
-BODY_FIELDS = ("stride", "y", "z", "pitch", "y_dot", "z_dot", "pitch_rate", "phase")
+BODY_FIELDS = ("stride", "legs", "y", "z", "pitch", "y_dot", "z_dot", "pitch_rate", "phase",
+               "leg_length", "hip_torque", "leg_in_contact")
 
 
 def same_fields(recorded: Any, published: Any, names: tuple[str, ...]) -> bool:
@@ -158,6 +161,8 @@ def same_fields(recorded: Any, published: Any, names: tuple[str, ...]) -> bool:
     def same(a: Any, b: Any) -> bool:
         if isinstance(b, float):
             return (math.isnan(a) and math.isnan(b)) or a == b
+        if not isinstance(b, str | int | bool):  # a sequence: rclpy's array, a reader's list
+            return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
         return bool(a == b)
 
     stamps = (recorded.header.stamp.sec, recorded.header.stamp.nanosec) == (
@@ -177,16 +182,16 @@ def check_against_collector(run: RecordedRun, collector: Any) -> None:
             len(collector.messages[t]) < run.counts[t] for t in COLLECTED):
         time.sleep(0.05)
     for topic, names in ((topics.APEX, APEX_FIELDS), (topics.LEG_COMMAND, COMMAND_FIELDS),
-                         (topics.BODY_STATE, BODY_FIELDS)):
+                         (topics.BODY_STATE_BATCH, BODY_FIELDS)):
         published = collector.messages[topic]
         for reader in (run.anyreader, run.mcap_ros2):
             recorded = {message_key(d.message): d.message for d in reader[topic]}
             for message in published:
                 assert message_key(message) in recorded, (topic, message_key(message))
                 assert same_fields(recorded[message_key(message)], message, names), topic
-                if topic == topics.BODY_STATE:
-                    assert list(recorded[message_key(message)].leg_length) == list(
-                        message.leg_length)
+                if topic == topics.BODY_STATE_BATCH:
+                    assert [(t.sec, t.nanosec) for t in recorded[message_key(message)].stamps] \
+                        == [(t.sec, t.nanosec) for t in message.stamps]
     for topic in COLLECTED:
         assert len(collector.messages[topic]) <= run.counts[topic], topic
 
@@ -315,7 +320,8 @@ def test_full_speed_lockstep_run_loses_nothing(tmp_path: Path, ros_domain: int,
     assert {t: counts[t] for t in run.counts} == run.counts
     assert f"pronk_sim: {strides} strides" in output
     print(f"lockstep {strides} strides at {rate:g} Hz: {sum(run.counts.values())} messages "
-          f"recorded, {run.counts[topics.BODY_STATE]} BodyState, none lost")
+          f"recorded, {len(run.sample_grid(rate))} samples in "
+          f"{run.counts[topics.BODY_STATE_BATCH]} BodyStateBatch, none lost")
 
 
 @pytest.mark.ros
@@ -353,7 +359,7 @@ def test_sigkill_then_recover_keeps_a_gapless_prefix(tmp_path: Path, ros_process
     # (102 commands of 249 apexes, 10 datagrams dropped); with the loopback profile's 100 ms,
     # every apex's command was kept in 5 of 5 runs (850-6077 datagrams dropped, load 5-7).
     assert commands == list(range(len(commands))) and len(commands) >= seen_before - 1
-    grid = run.stamps(topics.BODY_STATE, rate)
+    grid = run.sample_grid(rate)
     assert grid == list(range(grid[0], grid[0] + len(grid))) and grid[0] == 1
     events = [d.message.stride for d in run.anyreader[topics.GAIT_EVENT]]
     assert sorted(set(events)) == list(range(max(events) + 1))

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from geometry_msgs.msg import Point
 from rclpy.serialization import deserialize_message
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
@@ -94,5 +95,30 @@ def test_static_hip_transforms_sit_on_the_body_axis() -> None:
 def test_a_sentinel_left_out_of_the_message_is_an_error() -> None:
     template = SerializedTemplate()
     template.add("d")
-    with pytest.raises(RuntimeError, match="not unique"):
+    with pytest.raises(RuntimeError, match="found 0 times, not 1"):
         template.compile(MarkerArray())
+    point = Point(x=template.add("d"))
+    marker = Marker(points=[point])
+    template.slots.pop(0)
+    with pytest.raises(RuntimeError, match="found 2 times, not 1"):  # in a second marker too
+        template.compile(MarkerArray(markers=[marker, marker]))
+    assert template.repeated(MarkerArray(markers=[marker, marker]), 2)
+
+
+def test_a_stride_in_one_message_holds_every_instant_in_order() -> None:
+    """encode_stride: one MarkerArray and one TFMessage equal to the instants' concatenated."""
+    poses = poses_of_a_stride()
+    encoder = RobotMessages(3)
+    markers, transforms = encoder.encode(poses)
+    array_bytes, tf_bytes = encoder.encode_stride(poses)
+    array = deserialize_message(array_bytes, MarkerArray)
+    assert list(array.markers) == [m for data in markers
+                                   for m in deserialize_message(data, MarkerArray).markers]
+    assert list(deserialize_message(tf_bytes, TFMessage).transforms) == [
+        t for data in transforms for t in deserialize_message(data, TFMessage).transforms]
+    # A stride of another length gets its own template; the same length reuses its own.
+    shorter = poses_of_a_stride()
+    shorter = type(shorter)(*(np.asarray(v)[:7] for v in vars(shorter).values()))
+    array = deserialize_message(encoder.encode_stride(shorter)[0], MarkerArray)
+    assert len(array.markers) == 7 * (2 + 3 * 3)
+    assert encoder.encode_stride(poses) == (array_bytes, tf_bytes)

@@ -68,7 +68,7 @@ def test_ctrl_c_ends_the_bag_on_a_complete_stride(tmp_path: Path, ros_domain: in
     estimates = [d.message.stride for d in run.anyreader[topics.STIFFNESS]]
     assert commands == apexes, output  # every apex is answered, the last one too
     assert estimates == list(range(1, last + 1))
-    body = {d.message.stride for d in run.anyreader[topics.BODY_STATE]}
+    body = {d.message.stride for d in run.anyreader[topics.BODY_STATE_BATCH]}
     assert max(body) == last - 1, output  # no stride starts after the last apex
     _, gaps, lost = recorder_counts(output)
     assert (gaps, lost) == (0, 0), output
