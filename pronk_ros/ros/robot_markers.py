@@ -76,6 +76,9 @@ def pitch_of(quaternion: Quaternion) -> float:
     return pitch_from_quaternion(quaternion.y, quaternion.w)
 
 
+CDR_START = 4  # bytes: the encapsulation header before a serialized message's fields
+
+
 class SerializedTemplate:
     """A message serialized once; the fields given sentinels are written anew per instance.
 
@@ -110,17 +113,20 @@ class SerializedTemplate:
 
     def compile(self, message: object, copies: int = 1) -> None:
         data = serialize_message(message)
+        # CDR aligns every field to its size, counted from the end of the 4-byte encapsulation
+        # header: a field holding a sentinel is a word of that size at an aligned position.
+        words = {size: np.frombuffer(data, dtype=f"<u{size}", offset=CDR_START,
+                                     count=(len(data) - CDR_START) // size) for size in (4, 8)}
         found = []  # per slot: the offsets of its copies, in order
         for index, (kind, sentinel) in enumerate(self.slots):
-            pattern = struct.pack("<" + kind, sentinel)
-            offsets = [data.find(pattern)]
-            while offsets[-1] >= 0:
-                offsets.append(data.find(pattern, offsets[-1] + 1))
-            if len(offsets) != copies + 1:
+            size = self._DTYPES[kind].itemsize
+            pattern = np.frombuffer(struct.pack("<" + kind, sentinel), dtype=f"<u{size}")[0]
+            offsets = np.flatnonzero(words[size] == pattern) * size + CDR_START
+            if len(offsets) != copies:
                 raise RuntimeError(f"sentinel {sentinel} of slot {index} is found "
-                                   f"{len(offsets) - 1} times, not {copies}, in the "
+                                   f"{len(offsets)} times, not {copies}, in the "
                                    f"serialized {type(message).__name__}")
-            found.append(offsets[:-1])
+            found.append(offsets.tolist())
         kinds = [kind for _ in range(copies) for kind, _ in self.slots]
         offsets = [found[j][k] for k in range(copies) for j in range(len(self.slots))]
         self._data = np.frombuffer(data, dtype=np.uint8)
