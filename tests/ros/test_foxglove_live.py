@@ -24,6 +24,7 @@ from pronk_ros.bag.reader import read_bag_summary, read_messages
 from pronk_ros.ros import topics
 from pronk_ros.ros.environment import ros_environment
 from pronk_ros.ros.robot_markers import BODY, TOES
+from tests.conftest import SLIMPOD_STRIDES
 from tests.harness import start_launch
 
 SUBPROTOCOL = "foxglove.sdk.v1"
@@ -219,7 +220,8 @@ def test_bag_play_serves_the_bag_live(slimpod_run_bag: Path, ros_domain: int) ->
          "--playback-duration", f"{duration:.3f}"],
         env=ros_environment(domain_id=ros_domain), stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT, text=True)
-    channels, payloads = serve_markers(play, port, 10, lambda: play.pid)
+    # The lockstep bag holds one MarkerArray per stride (every instant of it).
+    channels, payloads = serve_markers(play, port, SLIMPOD_STRIDES - 1, lambda: play.pid)
     check_markers(channels[topics.ROBOT_MARKERS], payloads)
     schemas = bag_schemas(bag)
     for topic, channel in channels.items():
