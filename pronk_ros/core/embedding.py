@@ -48,6 +48,10 @@ class EmbeddingMode(IntEnum):
     PASSIVE = 2  # passive leg forces only, zero hip torque
 
 
+#: Largest |EmbeddingSettings.placement_pitch_bias| [rad] (10 degrees).
+MAX_PLACEMENT_PITCH_BIAS = math.radians(10.0)
+
+
 @dataclass(frozen=True)
 class EmbeddingSettings:
     """Stance embedding controller of physics.md D.4 (defaults chosen by measurement).
@@ -69,6 +73,15 @@ class EmbeddingSettings:
         Damping lambda on (tau / (m g l0))^2 of the least-squares fit.
     toe_ahead : tuple of bool
         Splay of the flight placement, front to rear: toe ahead of its hip (True) or behind.
+    placement_pitch_bias : float
+        beta [rad]: the flight controller places every leg for the pitch alpha_td + beta
+        instead of alpha_td, where that holds the leg further from vertical (its toe meets the
+        ground after the template touchdown); the others keep their nominal angle, so no toe
+        lands before the template touchdown (`placed_leg_angle`). beta < 0 makes the front leg
+        land late and the rear leg carry more of the stance load: the passive radial forces
+        then give the nose-down moment that the template's forward push (nose-up about the
+        COM) would otherwise take opposing hip torques to cancel. 0: every toe lands at the
+        template touchdown.
     """
 
     mode: EmbeddingMode = EmbeddingMode.LEAST_SQUARES
@@ -77,6 +90,7 @@ class EmbeddingSettings:
     weights: tuple[float, float, float] = (3.0, 1.0, 3.0)
     regularisation: float = 3e-3
     toe_ahead: tuple[bool, bool, bool] = (True, True, True)
+    placement_pitch_bias: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.mode, EmbeddingMode):
@@ -94,6 +108,11 @@ class EmbeddingSettings:
         if len(self.toe_ahead) != 3 or not all(isinstance(v, bool) for v in self.toe_ahead):
             raise InvalidParameterError(f"EmbeddingSettings.toe_ahead must be three bools, "
                                         f"got {self.toe_ahead!r}")
+        if not (math.isfinite(self.placement_pitch_bias)
+                and abs(self.placement_pitch_bias) <= MAX_PLACEMENT_PITCH_BIAS):
+            raise InvalidParameterError(f"EmbeddingSettings.placement_pitch_bias must be finite "
+                                        f"with |beta| <= {MAX_PLACEMENT_PITCH_BIAS} rad, got "
+                                        f"{self.placement_pitch_bias!r}")
         if self.regularisation == 0.0 and min(weights) == 0.0:
             raise InvalidParameterError("EmbeddingSettings: a zero weight needs regularisation "
                                         "> 0 to keep the least-squares problem well posed")
@@ -138,6 +157,22 @@ def touchdown_leg_angle(z_td: float, pitch: float, hip_offset: float, rest_lengt
     c = (z_td + hip_offset * math.sin(pitch)) / rest_length
     phi = math.acos(min(1.0, max(0.0, c)))
     return phi if ahead else -phi
+
+
+@njit(**_JIT)
+def placed_leg_angle(z_td: float, pitch: float, hip_offset: float, rest_length: float,
+                     ahead: bool, bias: float) -> float:
+    """Flight placement of one leg under `EmbeddingSettings.placement_pitch_bias`.
+
+    The `touchdown_leg_angle` for the pitch ``pitch + bias`` where it is further from vertical
+    than the one for ``pitch`` (that toe is then above the ground at the template touchdown and
+    lands later), else the one for ``pitch``: a toe never lands before the template touchdown.
+    """
+    nominal = touchdown_leg_angle(z_td, pitch, hip_offset, rest_length, ahead)
+    if bias == 0.0:
+        return nominal
+    late = touchdown_leg_angle(z_td, pitch + bias, hip_offset, rest_length, ahead)
+    return late if abs(late) > abs(nominal) else nominal
 
 
 @njit(**_JIT)

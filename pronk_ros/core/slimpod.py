@@ -54,8 +54,8 @@ from pronk_ros.core.embedding import (
     _box_least_squares,
     cone_torque_interval,
     normal_equations,
+    placed_leg_angle,
     solve_on_active_set,
-    touchdown_leg_angle,
 )
 from pronk_ros.core.errors import InvalidParameterError
 from pronk_ros.core.jit import JIT as _JIT
@@ -174,7 +174,8 @@ _AHEAD = 33  # three entries
 _MU = 36  # Coulomb coefficient, < 0 for no friction cone
 _LAW = 37  # SLIP-T torque law: 0 constant, 1 proportional to the template's radial force
 _RTOL = 38  # relative tolerance of the step-size control
-_N_PAR = 39
+_BIAS = 39  # EmbeddingSettings.placement_pitch_bias [rad]
+_N_PAR = 40
 
 # Mode of the hybrid system: per-leg contact state, then the template phase (a Phase code).
 _WAITING, _CONTACT, _RETIRED = 0, 1, 2
@@ -215,6 +216,8 @@ _RATIO_FLOOR = 1e-6
 # Trajectory record: t, y, z, alpha, y_dot, z_dot, alpha_dot, phase, r (3), tau (3), phi (3).
 _C_PHASE, _C_R, _C_TAU, _C_PHI = 7, 8, 11, 14
 _N_COLS = 17
+# A toe this high [l0] at the template touchdown waits for its own touchdown (placed late).
+_LATE_TOE = 1e-9
 _FLIGHT_SAMPLES = 200
 _FLIGHT_CHECKS = 16
 _MAX_STANCE_STEPS = 20000
@@ -721,8 +724,8 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
     geo = np.zeros(8)
     legs = np.zeros(4, dtype=np.int64)
     for i in range(3):
-        geo[_PHI + i] = touchdown_leg_angle(z_td, s[2], par[_D + i], l0,
-                                            par[_AHEAD + i] != 0.0)
+        geo[_PHI + i] = placed_leg_angle(z_td, s[2], par[_D + i], l0,
+                                         par[_AHEAD + i] != 0.0, par[_BIAS])
     out[_O_AL_MIN] = min(al_a, s[2])
     out[_O_AL_MAX] = max(al_a, s[2])
     t_fail = _flight_failure(0.0, z_a, 0.0, al_a, ald_a, t, par)
@@ -741,7 +744,8 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
         if ideal:  # the legs carry no force: placed only to be drawn
             _leg_touchdown(i, s, legs, geo, par)
             legs[i] = _CONTACT
-        elif s[1] + par[_D + i] * math.sin(s[2]) < l0:
+        elif (s[1] + par[_D + i] * math.sin(s[2]) - l0 * math.cos(geo[_PHI + i])
+              < _LATE_TOE * l0):  # else the toe is still above the ground: it waits
             _add_event(events, out, _EV_TOUCHDOWN, t, i)
             if not _leg_touchdown(i, s, legs, geo, par):
                 _add_event(events, out, _EV_LIFTOFF, t, i)
@@ -1085,6 +1089,7 @@ def _plant_parameters(params: SlimpodParams, embedding: EmbeddingSettings,
     par[_T_LIMIT] = 20.0 * bounce
     par[_AHEAD:_AHEAD + 3] = embedding.toe_ahead
     par[_MU] = -1.0 if options.friction is None else options.friction
+    par[_BIAS] = embedding.placement_pitch_bias
     par.flags.writeable = False
     return par
 

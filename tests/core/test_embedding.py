@@ -8,14 +8,19 @@ import numpy as np
 import pytest
 from scipy.optimize import lsq_linear
 
+from pronk_ros.core import slimpod
+from pronk_ros.core.closed_loop import run_closed_loop
 from pronk_ros.core.embedding import (
+    MAX_PLACEMENT_PITCH_BIAS,
     EmbeddingMode,
     EmbeddingSettings,
     box_least_squares,
     cone_torque_interval,
+    placed_leg_angle,
     touchdown_leg_angle,
 )
 from pronk_ros.core.errors import InvalidParameterError
+from pronk_ros.core.experiments import paper_scenario
 from pronk_ros.core.parameters import nominal_slimpod
 
 
@@ -106,6 +111,7 @@ def test_pitch_gains_follow_the_template_stance_frequency() -> None:
     {"weights": (1.0, 1.0)}, {"weights": (1.0, -1.0, 1.0)}, {"pitch_frequency_ratio": -1.0},
     {"regularisation": math.nan}, {"toe_ahead": (True, True)}, {"mode": 3},
     {"weights": (1.0, 0.0, 1.0), "regularisation": 0.0},
+    {"placement_pitch_bias": math.nan}, {"placement_pitch_bias": -1.01 * MAX_PLACEMENT_PITCH_BIAS},
 ])
 def test_settings_reject_invalid_values(changes: dict[str, object]) -> None:
     with pytest.raises(InvalidParameterError):
@@ -116,6 +122,56 @@ def test_default_settings_are_the_least_squares_embedding_with_all_toes_ahead() 
     settings = EmbeddingSettings()
     assert settings.mode is EmbeddingMode.LEAST_SQUARES
     assert settings.toe_ahead == (True, True, True)
+    assert settings.placement_pitch_bias == 0.0
+
+
+@pytest.mark.parametrize("bias", [-0.05, -0.01, 0.01, 0.05])
+@pytest.mark.parametrize("pitch", [-0.1, 0.0, 0.08])
+@pytest.mark.parametrize("offset", [0.2, 0.0, -0.2])
+def test_placement_bias_only_ever_lands_a_toe_late(bias: float, pitch: float,
+                                                   offset: float) -> None:
+    """A biased placement holds the leg at least as far from vertical as the nominal one, so
+    its toe is on or above the ground when the COM reaches the template height; it is the
+    biased pitch's angle exactly where that one is later, else the nominal."""
+    z_td, l0 = 0.16, 0.175
+    nominal = touchdown_leg_angle(z_td, pitch, offset, l0, True)
+    placed = placed_leg_angle(z_td, pitch, offset, l0, True, bias)
+    biased = touchdown_leg_angle(z_td, pitch + bias, offset, l0, True)
+    assert placed == (biased if abs(biased) > abs(nominal) else nominal)
+    toe_height = z_td + offset * math.sin(pitch) - l0 * math.cos(placed)
+    assert toe_height >= -1e-15
+    assert placed_leg_angle(z_td, pitch, offset, l0, True, 0.0) == nominal
+    if offset == 0.0:
+        assert placed == nominal
+    elif (offset > 0.0) == (bias < 0.0):  # nose-down bias: the front toe lands late
+        assert toe_height > 1e-5
+    else:
+        assert placed == nominal
+
+
+def test_a_nose_down_placement_bias_lands_the_front_toe_after_the_template_touchdown() -> None:
+    """One Slimpod stride from X* on its dead-beat command (honest contact): with
+    beta = -0.5 degrees the middle and rear toes land at the template touchdown, the front toe
+    about 2 ms later (its own touchdown event, nothing placed below the ground), and the
+    stance spends less of its time with a torque held on a friction-cone bound."""
+    scenario = paper_scenario("0")
+    record = run_closed_loop(scenario, adaptive=False, strides=1).records[0]
+    results = {bias: slimpod.simulate_stride(
+        record.apex, record.solution.command, scenario.slimpod_params(0),
+        embedding=EmbeddingSettings(placement_pitch_bias=math.radians(bias)),
+        options=scenario.slimpod_options()) for bias in (0.0, -0.5)}
+    assert all(r.failure is None for r in results.values())
+
+    def touchdowns(bias: float) -> dict[int | None, float]:
+        return {e.leg: e.time for e in results[bias].events if e.kind == "touchdown"}
+
+    level, biased = touchdowns(0.0), touchdowns(-0.5)
+    assert level[0] == level[1] == level[2] == level[None]
+    assert biased[1] == biased[2] == biased[None] == level[None]
+    assert 0.5e-3 < biased[0] - biased[None] < 5e-3
+    assert all(leg.touched and leg.min_normal_force >= 0.0 for leg in results[-0.5].contact)
+    assert (results[-0.5].diagnostics["friction_bound"]
+            < results[0.0].diagnostics["friction_bound"] - 0.05)
 
 
 @pytest.mark.parametrize("phi", [-0.6, -0.2, 0.0, 0.3, 0.7, 1.0])
