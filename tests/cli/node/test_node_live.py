@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import pytest
+from rclpy.node import NodeNameNonExistentError
 
 from pronk_ros.cli import main
+from pronk_ros.ros.spin import OwnNode
 
 pytestmark = pytest.mark.ros
 
@@ -21,9 +23,23 @@ def run_cli(capfd, *argv: str) -> tuple[int, str, str]:
     return code, out, err
 
 
+def subscribed(watch: OwnNode, node: str) -> set[str]:
+    """The topics ``node`` (in /) subscribes to, as ``watch`` sees them (none if unknown)."""
+    try:
+        return {topic for topic, _ in watch.node.get_subscriber_names_and_types_by_node(node, "/")}
+    except NodeNameNonExistentError:
+        return set()
+
+
 def test_list_and_info_show_the_suite_nodes_and_their_endpoints(ros_processes, capfd) -> None:
     ros_processes.start_module("controller", "pronk_ros.ros.controller_node")
     ros_processes.start_module("adapter", "pronk_ros.ros.adapter_node")
+    # The controller is in the graph, with its services, seconds before its subscriptions (it
+    # solves once first: its kernels load): info shows what is there, so wait for them. Under
+    # two yes hogs info listed none in 4 of 5 runs without this wait.
+    with OwnNode("node_live_watch") as watch:
+        assert watch.spin_until(lambda: {"/pronk/apex", "/pronk/stiffness"} <= subscribed(
+            watch, "pronk_controller"), float(DEADLINE) * 4)
     # info waits for the node, then for its endpoints to settle.
     code, out, err = run_cli(capfd, "info", "/pronk_controller", "--spin-time", DEADLINE)
     assert code == 0, err
