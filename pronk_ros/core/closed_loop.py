@@ -90,6 +90,7 @@ def plant_stride(scenario: Scenario, apex: Apex, command: Command, stride: int, 
     params = scenario.plant_params(stride)
     if isinstance(params, SlimpodParams):
         return slimpod.simulate_stride(apex, command, params, trajectory=trajectory,
+                                       embedding=scenario.embedding_settings(),
                                        options=scenario.slimpod_options())
     return slip.simulate_stride(apex, command, params, trajectory=trajectory)
 

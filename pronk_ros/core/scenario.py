@@ -25,6 +25,7 @@ from pronk_ros.core.deadbeat import (
     InputSet,
     deadbeat_command,
 )
+from pronk_ros.core.embedding import EmbeddingSettings
 from pronk_ros.core.errors import InvalidParameterError
 from pronk_ros.core.parameters import (
     LEGS_PER_PLANAR_LEG,
@@ -90,7 +91,9 @@ class Scenario:
     the traction inputs make it the SLIP-T template). ``contact`` is the Slimpod's contact
     model: "honest" (the default: unilateral legs, friction cones mu = 0.8, slip failures) or
     "bilateral" (the earlier sessions' legs, which may pull on the ground and never slip; the
-    ablation, see docs/model.md).
+    ablation, see docs/model.md). ``placement_pitch_bias`` [rad] is the Slimpod flight
+    controller's `EmbeddingSettings.placement_pitch_bias` (0: every toe lands at the template
+    touchdown; < 0 lands the front toe late, docs/results.md).
     """
 
     name: str = "default"
@@ -112,6 +115,7 @@ class Scenario:
     adaptive: bool = True
     adapter: AdapterSettings = field(default_factory=AdapterSettings)
     plant_changes: tuple[PlantChange, ...] = ()
+    placement_pitch_bias: float = 0.0
 
     def __post_init__(self) -> None:
         if self.plant not in PLANTS:
@@ -140,6 +144,7 @@ class Scenario:
         if not (math.isfinite(self.map_output_bias) and abs(self.map_output_bias) < 0.5):
             raise InvalidParameterError(f"Scenario.map_output_bias must lie in (-0.5, 0.5), "
                                         f"got {self.map_output_bias!r}")
+        self.embedding_settings()  # validates the placement bias
         self.target  # noqa: B018  (validates the target apex)
         self.initial  # noqa: B018
 
@@ -168,6 +173,11 @@ class Scenario:
     def slimpod_options(self) -> SlimpodOptions:
         """The Slimpod's contact model, failure limits and integration step."""
         return CONTACT_MODELS[self.contact]
+
+    def embedding_settings(self) -> EmbeddingSettings:
+        """The Slimpod's flight and stance controllers (the default but for the placement
+        bias)."""
+        return EmbeddingSettings(placement_pitch_bias=self.placement_pitch_bias)
 
     def plant_params(self, stride: int = 0) -> SlimpodParams | SlipParams:
         """The plant's true parameters during stride ``stride``."""

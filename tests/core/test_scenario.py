@@ -92,3 +92,29 @@ def test_contact_model_is_a_scenario_choice_that_reaches_the_plant(tmp_path) -> 
     assert min(leg.min_normal_force for leg in pulled) < 0.0
     with pytest.raises(InvalidParameterError, match="contact"):
         load_scenario("nominal").with_changes(contact="sticky")
+
+
+def test_placement_pitch_bias_is_a_scenario_choice_that_reaches_the_plant(tmp_path) -> None:
+    """The scenario's bias is the plant's flight placement: the front toe lands after the
+    template touchdown with -0.5 degrees, with every toe at it by default."""
+    import math
+
+    from pronk_ros.core.closed_loop import plant_stride
+    from pronk_ros.core.states import Command
+
+    assert {load_scenario(name).placement_pitch_bias for name in PAPER} == {0.0}
+    path = tmp_path / "biased.yaml"
+    path.write_text(f"placement_pitch_bias: {math.radians(-0.5)!r}\n")
+    biased = load_scenario(path)
+    assert biased.embedding_settings().placement_pitch_bias == math.radians(-0.5)
+    command = Command(0.44, 0.175, 0.175, 3.27, "proportional")
+
+    def front_lands_late(scenario) -> bool:
+        events = plant_stride(scenario, scenario.target, command, 0).events
+        touchdowns = {e.leg: e.time for e in events if e.kind == "touchdown"}
+        return touchdowns[0] > touchdowns[None]
+
+    assert front_lands_late(biased)
+    assert not front_lands_late(biased.with_changes(placement_pitch_bias=0.0))
+    with pytest.raises(InvalidParameterError, match="placement_pitch_bias"):
+        biased.with_changes(placement_pitch_bias=0.5)
