@@ -193,6 +193,7 @@ def test_hostile_apexes_neither_blind_nor_fool_the_summary(ros_domain: int) -> N
     strides seen until then ("misses: none")."""
     import rclpy
     from pronk_msgs.msg import ApexState
+    from rclpy.duration import Duration
 
     from pronk_ros.ros import topics
 
@@ -212,7 +213,8 @@ def test_hostile_apexes_neither_blind_nor_fool_the_summary(ros_domain: int) -> N
                     ApexState(stride=3, height=-1.0, speed=1.6),
                     ApexState(stride=4, height=0.2, speed=math.inf)):
             publisher.publish(bad)
-        time.sleep(1.0)
+        # Acknowledged by all three readers before the writer goes (a 1 s sleep assumed it).
+        assert publisher.wait_for_all_acked(Duration(seconds=30)), "".join(lines)
         node.destroy_node()
     finally:
         context.try_shutdown()
