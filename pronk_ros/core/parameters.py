@@ -90,6 +90,10 @@ class SlimpodParams:
         Signed hip positions d_i along the body axis from the COM, front to rear [m].
     torque_limit : float
         Hip motor torque bound |tau_i| <= torque_limit per planar leg [N m].
+    stance_legs : tuple of bool
+        The legs that pronk, front to rear; a leg left out is held clear of the ground through
+        every stride (RHex's middle pair retracted: (True, False, True)). The template sums
+        the stance legs.
     """
 
     mass: float = 9.0
@@ -100,6 +104,7 @@ class SlimpodParams:
     leg_damping: float = 24.0
     hip_offsets: tuple[float, float, float] = (0.20, 0.0, -0.20)
     torque_limit: float = 30.0
+    stance_legs: tuple[bool, bool, bool] = (True, True, True)
 
     def __post_init__(self) -> None:
         owner = "SlimpodParams"
@@ -117,6 +122,10 @@ class SlimpodParams:
         if not (offsets[0] > offsets[1] > offsets[2]):
             raise InvalidParameterError(f"{owner}.hip_offsets must be ordered front > middle > "
                                         f"rear, got {self.hip_offsets!r}")
+        legs = tuple(self.stance_legs)
+        if len(legs) != 3 or not all(isinstance(v, bool) for v in legs) or not any(legs):
+            raise InvalidParameterError(f"{owner}.stance_legs must be three bools, at least one "
+                                        f"True, got {self.stance_legs!r}")
         if max(abs(d) for d in offsets) > 4.0 * self.rest_length:
             raise InvalidParameterError(f"{owner}.hip_offsets {self.hip_offsets!r} reach beyond "
                                         f"4 rest leg lengths from the COM")
@@ -126,8 +135,9 @@ class SlimpodParams:
         return len(self.hip_offsets)
 
     def template(self) -> SlipParams:
-        """The virtual (template) leg: k_v = sum k_i, b_v = sum b_i (physics.md D.4)."""
-        n = self.leg_count
+        """The virtual (template) leg: k_v = sum k_i, b_v = sum b_i over the stance legs
+        (physics.md D.4)."""
+        n = sum(self.stance_legs)
         return SlipParams(mass=self.mass, stiffness=n * self.leg_stiffness,
                           damping=n * self.leg_damping, rest_length=self.rest_length,
                           gravity=self.gravity)

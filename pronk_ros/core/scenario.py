@@ -93,7 +93,8 @@ class Scenario:
     "bilateral" (the earlier sessions' legs, which may pull on the ground and never slip; the
     ablation, see docs/model.md). ``placement_pitch_bias`` [rad] is the Slimpod flight
     controller's `EmbeddingSettings.placement_pitch_bias` (0: every toe lands at the template
-    touchdown; < 0 lands the front toe late, docs/results.md).
+    touchdown; < 0 lands the front toe late, docs/results.md), ``stance_legs`` the Slimpod's
+    `SlimpodParams.stance_legs` (default all three; the map's template sums the stance legs).
     """
 
     name: str = "default"
@@ -116,6 +117,7 @@ class Scenario:
     adapter: AdapterSettings = field(default_factory=AdapterSettings)
     plant_changes: tuple[PlantChange, ...] = ()
     placement_pitch_bias: float = 0.0
+    stance_legs: tuple[bool, bool, bool] = (True, True, True)
 
     def __post_init__(self) -> None:
         if self.plant not in PLANTS:
@@ -145,6 +147,7 @@ class Scenario:
             raise InvalidParameterError(f"Scenario.map_output_bias must lie in (-0.5, 0.5), "
                                         f"got {self.map_output_bias!r}")
         self.embedding_settings()  # validates the placement bias
+        self._nominal_slimpod  # noqa: B018  (validates the stance legs)
         self.target  # noqa: B018  (validates the target apex)
         self.initial  # noqa: B018
 
@@ -161,7 +164,7 @@ class Scenario:
 
     def slimpod_params(self, stride: int = 0) -> SlimpodParams:
         """The Slimpod plant during stride ``stride`` (plant changes applied)."""
-        base = nominal_slimpod(self.reading)
+        base = self._nominal_slimpod
         factors = {name: 1.0 for name in CHANGEABLE}
         for change in self.plant_changes:
             factors[change.parameter] *= change.factor(stride)
@@ -185,8 +188,12 @@ class Scenario:
         return slimpod if self.plant == "slimpod" else slimpod.template()
 
     @functools.cached_property
+    def _nominal_slimpod(self) -> SlimpodParams:
+        return nominal_slimpod(self.reading).with_changes(stance_legs=self.stance_legs)
+
+    @functools.cached_property
     def _nominal_template(self) -> SlipParams:
-        return nominal_slimpod(self.reading).template()
+        return self._nominal_slimpod.template()
 
     def map_params(self) -> SlipParams:
         """The map's initial (miscalibrated) model: the nominal template with the errors."""
@@ -245,6 +252,8 @@ def scenario_from_mapping(data: dict[str, Any]) -> Scenario:
         if "band" in adapter:
             adapter = {**adapter, "band": tuple(adapter["band"])}
         values["adapter"] = AdapterSettings(**adapter)
+    if "stance_legs" in values:
+        values["stance_legs"] = tuple(values["stance_legs"] or ())
     if "plant_changes" in values:
         values["plant_changes"] = tuple(PlantChange(**c) for c in values["plant_changes"] or ())
     try:

@@ -175,7 +175,8 @@ _MU = 36  # Coulomb coefficient, < 0 for no friction cone
 _LAW = 37  # SLIP-T torque law: 0 constant, 1 proportional to the template's radial force
 _RTOL = 38  # relative tolerance of the step-size control
 _BIAS = 39  # EmbeddingSettings.placement_pitch_bias [rad]
-_N_PAR = 40
+_STANCE_LEG = 40  # three entries: SlimpodParams.stance_legs
+_N_PAR = 43
 
 # Mode of the hybrid system: per-leg contact state, then the template phase (a Phase code).
 _WAITING, _CONTACT, _RETIRED = 0, 1, 2
@@ -744,6 +745,8 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
         if ideal:  # the legs carry no force: placed only to be drawn
             _leg_touchdown(i, s, legs, geo, par)
             legs[i] = _CONTACT
+        elif par[_STANCE_LEG + i] == 0.0:
+            legs[i] = _RETIRED  # held clear of the ground
         elif (s[1] + par[_D + i] * math.sin(s[2]) - l0 * math.cos(geo[_PHI + i])
               < _LATE_TOE * l0):  # else the toe is still above the ground: it waits
             _add_event(events, out, _EV_TOUCHDOWN, t, i)
@@ -1090,6 +1093,7 @@ def _plant_parameters(params: SlimpodParams, embedding: EmbeddingSettings,
     par[_AHEAD:_AHEAD + 3] = embedding.toe_ahead
     par[_MU] = -1.0 if options.friction is None else options.friction
     par[_BIAS] = embedding.placement_pitch_bias
+    par[_STANCE_LEG:_STANCE_LEG + 3] = params.stance_legs
     par.flags.writeable = False
     return par
 

@@ -118,3 +118,25 @@ def test_placement_pitch_bias_is_a_scenario_choice_that_reaches_the_plant(tmp_pa
     assert not front_lands_late(biased.with_changes(placement_pitch_bias=0.0))
     with pytest.raises(InvalidParameterError, match="placement_pitch_bias"):
         biased.with_changes(placement_pitch_bias=0.5)
+
+
+def test_stance_legs_hold_a_leg_clear_and_the_template_sums_the_others(tmp_path) -> None:
+    """With the middle leg held up the robot pronks on the front and rear legs: the plant's
+    and the map's template is 2 k_i, and the middle leg never touches the ground."""
+    from pronk_ros.core.closed_loop import plant_stride
+    from pronk_ros.core.states import Command
+
+    assert {load_scenario(name).stance_legs for name in PAPER} == {(True, True, True)}
+    path = tmp_path / "two_legs.yaml"
+    path.write_text("stance_legs: [true, false, true]\n")
+    two = load_scenario(path)
+    leg = nominal_slimpod().leg_stiffness
+    assert two.slimpod_params().template().stiffness == 2.0 * leg
+    assert two.map_params().stiffness == 2.0 * leg
+    assert load_scenario("nominal").map_params().stiffness == 3.0 * leg
+    result = plant_stride(two, two.target, Command(0.52, 0.175, 0.175, 2.6, "proportional"), 0)
+    assert result.failure is None
+    assert [c.touched for c in result.contact] == [True, False, True]
+    assert {e.leg for e in result.events if e.kind == "touchdown"} == {None, 0, 2}
+    with pytest.raises(InvalidParameterError, match="stance_legs"):
+        two.with_changes(stance_legs=(False, False, False))
