@@ -6,7 +6,9 @@ discovery, prefixes and colours their output, and watches the run through a moni
 The controller and the adapter are respawned by default (`DEFAULT_RESPAWN`, at most
 ``respawn_limit`` times each): the simulator's fallback keeps the robot pronking meanwhile and
 the new process resumes from the adapter's last estimate (transient local).
-The launch ends when the simulator finishes or a node dies (unless it is to be respawned),
+Every process of the launch is in a run partition of its own (`environment.run_partition`):
+the suite's readers take only the run's writers, whose messages every tool on the domain still
+sees. The launch ends when the simulator finishes or a node dies (unless it is to be respawned),
 stopping everything with SIGINT -> SIGTERM -> SIGKILL escalation; Ctrl-C does the same. The
 simulator stops first, then the rest of the suite; each node waits for its readers'
 acknowledgements and logs what it published per topic; the recorder, stopped last, is told those
@@ -31,7 +33,13 @@ from pronk_ros.core.closed_loop import weighted_error
 from pronk_ros.core.errors import PronkError
 from pronk_ros.core.scenario import Scenario
 from pronk_ros.core.states import Apex
-from pronk_ros.ros.environment import domain_environment, reserved_domain
+from pronk_ros.ros.environment import (
+    dds_running,
+    domain_environment,
+    reserved_domain,
+    ros_environment,
+    run_partition,
+)
 from pronk_ros.ros.processes import ManagedProcess, StopReport
 
 #: Spellings of non-finite numbers that YAML or rcl would turn into NaN or infinity.
@@ -40,6 +48,7 @@ COLOURS = ("\033[36m", "\033[33m", "\033[35m", "\033[32m", "\033[34m")
 RESET = "\033[0m"
 POLL = 0.05  # s
 SIM = "pronk_sim"
+MONITOR = "pronk_launch_monitor"
 #: The nodes respawned unless the launch says otherwise: both keep no state a restart loses.
 DEFAULT_RESPAWN = ("pronk_controller", "pronk_adapter")
 
@@ -95,6 +104,10 @@ class LaunchOptions:
     monitor_subscribers: int = 1
     status_every: float = 0.0  # s, wall: a progress line this often (0: none)
     miss_budget: float = 0.05  # fraction of the strides that may run on a fallback command
+    #: The monitor in the run partition: True in a process that had no DDS participant before
+    #: (`pronk launch`); False for a launch inside a process that did or will have others (a
+    #: test's), which would otherwise keep this run's partition on the suite's topics for good.
+    monitor_in_partition: bool = True
 
 
 def node_specs(options: LaunchOptions, scenario: Scenario) -> list[NodeSpec]:
@@ -212,7 +225,7 @@ class Monitor:
         self.target = target
         self.context = rclpy.Context()
         rclpy.init(args=[], context=self.context)
-        self.node = rclpy.create_node("pronk_launch_monitor", context=self.context)
+        self.node = rclpy.create_node(MONITOR, context=self.context)
         # Screened on their envelopes (a flood of another run's messages is rejected undecoded)
         # and spun by the events executor: a wait-set executor costs ~0.4 ms per message here.
         screened_subscription(self.node, ApexState, topics.APEX, self.on_apex, topics.GAIT_QOS,
@@ -309,20 +322,33 @@ def launch(options: LaunchOptions, scenario: Scenario,
     interrupted = threading.Event()
     previous = signal.signal(signal.SIGINT, lambda *_: interrupted.set())
     previous_term = signal.signal(signal.SIGTERM, lambda *_: interrupted.set())
-    with (reserved_domain(options.domain_id) as domain, domain_environment(domain) as env,
+    from pronk_ros.ros import topics
+
+    # The in-process monitor joins the partition only in a process of its own (`pronk launch`):
+    # Fast DDS reads a process's profile once (`dds_running`).
+    fresh = options.monitor_in_partition and not dds_running()
+    with (reserved_domain(options.domain_id) as domain,
+          run_partition(topics.TOPIC_QOS) as partition,
+          domain_environment(domain, partition if fresh else None),
           tempfile.TemporaryDirectory(prefix="pronk_launch_") as scratch):
+        env = ros_environment(domain_id=domain, partition=partition)
         counts_file = Path(scratch) / "published_counts.json"
-        specs = [replace(spec, parameters={**spec.parameters,
+        specs = node_specs(options, scenario)
+        run_nodes = [MONITOR, *(spec.name for spec in specs)]
+        specs = [replace(spec, parameters={**spec.parameters, "expected_nodes": run_nodes,
                                            "published_counts": str(counts_file)})
-                 if spec.published_counts else spec for spec in node_specs(options, scenario)]
+                 if spec.published_counts else spec for spec in specs]
         monitor = Monitor(summary, scenario.target)
         running: dict[str, ManagedProcess] = {}
         attempts: dict[str, int] = {}
         try:
             for spec in specs:
-                running[spec.name] = ManagedProcess(spec.name, spec.argv(), env, on_line=emit)
+                running[spec.name] = ManagedProcess(spec.name, spec.argv(), env, on_line=emit,
+                                                    defer_sigint=True)
             emit("launch", f"domain {domain}: started " + ", ".join(
                 f"{name} (pid {process.pid})" for name, process in running.items()))
+            emit("launch", f"run partition {partition}" + ("" if fresh else (
+                " (the monitor: default partition, this process had DDS before the launch)")))
             if on_ready is not None:
                 on_ready(domain)
             strides = next(s.parameters.get("strides", scenario.strides) for s in specs
@@ -346,7 +372,7 @@ def launch(options: LaunchOptions, scenario: Scenario,
                         time.sleep(options.respawn_delay)
                         summary.replaced.append(process.report())
                         running[spec.name] = ManagedProcess(spec.name, spec.argv(True), env,
-                                                            on_line=emit)
+                                                            on_line=emit, defer_sigint=True)
                         summary.respawns += 1
                         emit("launch", f"respawned {spec.name} (pid {running[spec.name].pid}, "
                                        f"{attempts[spec.name]}/{options.respawn_limit})")

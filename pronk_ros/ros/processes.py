@@ -7,6 +7,7 @@ Used by the launcher and by the integration-test harness. Each child runs in its
 from __future__ import annotations
 
 import ctypes
+import functools
 import os
 import signal
 import subprocess
@@ -34,8 +35,9 @@ ESCALATION: tuple[tuple[signal.Signals, float], ...] = (
 )
 
 
-def _prepare_child() -> None:
-    """In the child, before exec: SIGINT back to its default, SIGTERM when the supervisor dies.
+def _prepare_child(defer_sigint: bool) -> None:
+    """In the child, before exec: SIGINT back to its default, SIGTERM when the supervisor dies;
+    with ``defer_sigint``, SIGINT blocked (`ManagedProcess`).
 
     A supervisor started in the background by a non-interactive shell (`cmd &`) inherits SIGINT
     ignored, and so would every child: Ctrl-C must stop a node however the run was started. libc's
@@ -43,6 +45,8 @@ def _prepare_child() -> None:
     """
     libc = ctypes.CDLL(None, use_errno=True)
     libc.signal(signal.SIGINT, _SIG_DFL)
+    if defer_sigint:
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})  # kept across exec
     if sys.platform.startswith("linux"):
         libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
 
@@ -75,10 +79,18 @@ class StopReport:
 
 
 class ManagedProcess:
-    """A child process whose combined stdout/stderr is collected line by line."""
+    """A child process whose combined stdout/stderr is collected line by line.
+
+    ``defer_sigint``: the child starts with SIGINT blocked, and a SIGINT sent meanwhile waits
+    until the program unblocks it once its own handler is in place (a suite node: `spin_nodes`,
+    the recorder). Else Python's default handler raises KeyboardInterrupt wherever the child is,
+    and one sent while a node still imports its modules (1.3-1.5 s at load 6) ended it with -2
+    instead of an orderly stop's 0.
+    """
 
     def __init__(self, name: str, argv: Sequence[str], env: Mapping[str, str], *,
-                 on_line: Callable[[str, str], None] | None = None) -> None:
+                 on_line: Callable[[str, str], None] | None = None,
+                 defer_sigint: bool = False) -> None:
         self.name = name
         self.argv = list(argv)
         self._lines: list[str] = []
@@ -88,7 +100,7 @@ class ManagedProcess:
         self.popen = subprocess.Popen(
             self.argv, env=dict(env), stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT, text=True, bufsize=1, start_new_session=True,
-            preexec_fn=_prepare_child)
+            preexec_fn=functools.partial(_prepare_child, defer_sigint))
         self._reader = threading.Thread(target=self._read, name=f"{name}-output", daemon=True)
         self._reader.start()
 

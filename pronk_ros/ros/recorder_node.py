@@ -74,6 +74,7 @@ MAX_DRAIN = 2.0  # s: ... or after this long
 BATCH = 1000  # messages a callback takes from its queue before other topics get their turn
 ROSOUT = "/rosout"
 PARAMETER_EVENTS = "/parameter_events"
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # rmw's name of an endpoint's node not yet discovered
 _HIDDEN = re.compile(r"(^|/)_")
 
 
@@ -276,6 +277,9 @@ class RecorderNode(Node):
         listed = _string_array(self, "topics", "topics to record")
         expected = _string_array(self, "expected_topics", "topics to have subscribed before "
                                  "gate_topic (the simulator waits for its subscribers)")
+        self.expected_nodes = set(_string_array(
+            self, "expected_nodes", "with expected_topics: only these nodes' publishers must be "
+            "matched (a launch's: one outside its run partition never is); empty: every one"))
         custom = _string_array(self, "custom_data", "KEY=VALUE entries stored in the bag's "
                                "metadata (e.g. the scenario a launch ran)")
         self.selection = TopicSelection(all=values["all"], topics=tuple(listed),
@@ -343,9 +347,17 @@ class RecorderNode(Node):
             recording = self.recordings.get(name)
             if recording is None:
                 return False
-            if recording.subscription.get_publisher_count() < self.count_publishers(name):
+            if recording.subscription.get_publisher_count() < self.expected_publishers(name):
                 return False
         return True
+
+    def expected_publishers(self, name: str) -> int:
+        """The publishers of ``name`` its subscription must match: all, or those of
+        ``expected_nodes`` and of nodes not yet known by name."""
+        if not self.expected_nodes:
+            return self.count_publishers(name)
+        return sum(p.node_name in self.expected_nodes or p.node_name == UNKNOWN_NODE
+                   for p in self.get_publishers_info_by_topic(name))
 
     def skip(self, name: str, reason: str) -> None:
         self.skipped.add(name)
@@ -517,6 +529,7 @@ def main(args: list[str] | None = None) -> int:
     node: RecorderNode | None = None
     code = 0
     try:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked by a launch
         node = RecorderNode()
         executor.add_node(node)
         while not stop.is_set():

@@ -29,7 +29,7 @@ from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 
 from pronk_ros.core.errors import PronkError
-from pronk_ros.ros.environment import enforce_localhost
+from pronk_ros.ros.environment import enforce_localhost, partition_note
 
 SPIN_PERIOD = 0.01  # s: longest wait of one spin while polling a condition
 #: Longest wait at the end for the readers' acknowledgements [s, wall clock]. A dead reader stays
@@ -125,6 +125,7 @@ def spin_nodes(factories: Sequence[Callable[[], SuiteNode]], name: str,
     built in turn, signals reach them all, the process ends once every node has finished (the
     highest exit code) and logs each node's summary."""
     enforce_localhost()
+    print(f"{name}: {partition_note()}", file=sys.stderr, flush=True)
     faulthandler.register(signal.SIGUSR1, all_threads=True)  # the last rung before SIGKILL
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[SuiteNode] = []
@@ -144,6 +145,9 @@ def spin_nodes(factories: Sequence[Callable[[], SuiteNode]], name: str,
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     code = 0
     try:
+        # A launch starts a node with SIGINT blocked (`ManagedProcess`): one sent meanwhile
+        # arrives here, where it is an orderly stop (0), not a traceback in an import (-2).
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
         executor = EventsExecutor()
         for factory in factories:
             node = factory()
@@ -163,7 +167,8 @@ def spin_nodes(factories: Sequence[Callable[[], SuiteNode]], name: str,
                 print(f"{node.get_name()}: warning: not acknowledged by every reader within "
                       f"{ACK_TIMEOUT:g} s: {', '.join(late)}", file=sys.stderr)
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        if len(nodes) < len(factories):
+            print(f"{name}: stopped before it started", file=sys.stderr)
     except (PronkError, InvalidParameterValueException, ParameterException) as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)
         code = 1

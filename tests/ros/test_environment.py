@@ -21,7 +21,9 @@ from pronk_ros.core.errors import PronkError
 from pronk_ros.ros.environment import (
     AUTOMATIC_DOMAINS,
     DOMAIN_GAIN,
+    HEARTBEAT_PERIOD_NS,
     LOCK_BASE,
+    PARTITION_VARIABLE,
     PORT_BASE,
     PROFILE_VARIABLE,
     LoopbackError,
@@ -29,6 +31,8 @@ from pronk_ros.ros.environment import (
     loopback_profile_file,
     reserved_domain,
     ros_environment,
+    run_partition,
+    run_profile_file,
 )
 
 
@@ -56,6 +60,84 @@ def test_the_profile_is_well_formed_and_names_only_loopback() -> None:
     addresses = [(e.text or "").strip() for e in root.iter() if e.tag.endswith("address")]
     assert addresses and all(ipaddress.ip_address(a).is_loopback for a in addresses)
     assert loopback_profile_file() == loopback_profile_file()  # written once, by content
+
+
+def test_a_run_partition_profile_puts_writers_in_both_and_readers_in_the_run_only() -> None:
+    with run_partition(["/pronk/apex", "/pronk/leg_command"]) as partition:
+        profile = run_profile_file(partition)
+        root = ElementTree.parse(profile).getroot()
+        env = ros_environment({PARTITION_VARIABLE: partition, PROFILE_VARIABLE: "/tmp/x.xml"})
+    assert not profile.exists()  # removed with the run
+    assert env[PROFILE_VARIABLE] == str(profile) and env[PARTITION_VARIABLE] == partition
+    endpoints = {}
+    for element in root.iter():
+        kind = element.tag.rpartition("}")[2]
+        if kind in ("data_writer", "data_reader"):
+            values = {e.tag.rpartition("}")[2]: (e.text or "") for e in element.iter()}
+            endpoints[kind, element.get("profile_name")] = values
+    for topic in ("/pronk/apex", "/pronk/leg_command"):
+        writer, reader = endpoints["data_writer", topic], endpoints["data_reader", topic]
+        assert writer["value"] == f";{partition}"  # "" is the default partition
+        assert writer["nanosec"] == str(HEARTBEAT_PERIOD_NS)  # the default profile's, repeated
+        assert reader["value"] == partition
+    assert ("data_writer", "pronk_ros_writer") in endpoints  # every other topic: the default
+
+
+def test_a_stale_or_malformed_run_partition_is_refused() -> None:
+    with run_partition(["/pronk/apex"]) as partition:
+        pass
+    with pytest.raises(LoopbackError, match="is gone"):
+        ros_environment({PARTITION_VARIABLE: partition})
+    with pytest.raises(LoopbackError, match="not a run partition"):
+        ros_environment({PARTITION_VARIABLE: "../../etc/profile"})
+    assert PARTITION_VARIABLE not in ros_environment({PARTITION_VARIABLE: ""})
+
+
+#: In the run partition: a writer and a reader of /pronk/apex; prints how many writers the
+#: reader is matched with once its writer reached the test's reader (discovery went both ways).
+RUN_ENDPOINTS = """
+import time
+import rclpy
+from pronk_msgs.msg import ApexState
+from pronk_ros.ros import topics
+from pronk_ros.ros.environment import enforce_localhost
+from pronk_ros.ros.graph import wait_for_matched
+enforce_localhost()
+rclpy.init()
+node = rclpy.create_node("run_endpoints")
+writer = node.create_publisher(ApexState, topics.APEX, topics.GAIT_QOS)
+reader = node.create_subscription(ApexState, topics.APEX, lambda _: None, topics.GAIT_QOS)
+assert wait_for_matched(writer, 2, timeout=60)  # its own reader and the test's
+print("reader matched", reader.get_publisher_count(), flush=True)
+try:
+    time.sleep(60)
+except KeyboardInterrupt:  # the test's stop
+    pass
+"""
+
+
+@pytest.mark.ros
+def test_a_writer_outside_the_run_partition_is_never_matched_with_its_readers(
+        ros_processes) -> None:
+    """The test's process is in the default partition, like any process a launch did not
+    start: its reader sees the run's writer, its writer never reaches the run's reader."""
+    from pronk_msgs.msg import ApexState
+
+    from pronk_ros.ros import topics
+    from pronk_ros.ros.spin import OwnNode
+
+    with run_partition([topics.APEX]) as partition, OwnNode("outsider", hidden=True) as own:
+        writer = own.node.create_publisher(ApexState, topics.APEX, topics.GAIT_QOS)
+        reader = own.node.create_subscription(ApexState, topics.APEX, lambda _: None,
+                                              topics.GAIT_QOS)
+        child = ros_processes.start("run endpoints", [sys.executable, "-c", RUN_ENDPOINTS],
+                                    env={PARTITION_VARIABLE: partition})
+        assert child.wait_for_output("reader matched", timeout=60), child.output
+        time.sleep(1.0)  # a later match of the outsider's writer would show below
+        in_run = int(re.search(r"reader matched (\d+)", child.output)[1])
+        assert (in_run, reader.get_publisher_count(), writer.get_subscription_count()) == (
+            1, 2, 1), child.output  # run: its own writer; outsider: both writers, own reader
+        child.stop()
 
 
 def test_wider_discovery_and_foreign_profiles_are_overridden() -> None:

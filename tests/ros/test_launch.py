@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import os
 import re
 import shutil
@@ -188,36 +187,44 @@ def test_a_full_disk_gives_one_clear_line_and_an_orderly_stop(small_disk: Path, 
     assert kept > 0
 
 
-def test_hostile_apexes_neither_blind_nor_fool_the_summary(ros_domain: int) -> None:
-    """Before: the first NaN apex killed the monitor thread; the summary stayed at the
-    strides seen until then ("misses: none")."""
-    import rclpy
-    from pronk_msgs.msg import ApexState
-    from rclpy.duration import Duration
+#: A hostile peer that joined the run's partition (its name is no secret: discovery announces
+#: it): three bad apexes once the controller, the adapter and the monitor read /pronk/apex.
+HOSTILE_APEXES = """
+import math, time
+import rclpy
+from pronk_msgs.msg import ApexState
+from pronk_ros.ros import topics
+from pronk_ros.ros.environment import enforce_localhost
+from pronk_ros.ros.graph import wait_for_matched
+enforce_localhost()
+rclpy.init()
+node = rclpy.create_node("hostile_apex")
+publisher = node.create_publisher(ApexState, topics.APEX, topics.GAIT_QOS)
+assert wait_for_matched(publisher, 3, timeout=60), "no run readers"
+for bad in (ApexState(stride=2, height=math.nan, speed=1.6),
+            ApexState(stride=3, height=-1.0, speed=1.6),
+            ApexState(stride=4, height=0.2, speed=math.inf)):
+    publisher.publish(bad)
+assert publisher.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
+print("sent", flush=True)
+"""
 
-    from pronk_ros.ros import topics
+
+def test_hostile_apexes_neither_blind_nor_fool_the_summary(ros_domain: int,
+                                                           ros_processes) -> None:
+    """Before: the first NaN apex killed the monitor thread; the summary stayed at the
+    strides seen until then ("misses: none"). The hostile peer is in the run partition (a
+    process outside it never reaches the monitor: test_floods.py)."""
+    from pronk_ros.ros.environment import PARTITION_VARIABLE
 
     launcher = start_launcher(ros_domain, "--mode", "realtime", "--rate-factor", "2",
                               "--strides", "40")
     lines: list[str] = []
+    partition = read_until(launcher, r"run partition (\S+)", lines)[1]
     read_until(launcher, r"plant, scenario", lines)
-    context = rclpy.Context()
-    rclpy.init(args=[], context=context)
-    try:
-        node = rclpy.create_node("hostile_apex", context=context)
-        publisher = node.create_publisher(ApexState, topics.APEX, topics.GAIT_QOS)
-        deadline = time.monotonic() + 30
-        while publisher.get_subscription_count() < 3 and time.monotonic() < deadline:
-            time.sleep(0.05)
-        for bad in (ApexState(stride=2, height=math.nan, speed=1.6),
-                    ApexState(stride=3, height=-1.0, speed=1.6),
-                    ApexState(stride=4, height=0.2, speed=math.inf)):
-            publisher.publish(bad)
-        # Acknowledged by all three readers before the writer goes (a 1 s sleep assumed it).
-        assert publisher.wait_for_all_acked(Duration(seconds=30)), "".join(lines)
-        node.destroy_node()
-    finally:
-        context.try_shutdown()
+    hostile = ros_processes.start("hostile", [sys.executable, "-c", HOSTILE_APEXES],
+                                  env={PARTITION_VARIABLE: partition})
+    assert hostile.wait(60) == 0, hostile.output
     rest, _ = launcher.communicate(timeout=120)
     output = "".join(lines) + rest
     assert re.search(r"strides: +40\n", output), output
@@ -391,3 +398,23 @@ def test_a_killed_recorder_is_respawned_and_appends_a_split_to_the_same_bag(
                           capture_output=True, text=True, timeout=60)
     assert info.returncode == 0, info.stdout + info.stderr
     assert f"Messages:          {summary.metadata.message_count}" in info.stdout, info.stdout
+
+
+@pytest.mark.parametrize("module", ["pronk_ros.ros.controller_node",
+                                    "pronk_ros.ros.recorder_node"])
+def test_a_launched_node_sigint_while_it_still_imports_ends_with_0(ros_domain: int, module: str,
+                                                                   tmp_path: Path) -> None:
+    """Before: Python's default handler raised KeyboardInterrupt in the node's imports and the
+    process ended with -2 (SIGINT), not the 0 of an orderly stop. The launcher starts its nodes
+    with SIGINT blocked until their handler is in place (`defer_sigint`)."""
+    from pronk_ros.ros.processes import ManagedProcess
+
+    argv = [sys.executable, "-m", module, "--ros-args", "-p", f"output:={tmp_path / 'bag'}",
+            "-p", "all:=true"] if "recorder" in module else [sys.executable, "-m", module]
+    node = ManagedProcess("node", argv, ros_environment(domain_id=ros_domain),
+                          defer_sigint=True)
+    node.send(signal.SIGINT)  # Popen returns once exec is done: the interpreter is starting
+    code = node.wait(60)
+    report = node.stop()  # the rest of the ladder only if the SIGINT did not end it
+    assert code == 0 and report.signals == ("SIGINT",), (report, node.output)
+    assert "Traceback" not in node.output, node.output
