@@ -92,8 +92,9 @@ class SlimpodParams:
         Hip motor torque bound |tau_i| <= torque_limit per planar leg [N m].
     stance_legs : tuple of bool
         The legs that pronk, front to rear; a leg left out is held clear of the ground through
-        every stride (RHex's middle pair retracted: (True, False, True)). The template sums
-        the stance legs.
+        every stride (RHex's middle pair retracted: (True, False, True)). The template stays
+        the robot's, the sum of all three legs: the stance embedding then asks the stance legs
+        for the three-leg template's force (docs/results.md measures both readings).
     """
 
     mass: float = 9.0
@@ -135,9 +136,9 @@ class SlimpodParams:
         return len(self.hip_offsets)
 
     def template(self) -> SlipParams:
-        """The virtual (template) leg: k_v = sum k_i, b_v = sum b_i over the stance legs
+        """The virtual (template) leg: k_v = sum k_i, b_v = sum b_i over the three legs
         (physics.md D.4)."""
-        n = sum(self.stance_legs)
+        n = self.leg_count
         return SlipParams(mass=self.mass, stiffness=n * self.leg_stiffness,
                           damping=n * self.leg_damping, rest_length=self.rest_length,
                           gravity=self.gravity)

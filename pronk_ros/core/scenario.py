@@ -94,7 +94,7 @@ class Scenario:
     ablation, see docs/model.md). ``placement_pitch_bias`` [rad] is the Slimpod flight
     controller's `EmbeddingSettings.placement_pitch_bias` (0: every toe lands at the template
     touchdown; < 0 lands the front toe late, docs/results.md), ``stance_legs`` the Slimpod's
-    `SlimpodParams.stance_legs` (default all three; the map's template sums the stance legs).
+    `SlimpodParams.stance_legs` (default all three; the template stays the three legs' sum).
     """
 
     name: str = "default"

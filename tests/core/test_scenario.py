@@ -120,9 +120,10 @@ def test_placement_pitch_bias_is_a_scenario_choice_that_reaches_the_plant(tmp_pa
         biased.with_changes(placement_pitch_bias=0.5)
 
 
-def test_stance_legs_hold_a_leg_clear_and_the_template_sums_the_others(tmp_path) -> None:
-    """With the middle leg held up the robot pronks on the front and rear legs: the plant's
-    and the map's template is 2 k_i, and the middle leg never touches the ground."""
+def test_stance_legs_hold_a_leg_clear_and_the_template_stays_the_robots(tmp_path) -> None:
+    """With the middle leg held up the robot pronks on the front and rear legs, which the
+    embedding asks for the robot's three-leg template (3 k_i, as the map plans), and the
+    middle leg never touches the ground."""
     from pronk_ros.core.closed_loop import plant_stride
     from pronk_ros.core.states import Command
 
@@ -131,9 +132,8 @@ def test_stance_legs_hold_a_leg_clear_and_the_template_sums_the_others(tmp_path)
     path.write_text("stance_legs: [true, false, true]\n")
     two = load_scenario(path)
     leg = nominal_slimpod().leg_stiffness
-    assert two.slimpod_params().template().stiffness == 2.0 * leg
-    assert two.map_params().stiffness == 2.0 * leg
-    assert load_scenario("nominal").map_params().stiffness == 3.0 * leg
+    assert two.slimpod_params().template().stiffness == 3.0 * leg
+    assert two.map_params().stiffness == 3.0 * leg
     result = plant_stride(two, two.target, Command(0.52, 0.175, 0.175, 2.6, "proportional"), 0)
     assert result.failure is None
     assert [c.touched for c in result.contact] == [True, False, True]
