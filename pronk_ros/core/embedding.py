@@ -175,7 +175,7 @@ def placed_leg_angle(z_td: float, pitch: float, hip_offset: float, rest_length: 
     return late if abs(late) > abs(nominal) else nominal
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _tighten(lo: float, hi: float, c: float, e: float, length: float) -> tuple[float, float]:
     """(lo, hi) intersected with c tau <= e."""
     if c * length > 1e-12:
@@ -185,7 +185,7 @@ def _tighten(lo: float, hi: float, c: float, e: float, length: float) -> tuple[f
     return (lo, hi) if e >= 0.0 else (math.inf, hi)
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def cone_torque_interval(force: float, ny: float, nz: float, length: float,
                          friction: float) -> tuple[float, float]:
     """Hip torques that keep a toe's ground reaction inside its Coulomb friction cone.
@@ -225,7 +225,7 @@ def cone_torque_interval(force: float, ny: float, nz: float, length: float,
     return lo, hi
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _cholesky_solve(h: npt.NDArray[np.float64], rhs: npt.NDArray[np.float64],
                     free: npt.NDArray[np.int64], n: int, x: npt.NDArray[np.float64],
                     work: npt.NDArray[np.float64]) -> None:
@@ -264,7 +264,7 @@ _STATUS = _active_set_table()
 NO_WARM_START = 2
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _solve_on(status: npt.NDArray[np.int64], h: npt.NDArray[np.float64],
               g: npt.NDArray[np.float64], lower: npt.NDArray[np.float64],
               upper: npt.NDArray[np.float64], active: npt.NDArray[np.bool_],
@@ -310,7 +310,7 @@ def _solve_on(status: npt.NDArray[np.int64], h: npt.NDArray[np.float64],
     return True
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def normal_equations(a: npt.NDArray[np.float64], target: npt.NDArray[np.float64],
                      weights: npt.NDArray[np.float64], regularisation: float,
                      work: npt.NDArray[np.float64]) -> None:
@@ -332,7 +332,7 @@ def normal_equations(a: npt.NDArray[np.float64], target: npt.NDArray[np.float64]
         g[i] = acc
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def solve_on_active_set(status: npt.NDArray[np.int64], lower: npt.NDArray[np.float64],
                         upper: npt.NDArray[np.float64], active: npt.NDArray[np.bool_],
                         x: npt.NDArray[np.float64], work: npt.NDArray[np.float64],

@@ -239,7 +239,7 @@ _MAX_REDOS = 3  # redone steps per step, each with the length its predecessor's 
 _ADAPTIVE_MAX_STEP = 0.2  # largest adaptive step over the fastest natural frequency
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _switch_margins(x: npt.NDArray[np.float64], status: npt.NDArray[np.int64],
                     source: npt.NDArray[np.int64], lower: npt.NDArray[np.float64],
                     upper: npt.NDArray[np.float64], cone_lo: npt.NDArray[np.float64],
