@@ -131,24 +131,30 @@ def test_every_writer_heartbeats_well_within_a_second() -> None:
 
 def test_every_node_answers_sigterm_at_once(tmp_path: Path, ros_processes,
                                             collector_factory) -> None:
-    """The simulator waits at its end for a reader that never acknowledges (a SIGSTOPped
-    recorder): SIGTERM must end it within seconds, cleanly. Before: rclpy's handler shut the
-    context down inside wait_for_all_acked (a FATAL timer traceback), or the wait ran on (5 s)."""
+    """The simulator, stopped (SIGINT), waits for a reader that never acknowledges (a SIGSTOPped
+    recorder, ACK_TIMEOUT): SIGTERM must end that wait within seconds, cleanly; the controller
+    and the adapter answer it at once too. Before: rclpy's handler shut the context down inside
+    wait_for_all_acked (a FATAL timer traceback), or the wait ran on (5 s).
+
+    The lockstep run is endless, so the recorder is stopped mid-run and the simulator published
+    after it, whatever the machine's speed (a 20-stride run had ended before the recorder was
+    stopped when the collector lagged under load, and the SIGTERM met a simulator past its wait,
+    in its exit: -15)."""
     collector = collector_factory({topics.APEX: ApexState})
     wait_for_a_fresh_graph(collector)  # a stale reader would start the run without the recorder
-    strides = 20
     recorder = ros_processes.start_module(
         "recorder", "pronk_ros.ros.recorder_node", "--ros-args", "-p",
         f"output:={tmp_path / 'stalled'}", "-p", "all:=true",
         "-p", f"expected_topics:={list(suite_topics(adapter=True))}")
-    start_suite(ros_processes, "slip", strides, listeners=4)
+    start_suite(ros_processes, "slip", 100_000, listeners=4)
     controller, adapter, sim = ros_processes.processes[1:]
     assert collector.wait_for(topics.APEX, 3, timeout=120), sim.output
     recorder.send(signal.SIGSTOP)
     try:
-        assert collector.wait_for(topics.APEX, strides + 1, timeout=60), sim.output
-        time.sleep(0.5)  # the simulator now waits for the stopped recorder's acknowledgements
-        assert sim.running(), sim.output
+        seen = len(collector.messages[topics.APEX])
+        assert collector.wait_for(topics.APEX, seen + 3, timeout=60), sim.output
+        sim.send(signal.SIGINT)  # it stops the run, then waits ACK_TIMEOUT for the recorder
+        time.sleep(0.5)  # within that wait: it begins only after the SIGINT
         for node in (sim, controller, adapter):
             started = time.monotonic()
             node.send(signal.SIGTERM)
