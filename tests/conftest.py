@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
 from collections.abc import Iterator
 from pathlib import Path
@@ -29,6 +30,28 @@ if TYPE_CHECKING:
 settings.register_profile("repeatable", derandomize=True, database=None)
 settings.register_profile("explore", derandomize=False)
 settings.load_profile("repeatable")
+
+
+def sigint_ignored() -> bool:
+    """Whether this process ignores SIGINT (its SigIgn mask: also a handler set outside
+    Python's `signal`), which every process it starts would inherit."""
+    with open("/proc/self/status", encoding="ascii") as status:
+        mask = next(line for line in status if line.startswith("SigIgn:"))
+    return bool(int(mask.split()[1], 16) & (1 << (signal.SIGINT - 1)))
+
+
+@pytest.fixture(autouse=True)
+def _sigint_left_as_found() -> Iterator[None]:
+    """A test that leaves SIGINT ignored in the pytest process fails, and the handler is put
+    back: else every process started later inherits the ignored SIGINT, and Ctrl-C tests far
+    away fail instead (a fresh-clone run: 7 of them ended 0 or 1 instead of 130)."""
+    handler, ignored = signal.getsignal(signal.SIGINT), sigint_ignored()
+    yield
+    if not ignored and sigint_ignored():
+        left = signal.getsignal(signal.SIGINT)
+        signal.signal(signal.SIGINT, handler)
+        pytest.fail(f"the test left SIGINT ignored in this process (handler {left!r}, was "
+                    f"{handler!r})")
 
 
 @pytest.fixture(scope="session")
