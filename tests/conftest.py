@@ -40,6 +40,15 @@ def sigint_ignored() -> bool:
     return bool(int(mask.split()[1], 16) & (1 << (signal.SIGINT - 1)))
 
 
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """Started as a background job of a shell without job control (``./scripts/test.sh &`` in
+    a script, nohup), pytest inherits SIGINT ignored (POSIX), and so would every process a test
+    starts: the Ctrl-C tests, which expect 130, failed 7 of 7 in such a run. A run in the
+    foreground has Python's handler; so has this one."""
+    if sigint_ignored():
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 @pytest.fixture(autouse=True)
 def _sigint_left_as_found() -> Iterator[None]:
     """A test that leaves SIGINT ignored in the pytest process fails, and the handler is put
