@@ -35,7 +35,8 @@ def run_key(scenario: str, plant: str, adaptive: bool) -> str:
 
 
 #: Scenarios shipped after the recording (not re-recorded: the file pins the behaviour of then).
-ADDED_AFTER_RECORDING = {"stiffness_low_20_radial", "stiffness_low_20_bilateral"}
+ADDED_AFTER_RECORDING = {"stiffness_low_20_radial", "stiffness_low_20_bilateral",
+                         "stiffness_low_20_two_legs"}
 
 
 def golden_scenarios() -> dict[str, Scenario]:
