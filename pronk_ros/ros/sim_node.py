@@ -345,13 +345,12 @@ class SimNode(SuiteNode):
         end = result.next_apex.time if result.next_apex else result.events[-1].time
         if result.trajectory is not None and self.streamed():
             times = sample_times(after, end, self.body_rate)
-            samples = resample(result.trajectory, result.events, times)
             if self.realtime:
+                samples = resample(result.trajectory, result.events, times)
                 self.enqueue_samples(samples, self.view and self.view.messages(
                     samples, self.stride, result, command))
-            elif len(samples):
-                self.enqueue_batch(samples, self.view and self.view.stride_messages(
-                    samples, self.stride, result, command))
+            elif len(times):
+                self.enqueue_batch(result, command, times)
             self.legs = np.asarray(result.trajectory.leg_length[-1], dtype=float).reshape(-1)
         if self.event_pub.get_subscription_count():
             for event in result.events:
@@ -424,8 +423,9 @@ class SimNode(SuiteNode):
         bisect.insort(self.queue, Outgoing(sim_time, publish), key=lambda item: item.time)
 
     def event_publisher(self, event, result: StrideResult) -> Callable[[], None]:
-        message = gait_event_msg(event, self.stride, result.failure)
-        return lambda: self.event_pub.publish(message)
+        """Publishes the event, built then (lockstep: after the next apex is out)."""
+        stride = self.stride
+        return lambda: self.event_pub.publish(gait_event_msg(event, stride, result.failure))
 
     def enqueue_samples(self, samples: BodySamples, views: list | None = None) -> None:
         """Realtime: a BodyState (and the robot view's markers and TF) per sample."""
@@ -441,18 +441,22 @@ class SimNode(SuiteNode):
                 self.view.publish(*view)
         return publish
 
-    def enqueue_batch(self, samples: BodySamples, view: tuple[bytes, bytes] | None) -> None:
-        """Lockstep: the stride's samples in one BodyStateBatch (and one of each view message),
-        due at the first sample."""
-        batch = (body_state_batch_msg(samples, self.stride)
-                 if self.batch_pub.get_subscription_count() else None)
+    def enqueue_batch(self, result: StrideResult, command: Command,
+                      times: np.ndarray) -> None:
+        """Lockstep: the stride's samples at ``times`` in one BodyStateBatch (and one of each
+        view message), due at the first sample and built then: after the next apex is out, so
+        the controller and the adapter work meanwhile."""
+        stride = self.stride
 
         def publish() -> None:
-            if batch is not None:
-                self.batch_pub.publish(batch)
-            if view:
-                self.view.publish(*view)
-        self.enqueue(float(samples.time[0]), publish)
+            samples = resample(result.trajectory, result.events, times)
+            if self.batch_pub.get_subscription_count():
+                self.batch_pub.publish(body_state_batch_msg(samples, stride))
+            if self.view and any(p.get_subscription_count() for p in self.view.publishers[:2]):
+                view = self.view.stride_messages(samples, stride, result, command)
+                if view:
+                    self.view.publish(*view)
+        self.enqueue(float(times[0]), publish)
 
     def summary(self) -> str:
         return (f"pronk_sim: {self.stride} strides, {self.falls} falls, "
