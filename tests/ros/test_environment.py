@@ -29,6 +29,7 @@ from pronk_ros.ros.environment import (
     LoopbackError,
     domain_in_use,
     loopback_profile_file,
+    remove_stale_profiles,
     reserved_domain,
     ros_environment,
     run_partition,
@@ -91,6 +92,39 @@ def test_a_stale_or_malformed_run_partition_is_refused() -> None:
     with pytest.raises(LoopbackError, match="not a run partition"):
         ros_environment({PARTITION_VARIABLE: "../../etc/profile"})
     assert PARTITION_VARIABLE not in ros_environment({PARTITION_VARIABLE: ""})
+
+
+#: A launcher's run partition, held until the process is killed.
+HOLD_PARTITION = """
+import sys, time
+from pronk_ros.ros.environment import run_partition, run_profile_file
+with run_partition(["/pronk/apex"]) as partition:
+    print(run_profile_file(partition), flush=True)
+    time.sleep(60)
+"""
+
+
+def test_the_profiles_of_sigkilled_launchers_are_removed_by_the_next_launch() -> None:
+    holders = [subprocess.Popen([sys.executable, "-c", HOLD_PARTITION], stdout=subprocess.PIPE,
+                                text=True) for _ in range(2)]
+    try:
+        dead, alive = (Path(h.stdout.readline().strip()) for h in holders)  # type: ignore[union-attr]
+        assert dead.is_file() and alive.is_file()
+        holders[0].kill()  # SIGKILL: its run_partition never removes its file
+        holders[0].wait(10)
+        partial = dead.with_name(f".{dead.name}.{holders[0].pid}")  # a dead writer's half file
+        partial.write_text("<?xml", encoding="utf-8")
+        assert dead.is_file()
+        with run_partition(["/pronk/apex"]) as partition:  # the next launch
+            mine = run_profile_file(partition)
+            assert not dead.exists() and not partial.exists()
+            assert alive.is_file() and mine.is_file()  # a live launcher's file stays
+            assert mine not in remove_stale_profiles()
+    finally:
+        for holder in holders:
+            holder.kill()
+            holder.wait(10)
+            holder.stdout.close()  # type: ignore[union-attr]
 
 
 #: In the run partition: a writer and a reader of /pronk/apex; prints how many writers the
