@@ -252,7 +252,7 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
                   f"{len(strides)} fail)")
             figures[f"slimpod_{name.replace('+', '_')}_stride_us"] = per_anchor * 1e6
         print(f"  (+bs3: the opt-in adaptive integrator, SlimpodOptions(tolerance="
-              f"{ADAPTIVE_TOLERANCE:g}); its stride map is too rough for Newton)")
+              f"{ADAPTIVE_TOLERANCE:g}); not the default)")
         default = next(n for n, o in models.items() if o == slimpod.DEFAULT_OPTIONS)
         slimpod_us = per_model[default] * 1e6
         figures["slimpod_stride_us"] = slimpod_us

@@ -192,10 +192,9 @@ _N_STATE = 8
 _AUX_SAT, _AUX_FERR, _AUX_MERR, _AUX_R = 0, 1, 2, 3  # leg lengths: three entries
 # Per-leg ground reaction on the toe (normal, tangential) [N]; friction-bound and slip flags.
 _AUX_FN, _AUX_FT, _AUX_CONE, _AUX_SLIP = 6, 9, 12, 13
-# Per-leg distance to the next active-set switch and which switch it is (_SW_*).
-_AUX_MARGIN, _AUX_KIND = 14, 17
-_N_AUX = 20
-_SW_LOWER, _SW_UPPER, _SW_FREE, _SW_SOURCE, _SW_SLIP = 0, 1, 2, 3, 4
+# Per-leg distance to the next active-set switch.
+_AUX_MARGIN = 14
+_N_AUX = 17
 # Guards, event when a value goes from >= 0 to < 0: legs (3), bottom, virtual lift-off, apex,
 # the adaptive integrator's active-set switches per leg (3; _rhs's margins).
 _G_BOTTOM, _G_LIFTOFF, _G_APEX, _G_SWITCH = 3, 4, 5, 6
@@ -259,29 +258,24 @@ def _switch_margins(x: npt.NDArray[np.float64], status: npt.NDArray[np.int64],
             continue
         st = status[i]
         if st == 0:
-            margin, kind = x[i] - lower[i], _SW_LOWER
-            if upper[i] - x[i] < margin:
-                margin, kind = upper[i] - x[i], _SW_UPPER
+            margin = min(x[i] - lower[i], upper[i] - x[i])
         else:
             grad = x[i]
             if fitted:
                 grad = -work[i, 6]
                 for j in range(3):
                     grad += work[i, j] * x[j]
-            margin, kind = -st * grad, _SW_FREE
+            margin = -st * grad
             if st > 0:
                 other = limit - cone_hi[i] if source[i] != 0 else cone_hi[i] - limit
             else:
                 other = cone_lo[i] + limit if source[i] != 0 else -limit - cone_lo[i]
-            if other < margin:
-                margin, kind = other, _SW_SOURCE
+            margin = min(margin, other)
         if constrained and load[i] > 0.0:
             # The cone closes (it shrinks to {0} with the load: measured relative to it).
             width = (min(limit, cone_hi[i]) - max(-limit, cone_lo[i])) / load[i]
-            if width < margin:
-                margin, kind = width, _SW_SLIP
+            margin = min(margin, width)
         aux[_AUX_MARGIN + i] = margin
-        aux[_AUX_KIND + i] = kind
 
 
 @njit(**_JIT)
@@ -306,7 +300,7 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
     Otherwise the active set and the bound sources are frozen: the torques solve the least
     squares on that set, the leg forces are not clipped, and aux[_AUX_MARGIN + i] is leg i's
     distance to its next switch (free torque to a bound, a bound's multiplier to 0, the cone
-    and limit bounds crossing, the cone closing; aux[_AUX_KIND + i] says which): a smooth
+    and limit bounds crossing, the cone closing): a smooth
     right-hand side whose switches are located as events (margins are computed either way).
     """
     y, z, al, yd, zd, ald = s[0], s[1], s[2], s[3], s[4], s[5]
@@ -344,7 +338,6 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
     n_contact = 0
     for i in range(3):
         aux[_AUX_MARGIN + i] = 1.0
-        aux[_AUX_KIND + i] = -1.0
         tau[i] = 0.0
         aux[_AUX_FN + i] = aux[_AUX_FT + i] = 0.0
         d = par[_D + i]
@@ -1009,14 +1002,13 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
                 status = _NO_LIFTOFF  # the apex came with a leg still on the ground
                 break
         if status == _OK and flips and not select:
-            # An active-set switch (aux: the margins at it): at it both sets solve the problem,
-            # so the new set is the exact solve's a little ahead, unless a cone closed.
-            for i in range(3):
-                if flips & (1 << i) and int(aux[_AUX_KIND + i]) == _SW_SLIP:
-                    status = _SLIP
+            # An active-set switch: at it both sets solve the problem, so the new set is the
+            # exact solve's a little ahead; a cone closed if no torque keeps its toe in it there.
             _rhs(ahead, legs, geo, par, tmp, tau, aux, sc, active, free, True)
             out[_O_RHS] += 1.0
             switched = True
+            if aux[_AUX_SLIP] != 0.0:
+                status = _SLIP
         if status != _OK:
             out[_O_T_FAIL] = t
             if record:
