@@ -219,9 +219,11 @@ class ControllerNode(SuiteNode):
             else:
                 self.solve(k_hat, output_bias)
                 return
-        if self.answered < 0 < stride and self.waiting_for_adapter():
-            # A restart: the adapter's history answers, not an estimate of this apex.
-            if any(s <= stride for s in self.estimates):
+        history = any(s <= stride for s in self.estimates)
+        if self.answered < 0 < stride and (history or self.waiting_for_adapter()):
+            # A restart: the adapter's history answers, not an estimate of this apex. Its
+            # samples can come before its writer's matched event (then no adapter is counted).
+            if history:
                 self.settle.reset()
             return
         # The estimate of apex n needs this node's answer to apex n - 1: without one (a
