@@ -29,7 +29,7 @@ import numpy as np
 import numpy.typing as npt
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Quaternion, TransformStamped, Vector3
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import ColorRGBA, Header
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
@@ -111,8 +111,9 @@ class SerializedTemplate:
         template.compile(message, copies)
         return template
 
-    def compile(self, message: object, copies: int = 1) -> None:
-        data = serialize_message(message)
+    def compile(self, message: object, copies: int = 1, data: bytes | None = None) -> None:
+        """``data``: the message serialized (by default, serialized here)."""
+        data = serialize_message(message) if data is None else data
         # CDR aligns every field to its size, counted from the end of the 4-byte encapsulation
         # header: a field holding a sentinel is a word of that size at an aligned position.
         words = {size: np.frombuffer(data, dtype=f"<u{size}", offset=CDR_START,
@@ -122,6 +123,12 @@ class SerializedTemplate:
             size = self._DTYPES[kind].itemsize
             pattern = np.frombuffer(struct.pack("<" + kind, sentinel), dtype=f"<u{size}")[0]
             offsets = np.flatnonzero(words[size] == pattern) * size + CDR_START
+            if len(offsets) > copies:
+                # CDR's padding bytes are not initialised: a stale copy of a sentinel (from an
+                # earlier message's buffer) can sit in an aligned word of them. A field is
+                # where overwriting the word changes the message.
+                offsets = np.array([o for o in offsets
+                                    if _holds_a_field(data, int(o), size, message)], dtype=int)
             if len(offsets) != copies:
                 raise RuntimeError(f"sentinel {sentinel} of slot {index} is found "
                                    f"{len(offsets)} times, not {copies}, in the "
@@ -146,6 +153,12 @@ class SerializedTemplate:
             typed = np.ascontiguousarray(values[:, columns]).astype(dtype)
             out[:, positions] = typed.view(np.uint8).reshape(rows, *positions.shape)
         return [row.tobytes() for row in out]
+
+
+def _holds_a_field(data: bytes, offset: int, size: int, message: object) -> bool:
+    probe = bytearray(data)
+    probe[offset:offset + size] = bytes(size)
+    return deserialize_message(bytes(probe), type(message)) != message
 
 
 def _stamped(template: SerializedTemplate, header: Header) -> None:

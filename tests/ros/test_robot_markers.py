@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 import pytest
-from geometry_msgs.msg import Point
-from rclpy.serialization import deserialize_message
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, TransformStamped
+from rclpy.serialization import deserialize_message, serialize_message
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -103,6 +105,29 @@ def test_a_sentinel_left_out_of_the_message_is_an_error() -> None:
     with pytest.raises(RuntimeError, match="found 2 times, not 1"):  # in a second marker too
         template.compile(MarkerArray(markers=[marker, marker]))
     assert template.repeated(MarkerArray(markers=[marker, marker]), 2)
+
+
+def test_a_stale_sentinel_in_the_padding_is_not_a_field() -> None:
+    """CDR leaves padding uninitialised: the last full-suite run crashed the simulator with a
+    stride's TFMessage template finding a nanosecond sentinel 26 times for 25 transforms."""
+    template = SerializedTemplate()
+    transform = TransformStamped(child_frame_id="body")
+    transform.header.frame_id = "world"
+    transform.header.stamp = Time(sec=template.add("i"), nanosec=template.add("I"))
+    transform.transform.translation.x = template.add("d")
+    message = TFMessage(transforms=[transform] * 3)
+    data = bytearray(serialize_message(message))
+    # After "world", "body" and its NUL, 7 bytes pad the first transform's translation to 8
+    # bytes; the aligned word at 40 is inside them. Put the nanosecond sentinel there.
+    nanosec = struct.pack("<I", transform.header.stamp.nanosec)
+    assert data.find(b"body\0") == 32
+    data[40:44] = nanosec
+    assert deserialize_message(bytes(data), TFMessage) == message
+    template.compile(message, 3, bytes(data))
+    values = np.array([[5, 6, 0.25, 7, 8, 0.5, 9, 10, 0.75]], dtype=float)
+    packed = deserialize_message(template.pack(values)[0], TFMessage)
+    assert [(t.header.stamp.sec, t.header.stamp.nanosec, t.transform.translation.x)
+            for t in packed.transforms] == [(5, 6, 0.25), (7, 8, 0.5), (9, 10, 0.75)]
 
 
 def test_a_stride_in_one_message_holds_every_instant_in_order() -> None:
