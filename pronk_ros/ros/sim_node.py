@@ -40,9 +40,11 @@ from dataclasses import dataclass
 import numpy as np
 from builtin_interfaces.msg import Time
 from pronk_msgs.msg import ApexState, BodyState, BodyStateBatch, GaitEvent, LegCommand
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 from rclpy.event_handler import QoSSubscriptionMatchedInfo, SubscriptionEventCallbacks
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
 from pronk_ros.core.closed_loop import plant_stride
@@ -145,6 +147,11 @@ class SimNode(SuiteNode):
         ]
         values = declare_parameters(self, specs, on_change=self.values_changed)
         refuse_sim_time(self, "the simulator is the source of /clock")
+        # A reader outside the run matches too (writers are in the default partition as well).
+        self.subscriber_nodes = frozenset(self.declare_parameter(
+            "subscriber_nodes", Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+                description="the nodes whose ApexState readers count as subscribers (none: "
+                "every matched reader)", read_only=True)).value or ())
         self.scenario = s = with_scenario_values(s, values)
         self.settings = settings_from(d, values)
         self.diagnostics = NodeDiagnostics(self)
@@ -241,6 +248,17 @@ class SimNode(SuiteNode):
     def stop(self) -> None:
         self.stopping = True  # acted on by the next tick, outside the signal handler
 
+    def subscribers_ready(self) -> bool:
+        """``subscribers`` readers matched; with ``subscriber_nodes``, that many of those nodes'
+        in the graph and every reader in the graph matched, so one outside the run (a topic
+        echo started first) cannot stand in for a run node that is not matched yet."""
+        matched = self.apex_pub.get_subscription_count()
+        if not self.subscriber_nodes:
+            return matched >= self.settings.subscribers
+        readers = self.get_subscriptions_info_by_topic(topics.APEX)
+        own = sum(reader.node_name in self.subscriber_nodes for reader in readers)
+        return own >= self.settings.subscribers and matched >= len(readers)
+
     # -- the clock ------------------------------------------------------------------------
     def tick(self) -> None:
         now = time.monotonic()
@@ -253,7 +271,7 @@ class SimNode(SuiteNode):
         if self.state is SimState.STARTING:
             # Matched readers of our own publisher, not just graph entries: a reader in the graph
             # may not be matched yet, and would miss what is published before.
-            ready = self.apex_pub.get_subscription_count() >= self.settings.subscribers
+            ready = self.subscribers_ready()
             if ready or now - self.since > self.settings.startup_timeout:
                 if not ready:
                     self.diagnostics.count("missed_startup", "starting without all subscribers")

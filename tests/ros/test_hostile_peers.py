@@ -190,3 +190,46 @@ def test_use_sim_time_at_start_is_refused_with_one_line(ros_processes) -> None:
     assert ("pronk_sim: error: invalid parameter: use_sim_time must stay false: the simulator "
             "is the source of /clock") in sim.output
     assert "Traceback" not in sim.output
+
+
+#: A reader of /pronk/apex outside the run (default partition), started before it: prints once
+#: it is matched with the simulator's writer, then counts what it gets until stopped.
+OUTSIDE_READER = """
+import time
+import rclpy
+from pronk_msgs.msg import ApexState
+from pronk_ros.ros import topics
+from pronk_ros.ros.environment import enforce_localhost
+enforce_localhost()
+rclpy.init()
+node = rclpy.create_node("outside_reader")
+reader = node.create_subscription(ApexState, topics.APEX, lambda _: None, topics.GAIT_QOS)
+print("subscribed", flush=True)
+while reader.get_publisher_count() < 1:
+    rclpy.spin_once(node, timeout_sec=0.05)
+print("matched the simulator", flush=True)
+try:
+    rclpy.spin(node)
+except KeyboardInterrupt:  # the test's stop
+    pass
+"""
+
+
+def test_a_reader_outside_the_run_does_not_start_the_simulator_before_the_runs_own(
+        ros_processes, collector_factory) -> None:
+    strides = 3
+    outsider = ros_processes.start("outsider", [sys.executable, "-c", OUTSIDE_READER])
+    assert outsider.wait_for_output("subscribed", timeout=60), outsider.output
+    sim = ros_processes.start_module(
+        "sim", "pronk_ros.ros.sim_node", *COMMON, "-p", "plant:=slip", "-p",
+        f"strides:={strides}", "-p", "subscribers:=1", "-p", "body_state_rate:=0.0", "-p",
+        "command_timeout:=0.5", "-p", "subscriber_nodes:=['test_collector']")
+    assert outsider.wait_for_output("matched the simulator", timeout=60), outsider.output
+    # Matched with the outsider alone, the simulator waits for the run's reader (before: it
+    # started at once, and apex 0 was gone before the run's reader subscribed).
+    time.sleep(1.0)
+    collector = collector_factory({topics.APEX: ApexState})  # the run's reader, started last
+    assert collector.wait_for(topics.APEX, strides + 1, timeout=60), sim.output
+    assert [m.stride for m in collector.messages[topics.APEX]] == list(range(strides + 1))
+    assert sim.wait(60) == 0, sim.output
+    assert "missed_startup" not in sim.output, sim.output
