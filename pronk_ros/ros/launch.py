@@ -129,7 +129,8 @@ def node_specs(options: LaunchOptions, scenario: Scenario) -> list[NodeSpec]:
         specs.append(NodeSpec("pronk_adapter", "pronk_ros.ros.adapter_node",
                               {**common, "enabled": True}))
     specs += list(options.extra_nodes)
-    sim["subscriber_nodes"] = [MONITOR, *(spec.name for spec in specs[1:])]
+    sim["subscriber_nodes"] = [*([MONITOR] if options.monitor_subscribers else []),
+                               *(spec.name for spec in specs[1:])]
     check_override_nodes(options.overrides, [spec.name for spec in specs])
     out = []
     for spec in specs:

@@ -249,15 +249,16 @@ class SimNode(SuiteNode):
         self.stopping = True  # acted on by the next tick, outside the signal handler
 
     def subscribers_ready(self) -> bool:
-        """``subscribers`` readers matched; with ``subscriber_nodes``, that many of those nodes'
-        in the graph and every reader in the graph matched, so one outside the run (a topic
-        echo started first) cannot stand in for a run node that is not matched yet."""
+        """``subscribers`` readers matched; with ``subscriber_nodes``, also a reader of each of
+        those nodes in the graph and every reader in the graph matched, so one outside the run
+        (a topic echo started first) cannot stand in for a run node that is not matched yet."""
         matched = self.apex_pub.get_subscription_count()
         if not self.subscriber_nodes:
             return matched >= self.settings.subscribers
         readers = self.get_subscriptions_info_by_topic(topics.APEX)
-        own = sum(reader.node_name in self.subscriber_nodes for reader in readers)
-        return own >= self.settings.subscribers and matched >= len(readers)
+        present = {reader.node_name for reader in readers}
+        return (self.subscriber_nodes <= present
+                and matched >= max(self.settings.subscribers, len(readers)))
 
     # -- the clock ------------------------------------------------------------------------
     def tick(self) -> None:
