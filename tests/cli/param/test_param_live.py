@@ -44,10 +44,13 @@ def test_set_gain_reaches_the_next_estimates_and_bad_values_are_refused(
     # late was seen to miss a few live estimates while the history was handed over.
     collector = collector_factory({topics.STIFFNESS: StiffnessEstimate})
     assert collector.wait_matched(topics.STIFFNESS, 1, timeout=60), adapter.output
-    sim = ros_processes.start_module(  # lockstep: no deadline to miss on a loaded machine
+    # Realtime at rate 1 (a few estimates a second): at full speed (lockstep) this process's
+    # reader, busy with the verbs, fell over a thousand estimates behind under load and lost
+    # 336 of them (2 of 4 runs at load 10-24). A missed deadline only plays the fallback.
+    sim = ros_processes.start_module(
         "sim", "pronk_ros.ros.sim_node", "--ros-args", "-p", "plant:=slip", "-p",
         "strides:=100000", "-p", "subscribers:=2", "-p", "body_state_rate:=0.0", "-p",
-        "robot_view:=false", "-p", "startup_timeout:=120.0")
+        "robot_view:=false", "-p", "startup_timeout:=120.0", "-p", "mode:=realtime")
     estimates = collector.messages[topics.STIFFNESS]
     assert collector.wait_for(topics.STIFFNESS, 2, timeout=120), sim.output
 
