@@ -144,6 +144,20 @@ def dispatch(argv: list[str]) -> int:
         return USER_ERROR
     except KeyboardInterrupt:
         return INTERRUPTED
+    except ImportError as exc:
+        if interrupted_import(exc):
+            return INTERRUPTED
+        raise
+
+
+def interrupted_import(exc: BaseException | None) -> bool:
+    """True if Ctrl-C caused ``exc``: a SIGINT while a C extension initialises (rclpy's
+    pybind11 module) comes back as an ImportError raised from the KeyboardInterrupt."""
+    while exc is not None:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 if __name__ == "__main__":

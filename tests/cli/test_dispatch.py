@@ -107,6 +107,30 @@ sys.exit(main(["topic", "echo", "/pronk/nothing_here", "--spin-time", "30"]))
 """
 
 
+def test_ctrl_c_inside_a_c_extensions_import_ends_with_130(monkeypatch, capsys) -> None:
+    """A SIGINT while rclpy's pybind11 module initialises reaches Python as `ImportError:
+    initialization failed` raised from the KeyboardInterrupt (the test below, delay 0.1, under
+    two CPU hogs: exit 1 with a traceback). Any other ImportError still propagates."""
+    import pronk_ros.cli as cli
+
+    def interrupted_import(verb):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as interrupt:
+            raise ImportError("initialization failed") from interrupt
+
+    monkeypatch.setattr(cli, "build_parser", interrupted_import)
+    assert cli.dispatch(["topic", "list"]) == 130
+    assert capsys.readouterr() == ("", "")
+
+    def missing(verb):
+        raise ImportError("no module named nowhere")
+
+    monkeypatch.setattr(cli, "build_parser", missing)
+    with pytest.raises(ImportError, match="nowhere"):
+        cli.dispatch(["topic", "list"])
+
+
 @pytest.mark.parametrize("delay", [0.0, 0.02, 0.1, 0.3, 1.0])
 def test_ctrl_c_at_any_point_of_a_verbs_start_ends_with_130_and_no_traceback(delay, ros_domain):
     """Before: Ctrl-C while the verb's modules were imported printed a traceback."""
