@@ -15,6 +15,11 @@ controller and the adapter, the adapter's update, its hop and the dead-beat solv
 back to the simulator is not included (a receive time would be the probe's or the recorder's,
 late by however long their process waited for the CPU). The bag's sequence gaps are the
 recorder's (the launch summary's ``bag lost`` line).
+
+A stride's lockstep cycle is split at the three publications on its critical path (`hops`):
+apex n -> estimate n (the hop to the adapter and its update), estimate n -> command n (the hop
+to the controller and its solve; the solve alone is the command's ``solve_time``), command n ->
+apex n+1 (the hop back to the simulator and the plant's stride).
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from pronk_ros.core.closed_loop import run_closed_loop
@@ -39,6 +45,22 @@ def percentile(values: list[float], q: float) -> float:
     return ordered[min(len(ordered) - 1, round(q * (len(ordered) - 1)))]
 
 
+#: The critical path of a lockstep stride, between the publications it is split at.
+HOPS = (("apex -> estimate", "apex", "estimate", 0), ("estimate -> command", "estimate",
+        "command", 0), ("command -> next apex", "command", "apex", 1))
+
+
+def hops(published: dict[str, dict[int, int]]) -> dict[str, list[float]]:
+    """Per hop of `HOPS`, its durations [s] over the strides that have both ends;
+    ``published``: topic ("apex", "estimate", "command") -> stride -> publication [ns]."""
+    out = {}
+    for label, start, end, next_stride in HOPS:
+        first, then = published[start], published[end]
+        out[label] = [(then[n + next_stride] - first[n]) * 1e-9 for n in first
+                      if n + next_stride in then]
+    return out
+
+
 def in_process_rate(scenario, strides: int, repeats: int) -> float:
     best = 0.0
     for _ in range(repeats):
@@ -49,35 +71,54 @@ def in_process_rate(scenario, strides: int, repeats: int) -> float:
     return best
 
 
+@dataclass
+class Run:
+    """One lockstep run through ROS: its rate, and per topic of `HOPS` the publication [ns,
+    DDS source timestamp] of each stride's message."""
+
+    rate: float
+    published: dict[str, dict[int, int]]
+    solve_times: list[float]  # s, each command's own solve_time
+    lost: str = ""  # the main job's ``bag lost`` line
+
+    def latency(self) -> list[float]:
+        """Apex -> command publication per stride [s]."""
+        apex, command = self.published["apex"], self.published["command"]
+        return [(command[n] - apex[n]) * 1e-9 for n in apex if n in command]
+
+
 def pipeline(scenario_name: str, plant: str, strides: int, body_rate: float,
-             domain: int, robot_view: bool = True,
-             composed: bool = False) -> tuple[float, list[float]]:
-    """(strides/s, per-stride answer latencies [s]) of one lockstep run through ROS;
-    ``composed``: the controller and the adapter in one process."""
+             domain: int, robot_view: bool = True, composed: bool = False) -> Run:
+    """One lockstep run through ROS; ``composed``: the controller and the adapter in one
+    process."""
     with domain_environment(domain) as env:
         return _pipeline(scenario_name, plant, strides, body_rate, env, robot_view, composed)
 
 
 def _pipeline(scenario_name: str, plant: str, strides: int, body_rate: float,
-              env: dict[str, str], robot_view: bool,
-              composed: bool) -> tuple[float, list[float]]:
-    from pronk_msgs.msg import ApexState, LegCommand
+              env: dict[str, str], robot_view: bool, composed: bool) -> Run:
+    from pronk_msgs.msg import ApexState, LegCommand, StiffnessEstimate
 
     from pronk_ros.ros import topics
     from pronk_ros.ros.spin import OwnNode
 
     probe = OwnNode("bench_probe")
     node = probe.node
-    apex_at: dict[int, float] = {}
-    command_at: dict[int, float] = {}
-    # DDS source timestamps [ns, system clock]: the apex's and the command's publication.
-    node.create_subscription(ApexState, topics.APEX,
-                             lambda m, info: apex_at.setdefault(m.stride,
-                                                                info["source_timestamp"]),
-                             topics.GAIT_QOS)
-    node.create_subscription(LegCommand, topics.LEG_COMMAND,
-                             lambda m, info: command_at.setdefault(m.stride,
-                                                                   info["source_timestamp"]),
+    published: dict[str, dict[int, int]] = {"apex": {}, "estimate": {}, "command": {}}
+    solve_times: list[float] = []
+
+    def stamp(key: str):
+        # DDS source timestamps [ns, system clock]: each message's publication.
+        def record(message, info) -> None:
+            published[key].setdefault(message.stride, info["source_timestamp"])
+            if key == "command":
+                solve_times.append(message.solve_time)
+        return record
+
+    node.create_subscription(ApexState, topics.APEX, stamp("apex"), topics.GAIT_QOS)
+    node.create_subscription(StiffnessEstimate, topics.STIFFNESS, stamp("estimate"),
+                             topics.ANSWER_QOS)
+    node.create_subscription(LegCommand, topics.LEG_COMMAND, stamp("command"),
                              topics.ANSWER_QOS)
     common = ["--ros-args", "-p", f"scenario:={scenario_name}"]
     modules = ["composed"] if composed else ["controller_node", "adapter_node"]
@@ -90,6 +131,7 @@ def _pipeline(scenario_name: str, plant: str, strides: int, body_rate: float,
                                "-p", f"robot_view:={str(robot_view).lower()}"],
                        env),
     ]
+    apex_at, command_at = published["apex"], published["command"]
     try:
         probe.spin_until(lambda: not processes[-1].running(), 120.0)
         probe.spin_until(lambda: len(command_at) > strides, 1.0)
@@ -97,23 +139,26 @@ def _pipeline(scenario_name: str, plant: str, strides: int, body_rate: float,
         for process in reversed(processes):
             process.stop()
         probe.close()
+    print(f"probe received {len(apex_at)} apexes, {len(command_at)} commands", file=sys.stderr)
     if len(apex_at) < strides + 1:
-        print(f"probe received {len(apex_at)} apexes, {len(command_at)} commands", file=sys.stderr)
         raise RuntimeError(f"the pipeline delivered {len(apex_at)} of {strides + 1} apexes:\n"
                            + processes[-1].output)
-    print(f"probe received {len(apex_at)} apexes, {len(command_at)} commands", file=sys.stderr)
     rate = strides / ((apex_at[strides] - apex_at[0]) * 1e-9)
-    latency = [(command_at[n] - apex_at[n]) * 1e-9 for n in range(strides) if n in command_at]
-    return rate, latency
+    return Run(rate, published, solve_times)
 
 
-def main_job(scenario_name: str, plant: str, strides: int,
-             domain: int) -> tuple[float, list[float], str]:
-    """(strides/s, answer latencies [s], the summary's ``bag lost`` line) of a lockstep
-    `pronk launch` as the main job runs it, from its bag."""
+def main_job(scenario_name: str, plant: str, strides: int, domain: int) -> Run:
+    """A lockstep `pronk launch` as the main job runs it, from its bag (``lost``: the
+    summary's ``bag lost`` line)."""
+    from rclpy.serialization import deserialize_message
+
     from pronk_ros.bag.reader import read_messages
     from pronk_ros.messages.introspection import message_class
 
+    keys = {"/pronk/apex": "apex", "/pronk/stiffness": "estimate",
+            "/pronk/leg_command": "command"}
+    published: dict[str, dict[int, int]] = {key: {} for key in keys.values()}
+    solve_times: list[float] = []
     with tempfile.TemporaryDirectory(prefix="pronk-bench-ros-") as tmp:
         bag = Path(tmp) / "main_job"
         done = subprocess.run(
@@ -124,33 +169,38 @@ def main_job(scenario_name: str, plant: str, strides: int,
         lost = re.search(r"^bag lost: +(.*)$", done.stdout, re.MULTILINE)
         if done.returncode not in (0, 1) or lost is None:
             raise RuntimeError(f"pronk launch failed:\n{done.stdout[-3000:]}{done.stderr}")
-        from rclpy.serialization import deserialize_message
-
-        apex_at: dict[int, int] = {}
-        command_at: dict[int, int] = {}
-        for record in read_messages(bag, ["/pronk/apex", "/pronk/leg_command"]):
+        for record in read_messages(bag, list(keys)):
             message = deserialize_message(record.data, message_class(record.type_name))
-            if record.topic == "/pronk/apex":
-                apex_at.setdefault(message.stride, record.publish_time_ns)
-            else:
-                command_at.setdefault(message.stride, record.publish_time_ns)
+            published[keys[record.topic]].setdefault(message.stride, record.publish_time_ns)
+            if record.topic == "/pronk/leg_command":
+                solve_times.append(message.solve_time)
+    apex_at = published["apex"]
     last = max(apex_at)
-    rate = last / ((apex_at[last] - apex_at[0]) * 1e-9)
-    latency = [(command_at[n] - apex_at[n]) * 1e-9 for n in apex_at if n in command_at]
-    return rate, latency, lost[1]
+    return Run(last / ((apex_at[last] - apex_at[0]) * 1e-9), published, solve_times, lost[1])
 
 
-def report(label: str, baseline: float, rate: float, latency: list[float],
-           figures: dict[str, float], key: str) -> None:
-    figures.update({f"{key}_strides_per_s": rate, f"{key}_in_process_strides_per_s": baseline,
-                    f"{key}_ratio": rate / baseline,
+def report(label: str, baseline: float, run: Run, figures: dict[str, float],
+           key: str) -> None:
+    latency = run.latency()
+    figures.update({f"{key}_strides_per_s": run.rate,
+                    f"{key}_in_process_strides_per_s": baseline,
+                    f"{key}_ratio": run.rate / baseline,
                     f"{key}_latency_p50_ms": percentile(latency, 0.5) * 1e3,
                     f"{key}_latency_p99_ms": percentile(latency, 0.99) * 1e3})
-    print(f"{label}: in-process runner {baseline:8.1f} strides/s, ROS {rate:8.1f} strides/s "
-          f"= {rate / baseline:.3f} of in-process")
+    print(f"{label}: in-process runner {baseline:8.1f} strides/s, ROS {run.rate:8.1f} strides/s "
+          f"= {run.rate / baseline:.3f} of in-process")
     print(f"  apex -> command latency: p50 {percentile(latency, 0.5) * 1e3:.3f} ms, "
           f"p99 {percentile(latency, 0.99) * 1e3:.3f} ms, "
           f"mean {statistics.fmean(latency) * 1e3:.3f} ms over {len(latency)} strides")
+    parts = []
+    for label, durations in hops(run.published).items():
+        if durations:
+            parts.append(f"{label} {percentile(durations, 0.5) * 1e3:.3f}/"
+                         f"{percentile(durations, 0.99) * 1e3:.3f}")
+    if run.solve_times:
+        parts.append(f"(solve alone {percentile(run.solve_times, 0.5) * 1e3:.3f}/"
+                     f"{percentile(run.solve_times, 0.99) * 1e3:.3f})")
+    print(f"  per hop p50/p99 [ms]: {', '.join(parts)}")
 
 
 def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
@@ -174,31 +224,29 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
     print(f"scenario {args.scenario}, {args.plant} plant, {args.strides} lockstep strides")
     with reserved_domain() as domain:
         baseline = in_process_rate(scenario, baselines, repeats=3)
-        rate, latency = pipeline(args.scenario, args.plant, args.strides,
-                                 args.body_state_rate, domain, not args.no_robot_view)
+        stripped = pipeline(args.scenario, args.plant, args.strides, args.body_state_rate,
+                            domain, not args.no_robot_view)
         report(f"stripped (BodyState {args.body_state_rate:g} Hz, robot view {view}, no "
-               "recorder)", baseline, rate, latency, figures, "stripped")
-        speedup = rate / baseline
+               "recorder)", baseline, stripped, figures, "stripped")
+        speedup = stripped.rate / baseline
         if not args.no_composed:
             composed_baseline = in_process_rate(scenario, baselines, repeats=3)
-            composed_rate, composed_latency = pipeline(
-                args.scenario, args.plant, args.strides, args.body_state_rate, domain,
-                not args.no_robot_view, composed=True)
+            composed = pipeline(args.scenario, args.plant, args.strides, args.body_state_rate,
+                                domain, not args.no_robot_view, composed=True)
             report("stripped, composed (controller and adapter in one process)",
-                   composed_baseline, composed_rate, composed_latency, figures, "composed")
-            print(f"  composed / default: {composed_rate / rate:.3f} (rates), "
-                  f"{composed_rate / composed_baseline / speedup:.3f} (ratios to in-process)")
+                   composed_baseline, composed, figures, "composed")
+            print(f"  composed / default: {composed.rate / stripped.rate:.3f} (rates), "
+                  f"{composed.rate / composed_baseline / speedup:.3f} (ratios to in-process)")
         if not args.no_main_job:
             job_baseline = in_process_rate(scenario, baselines, repeats=3)
-            job_rate, job_latency, lost = main_job(args.scenario, args.plant, args.strides,
-                                                   domain)
+            job = main_job(args.scenario, args.plant, args.strides, domain)
             report("main job (pronk launch: recorder, BodyState 100 Hz, robot view)",
-                   job_baseline, job_rate, job_latency, figures, "main_job")
-            print(f"  bag lost: {lost}")
-            if gaps := re.search(r"sequence gaps (\d+), DDS lost (\d+)", lost):
+                   job_baseline, job, figures, "main_job")
+            print(f"  bag lost: {job.lost}")
+            if gaps := re.search(r"sequence gaps (\d+), DDS lost (\d+)", job.lost):
                 figures["main_job_sequence_gaps"] = float(gaps[1])
                 figures["main_job_dds_lost"] = float(gaps[2])
-            speedup = job_rate / job_baseline
+            speedup = job.rate / job_baseline
     print("targets: main job >= 0.5 of in-process, zero sequence gaps, p99 < 1 ms; stripped "
           ">= 1000 strides/s")
     figures["speedup"] = speedup
