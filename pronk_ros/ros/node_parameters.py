@@ -169,3 +169,11 @@ def settings_from(settings: Settings, values: Mapping[str, Any]) -> Settings:
     """``settings`` (a dataclass) with the values of parameters that name its fields."""
     names = {f.name for f in fields(settings)}  # type: ignore[arg-type]
     return replace(settings, **{k: v for k, v in values.items() if k in names})  # type: ignore[type-var]
+
+
+def declare_string_array(node: Node, name: str, description: str) -> list[str]:
+    """Declare a read-only string-array parameter, empty unless set (a default [] would be
+    bytes)."""
+    value = node.declare_parameter(name, Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+        name=name, description=description, read_only=True)).value
+    return list(value or [])

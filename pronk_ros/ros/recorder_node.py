@@ -44,13 +44,11 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
@@ -64,7 +62,7 @@ from pronk_ros.ros.diagnostics import NodeDiagnostics
 from pronk_ros.ros.environment import enforce_localhost
 from pronk_ros.ros.foxglove_live import LOOPBACK, FoxgloveLive, LiveViewError
 from pronk_ros.ros.launch import NodeSpec
-from pronk_ros.ros.node_parameters import Spec, declare_parameters
+from pronk_ros.ros.node_parameters import Spec, declare_parameters, declare_string_array
 from pronk_ros.ros.spin import signals_for_the_exit
 
 NAME = "pronk_recorder"
@@ -214,12 +212,6 @@ class Recording:
         return sequence - last - 1
 
 
-def _string_array(node: Node, name: str, description: str) -> list[str]:
-    """Declare a string-array parameter, empty unless set (a default [] would be bytes)."""
-    value = node.declare_parameter(name, Parameter.Type.STRING_ARRAY, ParameterDescriptor(
-        name=name, description=description, read_only=True)).value
-    return list(value or [])
-
 
 def live_server(node: Node, port: int) -> FoxgloveLive | None:
     """The Foxglove server on ``port`` (None when 0, or when it cannot start: then the
@@ -274,14 +266,16 @@ class RecorderNode(Node):
                  "stop for the last messages [s, wall]", 0.0, 3600.0, read_only=True),
         ]
         values = declare_parameters(self, specs)
-        listed = _string_array(self, "topics", "topics to record")
-        expected = _string_array(self, "expected_topics", "topics to have subscribed before "
-                                 "gate_topic (the simulator waits for its subscribers)")
-        self.expected_nodes = set(_string_array(
+        listed = declare_string_array(self, "topics", "topics to record")
+        expected = declare_string_array(
+            self, "expected_topics", "topics to have subscribed before "
+            "gate_topic (the simulator waits for its subscribers)")
+        self.expected_nodes = set(declare_string_array(
             self, "expected_nodes", "with expected_topics: only these nodes' publishers must be "
             "matched (a launch's: one outside its run partition never is); empty: every one"))
-        custom = _string_array(self, "custom_data", "KEY=VALUE entries stored in the bag's "
-                               "metadata (e.g. the scenario a launch ran)")
+        custom = declare_string_array(
+            self, "custom_data", "KEY=VALUE entries stored in the bag's "
+            "metadata (e.g. the scenario a launch ran)")
         self.selection = TopicSelection(all=values["all"], topics=tuple(listed),
                                         regex=values["regex"], exclude=values["exclude"],
                                         include_hidden=values["include_hidden"])

@@ -40,11 +40,9 @@ from dataclasses import dataclass
 import numpy as np
 from builtin_interfaces.msg import Time
 from pronk_msgs.msg import ApexState, BodyState, BodyStateBatch, GaitEvent, LegCommand
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 from rclpy.event_handler import QoSSubscriptionMatchedInfo, SubscriptionEventCallbacks
-from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
 from pronk_ros.core.closed_loop import plant_stride
@@ -67,6 +65,7 @@ from pronk_ros.ros.envelope import screened_subscription
 from pronk_ros.ros.node_parameters import (
     Spec,
     declare_parameters,
+    declare_string_array,
     refuse_sim_time,
     scenario_parameter,
     settings_from,
@@ -148,10 +147,9 @@ class SimNode(SuiteNode):
         values = declare_parameters(self, specs, on_change=self.values_changed)
         refuse_sim_time(self, "the simulator is the source of /clock")
         # A reader outside the run matches too (writers are in the default partition as well).
-        self.subscriber_nodes = frozenset(self.declare_parameter(
-            "subscriber_nodes", Parameter.Type.STRING_ARRAY, ParameterDescriptor(
-                description="the nodes whose ApexState readers count as subscribers (none: "
-                "every matched reader)", read_only=True)).value or ())
+        self.subscriber_nodes = frozenset(declare_string_array(
+            self, "subscriber_nodes", "the nodes whose ApexState readers count as subscribers "
+            "(none: every matched reader)"))
         self.scenario = s = with_scenario_values(s, values)
         self.settings = settings_from(d, values)
         self.diagnostics = NodeDiagnostics(self)
