@@ -3,7 +3,7 @@
 The baseline integrates the same damped SLIP / SLIP-T stance with `scipy.integrate.solve_ivp`
 (DOP853, rtol 1e-10, absolute tolerances scaled per component as the kernel's, Python event
 functions for bottom, lift-off and the failure guards) and solves the flights in closed form,
-as `slip.simulate_stride` does. Both are checked against the same baseline at rtol 1e-13 before
+as `slip.simulate_stride` does. Both are checked against the same baseline at rtol 2.3e-14 before
 they are timed, so that the accuracies they are timed at are on the table.
 
 Times are CPU time (`time.process_time`) per stride, the fastest of interleaved rounds (ours,
@@ -34,10 +34,10 @@ from pronk_ros.core.states import Apex, Command
 L0 = nominal_slip().rest_length
 #: Tolerance of the timed baseline and of the reference both are checked against.
 BASELINE_RTOL = 1e-10
-REFERENCE_RTOL = 1e-13
+REFERENCE_RTOL = 2.3e-14  # just above scipy's floor of 100 machine epsilons
 #: Tolerances tried, loosest first, for the baseline at our accuracy (the first whose apex error
 #: is at most ours).
-MATCHED_RTOLS = (1e-11, 3e-12, 1e-12, 3e-13)
+MATCHED_RTOLS = (1e-11, 3e-12, 1e-12, 3e-13, 1e-13)
 #: Targets of the report: SLIP stride [s] and speedup over the baseline.
 SLIP_TARGET = 15e-6
 SPEEDUP_TARGET = 300.0
@@ -182,7 +182,7 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
     err_ours = max(_relative_error(x, r) for x, r in zip(ours, reference, strict=True))
     err_base = max(_relative_error(x, r) for x, r in zip(base, reference, strict=True))
     print(f"  max relative apex error (z, y_dot) vs DOP853 rtol {REFERENCE_RTOL:g}:")
-    print(f"    slip.simulate_stride (DP5, rtol {slip.STANCE_RTOL:g}) {err_ours:.2e}")
+    print(f"    slip.simulate_stride (DOP853, rtol {slip.STANCE_RTOL:g}) {err_ours:.2e}")
     print(f"    baseline DOP853 rtol {BASELINE_RTOL:g}               {err_base:.2e}")
     matched_rtol, err_at_ours = MATCHED_RTOLS[-1], math.inf
     for matched_rtol in MATCHED_RTOLS:

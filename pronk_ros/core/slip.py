@@ -1,10 +1,12 @@
 """The damped SLIP / SLIP-T template plant: one apex-to-apex stride (physics.md B, D.1).
 
 Flight is ballistic and solved in closed form. Stance integrates (B1)-(B2) in polar coordinates
-about the fixed toe with an adaptive Dormand-Prince 5(4) integrator compiled by numba; the
-bottom (r_dot = 0, - to +) and lift-off (r = r_lo, upward) events are located by Newton
+about the fixed toe with an adaptive explicit Runge-Kutta method of order 8, Hairer's DOP853
+(its coefficients and its 5th/3rd-order error estimate are scipy's), compiled by numba: about
+20 steps a stride at the tolerance used, where the Dormand-Prince 5(4) it replaced took 130-140.
+The bottom (r_dot = 0, - to +) and lift-off (r = r_lo, upward) events are located by Newton
 iteration on the length of the last Runge-Kutta step, so each event is as accurate as the
-integration itself (~1e-11 relative), without a separate interpolant.
+integration itself (~1e-12 relative), without a separate interpolant.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 from numba import njit
+from scipy.integrate._ivp import dop853_coefficients as _dop853
 
 from pronk_ros.core.jit import JIT as _JIT
 from pronk_ros.core.parameters import SlipParams
@@ -32,7 +35,7 @@ from pronk_ros.core.states import (
 #: Failure guards of physics.md B.3, as fractions of l0 and as cos(psi).
 MIN_LEG_FRACTION = 0.2
 MIN_COS_PSI = 0.05
-#: Relative local error tolerance of the stance integrator (apex accurate to ~1e-10).
+#: Relative local error tolerance of the stance integrator (apex accurate to ~1e-12).
 STANCE_RTOL = 1e-12
 #: Default sample period of `Trajectory` [s].
 SAMPLE_PERIOD = 1e-3
@@ -68,35 +71,59 @@ _DECOMPRESSION = int(Phase.DECOMPRESSION)
 _P_KM, _P_BM, _P_G, _P_TM, _P_RHO, _P_B, _P_LAW = 0, 1, 2, 3, 4, 5, 6
 # Columns of a trajectory record: t, r, psi, r_dot, psi_dot, r_ddot, psi_ddot, phase.
 _N_REC_COLS = 8
-_MAX_STEPS = 20000
+_MAX_STEPS = 5000
+#: A trajectory records every accepted step at this many equal sub-steps (each an RK step from
+#: the step's start, so the integration is unchanged), for its cubic Hermite interpolation.
+_RECORD_SUBSTEPS = 8
 
-# Dormand-Prince 5(4): stages, 5th-order weights (the last row of A, FSAL) and error weights.
-_A = np.array([
-    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [1 / 5, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [3 / 40, 9 / 40, 0.0, 0.0, 0.0, 0.0],
-    [44 / 45, -56 / 15, 32 / 9, 0.0, 0.0, 0.0],
-    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0.0, 0.0],
-    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656, 0.0],
-    [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84],
-])
-_E = np.array([35 / 384 - 5179 / 57600, 0.0, 500 / 1113 - 7571 / 16695, 125 / 192 - 393 / 640,
-               -2187 / 6784 + 92097 / 339200, 11 / 84 - 187 / 2100, -1 / 40])
+# DOP853: stages 1-11 (row s combines k[0:s]), the 8th-order weights as row 12 (the step's
+# end, whose derivative k[12] starts the next step), and the 5th- and 3rd-order error weights.
+_STAGES = _dop853.N_STAGES + 1
+_LAST = _dop853.N_STAGES
+_A = np.zeros((_STAGES, _dop853.N_STAGES))
+_A[:_LAST] = _dop853.A[:_LAST, :_LAST]
+_A[_LAST] = _dop853.B
+_E5 = np.array(_dop853.E5[:_STAGES], dtype=np.float64)
+_E3 = np.array(_dop853.E3[:_STAGES], dtype=np.float64)
+#: Step-size exponent: -1 / (order of the error estimate + 1).
+_EXPONENT = -1.0 / 8.0
 
+
+#: Largest |psi - psi_0| for which `_cos_sin_near` expands about psi_0 (the series below
+#: are then exact to rounding); a step's stages move psi by ~0.1 rad at most.
+_NEAR = 0.1
+# Their Taylor coefficients: (-1)^(n/2) / n! for cos, (-1)^((n-1)/2) / n! for sin.
+_C2, _C4, _C6, _C8, _C10, _C12 = (
+    (-1.0) ** (n // 2) / math.factorial(n) for n in (2, 4, 6, 8, 10, 12))
+_S3, _S5, _S7, _S9, _S11 = ((-1.0) ** (n // 2) / math.factorial(n) for n in (3, 5, 7, 9, 11))
+
+
+@njit(**_JIT)
+def _cos_sin_near(psi: float, psi0: float, c0: float, s0: float) -> tuple[float, float]:
+    """(cos psi, sin psi) from c0 = cos psi0, s0 = sin psi0 by the angle-sum formulas and the
+    Taylor series of the small difference: one libm pair per Runge-Kutta step, not per stage."""
+    d = psi - psi0
+    if abs(d) > _NEAR:
+        return math.cos(psi), math.sin(psi)
+    d2 = d * d
+    cos_d = 1.0 + d2 * (_C2 + d2 * (_C4 + d2 * (_C6 + d2 * (_C8 + d2 * (_C10 + d2 * _C12)))))
+    sin_d = d * (1.0 + d2 * (_S3 + d2 * (_S5 + d2 * (_S7 + d2 * (_S9 + d2 * _S11)))))
+    return c0 * cos_d - s0 * sin_d, s0 * cos_d + c0 * sin_d
 
 
 @njit(**_JIT)
 def _stance_rhs(y: npt.NDArray[np.float64], p: npt.NDArray[np.float64],
-                dy: npt.NDArray[np.float64]) -> None:
-    """(B1)-(B2) per unit mass, plus the damper power b r_dot^2."""
-    r, psi, rd, psid = y[0], y[1], y[2], y[3]
+                dy: npt.NDArray[np.float64], cos_psi: float, sin_psi: float) -> None:
+    """(B1)-(B2) per unit mass, plus the damper power b r_dot^2 (cos_psi, sin_psi of y[1])."""
+    r, rd, psid = y[0], y[2], y[3]
     tm = p[_P_TM]
     if p[_P_LAW] != 0.0:  # tau = torque F_r / (m g), F_r / m = k/m (rho - r) - b/m r_dot
         tm *= (p[_P_KM] * (p[_P_RHO] - r) - p[_P_BM] * rd) / p[_P_G]
     dy[0] = rd
     dy[1] = psid
-    dy[2] = r * psid * psid - p[_P_KM] * (r - p[_P_RHO]) - p[_P_BM] * rd - p[_P_G] * math.cos(psi)
-    dy[3] = (p[_P_G] * math.sin(psi) - 2.0 * rd * psid + tm / r) / r
+    dy[2] = r * psid * psid - p[_P_KM] * (r - p[_P_RHO]) - p[_P_BM] * rd - p[_P_G] * cos_psi
+    inv_r = 1.0 / r
+    dy[3] = (p[_P_G] * sin_psi - 2.0 * rd * psid + tm * inv_r) * inv_r
     dy[4] = p[_P_B] * rd * rd
 
 
@@ -104,25 +131,37 @@ def _stance_rhs(y: npt.NDArray[np.float64], p: npt.NDArray[np.float64],
 def _trial_step(y: npt.NDArray[np.float64], h: float, p: npt.NDArray[np.float64],
                 k: npt.NDArray[np.float64], y_new: npt.NDArray[np.float64],
                 scale: npt.NDArray[np.float64], rtol: float) -> float:
-    """One DP5 step of length h from y (k[0] = f(y) on entry); k[6] = f(y_new) on exit.
+    """One DOP853 step of length h from y (k[0] = f(y) on entry); k[_LAST] = f(y_new) on exit.
 
-    Returns the RMS error estimate relative to the tolerance (<= 1 accepts the step).
+    Returns DOP853's error estimate relative to the tolerance (<= 1 accepts the step).
     """
-    for s in range(1, 7):
-        for i in range(_N_STATE):
-            acc = 0.0
-            for j in range(s):
-                acc += _A[s, j] * k[j, i]
-            y_new[i] = y[i] + h * acc
-        _stance_rhs(y_new, p, k[s])
-    err = 0.0
+    psi0 = y[1]
+    c0, s0 = math.cos(psi0), math.sin(psi0)
+    for s in range(1, _STAGES):
+        y0, y1, y2, y3, y4 = y[0], y[1], y[2], y[3], y[4]  # _N_STATE components
+        for j in range(s):
+            a = h * _A[s, j]
+            if a != 0.0:
+                y0 += a * k[j, 0]
+                y1 += a * k[j, 1]
+                y2 += a * k[j, 2]
+                y3 += a * k[j, 3]
+                y4 += a * k[j, 4]
+        y_new[0], y_new[1], y_new[2], y_new[3], y_new[4] = y0, y1, y2, y3, y4
+        cos_psi, sin_psi = _cos_sin_near(y1, psi0, c0, s0)
+        _stance_rhs(y_new, p, k[s], cos_psi, sin_psi)
+    err5 = err3 = 0.0
     for i in range(_N_STATE):
-        e = 0.0
-        for j in range(7):
-            e += _E[j] * k[j, i]
+        e5 = e3 = 0.0
+        for j in range(_STAGES):
+            e5 += _E5[j] * k[j, i]
+            e3 += _E3[j] * k[j, i]
         tol = scale[i] * rtol + rtol * max(abs(y[i]), abs(y_new[i]))
-        err += (h * e / tol) ** 2
-    return math.sqrt(err / _N_STATE)
+        err5 += (e5 / tol) ** 2
+        err3 += (e3 / tol) ** 2
+    if err5 == 0.0:
+        return 0.0
+    return abs(h) * err5 / math.sqrt((err5 + 0.01 * err3) * _N_STATE)
 
 
 @njit(**_JIT)
@@ -141,13 +180,26 @@ def _locate_event(y: npt.NDArray[np.float64], h: float, p: npt.NDArray[np.float6
                   k: npt.NDArray[np.float64], y_new: npt.NDArray[np.float64],
                   scale: npt.NDArray[np.float64], rtol: float, phase: int, r_lo: float,
                   g0: float, g1: float) -> float:
-    """Length s in (0, h] of the RK step from y that lands on the event; y_new, k[6] at it.
+    """Length s in (0, h] of the RK step from y that lands on the event; y_new, k[_LAST] at it.
 
-    Safeguarded Newton on the step length: the event value of a DP5 step is a smooth function
-    of its length whose slope is the event rate at the step's end (k[6]).
+    Safeguarded Newton on the step length: the event value of an RK step is a smooth function
+    of its length whose slope is the event rate at the step's end (k[_LAST]). It starts from
+    the root of the cubic Hermite of the event value over the step (values and rates at both
+    ends, known from the step), and its last correction, below 1e-7 of the step, is applied to
+    the state by a first-order Taylor step (error ~1e-17 of it) instead of another RK step.
     """
+    r0, r1 = h * _event_rate(k[0], phase), h * _event_rate(k[_LAST], phase)
+    u = g0 / (g0 - g1)
+    for _ in range(4):  # Newton on the cubic, from the secant, kept in [0, 1]
+        value = (g0 * (1.0 + u * u * (2.0 * u - 3.0)) + r0 * u * (1.0 - u) * (1.0 - u)
+                 + g1 * u * u * (3.0 - 2.0 * u) + r1 * u * u * (u - 1.0))
+        slope = (6.0 * (g1 - g0) * u * (1.0 - u) + r0 * (1.0 - u) * (1.0 - 3.0 * u)
+                 + r1 * u * (3.0 * u - 2.0))
+        if slope <= 0.0:
+            break
+        u = min(1.0, max(0.0, u - value / slope))
     lo, hi = 0.0, h
-    s = h * g0 / (g0 - g1)
+    s = u * h if u > 0.0 else 0.5 * h
     for _ in range(60):
         _trial_step(y, s, p, k, y_new, scale, rtol)
         g = _event_value(y_new, phase, r_lo)
@@ -157,7 +209,15 @@ def _locate_event(y: npt.NDArray[np.float64], h: float, p: npt.NDArray[np.float6
             lo = s
         else:
             hi = s
-        rate = _event_rate(k[6], phase)
+        rate = _event_rate(k[_LAST], phase)
+        if rate != 0.0:
+            correction = -g / rate
+            if abs(correction) <= 1e-7 * h and lo <= s + correction <= hi:
+                for i in range(_N_STATE):
+                    y_new[i] += correction * k[_LAST, i]
+                cos_psi, sin_psi = math.cos(y_new[1]), math.sin(y_new[1])
+                _stance_rhs(y_new, p, k[_LAST], cos_psi, sin_psi)
+                return s + correction
         s_next = s - g / rate if rate != 0.0 else 0.5 * (lo + hi)
         if abs(s_next - s) <= 1e-14 * h or hi - lo <= 1e-14 * h:
             break
@@ -176,6 +236,22 @@ def _record(rec: npt.NDArray[np.float64], out: npt.NDArray[np.float64], t: float
         rec[n, 6] = dy[3]
         rec[n, 7] = phase
         out[_RECORDS] = n + 1
+
+
+@njit(**_JIT)
+def _record_substeps(rec: npt.NDArray[np.float64], out: npt.NDArray[np.float64], t: float,
+                     y: npt.NDArray[np.float64], h: float, p: npt.NDArray[np.float64],
+                     k: npt.NDArray[np.float64], scale: npt.NDArray[np.float64], rtol: float,
+                     phase: int) -> None:
+    """Record the states inside the step of length h from (t, y) (k[0] = f(y)) at the
+    _RECORD_SUBSTEPS - 1 interior points, each by one RK step from y (k is left as it was)."""
+    k_sub = np.empty((_STAGES, _N_STATE))
+    k_sub[0] = k[0]
+    y_sub = np.empty(_N_STATE)
+    for j in range(1, _RECORD_SUBSTEPS):
+        s = h * j / _RECORD_SUBSTEPS
+        _trial_step(y, s, p, k_sub, y_sub, scale, rtol)
+        _record(rec, out, t + s, y_sub, k_sub[_LAST], phase)
 
 
 @njit(**_JIT)
@@ -199,7 +275,7 @@ def _stance_phase(y: npt.NDArray[np.float64], k: npt.NDArray[np.float64],
             return _INTEGRATION
         err = _trial_step(y, h, p, k, y_new, scale, rtol)
         if not err <= 1.0:  # also rejects NaN from a wild trial step
-            h *= max(0.2, 0.9 * err ** -0.2) if err == err else 0.2
+            h *= max(0.2, 0.9 * err ** _EXPONENT) if err == err else 0.2
             grow = 1.0
             continue
         out[_STEPS] += 1
@@ -210,9 +286,11 @@ def _stance_phase(y: npt.NDArray[np.float64], k: npt.NDArray[np.float64],
             h_taken = _locate_event(y, h, p, k, y_new, scale, rtol, phase, r_lo, g0, g1)
         else:
             h_taken = h
+        if record:
+            _record_substeps(rec, out, t, y, h_taken, p, k, scale, rtol, phase)
         t += h_taken
         y[:] = y_new
-        k[0, :] = k[6, :]
+        k[0, :] = k[_LAST, :]
         if record:
             _record(rec, out, t, y, k[0], phase)
         if y[0] < r_min:
@@ -230,7 +308,7 @@ def _stance_phase(y: npt.NDArray[np.float64], k: npt.NDArray[np.float64],
         if t > t_end:
             out[_T_FAIL] = t
             return _NO_BOTTOM if phase == _COMPRESSION else _NO_LIFTOFF
-        h *= min(grow, max(0.2, 0.9 * err ** -0.2)) if err > 0.0 else grow
+        h *= min(grow, max(0.2, 0.9 * err ** _EXPONENT)) if err > 0.0 else grow
         grow = 5.0
 
 
@@ -239,7 +317,8 @@ def _stride_kernel(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: flo
                    tau: float, proportional: bool, m: float, k_leg: float, b: float, g: float,
                    l0: float, rtol: float, out: npt.NDArray[np.float64],
                    rec: npt.NDArray[np.float64], record: bool) -> int:
-    """One stride from an apex (times and y relative to it); fills `out`, returns a status."""
+    """One stride from an apex (times and y relative to it); fills `out`, returns a status
+    (_OK only if every output is finite)."""
     out[:] = 0.0
     z_td = r_td * math.cos(theta)
     if z_a <= z_td:
@@ -276,10 +355,10 @@ def _stride_kernel(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: flo
     scale[3] = 1.0 / t_spring
     scale[4] = k_leg * l0 * l0
     t_limit = 50.0 * (t_spring + math.sqrt(l0 / g))
-    kk = np.empty((7, _N_STATE))
-    _stance_rhs(y, p, kk[0])
+    kk = np.empty((_STAGES, _N_STATE))
+    _stance_rhs(y, p, kk[0], math.cos(y[1]), math.sin(y[1]))
     state = np.empty(2)
-    state[0], state[1] = t_td, 0.01 * t_spring
+    state[0], state[1] = t_td, 0.05 * t_spring
     if record:
         _record(rec, out, t_td, y, kk[0], _COMPRESSION)
     r_min = MIN_LEG_FRACTION * l0
@@ -294,7 +373,7 @@ def _stride_kernel(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: flo
     if y[0] >= r_lo:  # already at or beyond the lift-off length: it cannot re-extend to it
         return _NO_LIFTOFF
     p[_P_RHO] = r_lo
-    _stance_rhs(y, p, kk[0])
+    _stance_rhs(y, p, kk[0], math.cos(y[1]), math.sin(y[1]))
     if record:
         _record(rec, out, state[0], y, kk[0], _DECOMPRESSION)
     status = _stance_phase(y, kk, p, state, scale, rtol, _DECOMPRESSION, r_lo, r_min, t_limit,
@@ -316,6 +395,9 @@ def _stride_kernel(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: flo
     out[_Z_APEX] = r * math.cos(psi) + 0.5 * zd_lo * t_rise
     out[_YD_APEX] = yd_lo
     out[_Y_APEX] = out[_Y_TOE] + r * math.sin(psi) + yd_lo * t_rise
+    for value in out:
+        if not math.isfinite(value):
+            return _INTEGRATION
     return _OK
 
 
@@ -329,10 +411,6 @@ def next_apex_kernel(height: float, speed: float, angle: float, r_td: float, r_l
     status = _stride_kernel(height, speed, angle, r_td, r_lo, torque, model[5] != 0.0,
                             model[0], model[1], model[2], model[3], model[4], STANCE_RTOL, out,
                             np.empty((0, _N_REC_COLS)), False)
-    if status == _OK:
-        for value in out:
-            if not math.isfinite(value):
-                status = _INTEGRATION
     if status != _OK:
         return math.nan, math.nan, status
     return out[_Z_APEX], out[_YD_APEX], _OK
@@ -393,37 +471,41 @@ def simulate_stride(apex: Apex, command: Command, params: SlipParams, *,
     "Model Dynamics and Control", stance equations; physics.md B.2 (B1)-(B2), B.3, D.1.
     """
     out = np.empty(_N_OUT)
-    rec = np.empty((_MAX_STEPS + 2, _N_REC_COLS)) if trajectory else _NO_RECORDS
+    rec = (np.empty((_RECORD_SUBSTEPS * _MAX_STEPS + 2, _N_REC_COLS)) if trajectory
+           else _NO_RECORDS)
     status = _stride_kernel(apex.height, apex.speed, command.angle, command.r_td,
                             command.r_lo, command.torque, command.torque_law == "proportional",
                             params.mass, params.stiffness,
                             params.damping, params.gravity, params.rest_length, STANCE_RTOL,
                             out, rec, trajectory)
     o = out.tolist()
-    total = sum(o)  # finite when every entry is (the common case, checked first)
-    if status == _OK and total - total != 0.0 and not all(map(math.isfinite, o)):
-        status = _INTEGRATION
-    failure = KERNEL_FAILURES[status]
     t0 = apex.time
-    events = [] if status == _NO_TOUCHDOWN else [
-        unchecked(GaitEvent, kind="touchdown", time=t0 + o[_T_TD], leg=None)]
+    # The result objects are built here once, without their validation: the kernel's outputs
+    # are finite floats when it returns _OK (the apex height then positive).
+    events = [] if status == _NO_TOUCHDOWN else [_event("touchdown", t0 + o[_T_TD])]
     if o[_T_B] > 0.0:
-        events.append(unchecked(GaitEvent, kind="bottom", time=t0 + o[_T_B], leg=None))
+        events.append(_event("bottom", t0 + o[_T_B]))
     if o[_T_LO] > 0.0:
-        events.append(unchecked(GaitEvent, kind="liftoff", time=t0 + o[_T_LO], leg=None))
+        events.append(_event("liftoff", t0 + o[_T_LO]))
     next_apex = None
-    if failure is None:
-        events.append(unchecked(GaitEvent, kind="apex", time=t0 + o[_T_APEX], leg=None))
-        next_apex = Apex.from_kernel(o[_Z_APEX], o[_YD_APEX], position=apex.position + o[_Y_APEX],
-                                     time=t0 + o[_T_APEX])
+    if status == _OK:
+        events.append(_event("apex", t0 + o[_T_APEX]))
+        next_apex = unchecked(Apex, height=o[_Z_APEX], speed=o[_YD_APEX], pitch=0.0,
+                              pitch_rate=0.0, position=apex.position + o[_Y_APEX],
+                              time=t0 + o[_T_APEX])
     else:
-        events.append(unchecked(GaitEvent, kind="fall", time=t0 + o[_T_FAIL], leg=None))
+        events.append(_event("fall", t0 + o[_T_FAIL]))
     traj = None
     if trajectory and status != _NO_TOUCHDOWN:
         traj = _trajectory(apex, command, params, o, rec[: int(o[_RECORDS])], sample_period)
-    return unchecked(StrideResult, next_apex=next_apex, failure=failure, events=tuple(events),
-                     trajectory=traj, diagnostics=_diagnostics(apex, command, params, o),
-                     contact=())
+    return unchecked(StrideResult, next_apex=next_apex, failure=KERNEL_FAILURES[status],
+                     events=tuple(events), trajectory=traj,
+                     diagnostics=_diagnostics(apex, command, params, o), contact=())
+
+
+def _event(kind: str, time: float) -> GaitEvent:
+    """A GaitEvent of the virtual leg."""
+    return unchecked(GaitEvent, kind=kind, time=time, leg=None)
 
 
 def _diagnostics(apex: Apex, command: Command, params: SlipParams,
