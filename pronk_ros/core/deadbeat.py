@@ -264,35 +264,27 @@ class _Box:
             x[i] = min(max(x[i], lo[i]), hi[i])
         return x
 
-    def problem(self, apex: Apex, target: Apex, kind: int, start: Command | None,
-                reference: Command | None, options: SolverOptions) -> Vector:
-        """The problem vector of `_solve` (_P_* entries)."""
+    def fixed(self, kind: int, options: SolverOptions) -> Vector:
+        """The problem vector of `_solve` (_P_* entries) without the apex, the target, the start
+        and the reference (zeros), which `_solve_from` fills in; built once per options."""
         key = (kind, options)
         fixed = self._fixed.get(key)
-        if fixed is None:  # the entries that stay from solve to solve, once per options
+        if fixed is None:
             root_mu = math.sqrt(options.regularisation)
             fixed = np.array([0.0] * 4 + [self.l0, self.torque_scale, root_mu, self.three,
                                           self.torque, kind] + [0.0] * 8 + self.box_values
                              + options._values)
             self._fixed[key] = fixed
-        problem = fixed.copy()
-        problem[_P_Z], problem[_P_YD] = apex.height, apex.speed
-        problem[_P_ZT], problem[_P_YDT] = target.height, target.speed
-        start_x = None if start is None else self.scaled(start)
-        ref_x = start_x if reference is start else (
-            None if reference is None else self.scaled(reference))
-        for at, x in ((_P_START, start_x), (_P_REF, ref_x)):
-            if x is not None:
-                problem[at] = 1.0
-                problem[at + 1:at + 1 + len(x)] = x
-        return problem
+        return fixed
 
     def command(self, x: list[float]) -> Command:
+        """The command of scaled unknowns in the box (so valid: built without the checks)."""
         if self.torque:
-            return Command.from_kernel(x[0], self.l0, self.l0, x[1] * self.torque_scale,
-                                       self.torque_law)
+            return unchecked(Command, angle=x[0], r_td=self.l0, r_lo=self.l0,
+                             torque=x[1] * self.torque_scale, torque_law=self.torque_law)
         r_lo = x[2] * self.l0 if self.three else self.l0
-        return Command.from_kernel(x[0], x[1] * self.l0, r_lo)
+        return unchecked(Command, angle=x[0], r_td=x[1] * self.l0, r_lo=r_lo, torque=0.0,
+                         torque_law="constant")
 
 
 _DEFAULT_BOUNDS = CommandBounds()
@@ -643,6 +635,49 @@ def _solve(problem: Vector,
             best_res[1], iterations, counts[0], counts[1])
 
 
+@njit(**_JIT)
+def _scaled_into(problem: Vector, at: int, angle: float, r_td: float, r_lo: float,
+                 torque: float) -> None:
+    """Flag entry ``at`` of the problem and write the command after it, scaled and clipped to
+    the box as `_Box.scaled` does."""
+    problem[at] = 1.0
+    problem[at + 1] = angle
+    n = 2
+    if problem[_P_TORQUE] != 0.0:
+        problem[at + 2] = torque / problem[_P_TORQUE_SCALE]
+    else:
+        problem[at + 2] = r_td / problem[_P_L0]
+        if problem[_P_THREE] != 0.0:
+            problem[at + 3] = r_lo / problem[_P_L0]
+            n = 3
+    for i in range(n):
+        problem[at + 1 + i] = min(max(problem[at + 1 + i], problem[_P_LO + i]),
+                                  problem[_P_HI + i])
+
+
+@njit(**_JIT)
+def _solve_from(fixed: Vector, model: Vector, height: float, speed: float,
+                target_height: float, target_speed: float, has_start: bool, angle: float,
+                r_td: float, r_lo: float, torque: float, has_reference: bool,
+                ref_angle: float, ref_r_td: float, ref_r_lo: float, ref_torque: float,
+                ) -> tuple[bool, float, float, float, float, float, int, int, int]:
+    """`_solve` of the problem `fixed` (`_Box.fixed`) completed with the measured apex, the
+    target, and the start and reference commands (if given; SI), all from plain floats: the
+    problem vector is built here, not in Python."""
+    problem = fixed.copy()
+    problem[_P_Z], problem[_P_YD] = height, speed
+    problem[_P_ZT], problem[_P_YDT] = target_height, target_speed
+    if has_start:
+        _scaled_into(problem, _P_START, angle, r_td, r_lo, torque)
+    if has_reference:
+        _scaled_into(problem, _P_REF, ref_angle, ref_r_td, ref_r_lo, ref_torque)
+    return _solve(problem, model)
+
+
+#: Stands for "no command" in the scalar arguments of `_solve_from` (never used as one).
+_NO_COMMAND = Command(0.0, 1.0, 1.0)
+
+
 def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
                      bounds: CommandBounds | None = None, mode: Mode = "pinned",
                      initial: Command | None = None, reference: Command | None = None,
@@ -713,9 +748,12 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
         pinned = deadbeat_command(apex, target, return_map, bounds=bounds, options=options)
         initial, iterations, evaluations = pinned.command, pinned.iterations, pinned.evaluations
     box = bounds._boxes[mode == "regularised"]
-    problem = box.problem(apex, target, kind, initial, reference or initial, options)
-    found, x0, x1, x2, res0, res1, extra_iterations, extra_evaluations, code = _solve(
-        problem, model)
+    start = initial or _NO_COMMAND
+    ref = reference or start
+    found, x0, x1, x2, res0, res1, extra_iterations, extra_evaluations, code = _solve_from(
+        box.fixed(kind, options), model, apex.height, apex.speed, target.height, target.speed,
+        start is not _NO_COMMAND, start.angle, start.r_td, start.r_lo, start.torque,
+        ref is not _NO_COMMAND, ref.angle, ref.r_td, ref.r_lo, ref.torque)
     iterations += extra_iterations
     evaluations += extra_evaluations
     if not found:
@@ -724,7 +762,9 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
         return DeadbeatSolution(fallback, None, False, math.inf, iterations, evaluations,
                                 _KERNEL_FAILURES[kind][code])
     residual = math.hypot(res0, res1)
-    predicted = Apex.from_kernel(target.height * (1.0 + res0), target.speed * (1.0 + res1))
+    height, speed = target.height * (1.0 + res0), target.speed * (1.0 + res1)  # finite
+    predicted = (unchecked(Apex, height=height, speed=speed, pitch=0.0, pitch_rate=0.0,
+                           position=0.0, time=0.0) if height > 0.0 else Apex(height, speed))
     return unchecked(DeadbeatSolution, command=box.command([x0, x1, x2]),
                      predicted_apex=predicted, feasible=residual <= options.feasible_residual,
                      residual=residual, iterations=iterations, evaluations=evaluations,
