@@ -43,8 +43,6 @@ SLIP_TARGET = 15e-6
 SPEEDUP_TARGET = 300.0
 #: Target of the report: Slimpod stride on the default (honest) contact [s].
 SLIMPOD_TARGET = 100e-6
-#: Tolerance at which the Slimpod's opt-in adaptive integrator is timed beside the default.
-ADAPTIVE_TOLERANCE = 1e-6
 
 
 def cases() -> list[tuple[Apex, Command]]:
@@ -236,7 +234,7 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
         print(f"Slimpod stride, reading {args.reading}, same strides, per contact model "
               f"(CPU time, fastest of {args.rounds} interleaved rounds):")
         models = dict(slimpod.CONTACT_MODELS)
-        models.update({f"{name}+bs3": dataclasses.replace(options, tolerance=ADAPTIVE_TOLERANCE)
+        models.update({f"{name}+rk4": dataclasses.replace(options, tolerance=None)
                        for name, options in slimpod.CONTACT_MODELS.items()})
         per_model = cpu_per_stride(
             {name: lambda a, c, o=options: slimpod.simulate_stride(a, c, anchor, options=o)
@@ -251,11 +249,14 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
                   f"us/stride; {rhs:.0f} right-hand sides per stride, {failed} of "
                   f"{len(strides)} fail)")
             figures[f"slimpod_{name.replace('+', '_')}_stride_us"] = per_anchor * 1e6
-        print(f"  (+bs3: the opt-in adaptive integrator, SlimpodOptions(tolerance="
-              f"{ADAPTIVE_TOLERANCE:g}); not the default)")
+        print(f"  (default: adaptive Bogacki-Shampine 3(2) at tolerance "
+              f"{slimpod.DEFAULT_OPTIONS.tolerance:g}; +rk4: the fixed-step RK4 ablation, "
+              f"SlimpodOptions(tolerance=None))")
         default = next(n for n, o in models.items() if o == slimpod.DEFAULT_OPTIONS)
         slimpod_us = per_model[default] * 1e6
         figures["slimpod_stride_us"] = slimpod_us
+        figures["slimpod_rk4_over_default"] = per_model[f"{default}+rk4"] / per_model[default]
+        print(f"  rk4 / default ({default}): {figures['slimpod_rk4_over_default']:.2f}")
     met = {"SLIP stride <= 15 us": per["slip"] <= SLIP_TARGET,
            "SLIP >= 300x DOP853": ratio >= SPEEDUP_TARGET}
     if not args.skip_slimpod:

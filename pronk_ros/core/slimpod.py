@@ -6,27 +6,29 @@ runs from an apex through the flight controller's leg placement (embedding.py), 
 per-leg touchdown and lift-off events under the embedding controller's hip torques, and the
 flight to the next apex (z_dot = 0), which carries pitch and pitch rate.
 
-Flight is ballistic and solved in closed form. Stance is integrated by fixed-step classical
-Runge-Kutta with every event located by an Illinois (safeguarded secant) iteration on the length
-of the last step; the whole stride is one numba-compiled kernel. The right-hand side contains
-the active-set least-squares solve, continuous but only piecewise smooth: with the default step
-the apex is accurate to ~1e-6 relative under the embedding (first order in the step, from the
-active-set kinks) and ~1e-9 in the ideal embedding (fourth order), and the stride map stays a
-deterministic, continuous function of the apex.
+Flight is ballistic and solved in closed form. Stance is integrated by the embedded
+Bogacki-Shampine 3(2) pair with step-size control (the default, `SlimpodOptions.tolerance`
+3e-7), events located by an Illinois (safeguarded secant) iteration on the step's cubic Hermite
+interpolant (third order as the step); the whole stride is one numba-compiled kernel. Its
+right-hand side contains the active-set least-squares solve of the stance embedding, smooth
+within every step: the active set (each torque free, at its motor limit or at its friction-cone
+bound) and the unclipped leg forces are frozen from step to step, and each leg's distance to
+its next switch (a free torque reaching a bound, a bound's multiplier reaching zero, the cone
+and limit bounds crossing, the cone closing: a slip) is a guard. A switch is located by two
+secant steps (a fixed number, so that the stride map stays smooth; the right-hand side is
+continuous across it) and the new set is the exact solve's just after it (at the switch both
+sets solve the problem), or at the state itself where switches cluster within that look-ahead.
+The next apex is then a smooth function of the apex (second differences over 1e-7 m <= 1.1e-13;
+with the active set chosen at every evaluation they were up to 1e-6, which stalled Newton);
+the torque limit and the cone hold up to the switch location (measured <= 5e-7 of the limit,
+7.5e-5 of mu). At 3e-7 the apex is within 3.7e-6 relative in height and 2.7e-6 in speed of the
+stride at 1e-10 (the 49 Table 2 targets x 3 input sets, both contacts).
 
-With `SlimpodOptions.tolerance` the stance is integrated instead by the embedded
-Bogacki-Shampine 3(2) pair with step-size control, events located by the same iteration on the
-step's cubic Hermite interpolant (third order as the step). Its right-hand side is smooth
-within every step: the active set of the least squares (each torque free, at its motor limit or
-at its friction-cone bound) and the unclipped leg forces are frozen from step to step, and each
-leg's distance to its next switch (a free torque reaching a bound, a bound's multiplier
-reaching zero, the cone and limit bounds crossing, the cone closing: a slip) is a guard. A
-switch is located by two secant steps (a fixed number, so that the stride map stays smooth;
-the right-hand side is continuous across it) and the new set is the exact solve's just after
-it (at the switch both sets solve the problem). The next apex is then a smooth function of the
-apex (second differences over 1e-7 m ~1e-14; with the active set chosen at every evaluation
-they were up to 1e-6, which stalled Newton): at tolerance 1e-6 it takes 356 right-hand sides
-per stride where RK4 takes 631 (honest contact, the P6 fixed point's command).
+`SlimpodOptions(tolerance=None)` is the fixed-step classical Runge-Kutta of the earlier
+sessions (the ablation): the active set is chosen at every evaluation, the right-hand side is
+continuous but only piecewise smooth, the apex ~1e-6..3e-5 relative under the embedding (first
+order in the step, from the active-set kinks), events located by the same iteration on the
+length of the last step.
 
 Template stance (the virtual leg from the COM to the virtual toe) runs from the template
 touchdown (COM at r_td cos theta_td) through the virtual bottom (r_v_dot = 0, where the
@@ -93,19 +95,20 @@ class SlimpodOptions:
         Coulomb coefficient mu of every toe. The stance embedding's least squares takes the
         cone |F_t| <= mu F_n as a bound on each hip torque (an interval per leg, exact), so
         the wrench is fitted by priority within the cones. A toe that no torque within the
-        motor limit keeps in its cone ends the stride as a `slip` failure (detected at the
-        integrator step where it first happens, ~1 ms; adaptive: located as the event of the
-        cone closing): with massless legs a sliding toe has no dynamics of its own,
+        motor limit keeps in its cone ends the stride as a `slip` failure (located as the
+        event of the cone closing; fixed-step RK4: detected at the step where it first
+        happens, ~1 ms): with massless legs a sliding toe has no dynamics of its own,
         and a gait that needs more friction than mu is not one the robot can run. None: no
         cone (the ablation).
     step_fraction : float
-        Fixed Runge-Kutta step as a fraction of the fastest natural time scale of the stance.
+        Fixed Runge-Kutta step (tolerance None) as a fraction of the fastest natural time
+        scale of the stance.
     tolerance : float or None
-        None (the default): fixed-step classical Runge-Kutta. A number: the adaptive
-        Bogacki-Shampine 3(2) integrator with this relative tolerance (absolute: times the
-        state's scales l0, 1 rad, sqrt(g l0), sqrt(g / l0), m g l0), steps of at most 0.2
-        over the fastest natural frequency and the least squares' active-set switches located
-        as events (module docstring).
+        Relative tolerance of the adaptive Bogacki-Shampine 3(2) integrator (default 3e-7;
+        absolute: times the state's scales l0, 1 rad, sqrt(g l0), sqrt(g / l0), m g l0), steps
+        of at most 0.2 over the fastest natural frequency and the least squares' active-set
+        switches located as events (module docstring). None: fixed-step classical Runge-Kutta
+        (the ablation of the earlier sessions).
     """
 
     pitch_limit: float = math.radians(60.0)
@@ -114,7 +117,7 @@ class SlimpodOptions:
     unilateral: bool = True
     friction: float | None = 0.8
     step_fraction: float = 0.05
-    tolerance: float | None = None
+    tolerance: float | None = 3e-7
 
     def __post_init__(self) -> None:
         if not 0.0 < self.pitch_limit < 0.5 * math.pi:
@@ -234,6 +237,7 @@ _ERROR_ORDER = 3
 _SWITCH_LOOKAHEAD = 1e-3
 _SWITCH_ITERATIONS = 2  # secant steps that locate a switch (a fixed number: smooth)
 _MARGIN_ROUNDING = 1e-9
+_SWITCHED_ROUNDING = 1e-6
 _MAX_REDOS = 3  # redone steps per step, each with the length its predecessor's error asks
 _ADAPTIVE_MAX_STEP = 0.2  # largest adaptive step over the fastest natural frequency
 
@@ -782,6 +786,13 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
             _rhs(s, legs, geo, par, k[0], tau, aux, sc, active, free, select or not adaptive)
             select = False
             out[_O_RHS] += 1.0
+            worst = min(aux[_AUX_MARGIN], aux[_AUX_MARGIN + 1], aux[_AUX_MARGIN + 2])
+            if adaptive and worst < (-_SWITCHED_ROUNDING if switched else -_MARGIN_ROUNDING):
+                # The set chosen ahead of a switch is already wrong here (after a switch: by
+                # more than the switch's location leaves; a cluster of switches within the
+                # look-ahead): choose it here, before the state's torques are used.
+                _rhs(s, legs, geo, par, k[0], tau, aux, sc, active, free, True)
+                out[_O_RHS] += 1.0
         if record:
             _record_stance(rec, out, t, s, legs, geo, par, tau, aux)
         for i in range(3):
@@ -835,11 +846,6 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
         else:
             _guards(s, legs, geo, par, g_old)
             if adaptive:
-                if not switched and min(aux[_AUX_MARGIN], aux[_AUX_MARGIN + 1],
-                                        aux[_AUX_MARGIN + 2]) < -_MARGIN_ROUNDING:
-                    # The set chosen ahead of a switch is already wrong here: choose it here.
-                    _rhs(s, legs, geo, par, k[0], tau, aux, sc, active, free, True)
-                    out[_O_RHS] += 1.0
                 for i in range(3):
                     # A margin rounded below zero at its switch still fires when it crosses.
                     # (After a switch the step may start a little before it: at zero too.)

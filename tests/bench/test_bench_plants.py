@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import re
 
+import pytest
+
 from pronk_ros.bench import plants
 from pronk_ros.core import slimpod, slip
 from pronk_ros.core.parameters import nominal_slip
@@ -40,9 +42,11 @@ def test_the_slimpod_is_timed_on_every_contact_model(capsys) -> None:
                        figures) == 0
     out = capsys.readouterr().out
     for name in slimpod.CONTACT_MODELS:
-        for integrator in (name, f"{name}+bs3"):  # the default RK4, the adaptive option
+        for integrator in (name, f"{name}+rk4"):  # the adaptive default, the RK4 ablation
             assert figures[f"slimpod_{integrator.replace('+', '_')}_stride_us"] > 0.0
             assert re.search(rf"^  {re.escape(integrator)} .* right-hand sides per stride, "
                              r"0 of 8 fail\)$", out, re.MULTILINE)
     assert figures["slimpod_stride_us"] == figures["slimpod_honest_stride_us"]
+    assert figures["slimpod_rk4_over_default"] == pytest.approx(
+        figures["slimpod_honest_rk4_stride_us"] / figures["slimpod_honest_stride_us"], rel=1e-12)
     assert re.search(r"Slimpod stride \(honest\) <= 100 us: (met|NOT met)", out)

@@ -6,7 +6,9 @@ The golden file holds, per run, the scenario it was recorded with (every field, 
 change of a default does not move the pinned run) and one row per stride: the apex, the command,
 the map's prediction, k_hat, the adaptation step and the failure. Recorded at commit 78d1818 with
 ``python tests/core/test_golden_strides.py`` (which rewrites the file: only for a deliberate
-behaviour change, said so in the commit).
+behaviour change, said so in the commit). The Slimpod runs were re-recorded from their stored
+scenarios when the adaptive integrator became the Slimpod's default (session 8: heights and
+speeds moved by at most 5.7e-5 over the 45 strides; the SLIP runs are still 78d1818's).
 """
 
 from __future__ import annotations

@@ -31,6 +31,17 @@ PASSIVE = EmbeddingSettings(mode=EmbeddingMode.PASSIVE)
 #: measures the embedding itself rather than the contact.
 BILATERAL = CONTACT_MODELS["bilateral"]
 FRICTIONLESS = SlimpodOptions(friction=None)
+#: The oracles check the model, not the integrator: they integrate it tightly (the default's
+#: tolerance 3e-7 gives the apex to ~4e-6 relative, the fixed-step RK4 ablation to ~1e-9 in
+#: the smooth ideal and passive embeddings).
+TIGHT = SlimpodOptions(tolerance=1e-10)
+RK4 = SlimpodOptions(tolerance=None)
+#: The adaptive integrator holds the motor limit and the friction cone up to where it locates
+#: an active-set switch (two secant steps): a free torque passes its bound by that much first.
+#: Measured over the Table 2 grid, 100 strides and random strides: <= 5e-7 of the limit
+#: (1.5e-5 N m), <= 7.5e-5 of mu (RK4 and the exact solve: 1e-12).
+LIMIT = PARAMS.torque_limit * (1.0 + 1e-6)
+CONE_SLACK = 1e-4
 
 
 def _energy(apex: Apex, params: SlimpodParams = PARAMS) -> float:
@@ -53,7 +64,7 @@ def _ok(result: StrideResult) -> Apex:
 @pytest.mark.parametrize("command", [U_SWITCH, U_TORQUE], ids=["switch", "slip_t"])
 def test_ideal_embedding_reproduces_the_slip_stride(command: Command) -> None:
     template = _ok(slip.simulate_stride(X_STAR, command, nominal_slip()))
-    anchor = _ok(simulate_stride(X_STAR, command, PARAMS, embedding=IDEAL))
+    anchor = _ok(simulate_stride(X_STAR, command, PARAMS, embedding=IDEAL, options=TIGHT))
     # The brief asks for 1 %; both integrate the same ODE, so they agree far more closely.
     for name in ("height", "speed", "position", "time"):
         assert getattr(anchor, name) == pytest.approx(getattr(template, name), rel=1e-6)
@@ -63,7 +74,7 @@ def test_ideal_embedding_reproduces_the_slip_stride(command: Command) -> None:
 def test_ideal_embedding_pitch_follows_the_pd_moment() -> None:
     """Ballistic pitch in flight, I alpha'' = -K alpha - D alpha' in the template stance."""
     apex = Apex(height=0.195, speed=1.6, pitch=0.05, pitch_rate=-0.3)
-    result = simulate_stride(apex, U_SWITCH, PARAMS, embedding=IDEAL)
+    result = simulate_stride(apex, U_SWITCH, PARAMS, embedding=IDEAL, options=TIGHT)
     nxt = _ok(result)
     (t_td,), (t_lo,) = _times(result, "touchdown", None), _times(result, "liftoff", None)
     k_alpha, d_alpha = IDEAL.pitch_gains(PARAMS)
@@ -81,7 +92,7 @@ def test_undamped_passive_stride_conserves_energy(apex: Apex, angle: float) -> N
     params = PARAMS.with_changes(leg_damping=0.0)
     # Unilateral and undamped, a leg lifts off at r = l0; without friction no toe can slip.
     result = simulate_stride(apex, Command(angle, L0, L0), params, embedding=PASSIVE,
-                             options=FRICTIONLESS)
+                             options=dataclasses.replace(FRICTIONLESS, tolerance=1e-10))
     assert _energy(_ok(result), params) == pytest.approx(_energy(apex, params), rel=1e-8)
     assert result.diagnostics["damping_loss"] == 0.0
     assert result.diagnostics["motor_work"] == 0.0
@@ -89,9 +100,11 @@ def test_undamped_passive_stride_conserves_energy(apex: Apex, angle: float) -> N
 
 @pytest.mark.parametrize("command", [U_SWITCH, U_TORQUE], ids=["switch", "slip_t"])
 def test_energy_change_is_motor_work_minus_damping_loss(command: Command) -> None:
-    """Checks the torque's force, its reaction moment and the joint rate against each other."""
+    """Checks the torque's force, its reaction moment and the joint rate against each other
+    (the RK4 ablation: 4e-9 of the energy; the default's at 1e-10 in
+    test_adaptive_integrator_keeps_the_energy_books)."""
     apex = Apex(height=0.2, speed=1.5, pitch=0.03, pitch_rate=0.4)
-    result = simulate_stride(apex, command, PARAMS)
+    result = simulate_stride(apex, command, PARAMS, options=RK4)
     d = result.diagnostics
     assert d["motor_work"] != 0.0 and d["damping_loss"] > 0.0
     change = _energy(_ok(result)) - _energy(apex)
@@ -108,10 +121,10 @@ def test_stride_is_invariant_under_translation_in_time_and_position() -> None:
         (base.height, base.speed, base.pitch), abs=1e-12)
 
 
-def test_halving_the_step_changes_the_apex_little() -> None:
-    coarse = _ok(simulate_stride(X_STAR, U_TORQUE, PARAMS))
+def test_halving_the_rk4_step_changes_the_apex_little() -> None:
+    coarse = _ok(simulate_stride(X_STAR, U_TORQUE, PARAMS, options=RK4))
     fine = _ok(simulate_stride(X_STAR, U_TORQUE, PARAMS,
-                               options=SlimpodOptions(step_fraction=0.0125)))
+                               options=SlimpodOptions(tolerance=None, step_fraction=0.0125)))
     assert coarse.height == pytest.approx(fine.height, rel=1e-5)
     assert coarse.speed == pytest.approx(fine.speed, rel=1e-5)
 
@@ -120,20 +133,20 @@ def test_halving_the_step_changes_the_apex_little() -> None:
 @pytest.mark.parametrize("command", [U_SWITCH, U_TORQUE], ids=["switch", "slip_t"])
 def test_adaptive_integrator_gives_the_apex_to_its_stated_accuracy(command: Command,
                                                                     contact: str) -> None:
-    """SlimpodOptions.tolerance: at 1e-6 the apex is within 2e-5 relative (height, speed) and
-    2e-5 rad (pitch) of the stride at 1e-10 (measured <= 9e-6), with fewer right-hand sides
-    than the fixed-step RK4."""
+    """The default tolerance 3e-7: the apex is within 1e-5 relative (height, speed) and 1e-5
+    rad (pitch) of the stride at 1e-10 (measured <= 2.7e-6), with fewer right-hand sides than
+    the fixed-step RK4 ablation (measured 58-79 %)."""
     options = CONTACT_MODELS[contact]
-    rk4 = simulate_stride(X_STAR, command, PARAMS, options=options)
-    coarse = simulate_stride(X_STAR, command, PARAMS,
-                             options=dataclasses.replace(options, tolerance=1e-6))
+    rk4 = simulate_stride(X_STAR, command, PARAMS,
+                          options=dataclasses.replace(options, tolerance=None))
+    coarse = simulate_stride(X_STAR, command, PARAMS, options=options)
     fine = _ok(simulate_stride(X_STAR, command, PARAMS,
                                options=dataclasses.replace(options, tolerance=1e-10)))
     apex = _ok(coarse)
-    assert apex.height == pytest.approx(fine.height, rel=2e-5)
-    assert apex.speed == pytest.approx(fine.speed, rel=2e-5)
-    assert apex.pitch == pytest.approx(fine.pitch, abs=2e-5)
-    assert coarse.diagnostics["rhs_evaluations"] < 0.7 * rk4.diagnostics["rhs_evaluations"]
+    assert apex.height == pytest.approx(fine.height, rel=1e-5)
+    assert apex.speed == pytest.approx(fine.speed, rel=1e-5)
+    assert apex.pitch == pytest.approx(fine.pitch, abs=1e-5)
+    assert coarse.diagnostics["rhs_evaluations"] < 0.85 * rk4.diagnostics["rhs_evaluations"]
 
 
 @pytest.mark.parametrize("contact", sorted(CONTACT_MODELS))
@@ -142,7 +155,7 @@ def test_adaptive_stride_map_is_smooth_in_the_apex(contact: str) -> None:
     events: the next apex is a smooth function of the apex. Second differences over apexes
     1e-7 m apart measure <= 2e-14 (before, on the honest contact: up to 4e-7 m in height,
     2e-6 m/s in speed, 4e-6 rad in pitch)."""
-    options = dataclasses.replace(CONTACT_MODELS[contact], tolerance=1e-6)
+    options = CONTACT_MODELS[contact]
     apexes = [_ok(simulate_stride(Apex(0.195 + 1e-7 * i, 1.6), U_SWITCH, PARAMS,
                                   options=options)) for i in range(5)]
     values = np.array([(a.height, a.speed, a.pitch) for a in apexes])
@@ -240,7 +253,7 @@ def test_hundred_strides_near_the_fixed_point_command(family: str, pitch_bound: 
         apex = _ok(result)
         pitches += [result.diagnostics["pitch_min"], result.diagnostics["pitch_max"]]
         apexes.append((apex.height, apex.speed))
-        assert result.diagnostics["max_torque"] <= PARAMS.torque_limit * (1.0 + 1e-12)
+        assert result.diagnostics["max_torque"] <= LIMIT
     assert max(abs(p) for p in pitches) < pitch_bound
     height, speed = np.mean(apexes[-20:], axis=0)
     assert abs(height / X_STAR.height - 1.0) < height_error
@@ -289,7 +302,7 @@ def test_trajectory_agrees_with_events_and_contact_geometry() -> None:
     changes = [int(p) for i, p in enumerate(traj.phase) if i == 0 or p != traj.phase[i - 1]]
     assert changes == [Phase.FLIGHT, Phase.COMPRESSION, Phase.DECOMPRESSION, Phase.FLIGHT]
     assert np.all(traj.leg_length <= L0 * (1.0 + 1e-9))
-    assert np.all(np.abs(traj.hip_torque) <= PARAMS.torque_limit * (1.0 + 1e-12))
+    assert np.all(np.abs(traj.hip_torque) <= LIMIT)
     for leg in range(3):
         (down,), (up,) = _times(result, "touchdown", leg), _times(result, "liftoff", leg)
         inside = (traj.time > down) & (traj.time < up)
@@ -387,8 +400,9 @@ def test_strides_near_the_operating_point_keep_the_energy_books(
     d = result.diagnostics
     change = _energy(result.next_apex) - _energy(apex)
     books = d["motor_work"] - d["damping_loss"] - d["release_loss"]
-    assert change == pytest.approx(books, abs=1e-6 * _energy(apex))
-    assert d["max_torque"] <= PARAMS.torque_limit * (1.0 + 1e-12)
+    # The default tolerance 3e-7 closes the books to 4.6e-6 E over 400 random such strides.
+    assert change == pytest.approx(books, abs=1e-5 * _energy(apex))
+    assert d["max_torque"] <= LIMIT
     assert 0.0 <= d["torque_saturation"] <= 1.0 + 1e-9
 
 
@@ -425,9 +439,9 @@ def _assert_honest_contact(strides: list[tuple[Apex, StrideResult]], mu: float) 
         for leg in result.contact:
             assert leg.touched, target
             assert leg.min_normal_force >= 0.0, target
-            assert leg.peak_hip_torque <= PARAMS.torque_limit * (1.0 + 1e-12), target
+            assert leg.peak_hip_torque <= LIMIT, target
             if result.failure is not FailureKind.SLIP:
-                assert leg.max_friction_ratio <= mu * (1.0 + 1e-9), target
+                assert leg.max_friction_ratio <= mu * (1.0 + CONE_SLACK), target
 
 
 @pytest.mark.parametrize("input_set", ["torque", "radial", "traction"])
@@ -438,7 +452,7 @@ def test_honest_contact_extremes_over_the_table2_grid(input_set: str) -> None:
 
 def test_the_ideal_embedding_of_a_traction_command_is_the_proportional_torque_template() -> None:
     traction = Command(math.radians(26.69), L0, L0, 2.43, "proportional")
-    ideal = _ok(simulate_stride(X_STAR, traction, PARAMS, embedding=IDEAL))
+    ideal = _ok(simulate_stride(X_STAR, traction, PARAMS, embedding=IDEAL, options=TIGHT))
     template = slip.simulate_stride(X_STAR, traction, PARAMS.template()).next_apex
     assert template is not None
     assert ideal.height == pytest.approx(template.height, rel=1e-6)
@@ -448,7 +462,7 @@ def test_the_ideal_embedding_of_a_traction_command_is_the_proportional_torque_te
     assert constant.speed < ideal.speed  # 2.43 N m held is less than 2.43 N m per m g
     honest = simulate_stride(X_STAR, traction, PARAMS)
     _ok(honest)
-    assert all(leg.min_normal_force >= 0.0 and leg.max_friction_ratio <= 0.8 + 1e-9
+    assert all(leg.min_normal_force >= 0.0 and leg.max_friction_ratio <= 0.8 * (1.0 + CONE_SLACK)
                for leg in honest.contact)
 
 
@@ -464,7 +478,8 @@ def test_friction_binds_the_slip_t_torque_and_a_lower_mu_slips() -> None:
     honest = simulate_stride(X_STAR, U_TORQUE, PARAMS)
     _ok(honest)
     assert honest.diagnostics["friction_bound"] > 0.1
-    assert max(leg.max_friction_ratio for leg in honest.contact) == pytest.approx(0.8, rel=1e-9)
+    assert max(leg.max_friction_ratio for leg in honest.contact) == pytest.approx(
+        0.8, rel=CONE_SLACK)
     # Passive legs at 0.55 rad from vertical need mu > tan(0.55) = 0.61 at touchdown.
     slipping = simulate_stride(X_STAR, Command(0.55, L0, L0), PARAMS, embedding=PASSIVE,
                                options=SlimpodOptions(friction=0.3))
@@ -477,12 +492,13 @@ def test_hip_torque_never_exceeds_its_limit(limit: float) -> None:
     params = PARAMS.with_changes(torque_limit=limit)
     result = simulate_stride(X_STAR, U_TORQUE, params, trajectory=True)
     assert result.trajectory is not None
-    assert np.all(np.abs(result.trajectory.hip_torque) <= limit * (1.0 + 1e-12))
-    assert all(leg.peak_hip_torque <= limit * (1.0 + 1e-12) for leg in result.contact)
+    assert np.all(np.abs(result.trajectory.hip_torque) <= limit * (1.0 + 1e-6))
+    assert all(leg.peak_hip_torque <= limit * (1.0 + 1e-6) for leg in result.contact)
 
 
-#: Honest-contact strides from X* recorded before the session-5 speed work (commit 89003bb:
-#: no warm start, no kept event state), each with a friction cone bound over most of the stance.
+#: Honest-contact strides from X* under the fixed-step RK4 (the default then) recorded before
+#: the session-5 speed work (commit 89003bb: no warm start, no kept event state), each with a
+#: friction cone bound over most of the stance.
 HONEST_STRIDES = (
     (Command(math.radians(19.82), 0.9219 * 0.175, 0.175),
      (0.22035493663199807, 1.431120785414556, 0.002266904237310797, -0.03789299981767983,
@@ -499,11 +515,36 @@ HONEST_STRIDES = (
 @pytest.mark.parametrize(("command", "recorded"), HONEST_STRIDES)
 def test_honest_contact_strides_equal_the_recorded_ones(command: Command,
                                                         recorded: tuple[float, ...]) -> None:
-    """The golden runs pin the bilateral contact; these pin the default (the speed work must not
-    move the active-set solve): to 1e-12 relative (they agreed bit for bit when recorded)."""
-    honest = SlimpodOptions(unilateral=True, friction=0.8)
+    """The golden runs pin the bilateral contact; these pin the honest one under RK4 (the speed
+    work must not move the active-set solve): to 1e-12 relative (they agreed bit for bit when
+    recorded)."""
+    honest = SlimpodOptions(unilateral=True, friction=0.8, tolerance=None)
     result = simulate_stride(Apex(0.195, 1.6), command, nominal_slimpod(), options=honest)
     assert result.next_apex is not None and result.diagnostics["friction_bound"] > 0.7
+    apex = result.next_apex
+    got = (apex.height, apex.speed, apex.pitch, apex.pitch_rate, apex.position, apex.time)
+    np.testing.assert_allclose(got, recorded, rtol=1e-12, atol=1e-14)
+
+
+#: The same strides under the default (adaptive, tolerance 3e-7), recorded when it became the
+#: default (within 1.1e-5 m/s in speed and 5.5e-5 rad/s in pitch rate of the RK4 ones above).
+DEFAULT_HONEST_STRIDES = (
+    (0.22035443013381945, 1.4311182672781269, 0.00226937292834926, -0.03786969063866697,
+     0.4133827472021173, 0.27665149339436945),
+    (0.19885281789159692, 1.483181987891047, 0.01915987789587796, 0.16417836769958527,
+     0.37786771520912943, 0.24914566371892666),
+    (0.19176767432857136, 1.8270432528704208, 0.000887470394074788, -0.40796230923305626,
+     0.40644918730788704, 0.23852364228878276),
+)
+
+
+@pytest.mark.parametrize(("command", "recorded"),
+                         [(command, recorded) for (command, _), recorded
+                          in zip(HONEST_STRIDES, DEFAULT_HONEST_STRIDES, strict=True)])
+def test_default_honest_strides_equal_the_recorded_ones(command: Command,
+                                                        recorded: tuple[float, ...]) -> None:
+    result = simulate_stride(Apex(0.195, 1.6), command, nominal_slimpod())
+    assert result.next_apex is not None
     apex = result.next_apex
     got = (apex.height, apex.speed, apex.pitch, apex.pitch_rate, apex.position, apex.time)
     np.testing.assert_allclose(got, recorded, rtol=1e-12, atol=1e-14)
