@@ -94,10 +94,20 @@ def _result_files(root: Path) -> dict[str, bytes]:
 
 def _cpu_seconds() -> tuple[float, float]:
     """CPU time of this process (every thread: the local Dask scheduler and nannies too) and of
-    its finished children (the pool's and the local cluster's workers, once stopped)."""
+    its descendants: the finished children (the pool's workers, once stopped) and every live
+    descendant with what it reaped (the local cluster's fork server and its workers)."""
+    import psutil
+
     own, children = (resource.getrusage(who) for who in (resource.RUSAGE_SELF,
                                                           resource.RUSAGE_CHILDREN))
-    return own.ru_utime + own.ru_stime, children.ru_utime + children.ru_stime
+    live = 0.0
+    for process in psutil.Process().children(recursive=True):
+        try:
+            times = process.cpu_times()
+        except psutil.NoSuchProcess:
+            continue
+        live += times.user + times.system + times.children_user + times.children_system
+    return own.ru_utime + own.ru_stime, children.ru_utime + children.ru_stime + live
 
 
 def suite_comparison(names: list[str], plants: tuple[str, ...], workers: int,

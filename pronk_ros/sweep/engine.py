@@ -19,9 +19,9 @@ missing. On Dask, a chunk whose worker dies is re-run elsewhere by the scheduler
 
 The local default is the process pool, not a `LocalCluster`: measured with `pronk bench sweep`
 on this 2-core machine, the pool schedules a task in ~0.2 ms against Dask's ~2 ms, and both
-reach the same throughput on coarse chunks once the cluster's workers are forked and its
-dashboard feeders are off (`local_worker_config`); Dask is for its retries of lost workers, its
-dashboard and clusters beyond this machine.
+reach about the same throughput on coarse chunks once the cluster's workers come from a fork
+server and its dashboard feeders are off (`local_worker_config`); Dask is for its retries of
+lost workers, its dashboard and clusters beyond this machine.
 """
 
 from __future__ import annotations
@@ -266,6 +266,7 @@ def open_engine(options: EngineOptions, *, progress: bool = False,
 def _dask_client(options: EngineOptions) -> Iterator[Any]:
     import dask
     from distributed import Client, LocalCluster
+    from distributed.utils import get_mp_context
 
     if options.scheduler is not None:
         with Client(options.scheduler, set_as_default=False) as client:
@@ -273,26 +274,37 @@ def _dask_client(options: EngineOptions) -> Iterator[Any]:
         return
     # The scheduler's HTTP server (health, metrics; the dashboard when asked for) listens even
     # without a dashboard, on 0.0.0.0:8787 unless told otherwise: a free loopback port.
-    with dask.config.set(local_worker_config(options.dashboard)), \
-            LocalCluster(n_workers=options.workers, threads_per_worker=1, processes=True,
-                         host=LOOPBACK, dashboard_address=f"{LOOPBACK}:0",
-                         scheduler_kwargs={"dashboard": options.dashboard},
-                         worker_dashboard_address=None) as cluster, \
-            Client(cluster, set_as_default=False, direct_to_workers=True) as client:
-        # The workers share the terminal's process group: a Ctrl-C is this process's to handle
-        # (it stops the cluster), not theirs to print tracebacks about.
-        client.run(_ignore_interrupts)
-        yield client
+    with dask.config.set(local_worker_config(options.dashboard)):
+        # The fork server's imports (read when it starts: once per process).
+        get_mp_context().set_forkserver_preload(list(WORKER_PRELOAD))
+        with LocalCluster(n_workers=options.workers, threads_per_worker=1, processes=True,
+                          host=LOOPBACK, dashboard_address=f"{LOOPBACK}:0",
+                          scheduler_kwargs={"dashboard": options.dashboard},
+                          worker_dashboard_address=None) as cluster, \
+                Client(cluster, set_as_default=False, direct_to_workers=True) as client:
+            # The workers share the terminal's process group: a Ctrl-C is this process's to
+            # handle (it stops the cluster), not theirs to print tracebacks about.
+            client.run(_ignore_interrupts)
+            yield client
+
+
+#: What the local cluster's fork server imports once, before it forks a worker (the imports
+#: that a spawned worker would repeat, ~3.8 s CPU each, measured).
+WORKER_PRELOAD = ("distributed", "numpy", "scipy.integrate", "scipy.optimize", "xarray",
+                  "matplotlib", "numba", "pronk_ros.core.studies")
 
 
 def local_worker_config(dashboard: bool) -> dict[str, Any]:
     """Dask settings of the local cluster (held while it runs: a worker restarted after a death
     starts the same way).
 
-    Workers are forked from this process, as the process pool's are, instead of spawned: a
-    spawned worker is a fresh interpreter that imports distributed, the core, scipy, xarray and
-    matplotlib again (~3.8 s CPU each, measured) before its first task, and takes seconds more
-    to stop.
+    Workers are forked by a fork server, a single-threaded process started once that has
+    imported `WORKER_PRELOAD`, not spawned: a spawned worker is a fresh interpreter that
+    imports distributed, the core, scipy, xarray and matplotlib again (~3.8 s CPU each,
+    measured) before its first task, and takes seconds more to stop. Nor are they forked from
+    this process: the cluster's event loop runs in a thread of it, and a fork copies a lock that
+    another thread holds, locked, into a child that has no thread to release it (seen once: a
+    worker of a test-suite process never registered in 300 s, at load 8-10).
     Without the dashboard, what only feeds it is off or slowed: the workers' sampling profiler
     (a thread walking the task's stack every 10 ms), the event-loop health ticks (every 20 ms in
     the scheduler, each nanny and each worker), the system monitors (500 ms) and the memory
@@ -300,8 +312,8 @@ def local_worker_config(dashboard: bool) -> dict[str, Any]:
     CPU in 20 s), against 1.2 % (0.25 s) with the settings here.
     """
     if dashboard:
-        return {"distributed.worker.multiprocessing-method": "fork"}
-    return {"distributed.worker.multiprocessing-method": "fork",
+        return {"distributed.worker.multiprocessing-method": "forkserver"}
+    return {"distributed.worker.multiprocessing-method": "forkserver",
             "distributed.worker.profile.enabled": False,
             "distributed.admin.tick.interval": "1s",
             "distributed.admin.system-monitor.interval": "5s",
