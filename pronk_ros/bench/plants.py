@@ -8,9 +8,10 @@ they are timed, so that the accuracies they are timed at are on the table.
 
 Times are CPU time (`time.process_time`) per stride, the fastest of interleaved rounds (ours,
 the bare kernel called from Python, the baseline), so that the other processes of a shared
-machine cost wall time, not the figures. The `speedup:` line is baseline / simulate_stride; the
-baseline is also timed at our accuracy (the loosest DOP853 rtol whose apex error is at most
-ours), since at rtol 1e-10 it is two orders of magnitude less accurate than the kernel.
+machine cost wall time, not the figures. The baseline is timed at rtol 1e-10 and at our
+accuracy (the loosest DOP853 rtol whose apex error is at most ours): at rtol 1e-10 it is two
+orders of magnitude less accurate than the kernel, so the `speedup:` line is the baseline at our
+accuracy over simulate_stride.
 """
 
 from __future__ import annotations
@@ -215,7 +216,7 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
           f"baseline / it {per['baseline'] / per['matched']:.1f}")
     print(f"  baseline at our accuracy (DOP853 rtol {matched_rtol:g}, apex error "
           f"{err_at_ours:.2e}): {per['at_ours'] * 1e6:.2f} us, it / slip {ratio_at_ours:.1f}")
-    print(f"  ratio (baseline / slip): {ratio:.1f}")
+    print(f"  ratio (baseline at rtol {BASELINE_RTOL:g} / slip): {ratio:.1f}")
     figures.update(slip_stride_us=per["slip"] * 1e6, slip_kernel_us=per["kernel"] * 1e6,
                    slip_baseline_us=per["baseline"] * 1e6, slip_error=err_ours,
                    slip_baseline_error=err_base, slip_speedup=ratio,
@@ -258,13 +259,13 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
         figures["slimpod_rk4_over_default"] = per_model[f"{default}+rk4"] / per_model[default]
         print(f"  rk4 / default ({default}): {figures['slimpod_rk4_over_default']:.2f}")
     met = {"SLIP stride <= 15 us": per["slip"] <= SLIP_TARGET,
-           "SLIP >= 300x DOP853": ratio >= SPEEDUP_TARGET}
+           "SLIP >= 300x DOP853 at our accuracy": ratio_at_ours >= SPEEDUP_TARGET}
     if not args.skip_slimpod:
         met[f"Slimpod stride ({default}) <= 100 us"] = slimpod_us <= SLIMPOD_TARGET * 1e6
     print("targets: " + "; ".join(f"{name}: {'met' if ok else 'NOT met'}"
                                   for name, ok in met.items()))
-    figures["speedup"] = ratio
-    print(f"speedup: {ratio:.1f}")
+    figures["speedup"] = ratio_at_ours
+    print(f"speedup: {ratio_at_ours:.1f}")
     return 0
 
 
