@@ -479,22 +479,23 @@ def simulate_stride(apex: Apex, command: Command, params: SlipParams, *,
                             params.damping, params.gravity, params.rest_length, STANCE_RTOL,
                             out, rec, trajectory)
     o = out.tolist()
+    t_td, t_b, t_lo, t_apex, t_fail = o[:5]  # the output layout (_T_TD ... _T_FAIL)
     t0 = apex.time
     # The result objects are built here once, without their validation: the kernel's outputs
     # are finite floats when it returns _OK (the apex height then positive).
-    events = [] if status == _NO_TOUCHDOWN else [_event("touchdown", t0 + o[_T_TD])]
-    if o[_T_B] > 0.0:
-        events.append(_event("bottom", t0 + o[_T_B]))
-    if o[_T_LO] > 0.0:
-        events.append(_event("liftoff", t0 + o[_T_LO]))
+    events = [] if status == _NO_TOUCHDOWN else [_event("touchdown", t0 + t_td)]
+    if t_b > 0.0:
+        events.append(_event("bottom", t0 + t_b))
+    if t_lo > 0.0:
+        events.append(_event("liftoff", t0 + t_lo))
     next_apex = None
     if status == _OK:
-        events.append(_event("apex", t0 + o[_T_APEX]))
+        events.append(_event("apex", t0 + t_apex))
         next_apex = unchecked(Apex, height=o[_Z_APEX], speed=o[_YD_APEX], pitch=0.0,
                               pitch_rate=0.0, position=apex.position + o[_Y_APEX],
-                              time=t0 + o[_T_APEX])
+                              time=t0 + t_apex)
     else:
-        events.append(_event("fall", t0 + o[_T_FAIL]))
+        events.append(_event("fall", t0 + t_fail))
     traj = None
     if trajectory and status != _NO_TOUCHDOWN:
         traj = _trajectory(apex, command, params, o, rec[: int(o[_RECORDS])], sample_period)
@@ -504,8 +505,14 @@ def simulate_stride(apex: Apex, command: Command, params: SlipParams, *,
 
 
 def _event(kind: str, time: float) -> GaitEvent:
-    """A GaitEvent of the virtual leg."""
-    return unchecked(GaitEvent, kind=kind, time=time, leg=None)
+    """A GaitEvent of the virtual leg, built as `states.unchecked` does (without its keyword
+    arguments: four of these are most of the wrapper's cost)."""
+    event = _NEW(GaitEvent)
+    _SET(event, "__dict__", {"kind": kind, "time": time, "leg": None})
+    return event
+
+
+_NEW, _SET = object.__new__, object.__setattr__
 
 
 def _diagnostics(apex: Apex, command: Command, params: SlipParams,
