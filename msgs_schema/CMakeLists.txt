@@ -11,6 +11,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/LegCommand.msg"
   "msg/StiffnessEstimate.msg"
   "msg/GaitEvent.msg"
+  "msg/GaitEventBatch.msg"
   "msg/BodyState.msg"
   "msg/BodyStateBatch.msg"
   DEPENDENCIES builtin_interfaces std_msgs

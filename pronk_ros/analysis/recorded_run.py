@@ -1,15 +1,16 @@
 """A recorded closed-loop run, read back from its bag and re-checked offline.
 
 `read_recorded_run` decodes the gait-level topics (ApexState, LegCommand, StiffnessEstimate,
-GaitEvent) of a bag into per-stride rows, through `pronk_ros.messages.conversions`; a bag
-recorded before a message gained fields (LegCommand's sensitivities) is decoded from its own
-schema. `reanalyse` recomputes, stride by stride and with no ROS graph, what the controller and
-the adapter should have published, by `pronk_ros.core.exchange.closed_loop_step` with the
-recording as the plant (the stride the in-process loop and the stability map take), and reports
-where the recording differs. An unmodified run differs by zero; an altered record shows the
-stride where the recording stops being self-consistent. `in_process_reference` runs the recorded
-scenario with the in-process runner, in the recording's mode (which a lockstep recording of the
-unmodified scenario equals) and in the other one (adaptive <-> non-adaptive), for the figures.
+GaitEvent or a lockstep stride's GaitEventBatch) of a bag into per-stride rows, through
+`pronk_ros.messages.conversions`; a bag recorded before a message gained fields (LegCommand's
+sensitivities) is decoded from its own schema. `reanalyse` recomputes, stride by stride and with no
+ROS graph, what the controller and the adapter should have published, by
+`pronk_ros.core.exchange.closed_loop_step` with the recording as the plant (the stride the
+in-process loop and the stability map take), and reports where the recording differs. An unmodified
+run differs by zero; an altered record shows the stride where the recording stops being
+self-consistent. `in_process_reference` runs the recorded scenario with the in-process runner, in
+the recording's mode (which a lockstep recording of the unmodified scenario equals) and in the
+other one (adaptive <-> non-adaptive), for the figures.
 """
 
 from __future__ import annotations
@@ -46,7 +47,8 @@ APEX_TYPE = "pronk_msgs/msg/ApexState"
 COMMAND_TYPE = "pronk_msgs/msg/LegCommand"
 ESTIMATE_TYPE = "pronk_msgs/msg/StiffnessEstimate"
 EVENT_TYPE = "pronk_msgs/msg/GaitEvent"
-GAIT_TYPES = (APEX_TYPE, COMMAND_TYPE, ESTIMATE_TYPE, EVENT_TYPE)
+EVENT_BATCH_TYPE = "pronk_msgs/msg/GaitEventBatch"  # a lockstep stride's events
+GAIT_TYPES = (APEX_TYPE, COMMAND_TYPE, ESTIMATE_TYPE, EVENT_TYPE, EVENT_BATCH_TYPE)
 #: Custom-data keys a launched recording carries about its run.
 SCENARIO_KEY = "pronk.scenario"
 
@@ -88,8 +90,8 @@ class RecordedRun:
 
 
 def read_recorded_run(path: Path) -> RecordedRun:
-    """Decode a bag's ApexState, LegCommand, StiffnessEstimate and GaitEvent messages by stride
-    (the first of each per stride)."""
+    """Decode a bag's ApexState, LegCommand, StiffnessEstimate and GaitEvent (or GaitEventBatch)
+    messages by stride (the first of each per stride)."""
     summary = read_bag_summary(Path(path))
     topics = {t.metadata.name: (message_class(t.metadata.type), topic_decoder(t))
               for t in summary.topics if t.metadata.type in GAIT_TYPES}
@@ -108,8 +110,11 @@ def read_recorded_run(path: Path) -> RecordedRun:
             answers.setdefault(answer.stride, answer)
         elif message.type_name == ESTIMATE_TYPE:
             estimates.setdefault(decoded.stride, estimate_from_msg(decoded).stiffness)
-        elif (fall := fall_from_msg(decoded)) is not None:
-            falls.setdefault(decoded.stride, fall)
+        else:
+            events = decoded.events if message.type_name == EVENT_BATCH_TYPE else (decoded,)
+            for event in events:
+                if (fall := fall_from_msg(event)) is not None:
+                    falls.setdefault(event.stride, fall)
     rows = tuple(RecordedStride(n, apexes[n], answers.get(n), estimates.get(n), falls.get(n, ""))
                  for n in sorted(apexes))
     return RecordedRun(Path(path), rows, dict(summary.metadata.custom_data))

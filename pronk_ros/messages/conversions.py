@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import array
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -18,6 +19,7 @@ from pronk_msgs.msg import (
     BodyState,
     BodyStateBatch,
     GaitEvent,
+    GaitEventBatch,
     LegCommand,
     StiffnessEstimate,
 )
@@ -152,7 +154,7 @@ def _output_bias(value: float, name: str) -> float:
     return value
 
 
-# -- GaitEvent, BodyState and BodyStateBatch ---------------------------------------------
+# -- GaitEvent, GaitEventBatch, BodyState and BodyStateBatch -----------------------------
 def gait_event_msg(event: CoreGaitEvent, stride: int,
                    failure: FailureKind | None = None) -> GaitEvent:
     """A gait event of stride ``stride``; a fall carries its failure kind as the detail."""
@@ -160,6 +162,14 @@ def gait_event_msg(event: CoreGaitEvent, stride: int,
     return _stamped(GaitEvent(kind=EVENT_KINDS[event.kind], stride=stride,
                               leg=-1 if event.leg is None else event.leg, detail=detail),
                     time_msg(event.time))
+
+
+def gait_event_batch_msg(events: Sequence[CoreGaitEvent], stride: int,
+                         failure: FailureKind | None = None) -> GaitEventBatch:
+    """The events of stride ``stride`` in one GaitEventBatch, stamped with the first one."""
+    messages = [gait_event_msg(event, stride, failure) for event in events]
+    return _stamped(GaitEventBatch(stride=stride, events=messages),
+                    messages[0].header.stamp if messages else time_msg(0.0))
 
 
 def fall_from_msg(message: GaitEvent) -> str | None:

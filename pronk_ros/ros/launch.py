@@ -215,7 +215,7 @@ class Monitor:
     def __init__(self, summary: LaunchSummary, target: Apex) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from pronk_msgs.msg import ApexState, GaitEvent, StiffnessEstimate
+        from pronk_msgs.msg import ApexState, GaitEvent, GaitEventBatch, StiffnessEstimate
         from rclpy.experimental import EventsExecutor
 
         from pronk_ros.ros import topics
@@ -238,6 +238,9 @@ class Monitor:
             lambda m: self.run.answer_problem(m.run_id, m.stride, m.stamp),
             lambda _: self.count("monitor.rejected_estimate"))
         self.node.create_subscription(GaitEvent, topics.GAIT_EVENT, self.on_event,
+                                      topics.GAIT_QOS)
+        self.node.create_subscription(GaitEventBatch, topics.GAIT_EVENT_BATCH,
+                                      lambda batch: [self.on_event(e) for e in batch.events],
                                       topics.GAIT_QOS)
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self.on_diagnostics,
                                       topics.DIAGNOSTICS_QOS)

@@ -154,8 +154,9 @@ def agreed_type_hash(hashes: Iterable[object]) -> str:
 def suite_topics(adapter: bool, robot_view: bool = False) -> tuple[str, ...]:
     """Every topic a launched node suite publishes (the adapter adds /pronk/stiffness, the
     simulator's robot view the markers and TF)."""
-    own = (topics.APEX, topics.LEG_COMMAND, topics.GAIT_EVENT, topics.BODY_STATE,
-           topics.BODY_STATE_BATCH, topics.CLOCK, topics.DIAGNOSTICS, ROSOUT, PARAMETER_EVENTS)
+    own = (topics.APEX, topics.LEG_COMMAND, topics.GAIT_EVENT, topics.GAIT_EVENT_BATCH,
+           topics.BODY_STATE, topics.BODY_STATE_BATCH, topics.CLOCK, topics.DIAGNOSTICS, ROSOUT,
+           PARAMETER_EVENTS)
     if robot_view:
         own += (topics.ROBOT_MARKERS, topics.TF, topics.TF_STATIC)
     return (*own, topics.STIFFNESS) if adapter else own

@@ -12,11 +12,12 @@ Two timing modes:
   deadline miss is counted, as on a real robot.
 
 Realtime publishes each sample as it falls due: a BodyState, a MarkerArray, a TFMessage, and
-/clock at every tick. Lockstep runs as fast as the machine allows, where a message per sample
-(~100 a Slimpod stride at 100 Hz) cost more than the stride: each stride's samples go out as one
-BodyStateBatch, one MarkerArray and one TFMessage holding all of them (`RobotMessages.
-encode_stride`), and /clock once per stride, at each apex (lockstep's simulated time jumps from
-apex to apex anyway). It publishes the next ApexState first and the stride that led to it after
+/clock at every tick, and each GaitEvent as it happens. Lockstep runs as fast as the machine
+allows, where a message per sample (~100 a Slimpod stride at 100 Hz) or per event (10) cost more
+than the stride: each stride's samples go out as one BodyStateBatch, one MarkerArray and one
+TFMessage holding all of them (`RobotMessages.encode_stride`), its events as one GaitEventBatch,
+and /clock once per stride, at each apex (lockstep's simulated time jumps from apex to apex
+anyway). It publishes the next ApexState first and the stride that led to it after
 it (gait events, samples), so the controller and the adapter work while the rest goes out; a
 topic without readers is not built. No graph query: the controller's presence is the count of
 matched LegCommand writers its matched events keep.
@@ -39,7 +40,14 @@ from dataclasses import dataclass
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from pronk_msgs.msg import ApexState, BodyState, BodyStateBatch, GaitEvent, LegCommand
+from pronk_msgs.msg import (
+    ApexState,
+    BodyState,
+    BodyStateBatch,
+    GaitEvent,
+    GaitEventBatch,
+    LegCommand,
+)
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 from rclpy.event_handler import QoSSubscriptionMatchedInfo, SubscriptionEventCallbacks
@@ -56,6 +64,7 @@ from pronk_ros.messages.conversions import (
     body_state_batch_msg,
     body_state_msgs,
     command_answer_from_msg,
+    gait_event_batch_msg,
     gait_event_msg,
     time_msg,
 )
@@ -178,6 +187,8 @@ class SimNode(SuiteNode):
         self.stopping = False
         self.apex_pub = self.create_publisher(ApexState, topics.APEX, topics.GAIT_QOS)
         self.event_pub = self.create_publisher(GaitEvent, topics.GAIT_EVENT, topics.GAIT_QOS)
+        self.event_batch_pub = self.create_publisher(GaitEventBatch, topics.GAIT_EVENT_BATCH,
+                                                     topics.GAIT_QOS)
         self.body_pub = self.create_publisher(BodyState, topics.BODY_STATE, topics.STREAM_QOS)
         self.batch_pub = self.create_publisher(BodyStateBatch, topics.BODY_STATE_BATCH,
                                                topics.STREAM_QOS)
@@ -369,9 +380,11 @@ class SimNode(SuiteNode):
             elif len(times):
                 self.enqueue_batch(result, command, times)
             self.legs = np.asarray(result.trajectory.leg_length[-1], dtype=float).reshape(-1)
-        if self.event_pub.get_subscription_count():
+        if self.realtime and self.event_pub.get_subscription_count():
             for event in result.events:
                 self.enqueue(event.time, self.event_publisher(event, result))
+        elif not self.realtime and self.event_batch_pub.get_subscription_count():
+            self.enqueue(result.events[0].time, self.event_batch_publisher(result))
         self.diagnostics.count("strides")
         self.state = SimState.PLAYING
         if result.next_apex is None:
@@ -440,9 +453,16 @@ class SimNode(SuiteNode):
         bisect.insort(self.queue, Outgoing(sim_time, publish), key=lambda item: item.time)
 
     def event_publisher(self, event, result: StrideResult) -> Callable[[], None]:
-        """Publishes the event, built then (lockstep: after the next apex is out)."""
+        """Realtime: publishes the event, built then."""
         stride = self.stride
         return lambda: self.event_pub.publish(gait_event_msg(event, stride, result.failure))
+
+    def event_batch_publisher(self, result: StrideResult) -> Callable[[], None]:
+        """Lockstep: publishes the stride's events in one message, built then (after the next
+        apex is out)."""
+        stride = self.stride
+        return lambda: self.event_batch_pub.publish(
+            gait_event_batch_msg(result.events, stride, result.failure))
 
     def enqueue_samples(self, samples: BodySamples, views: list | None = None) -> None:
         """Realtime: a BodyState (and the robot view's markers and TF) per sample."""

@@ -7,7 +7,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 APEX = "/pronk/apex"  # pronk_msgs/ApexState, once per stride
 LEG_COMMAND = "/pronk/leg_command"  # pronk_msgs/LegCommand, answering each apex
 STIFFNESS = "/pronk/stiffness"  # pronk_msgs/StiffnessEstimate, once per stride
-GAIT_EVENT = "/pronk/gait_event"  # pronk_msgs/GaitEvent
+GAIT_EVENT = "/pronk/gait_event"  # pronk_msgs/GaitEvent, each as it happens (realtime)
+GAIT_EVENT_BATCH = "/pronk/gait_event_batch"  # pronk_msgs/GaitEventBatch, a stride's (lockstep)
 BODY_STATE = "/pronk/body_state"  # pronk_msgs/BodyState at a fixed simulated rate (realtime)
 BODY_STATE_BATCH = "/pronk/body_state_batch"  # pronk_msgs/BodyStateBatch, a stride's (lockstep)
 CLOCK = "/clock"  # rosgraph_msgs/Clock from the simulator
@@ -56,8 +57,8 @@ TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 
 #: The profile each topic is published with (readers that want everything use it too).
 TOPIC_QOS: dict[str, QoSProfile] = {
-    APEX: GAIT_QOS, GAIT_EVENT: GAIT_QOS, LEG_COMMAND: ANSWER_QOS, STIFFNESS: ANSWER_QOS,
-    BODY_STATE: STREAM_QOS, BODY_STATE_BATCH: STREAM_QOS, CLOCK: CLOCK_QOS,
-    DIAGNOSTICS: DIAGNOSTICS_QOS, ROBOT_MARKERS: STREAM_QOS, TF: STREAM_QOS,
+    APEX: GAIT_QOS, GAIT_EVENT: GAIT_QOS, GAIT_EVENT_BATCH: GAIT_QOS, LEG_COMMAND: ANSWER_QOS,
+    STIFFNESS: ANSWER_QOS, BODY_STATE: STREAM_QOS, BODY_STATE_BATCH: STREAM_QOS,
+    CLOCK: CLOCK_QOS, DIAGNOSTICS: DIAGNOSTICS_QOS, ROBOT_MARKERS: STREAM_QOS, TF: STREAM_QOS,
     TF_STATIC: TF_STATIC_QOS,
 }

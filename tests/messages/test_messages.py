@@ -32,6 +32,9 @@ def distinctive_value(field_type: str, index: int) -> object:
         return [distinctive_value(inner, index + k) for k in range(3)]
     if field_type == "builtin_interfaces/Time":
         return Time(sec=1234 + index, nanosec=567_890_123)
+    if field_type == "pronk_msgs/GaitEvent":
+        return pronk_msg.GaitEvent(kind=pronk_msg.GaitEvent.FALL, stride=index, leg=-1,
+                                   detail=f"event {index}")
     if field_type == "std_msgs/Header":
         return Header(stamp=Time(sec=1234 + index, nanosec=567_890_123), frame_id="world")
     raise AssertionError(f"no test value for field type {field_type}")
@@ -39,7 +42,7 @@ def distinctive_value(field_type: str, index: int) -> object:
 
 def test_message_set_is_complete() -> None:
     assert MESSAGE_TYPES == ["ApexState", "BodyState", "BodyStateBatch", "GaitEvent",
-                             "LegCommand", "StiffnessEstimate"]
+                             "GaitEventBatch", "LegCommand", "StiffnessEstimate"]
 
 
 @pytest.mark.parametrize("type_name", MESSAGE_TYPES)

@@ -23,10 +23,17 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from pronk_msgs.msg import ApexState, BodyStateBatch, GaitEvent, LegCommand, StiffnessEstimate
+from pronk_msgs.msg import (
+    ApexState,
+    BodyStateBatch,
+    GaitEventBatch,
+    LegCommand,
+    StiffnessEstimate,
+)
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from pronk_ros.analysis.recorded_run import read_recorded_run
 from pronk_ros.bag.metadata import parse_metadata_yaml
 from pronk_ros.bag.qos import QosProfile
 from pronk_ros.bag.reader import read_bag_summary
@@ -49,11 +56,11 @@ from tests.bag.bag_samples import read_anyreader, read_mcap_ros2, read_rosbags_f
 from tests.ros.test_node_suite import start_suite
 
 #: Published by the suite: what a complete recording must hold besides /rosout etc.
-GAIT_TOPICS = (topics.APEX, topics.LEG_COMMAND, topics.STIFFNESS, topics.GAIT_EVENT,
+GAIT_TOPICS = (topics.APEX, topics.LEG_COMMAND, topics.STIFFNESS, topics.GAIT_EVENT_BATCH,
                topics.BODY_STATE_BATCH, topics.CLOCK)
 #: The collector's topics, /pronk/apex last: the simulator starts when it sees that one.
 COLLECTED = {topics.BODY_STATE_BATCH: BodyStateBatch, topics.CLOCK: Clock,
-             topics.GAIT_EVENT: GaitEvent, topics.LEG_COMMAND: LegCommand,
+             topics.GAIT_EVENT_BATCH: GaitEventBatch, topics.LEG_COMMAND: LegCommand,
              topics.STIFFNESS: StiffnessEstimate,
              topics.APEX: ApexState}
 #: Volatile matches every publisher (a transient-local reader would refuse volatile writers).
@@ -130,12 +137,14 @@ def check_types_and_qos(run: RecordedRun) -> None:
 
 def check_complete(run: RecordedRun, strides: int, rate: float) -> None:
     """Nothing of the run is missing: every stride, every sample of the grid in one batch per
-    stride, a clock at every apex but the last."""
+    stride, the stride's events in one batch, a clock at every apex but the last."""
     apexes = [d.message.stride for d in run.anyreader[topics.APEX]]
     assert apexes == list(range(strides + 1))
     assert [d.message.stride for d in run.anyreader[topics.LEG_COMMAND]] == apexes
     assert sorted(d.message.stride for d in run.anyreader[topics.STIFFNESS]) == apexes[1:]
-    events = Counter(d.message.stride for d in run.anyreader[topics.GAIT_EVENT])
+    batches = run.anyreader[topics.GAIT_EVENT_BATCH]
+    assert [d.message.stride for d in batches] == apexes[:-1]
+    events = Counter(event.stride for d in batches for event in d.message.events)
     assert events == dict.fromkeys(range(strides), EVENTS_PER_STRIDE)
     first, last = (stamp_seconds(run.anyreader[topics.APEX][i].message.header.stamp)
                    for i in (0, -1))
@@ -325,6 +334,16 @@ def test_full_speed_lockstep_run_loses_nothing(tmp_path: Path, ros_domain: int,
 
 
 @pytest.mark.ros
+def test_a_lockstep_fall_reaches_the_summary_and_the_bag(tmp_path: Path, ros_domain: int) -> None:
+    """A lockstep stride's events travel in one GaitEventBatch: its FALL still counts."""
+    output = launch_cli(tmp_path, ros_domain, "--strides", "3", "--body-state-rate", "0",
+                        "--param", "pronk_sim:initial_height:=0.06", "--bag", "fall")
+    assert re.search(r"^falls: +1$", output, re.MULTILINE), output
+    run = read_recorded_run(printed_bag(output))
+    assert [(row.stride, row.failure) for row in run.strides] == [(0, "no_touchdown")]
+
+
+@pytest.mark.ros
 def test_sigkill_then_recover_keeps_a_gapless_prefix(tmp_path: Path, ros_processes,
                                                      collector_factory,
                                                      capsys: pytest.CaptureFixture[str]) -> None:
@@ -361,8 +380,8 @@ def test_sigkill_then_recover_keeps_a_gapless_prefix(tmp_path: Path, ros_process
     assert commands == list(range(len(commands))) and len(commands) >= seen_before - 1
     grid = run.sample_grid(rate)
     assert grid == list(range(grid[0], grid[0] + len(grid))) and grid[0] == 1
-    events = [d.message.stride for d in run.anyreader[topics.GAIT_EVENT]]
-    assert sorted(set(events)) == list(range(max(events) + 1))
+    events = [d.message.stride for d in run.anyreader[topics.GAIT_EVENT_BATCH]]
+    assert sorted(events) == list(range(len(events)))
     print(f"SIGKILL after {seen_before}+ strides: recovered {sum(run.counts.values())} "
           f"messages, strides 0..{kept - 1} without a gap, commands 0..{len(commands) - 1}")
     # Later tests count /pronk/apex subscribers: outwait the killed recorder's DDS lease.

@@ -84,10 +84,10 @@ def test_a_recorded_run_shows_the_robot_where_the_body_state_puts_it(slimpod_run
     messages = recorded(slimpod_run_bag)
     batches, arrays, tfs = (messages[topics.BODY_STATE_BATCH], messages[topics.ROBOT_MARKERS],
                             messages[topics.TF])
-    events = messages[topics.GAIT_EVENT]
+    events = [event for batch in messages[topics.GAIT_EVENT_BATCH] for event in batch.events]
     # One of each per stride; lockstep publishes no message per sample.
     assert len(batches) == len(arrays) == len(tfs) == SLIMPOD_STRIDES
-    assert topics.BODY_STATE not in messages
+    assert topics.BODY_STATE not in messages and topics.GAIT_EVENT not in messages
     bodies = [body for batch in batches for body in samples_of(batch)]
     instants = [instant for array in arrays for instant in instants_of(array, 3)]
     transforms = [transform for tf in tfs for transform in tf.transforms]
