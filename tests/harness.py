@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -9,7 +11,12 @@ from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 
 from pronk_ros.ros.environment import ros_environment
-from pronk_ros.ros.processes import ManagedProcess, StopReport
+from pronk_ros.ros.processes import ESCALATION, ManagedProcess, StopReport
+
+#: The stop ladder's rungs before SIGUSR1 (SIGINT, SIGINT, SIGTERM): a process still running
+#: after them is stuck, and its native stacks are taken before the rest (`native_stacks`).
+_POLITE = tuple(rung for rung in ESCALATION if rung[0] in (signal.SIGINT, signal.SIGTERM))
+_LAST = ESCALATION[len(_POLITE):]
 
 
 def start_launch(domain_id: int, *args: str, cwd: str | None = None) -> subprocess.Popen:
@@ -59,21 +66,50 @@ class ProcessHarness:
         self._may_die.add(name)
 
     def shutdown(self) -> list[str]:
-        """Stop every process (newest first); describe each one that did not end cleanly."""
+        """Stop every process (newest first); describe each one that did not end cleanly.
+
+        One that outlives SIGINT, SIGINT and SIGTERM is stuck: its native stacks (every
+        thread's, with gdb) are taken before SIGUSR1 and SIGKILL, so the report says where.
+        """
         problems = []
         for process in reversed(self.processes):
-            report = process.stop()
+            stacks = ""
+            process.stop(_POLITE)
+            if process.running():
+                stacks = native_stacks(process.pid)
+            report = process.stop(_LAST)
             if process.name not in self._may_die:
-                problems.extend(self.check(report, process.output))
+                problems.extend(self.check(report, process.output, stacks))
         return problems
 
     @staticmethod
-    def check(report: StopReport, output: str) -> list[str]:
+    def check(report: StopReport, output: str, stacks: str = "") -> list[str]:
         """Problems with how a process ended: it needed SIGKILL or exited non-zero."""
         if report.clean:
             return []
         tail = "\n".join(output.splitlines()[-60:])  # room for a SIGUSR1 stack dump
-        return [f"{report.describe()}\n--- last output of {report.name} ---\n{tail}"]
+        native = f"\n--- its native stacks while stuck ---\n{stacks}" if stacks else ""
+        return [f"{report.describe()}\n--- last output of {report.name} ---\n{tail}{native}"]
+
+
+def native_stacks(pid: int, timeout: float = 30.0) -> str:
+    """Every thread's native stack of process ``pid`` (gdb in batch mode), or why there is none.
+
+    Python-level dumps (faulthandler on SIGUSR1) show only Python frames and need a handler in
+    the process; a process stuck in C (DDS, the exit handlers) is seen only this way.
+    """
+    gdb = shutil.which("gdb")
+    if gdb is None:
+        return "(no gdb: no native stacks)"
+    try:
+        result = subprocess.run([gdb, "-batch", "-p", str(pid), "-ex", "thread apply all bt"],
+                                capture_output=True, text=True, timeout=timeout,
+                                stdin=subprocess.DEVNULL)
+    except subprocess.TimeoutExpired:
+        return f"(gdb did not answer within {timeout:g} s)"
+    frames = [line for line in result.stdout.splitlines()
+              if line.startswith(("Thread ", "#"))]
+    return "\n".join(frames) or f"(gdb found no stacks: {result.stderr.strip()[-300:]})"
 
 
 class TopicCollector:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import faulthandler
+import signal
 import sys
 import time
 
@@ -60,6 +62,7 @@ def subscribe(count: int) -> int:
 
 
 def main() -> int:
+    faulthandler.register(signal.SIGUSR1, all_threads=True)  # the stop ladder's last word
     enforce_localhost()
     rclpy.init()
     role, count = sys.argv[1], int(sys.argv[2])
