@@ -257,17 +257,35 @@ def test_missed_strides_beyond_the_budget_fail_the_launch(ros_domain: int,
     assert re.search(r"final error: .*norm \d+\.\d+%", output), output
 
 
-def test_a_bag_that_lost_messages_fails_the_launch(tmp_path: Path, ros_domain: int) -> None:
+#: Apexes the run goes on for while the recorder is stopped: four times its queue's depth.
+STOPPED_FOR = 20
+
+
+def test_a_bag_that_lost_messages_fails_the_launch(tmp_path: Path, ros_domain: int,
+                                                   collector_factory) -> None:
     """Before: a recorder that lost messages (stopped, with a short queue) still gave exit 0."""
-    launcher = start_launch(ros_domain, "--param", "pronk_sim:plant:=slip", "--strides", "150",
+    from pronk_msgs.msg import ApexState
+
+    from pronk_ros.ros import topics
+
+    apexes = collector_factory({topics.APEX: ApexState})
+    launcher = start_launch(ros_domain, "--param", "pronk_sim:plant:=slip", "--strides", "80",
                             "--bag", str(tmp_path / "lossy"), "--param",
                             "pronk_recorder:queue_depth:=5", cwd=str(tmp_path))
     lines: list[str] = []
     pid = int(read_until(launcher, r"pronk_recorder \(pid (\d+)\)", lines)[1])
-    read_until(launcher, r"plant, scenario", lines)
+    apexes.wait_until(lambda: apexes.messages[topics.APEX], 120, "the run's first apex",
+                      lambda: "".join(lines))
     os.kill(pid, signal.SIGSTOP)  # the lockstep run goes on at full speed meanwhile
-    time.sleep(2.0)
-    os.kill(pid, signal.SIGCONT)
+    try:
+        # Not a time: STOPPED_FOR strides the recorder cannot have taken (the run is 80 long,
+        # and a stopped process takes none: the writers' resent backlog overflows its queue).
+        stopped_at = len(apexes.messages[topics.APEX])
+        apexes.wait_until(lambda: len(apexes.messages[topics.APEX]) >= stopped_at + STOPPED_FOR,
+                          120, f"{STOPPED_FOR} apexes while the recorder is stopped (from "
+                          f"apex {stopped_at} on)")
+    finally:
+        os.kill(pid, signal.SIGCONT)
     rest, _ = launcher.communicate(timeout=240)
     output = "".join(lines) + rest
     lost = re.search(r"bag lost: +MESSAGES \(sequence gaps (\d+), DDS lost (\d+)\)", output)
