@@ -64,7 +64,9 @@ def subscribe(count: int) -> int:
 def main() -> int:
     faulthandler.register(signal.SIGUSR1, all_threads=True)  # the stop ladder's last word
     enforce_localhost()
-    rclpy.init()
+    # No rclpy handlers: they keep SIGTERM caught to the process's end, so a peer stuck in C
+    # (DDS's teardown) would not answer it; Python's SIGINT and the default SIGTERM do.
+    rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     role, count = sys.argv[1], int(sys.argv[2])
     try:
         return publish(count) if role == "publish" else subscribe(count)
