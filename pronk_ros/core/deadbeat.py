@@ -358,8 +358,9 @@ def _touches_down(x: Vector, problem: Vector) -> bool:
 @njit(**_JIT)
 def _projected(x: Vector, problem: Vector, lo: Vector, hi: Vector) -> Vector:
     """x clipped to the box, then r_td shortened (if the box allows) until it touches down;
-    with the leg length pinned (torque inputs), the touchdown angle steepened instead."""
-    out = np.empty(len(x))
+    with the leg length pinned (torque inputs), the touchdown angle steepened instead. In
+    place: returns x."""
+    out = x
     for i in range(len(x)):
         out[i] = min(max(x[i], lo[i]), hi[i])
     if not _touches_down(out, problem):
@@ -386,11 +387,11 @@ def _norm(res: Vector) -> float:
 
 
 @njit(**_JIT)
-def _cholesky_solve(a: npt.NDArray[np.float64], b: Vector) -> tuple[bool, Vector]:
-    """Solve a x = b for a small symmetric positive-definite a; False if it is not."""
+def _cholesky_solve(a: npt.NDArray[np.float64], b: Vector, low: npt.NDArray[np.float64],
+                    y: Vector) -> tuple[bool, Vector]:
+    """Solve a x = b for a small symmetric positive-definite a; False if it is not. ``low``
+    (at least n x n) and ``y`` (n) are work arrays; the solution is written to y."""
     n = len(b)
-    low = np.zeros((n, n))
-    y = np.zeros(n)
     for i in range(n):
         for j in range(i + 1):
             acc = a[i, j]
@@ -458,11 +459,20 @@ def _levenberg_marquardt(x: Vector, res: Vector, problem: Vector, model: Vector,
     iterations = 0
     free = np.empty(n, np.int64)
     trial_res = res
+    # Work arrays of every iteration, allocated once (an allocation costs about as much as a
+    # tenth of a map evaluation).
+    grad = np.empty(n)
+    normal = np.empty((n, n))
+    a_work = np.empty((n, n))
+    rhs_work = np.empty(n)
+    factor_work = np.empty((n, n))
+    solution_work = np.empty(n)
+    moved_by = np.empty(n)
     while iterations < max_iterations:
         if not three and cost <= tol2:
             break
-        grad = np.zeros(n)
-        normal = np.zeros((n, n))
+        grad[:] = 0.0
+        normal[:, :] = 0.0
         for k in range(len(res)):
             for i in range(n):
                 grad[i] += jac[k, i] * res[k]
@@ -479,8 +489,9 @@ def _levenberg_marquardt(x: Vector, res: Vector, problem: Vector, model: Vector,
         trial = x
         if n_free and largest > 1e-300:
             iterations += 1
-            a = np.empty((n_free, n_free))
-            rhs = np.empty(n_free)
+            a = a_work[:n_free, :n_free]
+            rhs = rhs_work[:n_free]
+            solution = solution_work[:n_free]
             while damping < 1e12:
                 for k in range(n_free):
                     i = free[k]
@@ -489,7 +500,7 @@ def _levenberg_marquardt(x: Vector, res: Vector, problem: Vector, model: Vector,
                         j = free[m]
                         a[k, m] = normal[i, j] if j < i else normal[j, i]
                     a[k, k] += damping * (normal[i, i] + 1e-12)
-                solved, delta = _cholesky_solve(a, rhs)
+                solved, delta = _cholesky_solve(a, rhs, factor_work, solution)
                 if solved:
                     trial = x.copy()
                     for k in range(n_free):
@@ -515,7 +526,8 @@ def _levenberg_marquardt(x: Vector, res: Vector, problem: Vector, model: Vector,
             fresh = True
             continue
         trial_cost = _sq(trial_res)
-        moved_by = trial - x
+        for i in range(n):
+            moved_by[i] = trial[i] - x[i]
         step_sq = _sq(moved_by)
         for k in range(len(res)):
             miss = trial_res[k] - res[k]
@@ -553,6 +565,8 @@ def _polished(x: Vector, res: Vector, jac: npt.NDArray[np.float64], problem: Vec
     iterations = 0
     gram = np.empty((2, 2))
     rhs = np.empty(2)
+    factor = np.empty((2, 2))
+    solution = np.empty(2)
     while iterations < options[_O_MAX_ITERATIONS] and _norm(res) > options[_O_TOL]:
         for i in range(2):
             for j in range(2):
@@ -561,7 +575,7 @@ def _polished(x: Vector, res: Vector, jac: npt.NDArray[np.float64], problem: Vec
                     acc += jac[i, k] * jac[j, k]
                 gram[i, j] = acc
         rhs[0], rhs[1] = -res[0], -res[1]
-        solved, y = _cholesky_solve(gram, rhs)
+        solved, y = _cholesky_solve(gram, rhs, factor, solution)
         if not solved:
             break
         iterations += 1
