@@ -439,3 +439,28 @@ def test_proportional_torque_work_closes_the_energy_books() -> None:
     work = result.diagnostics["torque_work"]
     assert work > 0.0
     assert work == pytest.approx(sampled, rel=0.02)
+
+
+def test_the_compiled_next_apex_is_the_object_apis() -> None:
+    """`next_apex_kernel` (what the compiled dead-beat solve calls) gives exactly the next apex
+    of `simulate_stride`, or its failure, on completed strides of both torque laws and on
+    failed ones."""
+    from pronk_ros.core.slip import KERNEL_FAILURES, model_vector, next_apex_kernel
+
+    cases = [(X_STAR, FIXED_P6), (X_STAR, FIXED_SLIP_T), (X_STAR, TRACTION),
+             (Apex(0.23, 1.8), FIXED_P6), (Apex(0.15, 1.6), Command(0.1, L0, L0)),
+             (Apex(0.20, 1.6), Command(0.3, L0, 0.5 * L0)),
+             (Apex(0.20, 3.0), Command(0.05, L0, L0))]
+    completed = 0
+    for apex, command in cases:
+        result = simulate_stride(apex, command, P6)
+        z, yd, status = next_apex_kernel(apex.height, apex.speed, command.angle, command.r_td,
+                                         command.r_lo, command.torque,
+                                         model_vector(P6, command.torque_law))
+        assert KERNEL_FAILURES[status] == result.failure
+        if result.next_apex is None:
+            assert math.isnan(z) and math.isnan(yd)
+        else:
+            completed += 1
+            assert (z, yd) == (result.next_apex.height, result.next_apex.speed)
+    assert completed == 4
