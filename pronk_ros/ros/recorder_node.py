@@ -31,6 +31,7 @@ What `ros2 bag record` does, on the project's own storage library (`pronk_ros.ba
 
 from __future__ import annotations
 
+import faulthandler
 import json
 import re
 import signal
@@ -516,6 +517,7 @@ class RecorderNode(Node):
 def main(args: list[str] | None = None) -> int:
     """Record until SIGINT/SIGTERM; 0 after a clean finish, 1 on invalid settings."""
     enforce_localhost()
+    faulthandler.register(signal.SIGUSR1, all_threads=True)  # the stop ladder's last word
     stop = threading.Event()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     previous = {sig: signal.signal(sig, lambda *_: stop.set())
@@ -546,10 +548,13 @@ def main(args: list[str] | None = None) -> int:
                 print(f"{NAME}: error: {problem}", file=sys.stderr)
                 code = 1
             print(node.summary(), file=sys.stderr, flush=True)
+        # The bag is closed: what is left is DDS's teardown, in C, where a Python handler never
+        # runs; SIGTERM (its default action) must still end the process if that hangs.
+        signals_for_the_exit(previous)
+        if node is not None:
             node.destroy_node()
         executor.shutdown()
         rclpy.try_shutdown()
-        signals_for_the_exit(previous)
     return code
 
 
