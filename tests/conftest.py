@@ -17,6 +17,7 @@ import os
 import shutil
 import signal
 import subprocess
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -61,6 +62,15 @@ def _sigint_left_as_found() -> Iterator[None]:
         signal.signal(signal.SIGINT, handler)
         pytest.fail(f"the test left SIGINT ignored in this process (handler {left!r}, was "
                     f"{handler!r})")
+
+
+@pytest.fixture(autouse=True)
+def _no_launch_left_running() -> Iterator[None]:
+    """A launch a test left running (it failed before the launch's end) is stopped: else its
+    nodes go on publishing on the session's domain into the tests after it."""
+    yield
+    if (harness := sys.modules.get("tests.harness")) is not None:
+        harness.end_leftover_launches()
 
 
 @pytest.fixture(scope="session")

@@ -19,14 +19,37 @@ _POLITE = tuple(rung for rung in ESCALATION if rung[0] in (signal.SIGINT, signal
 _LAST = ESCALATION[len(_POLITE):]
 
 
+#: Every launch `start_launch` started; `end_leftover_launches` ends those a test left running.
+_LAUNCHES: list[subprocess.Popen] = []
+
+
 def start_launch(domain_id: int, *args: str, cwd: str | None = None) -> subprocess.Popen:
     """``pronk launch --no-colour --domain-id DOMAIN ARGS`` as a subprocess in the test's ROS
-    domain, its stdout and stderr one text pipe (read it, or it blocks when full)."""
-    return subprocess.Popen(
+    domain, its stdout and stderr one text pipe (read it, or it blocks when full). Still
+    running when the test ends (it failed half-way), it is stopped (tests/conftest.py)."""
+    launcher = subprocess.Popen(
         [sys.executable, "-m", "pronk_ros.cli", "launch", "--no-colour", "--domain-id",
          str(domain_id), *args],
         env=ros_environment(domain_id=domain_id), stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT, text=True, cwd=cwd)
+    _LAUNCHES.append(launcher)
+    return launcher
+
+
+def end_leftover_launches() -> list[int]:
+    """Stop every launch a test left running (Ctrl-C, then SIGKILL: its nodes get SIGTERM as
+    their parent dies); their pids. A launch left on the session's domain fed the next tests
+    its messages: one failed launch test at load 22 failed five more tests after it."""
+    left = [launcher for launcher in _LAUNCHES if launcher.poll() is None]
+    _LAUNCHES.clear()
+    for launcher in left:
+        launcher.send_signal(signal.SIGINT)
+        try:
+            launcher.communicate(timeout=30)  # read on: a full pipe would block its stop
+        except subprocess.TimeoutExpired:
+            launcher.kill()
+            launcher.communicate()
+    return [launcher.pid for launcher in left]
 
 
 def launch_with_bag(bag: Path, domain_id: int, *args: str) -> str:

@@ -5,8 +5,6 @@ from __future__ import annotations
 import math
 import re
 import signal
-import subprocess
-import sys
 import time
 
 import pytest
@@ -16,8 +14,8 @@ from pronk_msgs.msg import ApexState, LegCommand, StiffnessEstimate
 from pronk_ros.core.closed_loop import run_closed_loop
 from pronk_ros.core.scenario import load_scenario
 from pronk_ros.ros import topics
-from pronk_ros.ros.environment import ros_environment
 from pronk_ros.ros.graph import wait_for_matched
+from tests.harness import start_launch
 from tests.ros.test_node_suite import start_suite
 
 pytestmark = pytest.mark.ros
@@ -173,12 +171,9 @@ def test_killed_controller_makes_the_simulator_fall_back(ros_processes,
 
 
 def test_launcher_reports_a_dead_node_and_stops_everything(ros_domain) -> None:
-    env = ros_environment(domain_id=ros_domain)
-    launcher = subprocess.Popen(
-        [sys.executable, "-m", "pronk_ros.cli", "launch", "--param", "pronk_sim:plant:=slip",
-         "--mode", "realtime", "--rate-factor", "4", "--strides", "2000", "--no-colour",
-         "--no-respawn", "--domain-id", str(ros_domain)],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    launcher = start_launch(ros_domain, "--param", "pronk_sim:plant:=slip", "--mode",
+                            "realtime", "--rate-factor", "4", "--strides", "2000",
+                            "--no-respawn")
     lines = []
     pid = None
     assert launcher.stdout is not None

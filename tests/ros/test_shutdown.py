@@ -8,7 +8,6 @@ from __future__ import annotations
 import json
 import re
 import signal
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -20,10 +19,11 @@ from rclpy.duration import Duration
 
 from pronk_ros.core.states import Apex
 from pronk_ros.ros import topics
-from pronk_ros.ros.environment import loopback_profile_file, ros_environment
+from pronk_ros.ros.environment import loopback_profile_file
 from pronk_ros.ros.launch import LaunchSummary, write_published_counts
 from pronk_ros.ros.processes import ManagedProcess
 from pronk_ros.ros.recorder_node import suite_topics
+from tests.harness import start_launch
 from tests.ros.test_launch import read_until
 from tests.ros.test_node_suite import start_suite
 from tests.ros.test_recorder_node import read_run, recorder_counts, wait_for_a_fresh_graph
@@ -42,12 +42,8 @@ def test_ctrl_c_ends_the_bag_on_a_complete_stride(tmp_path: Path, ros_domain: in
     bag = tmp_path / "interrupted"
     # Not on /pronk/apex: the simulator counts its readers there to start the run.
     collector = collector_factory({topics.LEG_COMMAND: LegCommand})
-    launcher = subprocess.Popen(
-        [sys.executable, "-m", "pronk_ros.cli", "launch", "--param", "pronk_sim:plant:=slip",
-         "--no-colour", "--domain-id", str(ros_domain), "--strides", "100000", "--bag",
-         str(bag)],
-        env=ros_environment(domain_id=ros_domain), stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT, text=True, cwd=tmp_path)
+    launcher = start_launch(ros_domain, "--param", "pronk_sim:plant:=slip", "--strides",
+                            "100000", "--bag", str(bag), cwd=str(tmp_path))
     lines: list[str] = []
     read_until(launcher, r"plant, scenario", lines)
     assert collector.wait_for(topics.LEG_COMMAND, 20, timeout=120), "".join(lines)
