@@ -31,8 +31,10 @@ What `ros2 bag record` does, on the project's own storage library (`pronk_ros.ba
 
 from __future__ import annotations
 
+import contextlib
 import faulthandler
 import json
+import os
 import re
 import signal
 import sys
@@ -514,10 +516,21 @@ class RecorderNode(Node):
         return "\n".join(lines)
 
 
+def off_the_critical_path() -> None:
+    """Schedule this thread, and the threads it starts from now on (DDS's), as SCHED_BATCH:
+    a message that wakes one does not preempt the thread running, so the recorder, which
+    takes every message of a lockstep stride, does not take the CPU from the simulator, the
+    controller or the adapter, whose answers the stride waits for. Its share of the CPU is
+    unchanged. Not on a system without it."""
+    with contextlib.suppress(AttributeError, OSError):
+        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+
+
 def main(args: list[str] | None = None) -> int:
     """Record until SIGINT/SIGTERM; 0 after a clean finish, 1 on invalid settings."""
     enforce_localhost()
     faulthandler.register(signal.SIGUSR1, all_threads=True)  # the stop ladder's last word
+    off_the_critical_path()
     stop = threading.Event()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     previous = {sig: signal.signal(sig, lambda *_: stop.set())

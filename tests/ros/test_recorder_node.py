@@ -439,6 +439,20 @@ def test_a_second_publisher_does_not_switch_gap_counting_off(tmp_path: Path, ros
 
 
 # -- the functional parts ---------------------------------------------------------------------
+def test_the_recorder_runs_off_the_critical_path() -> None:
+    """SCHED_BATCH for the recorder's thread and the threads it starts after (DDS's)."""
+    code = ("import os, threading\n"
+            "from pronk_ros.ros.recorder_node import off_the_critical_path\n"
+            "off_the_critical_path()\n"
+            "seen = []\n"
+            "thread = threading.Thread(target=lambda: seen.append(os.sched_getscheduler(0)))\n"
+            "thread.start(); thread.join()\n"
+            "print(os.sched_getscheduler(0) == seen[0] == os.SCHED_BATCH)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60, check=True)
+    assert done.stdout.strip() == "True", done.stderr
+
+
 def test_selection_like_ros2_bag_record() -> None:
     listed = TopicSelection(topics=("pronk/apex", "/_hidden"))
     assert listed.topics == ("/pronk/apex", "/_hidden")
