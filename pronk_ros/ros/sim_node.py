@@ -18,9 +18,9 @@ than the stride: each stride's samples go out as one BodyStateBatch, one MarkerA
 TFMessage holding all of them (`RobotMessages.encode_stride`), its events as one GaitEventBatch,
 and /clock once per stride, at each apex (lockstep's simulated time jumps from apex to apex
 anyway). It publishes the next ApexState first and the stride that led to it after
-it (gait events, samples), so the controller and the adapter work while the rest goes out; a
-topic without readers is not built. No graph query: the controller's presence is the count of
-matched LegCommand writers its matched events keep.
+it (gait events, samples), yielding the CPU between the two, so the controller and the adapter
+work while the rest goes out; a topic without readers is not built. No graph query: the
+controller's presence is the count of matched LegCommand writers its matched events keep.
 
 Every ApexState carries the run identity the simulator drew at its start; it applies only a
 command of its run answering the current apex (its stride and stamp), any other is rejected.
@@ -33,6 +33,7 @@ from __future__ import annotations
 import bisect
 import enum
 import math
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -336,6 +337,9 @@ class SimNode(SuiteNode):
             # Lockstep, and the first stride of a realtime run: the robot starts once the
             # controller has answered (the wall clock starts with that stride).
             if play is not None:
+                # The readers the apex woke (the adapter, the controller) first: the stride
+                # waits for their answer, not for what ``play`` publishes.
+                os.sched_yield()
                 play()
             if self.clock_pub.get_subscription_count():
                 self.clock_pub.publish(Clock(clock=time_msg(self.apex.time)))
