@@ -547,9 +547,11 @@ def _target_task(task: tuple[Scenario, float, float, ExperimentSettings]
     scenario = base.with_changes(target_height=height, target_speed=speed)
     out: list[float] = []
     point = None
+    run = run_closed_loop(scenario.with_changes(strides=settings.sweep_strides))
     for adaptive in (True, False):
         try:
-            stability = closed_loop_stability(ClosedLoopMap(scenario, adaptive))
+            stability = closed_loop_stability(ClosedLoopMap(scenario, adaptive),
+                                              run=run if run.adaptive == adaptive else None)
         except PronkError:
             out += [math.nan] * (6 if adaptive else 2)
             continue
@@ -560,7 +562,6 @@ def _target_task(task: tuple[Scenario, float, float, ExperimentSettings]
         out += [stability.spectral_radius, float(stability.fixed_point.attracting)]
     out += [math.nan if point is None else _gain_radius(scenario, point, gain)
             for gain in settings.grid_gains]
-    run = run_closed_loop(scenario.with_changes(strides=settings.sweep_strides))
     tail = run.records[-settings.window:]
     out += [float(np.mean([r.result.diagnostics.get(name, 0.0) for r in tail]))
             for name in ("torque_saturation", "friction_bound")]

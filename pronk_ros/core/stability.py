@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from pronk_ros.core.closed_loop import plant_stride
+from pronk_ros.core.closed_loop import ClosedLoopRun, plant_stride
 from pronk_ros.core.deadbeat import DeadbeatSolution
 from pronk_ros.core.errors import InvalidParameterError, InvalidStateError
 from pronk_ros.core.exchange import AdapterStep, ApexSample, ControllerStep, closed_loop_step
@@ -219,7 +219,8 @@ class Stability:
 def closed_loop_fixed_point(loop: ClosedLoopMap, start: Vector | None = None, *,
                             iterations: int = 400, tolerance: float = 1e-10,
                             newton_steps: int = 8, relative_step: float = 1e-6,
-                            warm: Command | None = None) -> FixedPoint:
+                            warm: Command | None = None,
+                            run: ClosedLoopRun | None = None) -> FixedPoint:
     """Find xi* = G(xi*) by iterating G, then polishing with Newton on G(xi) - xi.
 
     Parameters
@@ -240,6 +241,10 @@ def closed_loop_fixed_point(loop: ClosedLoopMap, start: Vector | None = None, *,
         Finite-difference step as a fraction of each coordinate's scale.
     warm : Command, optional
         Warm start of the first dead-beat solve.
+    run : ClosedLoopRun, optional
+        A `run_closed_loop` run of the same loop from ``start`` (no ``warm``): iterating G
+        reproduces its strides exactly, so they are taken from it rather than rerun (all but
+        the last, and only while the plant keeps its parameters of ``loop.stride``).
 
     Returns
     -------
@@ -261,10 +266,12 @@ def closed_loop_fixed_point(loop: ClosedLoopMap, start: Vector | None = None, *,
                                     f"{iterations!r}, {newton_steps!r}")
     scales = loop.scales
     state = loop.state(loop.scenario.initial) if start is None else np.asarray(start, float)
-    step = loop.step(state, warm)
+    shared = [] if run is None else _run_steps(loop, run, state, warm)
+    step = shared[0] if shared else loop.step(state, warm)
     count = 1
     while _scaled_residual(step, scales) > tolerance and count < iterations:
-        step = loop.step(step.next_state, step.solution.command)
+        step = (shared[count] if count < len(shared)
+                else loop.step(step.next_state, step.solution.command))
         count += 1
     attracting = _scaled_residual(step, scales) <= tolerance
     for _ in range(newton_steps):
@@ -293,7 +300,8 @@ def closed_loop_fixed_point(loop: ClosedLoopMap, start: Vector | None = None, *,
 
 
 def closed_loop_stability(loop: ClosedLoopMap, fixed_point: FixedPoint | None = None, *,
-                          relative_step: float = 1e-6, tolerance: float = 1e-10) -> Stability:
+                          relative_step: float = 1e-6, tolerance: float = 1e-10,
+                          run: ClosedLoopRun | None = None) -> Stability:
     """The eigenvalues of the numerically linearised closed-loop return map at its fixed point.
 
     Parameters
@@ -308,6 +316,9 @@ def closed_loop_stability(loop: ClosedLoopMap, fixed_point: FixedPoint | None = 
         Central-difference step h as a fraction of each coordinate's scale (physics.md F: 1e-6).
     tolerance : float
         Scaled residual accepted as a fixed point (`closed_loop_fixed_point`).
+    run : ClosedLoopRun, optional
+        A run of the loop from the scenario's initial apex whose strides the search for the
+        default fixed point reuses (`closed_loop_fixed_point`).
 
     Returns
     -------
@@ -324,7 +335,9 @@ def closed_loop_stability(loop: ClosedLoopMap, fixed_point: FixedPoint | None = 
                                     f"got {relative_step!r}")
     if fixed_point is None:
         fixed_point = closed_loop_fixed_point(loop, relative_step=relative_step,
-                                              tolerance=tolerance)
+                                              tolerance=tolerance, run=run)
+    elif run is not None:
+        raise InvalidParameterError("a run is shared only with the search for a fixed point")
     elif fixed_point.coordinates != loop.coordinates:
         raise InvalidParameterError(f"the fixed point's coordinates {fixed_point.coordinates} "
                                     f"are not the loop's {loop.coordinates}")
@@ -336,6 +349,31 @@ def closed_loop_stability(loop: ClosedLoopMap, fixed_point: FixedPoint | None = 
     eigenvalues = np.linalg.eigvals(jac)
     order = np.argsort(-np.abs(eigenvalues), kind="stable")
     return Stability(fixed_point, jac, eigenvalues[order].astype(np.complex128))
+
+
+def _run_steps(loop: ClosedLoopMap, run: ClosedLoopRun, start: Vector,
+               warm: Command | None) -> list[ClosedLoopStep]:
+    """The strides of ``run`` as the evaluations of G that iterating it from ``start`` makes:
+    all but the last (whose k_hat_{n+1} no record holds), up to the first whose plant
+    parameters are not those of ``loop.stride``."""
+    scenario = loop.scenario
+    if (run.adaptive != loop.adaptive
+            or run.scenario.with_changes(strides=scenario.strides) != scenario):
+        raise InvalidParameterError("the run is not of this closed loop (scenario or adaptation "
+                                    "differ)")
+    records = run.records
+    states = [loop.state(r.apex, r.stiffness, r.output_bias) for r in records]
+    if warm is not None or not records or not np.array_equal(states[0], start):
+        raise InvalidParameterError("the run does not start where the iteration starts (its "
+                                    "initial apex and parameters, no warm start)")
+    params = scenario.plant_params(loop.stride)
+    steps: list[ClosedLoopStep] = []
+    for n, record in enumerate(records[:-1]):
+        if scenario.plant_params(record.stride) != params:
+            break
+        steps.append(ClosedLoopStep(states[n], states[n + 1], record.solution, record.result,
+                                    records[n + 1].update))
+    return steps
 
 
 def _scaled_residual(step: ClosedLoopStep, scales: Vector) -> float:

@@ -145,13 +145,14 @@ def _run(scenario: Scenario, adaptive: bool, settings: ExperimentSettings
 def _loop(scenario: Scenario, adaptive: bool, settings: ExperimentSettings
           ) -> tuple[list[float], ClosedLoopRun]:
     """|lambda|_max and attraction of the loop's fixed point (NaN, 0 where none is found),
-    then RUN_FIELDS of a run from the target; and the run."""
+    then RUN_FIELDS of a run from the target; and the run. The fixed-point search takes its
+    first strides from the run."""
+    values, run = _run(scenario, adaptive, settings)
     try:
-        stability = closed_loop_stability(ClosedLoopMap(scenario, adaptive))
+        stability = closed_loop_stability(ClosedLoopMap(scenario, adaptive), run=run)
         out = [stability.spectral_radius, float(stability.fixed_point.attracting)]
     except PronkError:
         out = [math.nan, 0.0]
-    values, run = _run(scenario, adaptive, settings)
     return out + list(values), run
 
 

@@ -5,15 +5,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pronk_ros.core.closed_loop import run_closed_loop
+from pronk_ros.core.closed_loop import ClosedLoopRun, run_closed_loop
 from pronk_ros.core.errors import InvalidParameterError, InvalidStateError
-from pronk_ros.core.scenario import Scenario, load_scenario
+from pronk_ros.core.scenario import PlantChange, Scenario, load_scenario
 from pronk_ros.core.stability import (
     ClosedLoopMap,
+    ClosedLoopStep,
+    Stability,
     closed_loop_fixed_point,
     closed_loop_stability,
     derived_linearisation,
 )
+from pronk_ros.core.states import Command
 from pronk_ros.core.stiffness_adapter import AdapterSettings
 
 #: Pinned to the seed-literal radial inputs (the Slimpod's ablation, SLIP's default) on the
@@ -46,6 +49,66 @@ def test_iterating_g_reproduces_the_runner_exactly(plant: str, adaptive: bool) -
         state, warm = step.next_state, step.solution.command
     if adaptive:
         assert loop.stiffness(state) != run.records[0].stiffness
+
+
+class CountingLoop(ClosedLoopMap):
+    """The loop, counting its evaluations of G."""
+
+    evaluations: list[int] = []
+
+    def step(self, state: np.ndarray, warm: Command | None = None) -> ClosedLoopStep:
+        self.evaluations.append(1)
+        return super().step(state, warm)
+
+
+def _stability_and_strides(scenario: Scenario, adaptive: bool, run: ClosedLoopRun | None
+                           ) -> tuple[Stability, int]:
+    CountingLoop.evaluations.clear()
+    stability = closed_loop_stability(CountingLoop(scenario, adaptive), run=run)
+    return stability, len(CountingLoop.evaluations)
+
+
+@pytest.mark.parametrize("plant", ["slip", "slimpod"])
+@pytest.mark.parametrize("adaptive", [False, True])
+@pytest.mark.parametrize("strides", [6, 200])
+def test_a_shared_run_gives_the_same_stability_with_fewer_strides(
+        plant: str, adaptive: bool, strides: int) -> None:
+    scenario = S2.with_changes(plant=plant)
+    alone, strides_alone = _stability_and_strides(scenario, adaptive, None)
+    run = run_closed_loop(scenario, adaptive=adaptive, strides=strides)
+    shared, strides_shared = _stability_and_strides(scenario, adaptive, run)
+    assert np.array_equal(shared.jacobian, alone.jacobian)
+    assert np.array_equal(shared.fixed_point.state, alone.fixed_point.state)
+    assert (shared.fixed_point.iterations, shared.fixed_point.attracting,
+            shared.fixed_point.command) == (alone.fixed_point.iterations,
+                                            alone.fixed_point.attracting,
+                                            alone.fixed_point.command)
+    # All the run's strides but its last are not rerun (the search takes fewer than 200).
+    reused = min(strides - 1, alone.fixed_point.iterations)
+    assert alone.fixed_point.iterations > 6
+    assert strides_shared == strides_alone - reused
+
+
+def test_a_run_is_shared_only_while_the_plant_is_the_loops() -> None:
+    change = PlantChange("stiffness", -0.2, 3, 3)
+    scenario = SLIP.with_changes(plant_changes=(change,))
+    alone, strides_alone = _stability_and_strides(scenario, True, None)
+    shared, strides_shared = _stability_and_strides(scenario, True,
+                                                    run_closed_loop(scenario, strides=50))
+    assert np.array_equal(shared.jacobian, alone.jacobian)
+    assert strides_shared == strides_alone - 3
+
+
+def test_a_run_of_another_loop_is_refused() -> None:
+    run = run_closed_loop(SLIP, adaptive=False, strides=5)
+    for loop, start in [(ClosedLoopMap(SLIP), None),
+                        (ClosedLoopMap(SLIP.with_changes(target_speed=1.1), False), None),
+                        (ClosedLoopMap(SLIP, False), np.array([0.3, 1.0]))]:
+        with pytest.raises(InvalidParameterError):
+            closed_loop_fixed_point(loop, start, run=run)
+    loop = ClosedLoopMap(SLIP, False)
+    with pytest.raises(InvalidParameterError):
+        closed_loop_stability(loop, closed_loop_fixed_point(loop), run=run)
 
 
 def test_coordinates_follow_plant_and_adaptation() -> None:
