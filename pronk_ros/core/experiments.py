@@ -548,9 +548,10 @@ def _target_task(task: tuple[Scenario, float, float, ExperimentSettings]
     out: list[float] = []
     point = None
     run = run_closed_loop(scenario.with_changes(strides=settings.sweep_strides))
+    loop = ClosedLoopMap(scenario)
     for adaptive in (True, False):
         try:
-            stability = closed_loop_stability(ClosedLoopMap(scenario, adaptive),
+            stability = closed_loop_stability(loop if adaptive else ClosedLoopMap(scenario, False),
                                               run=run if run.adaptive == adaptive else None)
         except PronkError:
             out += [math.nan] * (6 if adaptive else 2)
@@ -560,7 +561,7 @@ def _target_task(task: tuple[Scenario, float, float, ExperimentSettings]
             out += [point.value("height"), point.value("speed"), _pitch(point),
                     point.value("stiffness")]
         out += [stability.spectral_radius, float(stability.fixed_point.attracting)]
-    out += [math.nan if point is None else _gain_radius(scenario, point, gain)
+    out += [math.nan if point is None else _gain_radius(loop, point, gain)
             for gain in settings.grid_gains]
     tail = run.records[-settings.window:]
     out += [float(np.mean([r.result.diagnostics.get(name, 0.0) for r in tail]))
@@ -644,10 +645,9 @@ def matched_stiffness_scenario(base: Scenario, stiffness: float) -> Scenario:
                              plant_changes=(*changes, PlantChange("stiffness", fraction, 0, 0)))
 
 
-def _gain_radius(scenario: Scenario, point: FixedPoint, gain: float) -> float:
-    loop = ClosedLoopMap(scenario.with_changes(adapter=_with_gain(scenario.adapter, gain)))
+def _gain_radius(loop: ClosedLoopMap, point: FixedPoint, gain: float) -> float:
     try:
-        return closed_loop_stability(loop, point).spectral_radius
+        return closed_loop_stability(loop.with_gain(gain), point).spectral_radius
     except PronkError:
         return math.nan
 
@@ -662,7 +662,7 @@ def _stiffness_task(task: tuple[Scenario, float, tuple[float, ...], float]
         point = closed_loop_fixed_point(loop)
     except PronkError:
         return [math.nan] * len(gains), math.nan
-    radii = [_gain_radius(scenario, point, g) for g in gains]
+    radii = [_gain_radius(loop, point, g) for g in gains]
     critical = math.nan
     stable = [i for i, r in enumerate(radii) if r < 1.0]
     if stable:
@@ -671,7 +671,7 @@ def _stiffness_task(task: tuple[Scenario, float, tuple[float, ...], float]
             low, high = gains[above[0] - 1], gains[above[0]]
             for _ in range(12):
                 middle = 0.5 * (low + high)
-                if _gain_radius(scenario, point, middle) < 1.0:
+                if _gain_radius(loop, point, middle) < 1.0:
                     low = middle
                 else:
                     high = middle

@@ -18,7 +18,7 @@ differences; the loop is locally exponentially stable when max |eig| < 1.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import astuple, dataclass, field, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -67,11 +67,25 @@ class ClosedLoopMap:
     stride: int = 0
     _controller: ControllerStep = field(init=False, repr=False, compare=False)
     _adapter: AdapterStep | None = field(init=False, repr=False, compare=False)
+    #: Plant strides by their exact (stride, apex, command), kept once `with_gain` shares them.
+    _strides: dict[tuple[object, ...], StrideResult] | None = field(
+        default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_controller", ControllerStep(self.scenario))
         object.__setattr__(self, "_adapter",
                            AdapterStep.of(self.scenario) if self.adaptive else None)
+
+    def with_gain(self, gain: float) -> ClosedLoopMap:
+        """This loop with the adapter's gain replaced. The gain enters only the adaptation
+        step, so from here on both loops share their plant strides: one from the same apex
+        with the same command is not run again."""
+        if self._strides is None:
+            object.__setattr__(self, "_strides", {})
+        scenario = self.scenario.with_changes(adapter=replace(self.scenario.adapter, gain=gain))
+        other = ClosedLoopMap(scenario, self.adaptive, self.stride)
+        object.__setattr__(other, "_strides", self._strides)
+        return other
 
     @property
     def coordinates(self) -> tuple[str, ...]:
@@ -137,7 +151,12 @@ class ClosedLoopMap:
         apex, k_hat, beta_hat = self.apex(state), self.stiffness(state), self.output_bias(state)
 
         def plant(apex: Apex, command: Command, stride: int) -> StrideResult:
-            return plant_stride(self.scenario, apex, command, stride)
+            if self._strides is None:
+                return plant_stride(self.scenario, apex, command, stride)
+            key = _exact_key(stride, *astuple(apex), *astuple(command))
+            if key not in self._strides:
+                self._strides[key] = plant_stride(self.scenario, apex, command, stride)
+            return self._strides[key]
 
         step = closed_loop_step(self._controller, self._adapter, plant,
                                 ApexSample(self.stride, apex), k_hat, warm, beta_hat)
@@ -374,6 +393,11 @@ def _run_steps(loop: ClosedLoopMap, run: ClosedLoopRun, start: Vector,
         steps.append(ClosedLoopStep(states[n], states[n + 1], record.solution, record.result,
                                     records[n + 1].update))
     return steps
+
+
+def _exact_key(*values: object) -> tuple[object, ...]:
+    """The values with every float by its bits (-0.0 is not 0.0 here)."""
+    return tuple(v.hex() if isinstance(v, float) else v for v in values)
 
 
 def _scaled_residual(step: ClosedLoopStep, scales: Vector) -> float:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -109,6 +111,26 @@ def test_a_run_of_another_loop_is_refused() -> None:
     loop = ClosedLoopMap(SLIP, False)
     with pytest.raises(InvalidParameterError):
         closed_loop_stability(loop, closed_loop_fixed_point(loop), run=run)
+
+
+@pytest.mark.parametrize("scenario", [SLIP, NOMINAL], ids=["slip", "slimpod"])
+def test_loops_of_other_gains_share_their_strides_and_give_the_same_stability(
+        scenario: Scenario) -> None:
+    loop = ClosedLoopMap(scenario)
+    point = closed_loop_fixed_point(loop)
+    strides = []
+    for gain in (0.5, 2.5, 0.5):
+        shared = closed_loop_stability(loop.with_gain(gain), point)
+        other = scenario.with_changes(adapter=replace(scenario.adapter, gain=gain))
+        alone = closed_loop_stability(ClosedLoopMap(other), point)
+        assert np.array_equal(shared.jacobian, alone.jacobian)
+        assert np.array_equal(shared.fixed_point.state, alone.fixed_point.state)
+        assert shared.fixed_point.command == alone.fixed_point.command
+        assert loop._strides is not None
+        strides.append(len(loop._strides))
+    # One stride at the fixed point and 2 per coordinate; a gain seen before runs none.
+    assert strides[0] == 1 + 2 * len(loop.coordinates)
+    assert strides[2] == strides[1]
 
 
 def test_coordinates_follow_plant_and_adaptation() -> None:
