@@ -529,7 +529,9 @@ def off_the_critical_path() -> None:
 def main(args: list[str] | None = None) -> int:
     """Record until SIGINT/SIGTERM; 0 after a clean finish, 1 on invalid settings."""
     enforce_localhost()
-    faulthandler.register(signal.SIGUSR1, all_threads=True)  # the stop ladder's last word
+    # The stop ladder's last word; the real stderr: in-process (`pronk bag record` in a test) its
+    # replacement may have no file descriptor.
+    faulthandler.register(signal.SIGUSR1, sys.__stderr__, all_threads=True)
     off_the_critical_path()
     stop = threading.Event()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
