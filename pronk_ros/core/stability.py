@@ -18,6 +18,7 @@ differences; the loop is locally exponentially stable when max |eig| < 1.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import astuple, dataclass, field, replace
 
 import numpy as np
@@ -285,12 +286,11 @@ def closed_loop_fixed_point(loop: ClosedLoopMap, start: Vector | None = None, *,
                                     f"{iterations!r}, {newton_steps!r}")
     scales = loop.scales
     state = loop.state(loop.scenario.initial) if start is None else np.asarray(start, float)
-    shared = [] if run is None else _run_steps(loop, run, state, warm)
-    step = shared[0] if shared else loop.step(state, warm)
+    shared = iter(()) if run is None else _run_steps(loop, run, state, warm)
+    step = next(shared, None) or loop.step(state, warm)
     count = 1
     while _scaled_residual(step, scales) > tolerance and count < iterations:
-        step = (shared[count] if count < len(shared)
-                else loop.step(step.next_state, step.solution.command))
+        step = next(shared, None) or loop.step(step.next_state, step.solution.command)
         count += 1
     attracting = _scaled_residual(step, scales) <= tolerance
     for _ in range(newton_steps):
@@ -371,28 +371,30 @@ def closed_loop_stability(loop: ClosedLoopMap, fixed_point: FixedPoint | None = 
 
 
 def _run_steps(loop: ClosedLoopMap, run: ClosedLoopRun, start: Vector,
-               warm: Command | None) -> list[ClosedLoopStep]:
+               warm: Command | None) -> Iterator[ClosedLoopStep]:
     """The strides of ``run`` as the evaluations of G that iterating it from ``start`` makes:
     all but the last (whose k_hat_{n+1} no record holds), up to the first whose plant
     parameters are not those of ``loop.stride``."""
     scenario = loop.scenario
-    if (run.adaptive != loop.adaptive
-            or run.scenario.with_changes(strides=scenario.strides) != scenario):
+    if run.adaptive != loop.adaptive or (
+            run.scenario is not scenario
+            and run.scenario.with_changes(strides=scenario.strides) != scenario):
         raise InvalidParameterError("the run is not of this closed loop (scenario or adaptation "
                                     "differ)")
     records = run.records
-    states = [loop.state(r.apex, r.stiffness, r.output_bias) for r in records]
-    if warm is not None or not records or not np.array_equal(states[0], start):
+    state = (loop.state(records[0].apex, records[0].stiffness, records[0].output_bias)
+             if records else None)
+    if warm is not None or state is None or not np.array_equal(state, start):
         raise InvalidParameterError("the run does not start where the iteration starts (its "
                                     "initial apex and parameters, no warm start)")
-    params = scenario.plant_params(loop.stride)
-    steps: list[ClosedLoopStep] = []
-    for n, record in enumerate(records[:-1]):
-        if scenario.plant_params(record.stride) != params:
-            break
-        steps.append(ClosedLoopStep(states[n], states[n + 1], record.solution, record.result,
-                                    records[n + 1].update))
-    return steps
+    # The plant's parameters depend on the stride only through the plant changes' factors.
+    factors = [change.factor(loop.stride) for change in scenario.plant_changes]
+    for record, following in zip(records, records[1:], strict=False):
+        if [change.factor(record.stride) for change in scenario.plant_changes] != factors:
+            return
+        next_state = loop.state(following.apex, following.stiffness, following.output_bias)
+        yield ClosedLoopStep(state, next_state, record.solution, record.result, following.update)
+        state = next_state
 
 
 def _exact_key(*values: object) -> tuple[object, ...]:
