@@ -304,7 +304,8 @@ def local_worker_config(dashboard: bool) -> dict[str, Any]:
     measured) before its first task, and takes seconds more to stop. Nor are they forked from
     this process: the cluster's event loop runs in a thread of it, and a fork copies a lock that
     another thread holds, locked, into a child that has no thread to release it (seen once: a
-    worker of a test-suite process never registered in 300 s, at load 8-10).
+    worker of a test-suite process never registered in 300 s, at load 8-10: py-spy found it
+    waiting forever for a lock in a logging handler's flush).
     Without the dashboard, what only feeds it is off or slowed: the workers' sampling profiler
     (a thread walking the task's stack every 10 ms), the event-loop health ticks (every 20 ms in
     the scheduler, each nanny and each worker), the system monitors (500 ms) and the memory
