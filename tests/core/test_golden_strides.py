@@ -74,9 +74,19 @@ def failure_of(run: ClosedLoopRun) -> str:
     return run.failure.value if run.failure is not None else ""
 
 
+def recorded_scenario(stored: dict) -> Scenario:
+    """A run's scenario as the golden file stores it (recorded before scenarios chose the
+    Slimpod's contact: the bilateral contact of then where it names none)."""
+    return scenario_from_mapping({"contact": "bilateral", **stored})
+
+
 def record() -> None:
+    """Re-record every run from the scenario the file stores for it (a later change of a default
+    does not move a pinned run); a run the file lacks is recorded with today's scenario."""
     arrays, meta = {}, {}
     for key, scenario in golden_scenarios().items():
+        if key in META["runs"]:
+            scenario = recorded_scenario(META["runs"][key]["scenario"])
         run = run_closed_loop(scenario)
         arrays[key] = stride_table(run)
         meta[key] = {"scenario": dataclasses.asdict(scenario), "failure": failure_of(run)}
@@ -102,9 +112,7 @@ def test_golden_file_covers_every_scenario_plant_and_mode() -> None:
 @pytest.mark.parametrize("key", sorted(META["runs"]))
 def test_run_equals_the_golden_run_exactly(key) -> None:
     recorded = META["runs"][key]
-    # Recorded before scenarios chose the Slimpod's contact: the bilateral contact of then.
-    scenario = scenario_from_mapping({"contact": "bilateral", **recorded["scenario"]})
-    run = run_closed_loop(scenario)
+    run = run_closed_loop(recorded_scenario(recorded["scenario"]))
     table = stride_table(run)
     golden = TABLES[key]
     assert table.shape == golden.shape
