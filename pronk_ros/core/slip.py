@@ -12,6 +12,8 @@ integration itself (~1e-12 relative), without a separate interpolant.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -29,7 +31,6 @@ from pronk_ros.core.states import (
     StrideResult,
     TorqueLaw,
     Trajectory,
-    unchecked,
 )
 
 #: Failure guards of physics.md B.3, as fractions of l0 and as cos(psi).
@@ -426,6 +427,49 @@ def model_vector(params: SlipParams,
 _NO_RECORDS = np.empty((0, _N_REC_COLS))
 
 
+class _FromKernel:
+    """A field of `SlipStrideResult` built from the kernel's output on first access and then
+    kept as an ordinary attribute (a non-data descriptor: the instance's value shadows it)."""
+
+    def __init__(self, build: Callable[[SlipStrideResult], object]) -> None:
+        self.build = build
+        self.name = build.__name__
+
+    def __get__(self, result: SlipStrideResult | None, owner: type | None = None) -> Any:
+        if result is None:
+            return self
+        value = result.__dict__[self.name] = self.build(result)
+        return value
+
+
+class SlipStrideResult(StrideResult):
+    """The `StrideResult` of `simulate_stride`: its `events` and `diagnostics` are built from
+    the kernel's output vector on first access (most callers read only the next apex), the same
+    objects as built eagerly; everything else is a `StrideResult`'s."""
+
+    #: The kernel's output (layout _T_TD ... _RECORDS), status, the stride's apex and inputs.
+    _kernel: tuple[list[float], int, Apex, Command, SlipParams]
+
+    @_FromKernel
+    def events(self) -> tuple[GaitEvent, ...]:
+        out, status, apex, _, _ = self._kernel
+        t_td, t_b, t_lo, t_apex, t_fail = out[:5]  # (_T_TD ... _T_FAIL)
+        t0 = apex.time
+        events = [] if status == _NO_TOUCHDOWN else [_event("touchdown", t0 + t_td)]
+        if t_b > 0.0:
+            events.append(_event("bottom", t0 + t_b))
+        if t_lo > 0.0:
+            events.append(_event("liftoff", t0 + t_lo))
+        events.append(_event("apex", t0 + t_apex) if status == _OK
+                      else _event("fall", t0 + t_fail))
+        return tuple(events)
+
+    @_FromKernel
+    def diagnostics(self) -> dict[str, float]:
+        out, _, apex, command, params = self._kernel
+        return _diagnostics(apex, command, params, out)
+
+
 def simulate_stride(apex: Apex, command: Command, params: SlipParams, *,
                     trajectory: bool = False,
                     sample_period: float = SAMPLE_PERIOD) -> StrideResult:
@@ -478,35 +522,30 @@ def simulate_stride(apex: Apex, command: Command, params: SlipParams, *,
                             params.mass, params.stiffness,
                             params.damping, params.gravity, params.rest_length, STANCE_RTOL,
                             out, rec, trajectory)
+    # Built here once, without validation: the kernel's outputs are finite floats when it
+    # returns _OK (the apex height then positive).
     o = out.tolist()
-    t_td, t_b, t_lo, t_apex, t_fail = o[:5]  # the output layout (_T_TD ... _T_FAIL)
-    t0 = apex.time
-    # The result objects are built here once, without their validation: the kernel's outputs
-    # are finite floats when it returns _OK (the apex height then positive).
-    events = [] if status == _NO_TOUCHDOWN else [_event("touchdown", t0 + t_td)]
-    if t_b > 0.0:
-        events.append(_event("bottom", t0 + t_b))
-    if t_lo > 0.0:
-        events.append(_event("liftoff", t0 + t_lo))
     next_apex = None
     if status == _OK:
-        events.append(_event("apex", t0 + t_apex))
-        next_apex = unchecked(Apex, height=o[_Z_APEX], speed=o[_YD_APEX], pitch=0.0,
-                              pitch_rate=0.0, position=apex.position + o[_Y_APEX],
-                              time=t0 + t_apex)
-    else:
-        events.append(_event("fall", t0 + t_fail))
+        next_apex = _NEW(Apex)
+        _SET(next_apex, "__dict__", {"height": o[_Z_APEX], "speed": o[_YD_APEX], "pitch": 0.0,
+                                     "pitch_rate": 0.0, "position": apex.position + o[_Y_APEX],
+                                     "time": apex.time + o[_T_APEX]})
     traj = None
     if trajectory and status != _NO_TOUCHDOWN:
         traj = _trajectory(apex, command, params, o, rec[: int(o[_RECORDS])], sample_period)
-    return unchecked(StrideResult, next_apex=next_apex, failure=KERNEL_FAILURES[status],
-                     events=tuple(events), trajectory=traj,
-                     diagnostics=_diagnostics(apex, command, params, o), contact=())
+    result = _NEW(SlipStrideResult)
+    fields: dict[str, object] = {"next_apex": next_apex, "failure": KERNEL_FAILURES[status],
+                                 "_kernel": (o, status, apex, command, params)}
+    if traj is not None:  # else the class's default (None), as `contact` (())
+        fields["trajectory"] = traj
+    _SET(result, "__dict__", fields)
+    return result
 
 
 def _event(kind: str, time: float) -> GaitEvent:
     """A GaitEvent of the virtual leg, built as `states.unchecked` does (without its keyword
-    arguments: four of these are most of the wrapper's cost)."""
+    arguments)."""
     event = _NEW(GaitEvent)
     _SET(event, "__dict__", {"kind": kind, "time": time, "leg": None})
     return event

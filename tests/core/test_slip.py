@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -21,7 +23,7 @@ from pronk_ros.core.dimensionless import (
 )
 from pronk_ros.core.parameters import SlipParams, nominal_slip
 from pronk_ros.core.slip import simulate_stride
-from pronk_ros.core.states import Apex, Command, FailureKind, Phase
+from pronk_ros.core.states import Apex, Command, FailureKind, Phase, StrideResult
 
 L0 = 0.175
 P6 = nominal_slip("P6")
@@ -299,6 +301,21 @@ def test_events_and_next_apex_carry_absolute_time_and_position() -> None:
         assert b.time == pytest.approx(a.time + 10.0, abs=1e-12) and b.leg is None
     times = [e.time for e in base.events]
     assert times == sorted(times) and times[-1] == base.next_apex.time
+
+
+def test_the_lazily_built_fields_are_those_of_an_ordinary_stride_result() -> None:
+    result = simulate_stride(Apex(0.195, 1.6, position=2.0, time=3.0), FIXED_SLIP_T, P6)
+    assert isinstance(result, StrideResult) and result.trajectory is None and result.contact == ()
+    copied = pickle.loads(pickle.dumps(result))  # before its events and diagnostics were built
+    events, diagnostics = result.events, result.diagnostics
+    assert result.events is events and result.diagnostics is diagnostics  # built once
+    assert [e.kind for e in events] == ["touchdown", "bottom", "liftoff", "apex"]
+    assert events[-1].time == result.next_apex.time and "flight_time" in diagnostics
+    assert copied == result and copied.events == events and copied.diagnostics == diagnostics
+    replaced = dataclasses.replace(result, next_apex=None)
+    assert replaced.next_apex is None and replaced.events == events
+    assert StrideResult(**{f.name: getattr(result, f.name) for f in dataclasses.fields(result)}
+                        ).diagnostics == diagnostics
 
 
 def test_trajectory_does_not_change_the_stride_and_spans_it() -> None:
