@@ -40,7 +40,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -72,7 +72,12 @@ NAME = "pronk_recorder"
 DISCOVERY_PERIOD = 0.1  # s, wall clock
 QUIET = 0.25  # s: at shutdown, stop once no message arrived for this long ...
 MAX_DRAIN = 2.0  # s: ... or after this long
-BATCH = 1000  # messages a callback takes from its queue before other topics get their turn
+BATCH = 1000  # messages a callback takes from a topic's queue before the next topic's turn
+#: s, wall clock: after a wake that recorded something, let the next messages queue before
+#: waiting again, so one wake (one wait-set pass of the executor, the most of a wake's CPU)
+#: takes a lockstep stride's messages on every topic instead of one or two (queues are
+#: ``queue_depth`` deep; nothing on the run's critical path waits for the recorder).
+COALESCE = 0.01
 ROSOUT = "/rosout"
 PARAMETER_EVENTS = "/parameter_events"
 UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # rmw's name of an endpoint's node not yet discovered
@@ -304,6 +309,7 @@ class RecorderNode(Node):
         self.diagnostics = NodeDiagnostics(self)
         self.live = live_server(self, values["foxglove_port"])
         self.recordings: dict[str, Recording] = {}
+        self.takers: list[Callable[[], None]] = []  # per recording: take what is queued
         self.skipped: set[str] = set()
         self.started = time.monotonic()
         self.closed = False
@@ -394,10 +400,12 @@ class RecorderNode(Node):
 
     # -- messages -------------------------------------------------------------------------
     def callback_for(self, recording: Recording, message_type: type):
-        """The subscription callback: record the message, then what else is queued.
+        """The subscription callback: record the message, then what else is queued on every
+        recorded topic.
 
-        Taking the queue directly (up to BATCH messages) spares the executor's per-message
-        wait-set rebuild and task, which otherwise caps throughput far below a lockstep burst.
+        Taking the queues directly (up to BATCH messages each) spares the executor's wait-set
+        rebuild and task per message, which otherwise caps throughput far below a lockstep
+        burst (the executor then finds the other topics' queues empty).
         """
         write = self.writer.write
         name = recording.name
@@ -418,8 +426,7 @@ class RecorderNode(Node):
             recording.count += 1
             counts[key] += 1
 
-        def on_message(data: bytes, info: dict[str, Any]) -> None:
-            record(data, info)
+        def take_queued() -> None:
             handle = recording.subscription.handle
             with handle:
                 for _ in range(BATCH):
@@ -428,6 +435,12 @@ class RecorderNode(Node):
                         return
                     record(*taken)
 
+        def on_message(data: bytes, info: dict[str, Any]) -> None:
+            record(data, info)
+            for take in self.takers:  # every topic's queue, this one's too
+                take()
+
+        self.takers.append(take_queued)
         return on_message
 
     def on_lost(self, recording: Recording, change: int) -> None:
@@ -545,7 +558,10 @@ def main(args: list[str] | None = None) -> int:
         node = RecorderNode()
         executor.add_node(node)
         while not stop.is_set():
+            recorded = node.message_count
             executor.spin_once(timeout_sec=0.1)
+            if node.message_count != recorded:
+                stop.wait(COALESCE)
         node.drain(executor)
         if node.unrecorded:
             print(f"{NAME}: error: the bag lacks the last messages of " + ", ".join(
