@@ -6,11 +6,14 @@ scaled unknowns (theta_td [rad], r_td [l0]) from the same start, with tolerances
 which its residuals match ours; a failed stride scores a large constant residual. An independent
 numpy/brentq transcription of the V3 closed form checks the map's values first (not timed).
 
-Times are CPU time (`time.process_time`) per call, so that the other processes of a shared
-machine cost wall time, not the figures; our calls and the baseline's alternate in rounds and
-each call keeps its fastest round. The `speedup:` line is the baseline's median over ours for
-the controller's use: warm-started from the previous stride's command with the measured apex up
-to 10 % off the target.
+Times are the CPU time of the calling thread (`time.thread_time`), so that other processes
+and threads cost wall time, not the figures. The dead-beat solves are timed call by call in
+interleaved rounds (ours on every problem, then the baseline on the same problems, the order
+swapped every other round), and each call keeps its fastest round: many rounds, since a
+baseline call is ~100 times longer and meets more interruptions. The `speedup:` line is the
+baseline's median over ours on the same problems for the controller's use: warm-started from the
+previous stride's command with the measured apex up to 10 % off the target; the spread of the
+ratio over the rounds (each round's medians alone) is printed beside it.
 """
 
 from __future__ import annotations
@@ -141,29 +144,39 @@ def least_squares_deadbeat(apex: Apex, target: Apex, fmap: ApproximateMap,
     return command, math.hypot(*residuals(result.x))
 
 
-def interleaved_cpu_times(calls: dict[str, list[Callable[[], object]]],
-                          rounds: int) -> dict[str, list[float]]:
-    """CPU time of every call [s], the fastest of ``rounds`` rounds; the groups alternate."""
-    best = {name: [math.inf] * len(group) for name, group in calls.items()}
-    for _ in range(rounds):
-        for name, group in calls.items():
-            times = best[name]
-            for i, call in enumerate(group):
-                start = time.process_time()
+def interleaved_cpu_times(ours: list[Callable[[], object]],
+                          theirs: list[Callable[[], object]],
+                          rounds: int) -> tuple[list[float], list[float], list[float]]:
+    """Thread CPU time of every call [s], the fastest of ``rounds`` rounds, of ours and of the
+    baseline (on the first ``len(theirs)`` of the same problems), and each round's ratio of the
+    baseline's median over ours (on those problems). Each round runs all of ours and then all of
+    the baseline's calls, or the other way round in every other round (each side's caches warm
+    from its own calls: ours right after a baseline call costs ~10 us more)."""
+    best = [[math.inf] * len(ours), [math.inf] * len(theirs)]
+    ratios = []
+    clock = time.thread_time
+    for n in range(rounds):
+        times: list[list[float]] = [[], []]
+        for side in (0, 1) if n % 2 == 0 else (1, 0):
+            for call in (ours, theirs)[side]:
+                start = clock()
                 call()
-                times[i] = min(times[i], time.process_time() - start)
-    return best
+                times[side].append(clock() - start)
+            best[side] = [min(a, b) for a, b in zip(best[side], times[side], strict=True)]
+        ratios.append(statistics.median(times[1]) / statistics.median(times[0][:len(theirs)]))
+    return best[0], best[1], ratios
 
 
 def cpu_time_per_call(calls: list[Callable[[], object]], rounds: int, cycles: int) -> float:
-    """CPU time per call [s] of ``calls`` cycled ``cycles`` times, the fastest of ``rounds``."""
+    """Thread CPU time per call [s] of ``calls`` cycled ``cycles`` times, the fastest of
+    ``rounds``."""
     best = math.inf
     for _ in range(rounds):
-        start = time.process_time()
+        start = time.thread_time()
         for _ in range(cycles):
             for call in calls:
                 call()
-        best = min(best, (time.process_time() - start) / (cycles * len(calls)))
+        best = min(best, (time.thread_time() - start) / (cycles * len(calls)))
     return best
 
 
@@ -187,8 +200,8 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
                         help="dead-beat problems per scenario for our solver (default 200)")
     parser.add_argument("--baseline-cases", type=int, default=40,
                         help="of those, problems the baseline also solves (default 40)")
-    parser.add_argument("--rounds", type=int, default=3,
-                        help="interleaved timing rounds (default 3)")
+    parser.add_argument("--rounds", type=int, default=12,
+                        help="interleaved timing rounds (default 12)")
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args(argv)
     figures = {} if figures is None else figures
@@ -245,28 +258,30 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
                      for a, t in problems]
         sample = problems[:args.baseline_cases]
         baseline = [least_squares_deadbeat(a, t, fmap, bounds, initial) for a, t in sample]
-        times = interleaved_cpu_times({
-            "ours": [lambda a=a, t=t, u=initial: deadbeat_command(a, t, fmap, bounds=bounds,
-                                                                  initial=u)
-                     for a, t in problems],
-            "baseline": [lambda a=a, t=t, u=initial: least_squares_deadbeat(a, t, fmap, bounds,
-                                                                            u)
-                         for a, t in sample]}, args.rounds)
+        times, baseline_times, round_ratios = interleaved_cpu_times(
+            [lambda a=a, t=t, u=initial: deadbeat_command(a, t, fmap, bounds=bounds, initial=u)
+             for a, t in problems],
+            [lambda a=a, t=t, u=initial: least_squares_deadbeat(a, t, fmap, bounds, u)
+             for a, t in sample], args.rounds)
         evaluations = statistics.mean(s.evaluations for s in solutions)
-        mine = _row("ours (compiled projected LM)", times["ours"],
+        mine = _row("ours (compiled projected LM)", times,
                     f"max residual {max(s.residual for s in solutions):.1e}, "
                     f"{sum(s.feasible for s in solutions)}/{len(solutions)} dead-beat, "
                     f"{evaluations:.1f} map calls")
         residuals = [r for _, r in baseline]
-        theirs = _row("least_squares TRF, same map", times["baseline"],
+        theirs = _row("least_squares TRF, same map", baseline_times,
                       f"max residual {max(residuals):.1e}, "
                       f"{sum(r <= 1e-8 for r in residuals)}/{len(residuals)} below 1e-8")
-        ours_sample = summary(times["ours"][:len(sample)])[0]
+        ours_sample = summary(times[:len(sample)])[0]
         ratio = theirs[0] / ours_sample
-        print(f"  ratio (least_squares / ours, median over the same {len(sample)} problems): "
-              f"{ratio:.1f}")
+        print(f"  ratio (least_squares / ours, median over the same {len(sample)} problems, "
+              f"fastest of {args.rounds} rounds per call): {ratio:.1f}; single rounds "
+              f"{min(round_ratios):.1f}-{max(round_ratios):.1f} "
+              f"(median {statistics.median(round_ratios):.1f})")
         figures.update({f"{key}_median_us": mine[0] * 1e6, f"{key}_p99_us": mine[1] * 1e6,
-                        f"{key}_baseline_median_us": theirs[0] * 1e6, f"{key}_speedup": ratio})
+                        f"{key}_baseline_median_us": theirs[0] * 1e6, f"{key}_speedup": ratio,
+                        f"{key}_speedup_round_min": min(round_ratios),
+                        f"{key}_speedup_round_max": max(round_ratios)})
     met = {"map V3 <= 5 us": figures["map_v3_us"] <= MAP_TARGET * 1e6,
            "warm median <= 100 us": figures["warm_median_us"] <= WARM_MEDIAN_TARGET * 1e6,
            "warm p99 <= 200 us": figures["warm_p99_us"] <= WARM_P99_TARGET * 1e6,

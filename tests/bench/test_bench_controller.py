@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import time
 
 from pronk_ros.bench import controller
 
@@ -17,9 +18,29 @@ def test_a_small_controller_benchmark_reports_its_figures(capsys) -> None:
     assert "least_squares TRF, same map" in out and "6/6 dead-beat" in out
     assert "3/3 below 1e-8" in out  # the baseline reaches the residuals it is timed at
     for key in ("map_v0_us", "map_v1_us", "map_v3_us", "warm_median_us", "warm_p99_us",
-                "cold_median_us", "warm_baseline_median_us", "cold_speedup"):
+                "cold_median_us", "warm_baseline_median_us", "cold_speedup",
+                "warm_speedup_round_min"):
         assert figures[key] > 0.0, key
     assert figures["warm_p99_us"] >= figures["warm_median_us"]
+    assert figures["warm_speedup_round_max"] >= figures["warm_speedup_round_min"]
+
+
+def test_interleaved_rounds_keep_each_calls_fastest_round() -> None:
+    costs = iter([3, 1, 2, 9, 9, 9] * 2)  # per call, one per round and side
+    spent = [0.0]
+
+    def call() -> None:  # spends CPU time as the next cost says, in 0.1 ms units
+        end = time.thread_time() + 1e-4 * next(costs)
+        while time.thread_time() < end:
+            pass
+        spent[0] += 1.0
+
+    ours, theirs, ratios = controller.interleaved_cpu_times([call] * 3, [call] * 3, 2)
+    assert spent[0] == 12.0 and len(ratios) == 2
+    # Round 0: ours 3, 1, 2 then theirs 9, 9, 9; round 1 swaps the order: theirs 3, 1, 2.
+    assert [round(t * 1e4) for t in ours] == [3, 1, 2]
+    assert [round(t * 1e4) for t in theirs] == [3, 1, 2]
+    assert [round(r, 1) for r in ratios] == [4.5, 0.2]
 
 
 def test_the_least_squares_baseline_solves_the_same_problem() -> None:
