@@ -72,15 +72,18 @@ class ProcessHarness:
         self._may_die: set[str] = set()
 
     def start_module(self, name: str, module: str, *args: str,
-                     env: dict[str, str] | None = None) -> ManagedProcess:
-        """Run ``python -m module args...`` as process ``name``."""
-        return self.start(name, [sys.executable, "-m", module, *args], env=env)
+                     env: dict[str, str] | None = None,
+                     defer_sigint: bool = False) -> ManagedProcess:
+        """Run ``python -m module args...`` as process ``name`` (``defer_sigint``: as a launch
+        starts a node, `ManagedProcess`)."""
+        return self.start(name, [sys.executable, "-m", module, *args], env=env,
+                          defer_sigint=defer_sigint)
 
-    def start(self, name: str, argv: Sequence[str],
-              env: dict[str, str] | None = None) -> ManagedProcess:
+    def start(self, name: str, argv: Sequence[str], env: dict[str, str] | None = None,
+              defer_sigint: bool = False) -> ManagedProcess:
         child_env = ros_environment(domain_id=self.domain_id)
         child_env.update(env or {})
-        process = ManagedProcess(name, argv, child_env)
+        process = ManagedProcess(name, argv, child_env, defer_sigint=defer_sigint)
         self.processes.append(process)
         return process
 

@@ -420,7 +420,8 @@ def status_line(summary: LaunchSummary, strides: int, elapsed: float) -> str:
 
 def published_counts(output: str, name: str) -> dict[str, int]:
     """{topic: messages} of the ``NAME: published TOPIC N, ...`` line a suite node logs when it
-    stops (`SuiteNode.published_line`); {} if it logged none (it was killed)."""
+    stops (`SuiteNode.published_line`); {} if it logged none (it was killed) or published
+    nothing (it was stopped before it started: a node respawned as the run ended)."""
     for line in reversed(output.splitlines()):
         if line.startswith(f"{name}: published "):
             return {topic: int(n) for topic, n in re.findall(r"(/\S+) (\d+)", line)}

@@ -167,7 +167,9 @@ def spin_nodes(factories: Sequence[Callable[[], SuiteNode]], name: str,
                 print(f"{node.get_name()}: warning: not acknowledged by every reader within "
                       f"{ACK_TIMEOUT:g} s: {', '.join(late)}", file=sys.stderr)
     except (KeyboardInterrupt, ExternalShutdownException):
-        if len(nodes) < len(factories):
+        if not nodes:  # stopped while importing or building (the controller's warm-up solve)
+            print(f"{name}: published nothing (stopped before it started)", file=sys.stderr)
+        elif len(nodes) < len(factories):
             print(f"{name}: stopped before it started", file=sys.stderr)
     except (PronkError, InvalidParameterValueException, ParameterException) as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)

@@ -298,7 +298,11 @@ def test_a_killed_controller_is_respawned_and_resumes_from_the_last_estimate(
         ros_domain: int, collector_factory) -> None:
     """Before: without --respawn the run ended with the controller; with it, the new controller
     started from the scenario's k_hat (9600 N/m, not the converged ~16900): +31 % height error
-    for ~8 strides."""
+    for ~8 strides.
+
+    The run is endless and stopped (Ctrl-C) once the new process has answered: at 07df93f a
+    150-stride run on the faster CI machine had answered every stride before the kill, the
+    controller was respawned as the run ended and stopped before it answered one."""
     from pronk_msgs.msg import LegCommand, StiffnessEstimate
 
     from pronk_ros.core.scenario import load_scenario
@@ -306,18 +310,30 @@ def test_a_killed_controller_is_respawned_and_resumes_from_the_last_estimate(
 
     collector = collector_factory({topics.LEG_COMMAND: LegCommand,
                                    topics.STIFFNESS: StiffnessEstimate})
-    launcher = start_launcher(ros_domain, "--strides", "150", "--respawn-delay", "0.2")
+    launcher = start_launcher(ros_domain, "--strides", "100000", "--respawn-delay", "0.2")
     lines: list[str] = []
     pid = int(read_until(launcher, r"pronk_controller \(pid (\d+)\)", lines)[1])
     assert collector.wait_for(topics.LEG_COMMAND, 30, timeout=120), "".join(lines)
     os.kill(pid, signal.SIGKILL)
     read_until(launcher, r"respawned pronk_controller \(pid \d+, 1/3\)", lines)
+
+    def new_writer() -> int:
+        """How many commands the respawned controller (a new writer: its sequence numbers
+        start again at 1) has sent so far."""
+        numbers = [i["publication_sequence_number"] for i in
+                   list(collector.infos[topics.LEG_COMMAND])[30:]]
+        return len(numbers) - numbers.index(1) if 1 in numbers else 0
+    collector.wait_until(lambda: new_writer() >= 3, timeout=120,
+                         what="3 commands of the respawned controller",
+                         context=lambda: "".join(lines))
+    launcher.send_signal(signal.SIGINT)
     rest, _ = launcher.communicate(timeout=240)
     output = "".join(lines) + rest
-    assert launcher.returncode == 0, output
-    assert "respawns:         1" in output and "pronk_sim: 150 strides" in output, output
-    # Every node has stopped: what the respawned controller (a new writer: its sequence
-    # numbers start again at 1) and the adapter say they published is all in, or on its way.
+    assert launcher.returncode == 130, output  # interrupted, nothing else wrong
+    assert "respawns:         1" in output and "died:" not in output, output
+    assert len(re.findall(r"process: .* returncode 0 \(SIGINT\)", output)) == 3, output
+    # Every node has stopped: what the respawned controller and the adapter say they
+    # published is all in, or on its way.
     answers = published(output, "pronk_controller")[topics.LEG_COMMAND]
     sent = published(output, "pronk_adapter")[topics.STIFFNESS]
     collector.wait_until(

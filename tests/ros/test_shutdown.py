@@ -117,6 +117,21 @@ def test_the_launch_passes_on_what_one_node_alone_published(tmp_path: Path) -> N
         in summary.text(Apex(0.2, 1.6))
 
 
+def test_a_node_stopped_as_it_starts_still_says_what_it_published(ros_processes) -> None:
+    """The CI failure at 07df93f: a controller respawned as the run ended got the launch's
+    SIGINT while it still imported or built itself (its warm-up solve) and logged no
+    ``published`` line, so the launch's output did not say what it published. The SIGINT is
+    sent before the process can have built its node: it waits, blocked, until then."""
+    controller = ros_processes.start_module(
+        "pronk_controller", "pronk_ros.ros.controller_node", "--ros-args", "-p",
+        "scenario:=stiffness_low_20", defer_sigint=True)
+    controller.send(signal.SIGINT)
+    assert controller.wait(60) == 0, controller.output
+    controller.stop()  # the output read to its end
+    assert "pronk_controller: published nothing (stopped before it started)" in (
+        controller.output.splitlines()), controller.output
+
+
 def test_every_writer_heartbeats_well_within_a_second() -> None:
     """Acknowledgements and repairs wait for a heartbeat (Fast DDS's default period: 3 s)."""
     root = ElementTree.parse(loopback_profile_file()).getroot()
