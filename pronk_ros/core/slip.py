@@ -70,6 +70,9 @@ _COMPRESSION = int(Phase.COMPRESSION)
 _DECOMPRESSION = int(Phase.DECOMPRESSION)
 # Parameter vector of the stance right-hand side (_P_LAW: 1 for the proportional torque law).
 _P_KM, _P_BM, _P_G, _P_TM, _P_RHO, _P_B, _P_LAW = 0, 1, 2, 3, 4, 5, 6
+# Layout of the stride kernel's work array: y, p, scale, (t, h), the trial y, the stages k.
+_W_Y, _W_P, _W_SCALE, _W_STATE, _W_Y_NEW, _W_K = 0, 5, 12, 17, 19, 24
+_N_WORK = _W_K + (_dop853.N_STAGES + 1) * _N_STATE
 # Columns of a trajectory record: t, r, psi, r_dot, psi_dot, r_ddot, psi_ddot, phase.
 _N_REC_COLS = 8
 _MAX_STEPS = 5000
@@ -260,13 +263,13 @@ def _stance_phase(y: npt.NDArray[np.float64], k: npt.NDArray[np.float64],
                   p: npt.NDArray[np.float64], state: npt.NDArray[np.float64],
                   scale: npt.NDArray[np.float64], rtol: float, phase: int, r_lo: float,
                   r_min: float, t_limit: float, out: npt.NDArray[np.float64],
-                  rec: npt.NDArray[np.float64], record: bool) -> int:
+                  rec: npt.NDArray[np.float64], record: bool,
+                  y_new: npt.NDArray[np.float64]) -> int:
     """Integrate one stance phase (compression or decompression) up to its event.
 
     On entry y is the state, k[0] = f(y), state = (t, h); on a normal exit y is the event state
-    and k[0] its derivative. Returns a kernel status code.
+    and k[0] its derivative (y_new is work space). Returns a kernel status code.
     """
-    y_new = np.empty(_N_STATE)
     t, h = state[0], state[1]
     t_end = t + t_limit
     h_min = 1e-12 * t_limit
@@ -335,7 +338,10 @@ def _stride_kernel(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: flo
     psi = -theta
     if math.cos(psi) < MIN_COS_PSI:
         return _GROUND_CONTACT
-    y = np.empty(_N_STATE)
+    # One allocation for the state, the parameters, the tolerance scales, (t, h), the trial
+    # state and the stages (each of them an allocation was ~5 % of a stride).
+    work = np.empty(_N_WORK)
+    y = work[_W_Y:_W_Y + _N_STATE]
     y[0] = r_td
     y[1] = psi
     y[2] = yd_a * math.sin(psi) + zd_td * math.cos(psi)
@@ -343,28 +349,29 @@ def _stride_kernel(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: flo
     y[4] = 0.0
     if y[2] >= 0.0:  # the leg is not being compressed at touchdown
         return _NO_BOTTOM
-    p = np.empty(7)
+    p = work[_W_P:_W_P + 7]
     p[_P_KM], p[_P_BM], p[_P_G], p[_P_TM], p[_P_RHO], p[_P_B] = (
         k_leg / m, b / m, g, tau / m, r_td, b)
     p[_P_LAW] = 1.0 if proportional else 0.0
     # Absolute tolerance floors per component, so that the step sequence is scale invariant.
     t_spring = math.sqrt(m / k_leg)
-    scale = np.empty(_N_STATE)
+    scale = work[_W_SCALE:_W_SCALE + _N_STATE]
     scale[0] = l0
     scale[1] = 1.0
     scale[2] = l0 / t_spring
     scale[3] = 1.0 / t_spring
     scale[4] = k_leg * l0 * l0
     t_limit = 50.0 * (t_spring + math.sqrt(l0 / g))
-    kk = np.empty((_STAGES, _N_STATE))
+    kk = work[_W_K:].reshape((_STAGES, _N_STATE))
     _stance_rhs(y, p, kk[0], math.cos(y[1]), math.sin(y[1]))
-    state = np.empty(2)
+    state = work[_W_STATE:_W_STATE + 2]
+    y_new = work[_W_Y_NEW:_W_Y_NEW + _N_STATE]
     state[0], state[1] = t_td, 0.05 * t_spring
     if record:
         _record(rec, out, t_td, y, kk[0], _COMPRESSION)
     r_min = MIN_LEG_FRACTION * l0
     status = _stance_phase(y, kk, p, state, scale, rtol, _COMPRESSION, r_lo, r_min, t_limit,
-                           out, rec, record)
+                           out, rec, record, y_new)
     if status != _OK:
         return status
     out[_T_B] = state[0]
@@ -378,7 +385,7 @@ def _stride_kernel(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: flo
     if record:
         _record(rec, out, state[0], y, kk[0], _DECOMPRESSION)
     status = _stance_phase(y, kk, p, state, scale, rtol, _DECOMPRESSION, r_lo, r_min, t_limit,
-                           out, rec, record)
+                           out, rec, record, y_new)
     if status != _OK:
         return status
     r, psi, rd, psid = r_lo, y[1], y[2], y[3]
