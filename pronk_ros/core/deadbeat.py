@@ -46,7 +46,7 @@ from pronk_ros.core.approximate_map import ApproximateMap, MapOutput, ReturnMap
 from pronk_ros.core.errors import InfeasibleTargetError, InvalidParameterError
 from pronk_ros.core.jit import JIT as _JIT
 from pronk_ros.core.parameters import SlipParams
-from pronk_ros.core.states import Apex, Command, FailureKind, TorqueLaw, unchecked
+from pronk_ros.core.states import Apex, Command, FailureKind, TorqueLaw
 
 Mode = Literal["pinned", "regularised"]
 MODES: tuple[str, ...] = ("pinned", "regularised")
@@ -278,13 +278,21 @@ class _Box:
         return fixed
 
     def command(self, x: list[float]) -> Command:
-        """The command of scaled unknowns in the box (so valid: built without the checks)."""
+        """The command of scaled unknowns in the box (so valid: built without the checks, as
+        `states.unchecked` does, without its keyword call)."""
+        command = _NEW(Command)
         if self.torque:
-            return unchecked(Command, angle=x[0], r_td=self.l0, r_lo=self.l0,
-                             torque=x[1] * self.torque_scale, torque_law=self.torque_law)
-        r_lo = x[2] * self.l0 if self.three else self.l0
-        return unchecked(Command, angle=x[0], r_td=x[1] * self.l0, r_lo=r_lo, torque=0.0,
-                         torque_law="constant")
+            _SET(command, "__dict__", {"angle": x[0], "r_td": self.l0, "r_lo": self.l0,
+                                       "torque": x[1] * self.torque_scale,
+                                       "torque_law": self.torque_law})
+        else:
+            _SET(command, "__dict__", {"angle": x[0], "r_td": x[1] * self.l0,
+                                       "r_lo": x[2] * self.l0 if self.three else self.l0,
+                                       "torque": 0.0, "torque_law": "constant"})
+        return command
+
+
+_NEW, _SET = object.__new__, object.__setattr__
 
 
 _DEFAULT_BOUNDS = CommandBounds()
@@ -603,11 +611,11 @@ def _solve(problem: Vector,
     counts = np.zeros(2, np.int64)
     three = problem[_P_THREE] != 0.0
     n = 3 if three else 2
-    lo = problem[_P_LO:_P_LO + n].copy()
-    hi = problem[_P_HI:_P_HI + n].copy()
-    options = problem[_P_OPTIONS:].copy()
-    ref = problem[_P_REF + 1:_P_REF + 1 + n].copy()
-    start = problem[_P_START + 1:_P_START + 1 + n].copy()
+    lo = problem[_P_LO:_P_LO + n]  # views: nothing writes to the problem or to these
+    hi = problem[_P_HI:_P_HI + n]
+    options = problem[_P_OPTIONS:]
+    ref = problem[_P_REF + 1:_P_REF + 1 + n]
+    start = problem[_P_START + 1:_P_START + 1 + n]
     feasible = options[_O_FEASIBLE]
     found = False
     best_x, best_res = start, np.empty(0)
@@ -777,12 +785,19 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
                                 _KERNEL_FAILURES[kind][code])
     residual = math.hypot(res0, res1)
     height, speed = target.height * (1.0 + res0), target.speed * (1.0 + res1)  # finite
-    predicted = (unchecked(Apex, height=height, speed=speed, pitch=0.0, pitch_rate=0.0,
-                           position=0.0, time=0.0) if height > 0.0 else Apex(height, speed))
-    return unchecked(DeadbeatSolution, command=box.command([x0, x1, x2]),
-                     predicted_apex=predicted, feasible=residual <= options.feasible_residual,
-                     residual=residual, iterations=iterations, evaluations=evaluations,
-                     failure=None)
+    if height > 0.0:  # the objects built as `states.unchecked` does, without its keyword call
+        predicted = _NEW(Apex)
+        _SET(predicted, "__dict__", {"height": height, "speed": speed, "pitch": 0.0,
+                                     "pitch_rate": 0.0, "position": 0.0, "time": 0.0})
+    else:
+        predicted = Apex(height, speed)
+    solution = _NEW(DeadbeatSolution)
+    _SET(solution, "__dict__", {"command": box.command([x0, x1, x2]),
+                                "predicted_apex": predicted,
+                                "feasible": residual <= options.feasible_residual,
+                                "residual": residual, "iterations": iterations,
+                                "evaluations": evaluations, "failure": None})
+    return solution
 
 
 class DeadbeatController:
