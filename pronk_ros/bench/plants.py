@@ -37,8 +37,9 @@ L0 = nominal_slip().rest_length
 BASELINE_RTOL = 1e-10
 REFERENCE_RTOL = 2.3e-14  # just above scipy's floor of 100 machine epsilons
 #: Tolerances tried, loosest first, for the baseline at our accuracy (the first whose apex error
-#: is at most ours).
-MATCHED_RTOLS = (1e-11, 3e-12, 1e-12, 3e-13, 1e-13)
+#: is at most ours): ten a decade from 1e-11 to 1e-13, so that the one chosen is not much more
+#: accurate than ours.
+MATCHED_RTOLS = tuple(10.0 ** (-11.0 - i / 10.0) for i in range(21))
 #: Targets of the report: SLIP stride [s] and speedup over the baseline.
 SLIP_TARGET = 15e-6
 SPEEDUP_TARGET = 300.0
