@@ -60,6 +60,7 @@ BODY_COLOUR = (0.2, 0.35, 0.8, 0.9)
 LEG_COLOUR = (0.1, 0.1, 0.1, 1.0)
 GROUND_COLOUR = (0.45, 0.3, 0.15, 1.0)
 FORCE_COLOUR = (0.95, 0.55, 0.0, 1.0)
+_TOE_RGB = np.array([TOE_COLOURS[state][:3] for state in sorted(TOE_COLOURS)])  # by code
 
 
 def hip_frame(leg: int) -> str:
@@ -137,21 +138,22 @@ class SerializedTemplate:
         kinds = [kind for _ in range(copies) for kind, _ in self.slots]
         offsets = [found[j][k] for k in range(copies) for j in range(len(self.slots))]
         self._data = np.frombuffer(data, dtype=np.uint8)
-        # Per kind: the slots' columns and the byte positions they are written to.
+        # Per kind: the slots' columns and the aligned words (of its size, counted from
+        # CDR_START) they are written to.
         self._kinds = []
         for kind, dtype in self._DTYPES.items():
             columns = [i for i, k in enumerate(kinds) if k == kind]
             if columns:
-                positions = np.array([offsets[i] for i in columns])[:, None] + np.arange(
-                    dtype.itemsize)
-                self._kinds.append((dtype, columns, positions))
+                words = (np.array([offsets[i] for i in columns]) - CDR_START) // dtype.itemsize
+                self._kinds.append((dtype, np.array(columns), words))
 
     def pack(self, values: npt.NDArray[np.float64]) -> list[bytes]:
         rows = len(values)
         out = np.tile(self._data, (rows, 1))
-        for dtype, columns, positions in self._kinds:
-            typed = np.ascontiguousarray(values[:, columns]).astype(dtype)
-            out[:, positions] = typed.view(np.uint8).reshape(rows, *positions.shape)
+        fields = out[:, CDR_START:]
+        for dtype, columns, words in self._kinds:
+            whole = fields.shape[1] // dtype.itemsize * dtype.itemsize
+            fields[:, :whole].view(dtype)[:, words] = values[:, columns]  # cast as astype
         return [row.tobytes() for row in out]
 
 
@@ -256,23 +258,19 @@ class RobotMessages:
         """The markers' and the transform's slot values, one row per instant."""
         n = len(poses)
         nanoseconds = np.maximum(np.rint(poses.time * 1e9), 0.0)
-        head = [np.floor(nanoseconds / 1e9), np.mod(nanoseconds, 1e9)]
+        head = np.stack([np.floor(nanoseconds / 1e9), np.mod(nanoseconds, 1e9)], axis=1)
         y, z, pitch = poses.body.T
-        quaternion = [-np.sin(0.5 * pitch), np.cos(0.5 * pitch)]
-        body = [*head, y, z, *quaternion]
-        values = [*body, *head, y - GROUND_HALF_LENGTH, y + GROUND_HALF_LENGTH]
-        colours = np.array([TOE_COLOURS[s][:3] for s in sorted(TOE_COLOURS)])
+        body = np.column_stack([head, y, z, -np.sin(0.5 * pitch), np.cos(0.5 * pitch)])
+        ground = np.column_stack([head, y - GROUND_HALF_LENGTH, y + GROUND_HALF_LENGTH])
+        state = poses.toe_state
+        legs = np.broadcast_to(head[:, None, :], (n, self.legs, 2))
+        action = np.where(state == ToeState.FLIGHT, Marker.DELETE, Marker.ADD)[:, :, None]
         tips = poses.toes + FORCE_SCALE * poses.ground_force
-        for leg in range(self.legs):
-            hip, toe, state = poses.hips[:, leg], poses.toes[:, leg], poses.toe_state[:, leg]
-            action = np.where(state == ToeState.FLIGHT, Marker.DELETE, Marker.ADD)
-            values += [*head, *hip.T, *toe.T]
-            values += [*head, *toe.T, *colours[state].T]
-            values += [*head, action, *toe.T, *tips[:, leg].T]
-        matrix = np.empty((n, len(values)))
-        for column, value in enumerate(values):
-            matrix[:, column] = value
-        return matrix, matrix[:, :len(body)]
+        # Per leg: its line (hip to toe), its toe (coloured by state), its force arrow.
+        per_leg = np.concatenate([legs, poses.hips, poses.toes, legs, poses.toes,
+                                  _TOE_RGB[state], legs, action, poses.toes, tips], axis=2)
+        matrix = np.concatenate([body, ground, per_leg.reshape(n, -1)], axis=1)
+        return matrix, matrix[:, :body.shape[1]]
 
 
 def hip_transforms(hip_offsets: npt.NDArray[np.float64], stamp: Time) -> TFMessage:
