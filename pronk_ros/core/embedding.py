@@ -225,28 +225,44 @@ def cone_torque_interval(force: float, ny: float, nz: float, length: float,
     return lo, hi
 
 
+# Workspace of the compiled solve: one row per unknown, the columns below (a caller may keep
+# columns of its own after WS_COLUMNS). The functions index it in place: a view of an array
+# costs a reference count (an atomic) in compiled code, which in the stance right-hand side
+# cost more than its arithmetic.
+WS_A = 0  # A (3 columns): row r, column i is wrench component r per unit of unknown i
+WS_TARGET = 3  # b: the wrench to match (one component per row)
+WS_H = 4  # H = A^T W^2 A + lambda I (3 columns)
+WS_CHOL = 7  # Cholesky factor of H's free block (3 columns)
+WS_G = 10  # g = A^T W^2 b
+WS_RHS = 11  # right-hand side of the free block
+WS_X = 12  # the solution
+WS_COLUMNS = 13
+# Integer workspace (3, 3): row IW_FREE the free unknowns' indices, IW_STATUS the active set
+# (per unknown 0 free, +1 at the upper bound, -1 at the lower; the warm start), row 2 the
+# caller's.
+IW_FREE, IW_STATUS = 0, 1
+
+
 @njit(inline="always", **_JIT)
-def _cholesky_solve(h: npt.NDArray[np.float64], rhs: npt.NDArray[np.float64],
-                    free: npt.NDArray[np.int64], n: int, x: npt.NDArray[np.float64],
-                    work: npt.NDArray[np.float64]) -> None:
-    """Solve H[free, free] x[free] = rhs[free] (SPD, n <= 3) in place of x[free]."""
-    # work[a, b] holds the Cholesky factor of the gathered block.
+def _cholesky_solve(ws: npt.NDArray[np.float64], iw: npt.NDArray[np.int64], n: int) -> None:
+    """Solve H[free, free] x[free] = rhs[free] (SPD, n <= 3) in place of x[free] (ws, iw's
+    layout)."""
     for a in range(n):
         for b in range(a + 1):
-            acc = h[free[a], free[b]]
+            acc = ws[iw[IW_FREE, a], WS_H + iw[IW_FREE, b]]
             for c in range(b):
-                acc -= work[a, c] * work[b, c]
-            work[a, b] = math.sqrt(acc) if a == b else acc / work[b, b]
+                acc -= ws[a, WS_CHOL + c] * ws[b, WS_CHOL + c]
+            ws[a, WS_CHOL + b] = math.sqrt(acc) if a == b else acc / ws[b, WS_CHOL + b]
     for a in range(n):
-        acc = rhs[free[a]]
+        acc = ws[iw[IW_FREE, a], WS_RHS]
         for c in range(a):
-            acc -= work[a, c] * x[free[c]]
-        x[free[a]] = acc / work[a, a]
+            acc -= ws[a, WS_CHOL + c] * ws[iw[IW_FREE, c], WS_X]
+        ws[iw[IW_FREE, a], WS_X] = acc / ws[a, WS_CHOL + a]
     for a in range(n - 1, -1, -1):
-        acc = x[free[a]]
+        acc = ws[iw[IW_FREE, a], WS_X]
         for c in range(a + 1, n):
-            acc -= work[c, a] * x[free[c]]
-        x[free[a]] = acc / work[a, a]
+            acc -= ws[c, WS_CHOL + a] * ws[iw[IW_FREE, c], WS_X]
+        ws[iw[IW_FREE, a], WS_X] = acc / ws[a, WS_CHOL + a]
 
 
 def _active_set_table() -> npt.NDArray[np.int64]:
@@ -265,136 +281,124 @@ NO_WARM_START = 2
 
 
 @njit(inline="always", **_JIT)
-def _solve_on(status: npt.NDArray[np.int64], h: npt.NDArray[np.float64],
-              g: npt.NDArray[np.float64], lower: npt.NDArray[np.float64],
-              upper: npt.NDArray[np.float64], active: npt.NDArray[np.bool_],
-              x: npt.NDArray[np.float64], rhs: npt.NDArray[np.float64],
-              chol: npt.NDArray[np.float64], free: npt.NDArray[np.int64], scale: float,
-              slack: float) -> bool:
-    """Solve the box least squares on one active set (status per unknown: 0 free, +1 at the
-    upper bound, -1 at the lower) into x; whether it satisfies the KKT conditions."""
-    n = x.shape[0]
-    for i in range(n):
-        if status[i] != 0 and not active[i]:
+def _solve_on(table: npt.NDArray[np.int64], row: int, ws: npt.NDArray[np.float64],
+              lower: int, upper: int, active: npt.NDArray[np.bool_],
+              iw: npt.NDArray[np.int64], scale: float, slack: float) -> bool:
+    """Solve the box least squares on one active set (table[row], per unknown: 0 free, +1 at
+    the upper bound, -1 at the lower; bounds in ws's columns lower and upper) into ws's x;
+    whether it satisfies the KKT conditions."""
+    for i in range(3):
+        if table[row, i] != 0 and not active[i]:
             return False
     n_free = 0
-    for i in range(n):
-        if status[i] == 0 and active[i]:
-            free[n_free] = i
+    for i in range(3):
+        if table[row, i] == 0 and active[i]:
+            iw[IW_FREE, n_free] = i
             n_free += 1
-            x[i] = 0.0
-        elif status[i] == 0:
-            x[i] = 0.0
+            ws[i, WS_X] = 0.0
+        elif table[row, i] == 0:
+            ws[i, WS_X] = 0.0
         else:
-            x[i] = upper[i] if status[i] > 0 else lower[i]
+            ws[i, WS_X] = ws[i, upper] if table[row, i] > 0 else ws[i, lower]
     for f in range(n_free):
-        i = free[f]
-        acc = g[i]
-        for j in range(n):
-            if not (status[j] == 0 and active[j]):
-                acc -= h[i, j] * x[j]
-        rhs[i] = acc
-    _cholesky_solve(h, rhs, free, n_free, x, chol)
+        i = iw[IW_FREE, f]
+        acc = ws[i, WS_G]
+        for j in range(3):
+            if not (table[row, j] == 0 and active[j]):
+                acc -= ws[i, WS_H + j] * ws[j, WS_X]
+        ws[i, WS_RHS] = acc
+    _cholesky_solve(ws, iw, n_free)
     for f in range(n_free):
-        i = free[f]
-        if x[i] > upper[i] + slack or x[i] < lower[i] - slack:
+        i = iw[IW_FREE, f]
+        if ws[i, WS_X] > ws[i, upper] + slack or ws[i, WS_X] < ws[i, lower] - slack:
             return False
-    for i in range(n):
-        if status[i] == 0:
+    for i in range(3):
+        if table[row, i] == 0:
             continue
-        grad = -g[i]
-        for j in range(n):
-            grad += h[i, j] * x[j]
-        if status[i] * grad > scale:  # pushing further past the bound would not help
+        grad = -ws[i, WS_G]
+        for j in range(3):
+            grad += ws[i, WS_H + j] * ws[j, WS_X]
+        if table[row, i] * grad > scale:  # pushing further past the bound would not help
             return False
     return True
 
 
 @njit(inline="always", **_JIT)
-def normal_equations(a: npt.NDArray[np.float64], target: npt.NDArray[np.float64],
-                     weights: npt.NDArray[np.float64], regularisation: float,
-                     work: npt.NDArray[np.float64]) -> None:
-    """H = A^T W^2 A + lambda I into work[:, 0:3] and g = A^T W^2 b into work[:, 6]."""
-    h = work[:, 0:3]
-    g = work[:, 6]
-    n = a.shape[1]
-    for i in range(n):
-        for j in range(i, n):
+def normal_equations(ws: npt.NDArray[np.float64], weights: npt.NDArray[np.float64],
+                     first_weight: int, regularisation: float) -> None:
+    """H = A^T W^2 A + lambda I and g = A^T W^2 b into ws (its layout; W's diagonal is
+    weights[first_weight:first_weight + 3])."""
+    for i in range(3):
+        for j in range(i, 3):
             acc = 0.0
             for r in range(3):
-                acc += a[r, i] * weights[r] * weights[r] * a[r, j]
-            h[i, j] = acc
-            h[j, i] = acc
-        h[i, i] += regularisation
+                w = weights[first_weight + r]
+                acc += ws[r, WS_A + i] * w * w * ws[r, WS_A + j]
+            ws[i, WS_H + j] = acc
+            ws[j, WS_H + i] = acc
+        ws[i, WS_H + i] += regularisation
         acc = 0.0
         for r in range(3):
-            acc += a[r, i] * weights[r] * weights[r] * target[r]
-        g[i] = acc
+            w = weights[first_weight + r]
+            acc += ws[r, WS_A + i] * w * w * ws[r, WS_TARGET]
+        ws[i, WS_G] = acc
 
 
 @njit(inline="always", **_JIT)
-def solve_on_active_set(status: npt.NDArray[np.int64], lower: npt.NDArray[np.float64],
-                        upper: npt.NDArray[np.float64], active: npt.NDArray[np.bool_],
-                        x: npt.NDArray[np.float64], work: npt.NDArray[np.float64],
-                        free: npt.NDArray[np.int64]) -> None:
-    """The box least squares of work's normal equations (normal_equations) on one given active
-    set (status per unknown: 0 free, +1 at upper, -1 at lower) into x, whether or not that set
-    satisfies the KKT conditions: a smooth function of H, g and the bounds."""
-    _solve_on(status, work[:, 0:3], work[:, 6], lower, upper, active, x, work[:, 7],
-              work[:, 3:6], free, math.inf, math.inf)
+def solve_on_active_set(iw: npt.NDArray[np.int64], ws: npt.NDArray[np.float64], lower: int,
+                        upper: int, active: npt.NDArray[np.bool_]) -> None:
+    """The box least squares of ws's normal equations (normal_equations) on the active set
+    iw[IW_STATUS] (bounds in ws's columns lower and upper) into ws's x, whether or not that
+    set satisfies the KKT conditions: a smooth function of H, g and the bounds."""
+    _solve_on(iw, IW_STATUS, ws, lower, upper, active, iw, math.inf, math.inf)
 
 
 @njit(**_JIT)
-def _box_least_squares(a: npt.NDArray[np.float64], target: npt.NDArray[np.float64],
-                       weights: npt.NDArray[np.float64], regularisation: float,
-                       lower: npt.NDArray[np.float64], upper: npt.NDArray[np.float64],
-                       active: npt.NDArray[np.bool_], x: npt.NDArray[np.float64],
-                       work: npt.NDArray[np.float64], free: npt.NDArray[np.int64],
-                       warm: npt.NDArray[np.int64]) -> bool:
+def _box_least_squares(ws: npt.NDArray[np.float64], weights: npt.NDArray[np.float64],
+                       first_weight: int, regularisation: float, lower: int, upper: int,
+                       active: npt.NDArray[np.bool_], iw: npt.NDArray[np.int64]) -> bool:
     """Exact minimiser of |W (A x - b)|^2 + lambda |x|^2 over lower_i <= x_i <= upper_i.
 
-    A is 3 x 3 and lower_i <= upper_i (equal bounds fix x_i). Inactive columns are fixed at
-    x_i = 0. Tries the active set of the previous solution first (warm, a status triple, or
-    NO_WARM_START), then enumerates active sets, fewest bounds first, and returns at the first
-    that satisfies the KKT conditions (for this strictly convex problem it is the unique
-    minimiser, so the warm start changes the cost, not the answer); warm receives the set
-    found. work (3, 8) and free (3,) are scratch, so that the stance right-hand side allocates
-    nothing. Returns whether any bound is active.
+    ws (3, >= WS_COLUMNS) holds A and b and receives x (its layout); the bounds are its
+    columns lower and upper (lower_i <= upper_i; equal bounds fix x_i); W's diagonal is
+    weights[first_weight:first_weight + 3]. Inactive columns are fixed at x_i = 0. Tries the
+    active set iw[IW_STATUS] of the previous solution first (the warm start, or NO_WARM_START),
+    then enumerates active sets, fewest bounds first, and returns at the first that satisfies
+    the KKT conditions (for this strictly convex problem it is the unique minimiser, so the
+    warm start changes the cost, not the answer); iw[IW_STATUS] receives the set found. The
+    rest of ws and iw is scratch, so that the stance right-hand side allocates nothing.
+    Returns whether any bound is active.
     """
-    h = work[:, 0:3]
-    chol = work[:, 3:6]
-    g = work[:, 6]
-    rhs = work[:, 7]
-    n = a.shape[1]
     n_active = 0
-    for i in range(n):
+    for i in range(3):
         if active[i]:
             n_active += 1
-    normal_equations(a, target, weights, regularisation, work)
-    scale = 1e-12 * (1.0 + abs(g[0]) + abs(g[1]) + abs(g[2]))
+    normal_equations(ws, weights, first_weight, regularisation)
+    scale = 1e-12 * (1.0 + abs(ws[0, WS_G]) + abs(ws[1, WS_G]) + abs(ws[2, WS_G]))
     slack = 0.0
-    for i in range(n):
-        slack = max(slack, abs(lower[i]), abs(upper[i]))
+    for i in range(3):
+        slack = max(slack, abs(ws[i, lower]), abs(ws[i, upper]))
     slack *= 1e-12
-    found = warm[0] != NO_WARM_START and _solve_on(warm, h, g, lower, upper, active, x, rhs,
-                                                    chol, free, scale, slack)
+    found = iw[IW_STATUS, 0] != NO_WARM_START and _solve_on(iw, IW_STATUS, ws, lower, upper,
+                                                             active, iw, scale, slack)
     row = 0
     while not found and row < _STATUS.shape[0]:
-        found = _solve_on(_STATUS[row], h, g, lower, upper, active, x, rhs, chol, free, scale,
-                          slack)
+        found = _solve_on(_STATUS, row, ws, lower, upper, active, iw, scale, slack)
         if found:
-            warm[:] = _STATUS[row]
+            for i in range(3):
+                iw[IW_STATUS, i] = _STATUS[row, i]
         row += 1
     if found:
         n_free = 0
-        for i in range(n):
-            if warm[i] == 0 and active[i]:
+        for i in range(3):
+            if iw[IW_STATUS, i] == 0 and active[i]:
                 n_free += 1
         return n_free < n_active
     # Unreachable in exact arithmetic; keep a feasible answer if rounding defeats every test.
-    warm[0] = NO_WARM_START
-    for i in range(n):
-        x[i] = 0.0 if not active[i] else min(upper[i], max(lower[i], x[i]))
+    iw[IW_STATUS, 0] = NO_WARM_START
+    for i in range(3):
+        ws[i, WS_X] = 0.0 if not active[i] else min(ws[i, upper], max(ws[i, lower],
+                                                                       ws[i, WS_X]))
     return True
 
 
@@ -448,12 +452,14 @@ def box_least_squares(matrix: npt.ArrayLike, target: npt.ArrayLike, weights: npt
         upper = np.minimum(upper, np.asarray(bounds[1], dtype=np.float64))
         if np.any(lower > upper):
             raise ValueError(f"empty bounds: lower {lower} above upper {upper}")
-    x = np.zeros(3)
-    warm = np.full(3, NO_WARM_START, dtype=np.int64)
+    ws = np.zeros((3, WS_COLUMNS + 2))
+    ws[:, WS_A:WS_A + 3] = a
+    ws[:, WS_TARGET] = np.asarray(target, dtype=np.float64)
+    ws[:, WS_COLUMNS], ws[:, WS_COLUMNS + 1] = lower, upper
+    iw = np.zeros((3, 3), dtype=np.int64)
+    iw[IW_STATUS] = NO_WARM_START
     if warm_start is not None:
-        warm[:] = warm_start
-    _box_least_squares(a, np.asarray(target, dtype=np.float64),
-                       np.asarray(weights, dtype=np.float64), float(regularisation),
-                       lower, upper, mask, x, np.empty((3, 8)), np.empty(3, dtype=np.int64),
-                       warm)
-    return x
+        iw[IW_STATUS] = warm_start
+    _box_least_squares(ws, np.asarray(weights, dtype=np.float64), 0, float(regularisation),
+                       WS_COLUMNS, WS_COLUMNS + 1, mask, iw)
+    return ws[:, WS_X].copy()

@@ -50,7 +50,14 @@ import numpy.typing as npt
 from numba import njit
 
 from pronk_ros.core.embedding import (
+    IW_STATUS,
     NO_WARM_START,
+    WS_A,
+    WS_COLUMNS,
+    WS_G,
+    WS_H,
+    WS_TARGET,
+    WS_X,
     EmbeddingMode,
     EmbeddingSettings,
     _box_least_squares,
@@ -198,6 +205,15 @@ _AUX_FN, _AUX_FT, _AUX_CONE, _AUX_SLIP = 6, 9, 12, 13
 # Per-leg distance to the next active-set switch.
 _AUX_MARGIN = 14
 _N_AUX = 17
+# Right-hand side scratch sc (3, _N_SC), one row per leg: the embedding solve's workspace
+# (embedding.WS_*), then the joint rate, the torque bounds (limit and cone intersected), the
+# cone's torque interval, the frozen bounds and the leg load over m g. Indexed in place (a
+# view costs a reference count in compiled code). Its integer scratch (3, 3): the solve's
+# (embedding.IW_*), then row _IW_SOURCE: each bound's source (1 the cone, 0 the limit).
+_SC_RATE, _SC_LO, _SC_HI, _SC_CONE_LO, _SC_CONE_HI = range(WS_COLUMNS, WS_COLUMNS + 5)
+_SC_FROZEN_LO, _SC_FROZEN_HI, _SC_LOAD = range(WS_COLUMNS + 5, WS_COLUMNS + 8)
+_N_SC = WS_COLUMNS + 8
+_IW_SOURCE = 2
 # Guards, event when a value goes from >= 0 to < 0: legs (3), bottom, virtual lift-off, apex,
 # the adaptive integrator's active-set switches per leg (3; _rhs's margins).
 _G_BOTTOM, _G_LIFTOFF, _G_APEX, _G_SWITCH = 3, 4, 5, 6
@@ -232,6 +248,10 @@ _TABLEAU = np.array([[0.0, 0.0, 0.0, 0.0],
                      [2 / 9, 1 / 3, 4 / 9, 0.0]])
 _ERROR = np.array([-5 / 72, 1 / 12, 1 / 9, -1 / 8])
 _ERROR_ORDER = 3
+# Rows of the stage array k: the stages (RK4: f(s) and its three), then one for a right-hand
+# side whose derivative is not needed.
+_K_SCRATCH = max(_TABLEAU.shape[0], 4)
+_K_ROWS = _K_SCRATCH + 1
 # After an active-set switch the new set is chosen this many largest steps ahead; margins
 # this far below zero at a step's start count as zero.
 _SWITCH_LOOKAHEAD = 1e-3
@@ -243,41 +263,39 @@ _ADAPTIVE_MAX_STEP = 0.2  # largest adaptive step over the fastest natural frequ
 
 
 @njit(inline="always", **_JIT)
-def _switch_margins(x: npt.NDArray[np.float64], status: npt.NDArray[np.int64],
-                    source: npt.NDArray[np.int64], lower: npt.NDArray[np.float64],
-                    upper: npt.NDArray[np.float64], cone_lo: npt.NDArray[np.float64],
-                    cone_hi: npt.NDArray[np.float64], load: npt.NDArray[np.float64],
-                    active: npt.NDArray[np.bool_], work: npt.NDArray[np.float64],
-                    fitted: bool, limit: float, constrained: bool,
-                    aux: npt.NDArray[np.float64]) -> None:
+def _switch_margins(sc: npt.NDArray[np.float64], iw: npt.NDArray[np.int64],
+                    active: npt.NDArray[np.bool_], fitted: bool, limit: float,
+                    constrained: bool, aux: npt.NDArray[np.float64]) -> None:
     """Each leg's distance to the next switch of its active set into aux (_rhs's margins).
 
-    x, status and source are the solution on the frozen set, lower and upper the torque
-    bounds (limit and cone intersected), cone_lo and cone_hi the cone's interval, load the
-    leg force over m g; fitted: the torques fit the wrench (multipliers from work's normal
-    equations), else they are the torques nearest zero (multiplier x).
+    sc's x, iw's status and source are the solution on the frozen set; fitted: the torques fit
+    the wrench (multipliers from sc's normal equations), else they are the torques nearest zero
+    (multiplier x).
     """
     for i in range(3):
         if not active[i]:
             continue
-        st = status[i]
+        st = iw[IW_STATUS, i]
+        x = sc[i, WS_X]
+        cone_lo, cone_hi = sc[i, _SC_CONE_LO], sc[i, _SC_CONE_HI]
         if st == 0:
-            margin = min(x[i] - lower[i], upper[i] - x[i])
+            margin = min(x - sc[i, _SC_LO], sc[i, _SC_HI] - x)
         else:
-            grad = x[i]
+            grad = x
             if fitted:
-                grad = -work[i, 6]
+                grad = -sc[i, WS_G]
                 for j in range(3):
-                    grad += work[i, j] * x[j]
+                    grad += sc[i, WS_H + j] * sc[j, WS_X]
             margin = -st * grad
             if st > 0:
-                other = limit - cone_hi[i] if source[i] != 0 else cone_hi[i] - limit
+                other = limit - cone_hi if iw[_IW_SOURCE, i] != 0 else cone_hi - limit
             else:
-                other = cone_lo[i] + limit if source[i] != 0 else -limit - cone_lo[i]
+                other = cone_lo + limit if iw[_IW_SOURCE, i] != 0 else -limit - cone_lo
             margin = min(margin, other)
-        if constrained and load[i] > 0.0:
+        load = sc[i, _SC_LOAD]
+        if constrained and load > 0.0:
             # The cone closes (it shrinks to {0} with the load: measured relative to it).
-            width = (min(limit, cone_hi[i]) - max(-limit, cone_lo[i])) / load[i]
+            width = (min(limit, cone_hi) - max(-limit, cone_lo)) / load
             margin = min(margin, width)
         aux[_AUX_MARGIN + i] = margin
 
@@ -285,15 +303,15 @@ def _switch_margins(x: npt.NDArray[np.float64], status: npt.NDArray[np.int64],
 @njit(**_JIT)
 def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
          geo: npt.NDArray[np.float64], par: npt.NDArray[np.float64],
-         ds: npt.NDArray[np.float64], tau: npt.NDArray[np.float64],
+         ds: npt.NDArray[np.float64], row: int, tau: npt.NDArray[np.float64],
          aux: npt.NDArray[np.float64], sc: npt.NDArray[np.float64],
-         active: npt.NDArray[np.bool_], free: npt.NDArray[np.int64], select: bool) -> None:
-    """Body accelerations under the leg forces and the embedding controller's hip torques.
+         active: npt.NDArray[np.bool_], iw: npt.NDArray[np.int64], select: bool) -> None:
+    """Body accelerations under the leg forces and the embedding controller's hip torques
+    into ds[row].
 
-    sc (3, 21) is scratch: the scaled wrench matrix, target, solver workspace, solution, joint
-    rates, the torque bounds, the cone's torque interval, the frozen bounds and the leg loads;
-    free (9,) the solver's index scratch, its active set (per leg 0 free, +1 at the upper
-    bound, -1 at the lower) and each bound's source (1 the cone, 0 the limit). tau receives the
+    sc (3, _N_SC) and iw (3, 3) are scratch (their layout at _SC_RATE): the scaled wrench
+    matrix, target and solve, the bounds and loads; iw's active set (per leg 0 free, +1 at the
+    upper bound, -1 at the lower) and each bound's source. tau receives the
     hip torques [N m], aux the diagnostics listed at _AUX_*. With constrained contact
     (unilateral or a friction cone) each leg's torque is bounded by its motor limit and by the
     interval that keeps its toe in the cone; after the virtual lift-off the legs hold the
@@ -331,8 +349,6 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
     saturated = False
     mg = m * g
     mgl = mg * l0
-    a = sc[:, 0:3]
-    lower, upper = sc[:, 14], sc[:, 15]
     mu = par[_MU]
     constrained = par[_UNILATERAL] != 0.0 or mu >= 0.0
     torque_free = mode == _LEAST_SQUARES and (tphase != _FLIGHT or constrained)
@@ -349,7 +365,7 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
         hy, hz = y + ey, z + ez
         if legs[i] != _CONTACT:
             active[i] = False
-            a[0, i] = a[1, i] = a[2, i] = 0.0
+            sc[0, WS_A + i] = sc[1, WS_A + i] = sc[2, WS_A + i] = 0.0
             aux[_AUX_R + i] = l0
             continue
         ly, lz = hy - geo[_TOE + i], hz
@@ -372,87 +388,87 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
         loss += par[_B + i] * rd * rd
         ty, tz = -nz, ny
         # Wrench per unit torque, scaled: forces in m g, moment in m g l0, torque in m g l0.
-        a[0, i] = ty / r * l0
-        a[1, i] = tz / r * l0
-        a[2, i] = (ey * tz - ez * ty) / r - 1.0
-        sc[i, 13] = (ty * hyd + tz * hzd) / r - ald  # joint rate: leg rotation minus body's
+        sc[0, WS_A + i] = ty / r * l0
+        sc[1, WS_A + i] = tz / r * l0
+        sc[2, WS_A + i] = (ey * tz - ez * ty) / r - 1.0
+        sc[i, _SC_RATE] = (ty * hyd + tz * hzd) / r - ald  # leg rotation minus body's
         aux[_AUX_FN + i] = f * nz
         aux[_AUX_FT + i] = f * ny
-        lower[i], upper[i] = -limit, limit
-        sc[i, 16], sc[i, 17] = -math.inf, math.inf
+        lower, upper = -limit, limit
+        sc[i, _SC_CONE_LO], sc[i, _SC_CONE_HI] = -math.inf, math.inf
         if constrained:
             c_lo, c_hi = cone_torque_interval(f, ny, nz, r, mu)
-            sc[i, 16], sc[i, 17] = c_lo / mgl, c_hi / mgl
-            lower[i] = max(lower[i], c_lo / mgl)
-            upper[i] = min(upper[i], c_hi / mgl)
-            if select and lower[i] > upper[i] + 1e-12 * (limit + 1e-3):
+            sc[i, _SC_CONE_LO], sc[i, _SC_CONE_HI] = c_lo / mgl, c_hi / mgl
+            lower = max(lower, c_lo / mgl)
+            upper = min(upper, c_hi / mgl)
+            if select and lower > upper + 1e-12 * (limit + 1e-3):
                 slip = True  # the stride ends at this step; keep a torque within the limit
-                lower[i] = upper[i] = min(limit, max(-limit, lower[i]))
+                lower = upper = min(limit, max(-limit, lower))
             if select:
-                upper[i] = max(upper[i], lower[i])
-        sc[i, 20] = f / mg  # the leg's load, for the cone's margin
+                upper = max(upper, lower)
+        sc[i, _SC_LO], sc[i, _SC_HI] = lower, upper
+        sc[i, _SC_LOAD] = f / mg  # the leg's load, for the cone's margin
     if mode == _IDEAL:
         fy, fz, mm = gy, gz, moment_star
     elif torque_free and n_contact > 0:
-        x = sc[:, 12]
-        work = sc[:, 4:12]
-        status, source = free[3:6], free[6:9]
-        bound_lo, bound_hi = sc[:, 16], sc[:, 17]  # the cone's interval (scaled)
         if not select:  # the frozen bounds: each bound from its source
             for i in range(3):
-                sc[i, 18] = bound_lo[i] if source[i] != 0 else -limit
-                sc[i, 19] = bound_hi[i] if source[i] != 0 else limit
+                cone = iw[_IW_SOURCE, i] != 0
+                sc[i, _SC_FROZEN_LO] = sc[i, _SC_CONE_LO] if cone else -limit
+                sc[i, _SC_FROZEN_HI] = sc[i, _SC_CONE_HI] if cone else limit
         if tphase != _FLIGHT:
-            target = sc[:, 3]
-            target[0] = (gy - fy) / mg
-            target[1] = (gz - fz) / mg
-            target[2] = (moment_star - mm) / mgl
+            sc[0, WS_TARGET] = (gy - fy) / mg
+            sc[1, WS_TARGET] = (gz - fz) / mg
+            sc[2, WS_TARGET] = (moment_star - mm) / mgl
             if select:
-                _box_least_squares(a, target, par[_W:_W + 3], par[_LAMBDA], lower, upper,
-                                   active, x, work, free[0:3], status)
+                _box_least_squares(sc, par, _W, par[_LAMBDA], _SC_LO, _SC_HI, active, iw)
             else:
-                normal_equations(a, target, par[_W:_W + 3], par[_LAMBDA], work)
-                solve_on_active_set(status, sc[:, 18], sc[:, 19], active, x, work, free[0:3])
+                normal_equations(sc, par, _W, par[_LAMBDA])
+                solve_on_active_set(iw, sc, _SC_FROZEN_LO, _SC_FROZEN_HI, active)
         else:
             for i in range(3):
+                st = iw[IW_STATUS, i]
                 if not select:
-                    x[i] = 0.0 if status[i] == 0 else (sc[i, 19] if status[i] > 0
-                                                      else sc[i, 18])
+                    sc[i, WS_X] = 0.0 if st == 0 else (sc[i, _SC_FROZEN_HI] if st > 0
+                                                       else sc[i, _SC_FROZEN_LO])
                     continue
-                x[i] = min(upper[i], max(lower[i], 0.0)) if active[i] else 0.0
-                status[i] = 0 if not active[i] or lower[i] <= 0.0 <= upper[i] else (
-                    1 if upper[i] < 0.0 else -1)
+                lower, upper = sc[i, _SC_LO], sc[i, _SC_HI]
+                sc[i, WS_X] = min(upper, max(lower, 0.0)) if active[i] else 0.0
+                iw[IW_STATUS, i] = 0 if not active[i] or lower <= 0.0 <= upper else (
+                    1 if upper < 0.0 else -1)
         if select:
             for i in range(3):
-                source[i] = 1 if ((status[i] > 0 and upper[i] < limit)
-                                  or (status[i] < 0 and lower[i] > -limit)) else 0
-        _switch_margins(x, status, source, lower, upper, bound_lo, bound_hi, sc[:, 20], active,
-                        work, tphase != _FLIGHT, limit, constrained, aux)
+                st = iw[IW_STATUS, i]
+                iw[_IW_SOURCE, i] = 1 if ((st > 0 and sc[i, _SC_HI] < limit)
+                                          or (st < 0 and sc[i, _SC_LO] > -limit)) else 0
+        _switch_margins(sc, iw, active, tphase != _FLIGHT, limit, constrained, aux)
         cone_bound = False
         for i in range(3):
             if active[i]:
-                fy += mg * a[0, i] * x[i]
-                fz += mg * a[1, i] * x[i]
-                mm += mgl * a[2, i] * x[i]
-                tau[i] = mgl * x[i]
-                power += tau[i] * sc[i, 13]
-                aux[_AUX_FN + i] += tau[i] * a[1, i] / l0
-                aux[_AUX_FT + i] += tau[i] * a[0, i] / l0
+                x = sc[i, WS_X]
+                lower, upper = sc[i, _SC_LO], sc[i, _SC_HI]
+                fy += mg * sc[0, WS_A + i] * x
+                fz += mg * sc[1, WS_A + i] * x
+                mm += mgl * sc[2, WS_A + i] * x
+                tau[i] = mgl * x
+                power += tau[i] * sc[i, _SC_RATE]
+                aux[_AUX_FN + i] += tau[i] * sc[1, WS_A + i] / l0
+                aux[_AUX_FT + i] += tau[i] * sc[0, WS_A + i] / l0
                 tol = 1e-12 * limit
-                saturated = saturated or abs(x[i]) >= limit - tol
-                cone_bound = cone_bound or (x[i] >= upper[i] - tol and upper[i] < limit - tol) \
-                    or (x[i] <= lower[i] + tol and lower[i] > tol - limit)
+                saturated = saturated or abs(x) >= limit - tol
+                cone_bound = cone_bound or (x >= upper - tol and upper < limit - tol) \
+                    or (x <= lower + tol and lower > tol - limit)
         aux[_AUX_CONE] = 1.0 if cone_bound else 0.0
     aux[_AUX_SLIP] = 1.0 if slip else 0.0
     aux[_AUX_SAT] = 1.0 if saturated else 0.0
     aux[_AUX_FERR] = (fy - gy) ** 2 + (fz - gz) ** 2
     aux[_AUX_MERR] = (mm - moment_star) ** 2
-    ds[0], ds[1], ds[2] = yd, zd, ald
-    ds[3] = fy / m
-    ds[4] = fz / m - g
-    ds[5] = mm / par[_INERTIA]
-    ds[6] = power
-    ds[7] = loss
+    ds[row, 0], ds[row, 1], ds[row, 2] = yd, zd, ald
+    ds[row, 3] = fy / m
+    ds[row, 4] = fz / m - g
+    ds[row, 5] = mm / par[_INERTIA]
+    ds[row, 6] = power
+    ds[row, 7] = loss
 
 
 @njit(**_JIT)
@@ -491,22 +507,22 @@ def _guards(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
 
 
 @njit(**_JIT)
-def _rk4(s: npt.NDArray[np.float64], h: float, k1: npt.NDArray[np.float64],
+def _rk4(s: npt.NDArray[np.float64], h: float, k: npt.NDArray[np.float64],
          legs: npt.NDArray[np.int64], geo: npt.NDArray[np.float64],
          par: npt.NDArray[np.float64], out: npt.NDArray[np.float64],
-         k: npt.NDArray[np.float64], tmp: npt.NDArray[np.float64],
-         tau: npt.NDArray[np.float64], aux: npt.NDArray[np.float64],
-         sc: npt.NDArray[np.float64], active: npt.NDArray[np.bool_],
-         free: npt.NDArray[np.int64], stats: npt.NDArray[np.float64]) -> None:
-    """One classical Runge-Kutta step of length h from s (k1 = f(s) given) into out."""
-    for stage in range(3):
-        c = 0.5 * h if stage < 2 else h
-        prev = k1 if stage == 0 else k[stage - 1]
+         tmp: npt.NDArray[np.float64], tau: npt.NDArray[np.float64],
+         aux: npt.NDArray[np.float64], sc: npt.NDArray[np.float64],
+         active: npt.NDArray[np.bool_], iw: npt.NDArray[np.int64],
+         stats: npt.NDArray[np.float64]) -> None:
+    """One classical Runge-Kutta step of length h from s (k[0] = f(s) given; stages into k[1:4])
+    into out."""
+    for stage in range(1, 4):
+        c = 0.5 * h if stage < 3 else h
         for j in range(_N_STATE):
-            tmp[j] = s[j] + c * prev[j]
-        _rhs(tmp, legs, geo, par, k[stage], tau, aux, sc, active, free, True)
+            tmp[j] = s[j] + c * k[stage - 1, j]
+        _rhs(tmp, legs, geo, par, k, stage, tau, aux, sc, active, iw, True)
     for j in range(_N_STATE):
-        out[j] = s[j] + h / 6.0 * (k1[j] + 2.0 * k[0, j] + 2.0 * k[1, j] + k[2, j])
+        out[j] = s[j] + h / 6.0 * (k[0, j] + 2.0 * k[1, j] + 2.0 * k[2, j] + k[3, j])
     stats[_O_RHS] += 3.0
 
 
@@ -516,7 +532,7 @@ def _trial_step(s: npt.NDArray[np.float64], h: float, k: npt.NDArray[np.float64]
                 par: npt.NDArray[np.float64], out: npt.NDArray[np.float64],
                 tmp: npt.NDArray[np.float64], tau: npt.NDArray[np.float64],
                 aux: npt.NDArray[np.float64], sc: npt.NDArray[np.float64],
-                active: npt.NDArray[np.bool_], free: npt.NDArray[np.int64],
+                active: npt.NDArray[np.bool_], iw: npt.NDArray[np.int64],
                 scale: npt.NDArray[np.float64], stats: npt.NDArray[np.float64]) -> float:
     """One embedded Runge-Kutta step (_TABLEAU) of length h from s (k[0] = f(s) given) into out.
 
@@ -531,8 +547,9 @@ def _trial_step(s: npt.NDArray[np.float64], h: float, k: npt.NDArray[np.float64]
                 acc += _TABLEAU[stage, i] * k[i, j]
             tmp[j] = s[j] + h * acc
         if stage == n - 1:
-            out[:] = tmp
-        _rhs(tmp, legs, geo, par, k[stage], tau, aux, sc, active, free, False)
+            for j in range(_N_STATE):
+                out[j] = tmp[j]
+        _rhs(tmp, legs, geo, par, k, stage, tau, aux, sc, active, iw, False)
         stats[_O_RHS] += 1.0
     err = 0.0
     for j in range(_N_STATE):
@@ -750,16 +767,16 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
             if not _leg_touchdown(i, s, legs, geo, par):
                 _add_event(events, out, _EV_LIFTOFF, t, i)
     # Stance.
-    k = np.empty((_TABLEAU.shape[0], _N_STATE))
+    k = np.empty((_K_ROWS, _N_STATE))
     tmp = np.empty(_N_STATE)
     s_new = np.empty(_N_STATE)
     s_try = np.empty(_N_STATE)
     tau = np.zeros(3)
     aux = np.zeros(_N_AUX)
-    sc = np.zeros((3, 21))
+    sc = np.zeros((3, _N_SC))
     active = np.zeros(3, dtype=np.bool_)
-    free = np.zeros(9, dtype=np.int64)  # least-squares scratch, its active set, bound sources
-    free[3] = NO_WARM_START
+    iw = np.zeros((3, 3), dtype=np.int64)  # least-squares scratch, its active set, sources
+    iw[IW_STATUS, 0] = NO_WARM_START
     g_old = np.empty(_N_GUARDS)
     g_full = np.empty(_N_GUARDS)
     g_try = np.empty(_N_GUARDS)
@@ -783,7 +800,7 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
     switched = False  # the last step ended at an active-set switch
     while True:
         if not fresh:
-            _rhs(s, legs, geo, par, k[0], tau, aux, sc, active, free, select or not adaptive)
+            _rhs(s, legs, geo, par, k, 0, tau, aux, sc, active, iw, select or not adaptive)
             select = False
             out[_O_RHS] += 1.0
             worst = min(aux[_AUX_MARGIN], aux[_AUX_MARGIN + 1], aux[_AUX_MARGIN + 2])
@@ -791,7 +808,7 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
                 # The set chosen ahead of a switch is already wrong here (after a switch: by
                 # more than the switch's location leaves; a cluster of switches within the
                 # look-ahead): choose it here, before the state's torques are used.
-                _rhs(s, legs, geo, par, k[0], tau, aux, sc, active, free, True)
+                _rhs(s, legs, geo, par, k, 0, tau, aux, sc, active, iw, True)
                 out[_O_RHS] += 1.0
         if record:
             _record_stance(rec, out, t, s, legs, geo, par, tau, aux)
@@ -855,20 +872,20 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
         fresh = False
         switched = False
         if not adaptive:
-            _rk4(s, h, k[0], legs, geo, par, s_new, k[1:], tmp, tau, aux, sc, active, free, out)
+            _rk4(s, h, k, legs, geo, par, s_new, tmp, tau, aux, sc, active, iw, out)
             h_try = h_next = h
         else:
             # A step over the tolerance is redone with h err^(-1/3), which tends to h as err
             # tends to 1 (a redo does not jump); the last redo is kept whatever its error.
             h_try = h
-            err = _trial_step(s, h, k, legs, geo, par, s_new, tmp, tau, aux, sc, active, free,
+            err = _trial_step(s, h, k, legs, geo, par, s_new, tmp, tau, aux, sc, active, iw,
                               scale, out)
             for _ in range(_MAX_REDOS):
                 if err <= 1.0 or h < h_min:
                     break
                 h *= max(0.2, err ** (-1.0 / _ERROR_ORDER)) if err == err else 0.2
                 err = _trial_step(s, h, k, legs, geo, par, s_new, tmp, tau, aux, sc, active,
-                                  free, scale, out)
+                                  iw, scale, out)
             if not (err == err and h >= h_min):
                 out[_O_T_FAIL] = t
                 return _INTEGRATION
@@ -906,11 +923,11 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
                 if adaptive:
                     _dense(s, s_new, k[0], k[_TABLEAU.shape[0] - 1], h, mid, s_try)
                     if switching:  # the margins need the right-hand side (into tmp, unused)
-                        _rhs(s_try, legs, geo, par, tmp, tau, aux, sc, active, free, False)
+                        _rhs(s_try, legs, geo, par, k, _K_SCRATCH, tau, aux, sc, active, iw,
+                             False)
                         out[_O_RHS] += 1.0
                 else:
-                    _rk4(s, mid, k[0], legs, geo, par, s_try, k[1:], tmp, tau, aux, sc, active,
-                         free, out)
+                    _rk4(s, mid, k, legs, geo, par, s_try, tmp, tau, aux, sc, active, iw, out)
                 _guards(s_try, legs, geo, par, g_try)
                 if switching:
                     g_try[_G_SWITCH:] = aux[_AUX_MARGIN:_AUX_MARGIN + 3]
@@ -1010,7 +1027,7 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
         if status == _OK and flips and not select:
             # An active-set switch: at it both sets solve the problem, so the new set is the
             # exact solve's a little ahead; a cone closed if no torque keeps its toe in it there.
-            _rhs(ahead, legs, geo, par, tmp, tau, aux, sc, active, free, True)
+            _rhs(ahead, legs, geo, par, k, _K_SCRATCH, tau, aux, sc, active, iw, True)
             out[_O_RHS] += 1.0
             switched = True
             if aux[_AUX_SLIP] != 0.0:
@@ -1018,7 +1035,7 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
         if status != _OK:
             out[_O_T_FAIL] = t
             if record:
-                _rhs(s, legs, geo, par, k[0], tau, aux, sc, active, free, True)
+                _rhs(s, legs, geo, par, k, 0, tau, aux, sc, active, iw, True)
                 _record_stance(rec, out, t, s, legs, geo, par, tau, aux)
             return status
     # Flight to the next apex.
