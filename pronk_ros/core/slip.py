@@ -12,7 +12,7 @@ integration itself (~1e-12 relative), without a separate interpolant.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -424,6 +424,20 @@ def next_apex_kernel(height: float, speed: float, angle: float, r_td: float, r_l
     return out[_Z_APEX], out[_YD_APEX], _OK
 
 
+@njit(**_JIT)
+def _stride_outputs(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: float,
+                    tau: float, proportional: bool, m: float, k_leg: float, b: float, g: float,
+                    l0: float) -> tuple[int, tuple[float, ...]]:
+    """`_stride_kernel` at STANCE_RTOL without records: (status, its output vector as a tuple of
+    floats), which costs less from Python than passing an output array and listing it."""
+    out = np.empty(_N_OUT)
+    status = _stride_kernel(z_a, yd_a, theta, r_td, r_lo, tau, proportional, m, k_leg, b, g, l0,
+                            STANCE_RTOL, out, np.empty((0, _N_REC_COLS)), False)
+    return status, (out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7], out[8],
+                    out[9], out[10], out[11], out[12], out[13], out[14], out[15], out[16],
+                    out[17], out[18], out[19])  # _N_OUT values
+
+
 def model_vector(params: SlipParams,
                  torque_law: TorqueLaw = "constant") -> npt.NDArray[np.float64]:
     """The parameter vector of `next_apex_kernel` for commands of the given torque law."""
@@ -455,7 +469,7 @@ class SlipStrideResult(StrideResult):
     objects as built eagerly; everything else is a `StrideResult`'s."""
 
     #: The kernel's output (layout _T_TD ... _RECORDS), status, the stride's apex and inputs.
-    _kernel: tuple[list[float], int, Apex, Command, SlipParams]
+    _kernel: tuple[Sequence[float], int, Apex, Command, SlipParams]
 
     @_FromKernel
     def events(self) -> tuple[GaitEvent, ...]:
@@ -521,17 +535,24 @@ def simulate_stride(apex: Apex, command: Command, params: SlipParams, *,
     Er & Ankarali, "Adaptive control of underactuated planar pronking hexapod", section
     "Model Dynamics and Control", stance equations; physics.md B.2 (B1)-(B2), B.3, D.1.
     """
-    out = np.empty(_N_OUT)
-    rec = (np.empty((_RECORD_SUBSTEPS * _MAX_STEPS + 2, _N_REC_COLS)) if trajectory
-           else _NO_RECORDS)
-    status = _stride_kernel(apex.height, apex.speed, command.angle, command.r_td,
-                            command.r_lo, command.torque, command.torque_law == "proportional",
-                            params.mass, params.stiffness,
-                            params.damping, params.gravity, params.rest_length, STANCE_RTOL,
-                            out, rec, trajectory)
+    o: Sequence[float]
+    if trajectory:
+        out = np.empty(_N_OUT)
+        rec = np.empty((_RECORD_SUBSTEPS * _MAX_STEPS + 2, _N_REC_COLS))
+        status = _stride_kernel(apex.height, apex.speed, command.angle, command.r_td,
+                                command.r_lo, command.torque,
+                                command.torque_law == "proportional", params.mass,
+                                params.stiffness, params.damping, params.gravity,
+                                params.rest_length, STANCE_RTOL, out, rec, True)
+        o = out.tolist()
+    else:
+        status, o = _stride_outputs(apex.height, apex.speed, command.angle, command.r_td,
+                                    command.r_lo, command.torque,
+                                    command.torque_law == "proportional", params.mass,
+                                    params.stiffness, params.damping, params.gravity,
+                                    params.rest_length)
     # Built here once, without validation: the kernel's outputs are finite floats when it
     # returns _OK (the apex height then positive).
-    o = out.tolist()
     next_apex = None
     if status == _OK:
         next_apex = _NEW(Apex)
@@ -562,7 +583,7 @@ _NEW, _SET = object.__new__, object.__setattr__
 
 
 def _diagnostics(apex: Apex, command: Command, params: SlipParams,
-                 out: list[float]) -> dict[str, float]:
+                 out: Sequence[float]) -> dict[str, float]:
     (t_td, t_b, t_lo, t_apex, _, _, zd_td, r_b, psi_b, psi_lo, rd_lo, psid_lo, yd_lo, zd_lo,
      _, _, _, dissipated, steps, _) = out  # the output layout (_T_TD ... _RECORDS)
     diagnostics = {"touchdown_time": t_td, "touchdown_z_dot": zd_td, "steps": steps}
@@ -597,7 +618,7 @@ def _diagnostics(apex: Apex, command: Command, params: SlipParams,
 
 
 def _trajectory(apex: Apex, command: Command, params: SlipParams,
-                out: list[float], rec: npt.NDArray[np.float64], sample_period: float,
+                out: Sequence[float], rec: npt.NDArray[np.float64], sample_period: float,
                 ) -> Trajectory:
     """Samples of the stride: ballistic flight in closed form, stance by cubic Hermite
     interpolation between the integrator's accepted steps (each carries state and derivative).
