@@ -192,6 +192,12 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
         err_at_ours = max(_relative_error(x, r) for x, r in zip(at_ours, reference, strict=True))
         if err_at_ours <= err_ours:
             break
+    tightest = [baseline_stride(a, c, params, rtol=MATCHED_RTOLS[-1]) for a, c in strides]
+    err_tightest = max(_relative_error(x, r) if x is not None else math.inf
+                       for x, r in zip(tightest, reference, strict=True))
+    print(f"    baseline DOP853 rtol {MATCHED_RTOLS[-1]:g} (the tightest tried) "
+          f"{err_tightest:.2e}" + ("  (ours is less accurate)" if err_ours > err_tightest
+                                  else ""))
     model = slip.model_vector(params)
     matched = [_kernel_at(a, c, params, BASELINE_RTOL) for a, c in strides]
     err_matched = max(max(abs(m[0] / r.height - 1.0), abs(m[1] / r.speed - 1.0))
@@ -221,6 +227,7 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
     figures.update(slip_stride_us=per["slip"] * 1e6, slip_kernel_us=per["kernel"] * 1e6,
                    slip_baseline_us=per["baseline"] * 1e6, slip_error=err_ours,
                    slip_baseline_error=err_base, slip_speedup=ratio,
+                   slip_baseline_tightest_error=err_tightest,
                    slip_kernel_at_baseline_rtol_us=per["matched"] * 1e6,
                    slip_kernel_at_baseline_rtol_error=err_matched,
                    slip_baseline_at_our_accuracy_rtol=matched_rtol,
