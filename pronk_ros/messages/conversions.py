@@ -8,7 +8,6 @@ bad as NaN.
 
 from __future__ import annotations
 
-import array
 import math
 from collections.abc import Sequence
 
@@ -19,7 +18,6 @@ from pronk_msgs.msg import (
     BodyState,
     BodyStateBatch,
     GaitEvent,
-    GaitEventBatch,
     LegCommand,
     StiffnessEstimate,
 )
@@ -31,6 +29,7 @@ from pronk_ros.core.sampling import BodySamples
 from pronk_ros.core.states import STIFFNESS_RANGE, Apex, Command, FailureKind
 from pronk_ros.core.states import GaitEvent as CoreGaitEvent
 from pronk_ros.core.stiffness_adapter import PredictionSensitivity, StiffnessUpdate
+from pronk_ros.messages.cdr import CdrWriter, stamp_parts
 
 FRAME_ID = "world"
 EVENT_KINDS = {"touchdown": GaitEvent.TOUCHDOWN, "bottom": GaitEvent.BOTTOM,
@@ -164,12 +163,25 @@ def gait_event_msg(event: CoreGaitEvent, stride: int,
                     time_msg(event.time))
 
 
-def gait_event_batch_msg(events: Sequence[CoreGaitEvent], stride: int,
-                         failure: FailureKind | None = None) -> GaitEventBatch:
-    """The events of stride ``stride`` in one GaitEventBatch, stamped with the first one."""
-    messages = [gait_event_msg(event, stride, failure) for event in events]
-    return _stamped(GaitEventBatch(stride=stride, events=messages),
-                    messages[0].header.stamp if messages else time_msg(0.0))
+def gait_event_batch_cdr(events: Sequence[CoreGaitEvent], stride: int,
+                         failure: FailureKind | None = None) -> bytes:
+    """The events of stride ``stride`` as one serialized GaitEventBatch (each event as
+    `gait_event_msg` makes it), stamped with the first one."""
+    sec, nanosec = stamp_parts(np.array([event.time for event in events], dtype=float))
+    cdr = CdrWriter()
+    cdr.stamp(*((int(sec[0]), int(nanosec[0])) if len(events) else (0, 0)))
+    cdr.string(FRAME_ID)
+    cdr.u32(stride)
+    cdr.u32(len(events))
+    for event, event_sec, event_nanosec in zip(events, sec.tolist(), nanosec.tolist(),
+                                               strict=True):
+        cdr.stamp(event_sec, event_nanosec)
+        cdr.string(FRAME_ID)
+        cdr.byte(EVENT_KINDS[event.kind])
+        cdr.u32(stride)
+        cdr.byte(-1 if event.leg is None else event.leg)
+        cdr.string(failure.value if event.kind == "fall" and failure is not None else "")
+    return bytes(cdr.data)
 
 
 def fall_from_msg(message: GaitEvent) -> str | None:
@@ -192,22 +204,24 @@ def body_state_msgs(samples: BodySamples, stride: int) -> list[BodyState]:
             for i in range(len(samples))]
 
 
-def body_state_batch_msg(samples: BodySamples, stride: int) -> BodyStateBatch:
-    """The samples of stride ``stride`` in one BodyStateBatch, stamped with the first one."""
-    n, legs = samples.leg_length.shape
-
-    def doubles(values: np.ndarray) -> array.array:
-        return array.array("d", np.ascontiguousarray(values, dtype="<f8").tobytes())
-
-    stamps = [time_msg(t) for t in samples.time.tolist()]
-    return _stamped(BodyStateBatch(
-        stride=stride, legs=legs, stamps=stamps, y=doubles(samples.y), z=doubles(samples.z),
-        pitch=doubles(samples.pitch), y_dot=doubles(samples.y_dot),
-        z_dot=doubles(samples.z_dot), pitch_rate=doubles(samples.pitch_rate),
-        phase=array.array("B", samples.phase.astype(np.uint8).tobytes()),
-        leg_length=doubles(samples.leg_length), hip_torque=doubles(samples.hip_torque),
-        leg_in_contact=samples.leg_in_contact.reshape(-1).tolist()),
-        stamps[0] if stamps else time_msg(0.0))
+def body_state_batch_cdr(samples: BodySamples, stride: int) -> bytes:
+    """The samples of stride ``stride`` as one serialized BodyStateBatch, stamped with the
+    first one."""
+    sec, nanosec = stamp_parts(samples.time)
+    cdr = CdrWriter()
+    cdr.stamp(*((int(sec[0]), int(nanosec[0])) if len(samples) else (0, 0)))
+    cdr.string(FRAME_ID)
+    cdr.u32(stride)
+    cdr.u32(samples.leg_length.shape[1])
+    cdr.stamps(sec, nanosec)
+    for values in (samples.y, samples.z, samples.pitch, samples.y_dot, samples.z_dot,
+                   samples.pitch_rate):
+        cdr.doubles(values)
+    cdr.octets(samples.phase)
+    cdr.doubles(samples.leg_length)
+    cdr.doubles(samples.hip_torque)
+    cdr.octets(samples.leg_in_contact)
+    return bytes(cdr.data)
 
 
 def body_samples_from_batch(message: BodyStateBatch) -> BodySamples:

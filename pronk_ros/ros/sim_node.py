@@ -62,10 +62,10 @@ from pronk_ros.core.scenario import PLANTS
 from pronk_ros.core.states import Apex, Command, StrideResult
 from pronk_ros.messages.conversions import (
     apex_msg,
-    body_state_batch_msg,
+    body_state_batch_cdr,
     body_state_msgs,
     command_answer_from_msg,
-    gait_event_batch_msg,
+    gait_event_batch_cdr,
     gait_event_msg,
     time_msg,
 )
@@ -466,7 +466,7 @@ class SimNode(SuiteNode):
         apex is out)."""
         stride = self.stride
         return lambda: self.event_batch_pub.publish(
-            gait_event_batch_msg(result.events, stride, result.failure))
+            gait_event_batch_cdr(result.events, stride, result.failure))
 
     def enqueue_samples(self, samples: BodySamples, views: list | None = None) -> None:
         """Realtime: a BodyState (and the robot view's markers and TF) per sample."""
@@ -492,7 +492,7 @@ class SimNode(SuiteNode):
         def publish() -> None:
             samples = resample(result.trajectory, result.events, times)
             if self.batch_pub.get_subscription_count():
-                self.batch_pub.publish(body_state_batch_msg(samples, stride))
+                self.batch_pub.publish(body_state_batch_cdr(samples, stride))
             if self.view and any(p.get_subscription_count() for p in self.view.publishers[:2]):
                 view = self.view.stride_messages(samples, stride, result, command)
                 if view:
