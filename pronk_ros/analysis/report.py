@@ -7,7 +7,7 @@ Every verdict is computed from the results (no hand-written numbers): a claim is
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +53,20 @@ CONTACT_LINES = {
 }
 
 
+#: How a claim names each lifted constraint (`core.experiments.LIFTS`).
+LIFT_NAMES = {
+    "torque": "hip-torque limit doubled",
+    "friction": f"cones opened to mu = {LIFTED_FRICTION:g} (legs unilateral)",
+    "friction+unilateral": "bilateral (legs may pull, no cones)",
+}
+#: Every unmet Slimpod claim says what binds: the evidence of those measured contains the mark,
+#: the others end with the note.
+BINDING_MARK = "bind"
+NOT_MEASURED = "; the binding constraint is not measured for this experiment"
+#: A lift binds when it lowers a steady-state norm by more than this [-] (or avoids a fall).
+BINDING_CHANGE = 1e-4
+
+
 def input_set_lines(settings: ExperimentSettings, plants: tuple[str, ...]) -> str:
     """Which gait-level inputs each plant's runs used, and the Slimpod's contact."""
     lines = " ".join(f"{plant}: {INPUT_SET_LINES[settings.inputs_of(plant)]}"
@@ -83,6 +97,23 @@ def _norm(value: float) -> str:
 
 def _radius(value: float) -> str:
     return "none" if not math.isfinite(value) else f"{value:.3f}"
+
+
+def _fixed_point(summary: RunSummary, radius: float) -> str:
+    """Whether the run reached a fixed point (the spread test), and if not, whether one exists
+    (the fixed-point search behind ``radius``)."""
+    if summary.fixed_point:
+        return "yes"
+    if summary.fell:
+        return "fell"
+    if math.isfinite(radius):
+        return f"not settled in {summary.strides} strides (one exists)"
+    return "none found"
+
+
+def _no_fixed_point(summary: RunSummary, radius: float) -> bool:
+    """Neither reached by the run nor found by the search (a slow loop is not counted)."""
+    return not summary.fixed_point and not math.isfinite(radius)
 
 
 def _errors(summary: RunSummary) -> str:
@@ -175,14 +206,15 @@ def _scenario_claims(label: str, c: ScenarioComparison, window: int) -> list[Cla
                             _verdict(not ad.fell and abs(ad.error_height) < 0.02),
                             f"{compare} (threshold: adaptive |e_z| < 2.0 %)"))
         long = c.non_adaptive_endurance
-        unstable = c.radius_non_adaptive > 1.0 or not long.fixed_point
+        unstable = c.radius_non_adaptive > 1.0 or _no_fixed_point(long, c.radius_non_adaptive)
         claims.append(Claim(
             label, plant, "non-adaptive: unstable, the robot eventually turns over",
             _verdict(long.fell, unstable),
             (f"fell: {long.failure} after {long.strides} strides" if long.fell else
              f"no fall in {long.strides} strides; non-adaptive |lambda|_max = "
-             f"{_radius(c.radius_non_adaptive)}; reached a fixed point: {long.fixed_point} "
-             f"(apex spread over the last {window} apexes {long.spread:.1e})")
+             f"{_radius(c.radius_non_adaptive)}; reached a fixed point: "
+             f"{_fixed_point(long, c.radius_non_adaptive)} (apex spread over the last "
+             f"{window} apexes {long.spread:.1e})")
             + " (threshold: a fall; partly: |lambda|_max > 1 or no fixed point)"))
     elif label in ("d-1", "s2d-2"):
         statement = ("stiffness adaptation alone restores tracking" if label == "d-1" else
@@ -198,15 +230,16 @@ def _scenario_claims(label: str, c: ScenarioComparison, window: int) -> list[Cla
                      + (", and a smaller prediction error)" if label == "s2d-2" else ")"))
         claims.append(Claim(label, plant, statement, _verdict(ok), evidence))
     elif label in ("bc", "bc+"):
-        unstable = non.fell or c.radius_non_adaptive > 1.0 or not non.fixed_point
+        unstable = (non.fell or c.radius_non_adaptive > 1.0
+                    or _no_fixed_point(non, c.radius_non_adaptive))
         claims.append(Claim(label, plant,
                             "non-adaptive: states drastically affected, unstable",
                             _verdict(unstable and (non.fell or non.weighted_error > 0.05),
                                      unstable),
                             f"{compare}; non-adaptive |lambda|_max = "
-                            f"{_radius(c.radius_non_adaptive)}, fixed point: "
-                            f"{non.fixed_point} (threshold: fell, or |lambda|_max > 1 or no "
-                            f"fixed point with norm > 5 %)"))
+                            f"{_radius(c.radius_non_adaptive)}, fixed point reached: "
+                            f"{_fixed_point(non, c.radius_non_adaptive)} (threshold: fell, or "
+                            f"|lambda|_max > 1 or no fixed point with norm > 5 %)"))
         stable = not ad.fell and c.radius_adaptive < 1.0
         claims.append(Claim(label, plant, "adaptive: compensates and stabilises to some extent",
                             _verdict(better and stable, better),
@@ -333,8 +366,9 @@ def _grid_claims(results: PlantResults, names: tuple[str, ...]) -> list[Claim]:
                             "the closed loop has fixed points throughout the Table 2 region",
                             _verdict(found == total, found > 0),
                             f"adaptive fixed points found at {found} of {total} targets; "
-                            f"|alpha*| <= {np.degrees(np.nanmax(np.abs(grid.pitch))):.2f} deg "
-                            f"(threshold: a fixed point at every target; partly: at some)"))
+                            f"|alpha*| <= {np.degrees(np.nanmax(np.abs(grid.pitch))):.2f} deg"
+                            f"{_binding_counts(grid, only_missing=True)} (threshold: a fixed "
+                            f"point at every target; partly: at some)"))
     if "eigval" in names:
         stable = int((grid.radius < 1.0).sum())
         finite = grid.radius[np.isfinite(grid.radius)]
@@ -368,12 +402,16 @@ def _bindings(grid: FixedPointGrid) -> dict[tuple[int, int], str]:
             if not r < 1.0}
 
 
-def _binding_counts(grid: FixedPointGrid) -> str:
-    names = list(_bindings(grid).values())
+def _binding_counts(grid: FixedPointGrid, only_missing: bool = False) -> str:
+    """How often each constraint binds where the loop is not stable (``only_missing``: where
+    no adaptive fixed point was found)."""
+    names = [name for (i, j), name in _bindings(grid).items()
+             if not only_missing or not np.isfinite(grid.height[i, j])]
     if not names:
         return ""
     counts = ", ".join(f"{name} at {names.count(name)}" for name in sorted(set(names)))
-    return (f"; binding constraint where it is not stable (the one whose lifting makes it "
+    where = "none was found" if only_missing else "it is not stable"
+    return (f"; binding constraint where {where} (the one whose lifting makes it "
             f"stable): {counts}")
 
 
@@ -449,11 +487,59 @@ def _our_claims(results: PlantResults) -> list[Claim]:
     return claims
 
 
+def _lifted_norms(pair: tuple[RunSummary, RunSummary]) -> str:
+    return " -> ".join("falls" if s.fell else _norm(s.weighted_error) for s in pair)
+
+
+def _lowering(lifted: RunSummary, default: RunSummary) -> float:
+    """How much a lift lowers a run's norm [-] (a fall that the lift avoids: infinitely)."""
+    if lifted.fell:
+        return -math.inf if not default.fell else 0.0
+    return math.inf if default.fell else default.weighted_error - lifted.weighted_error
+
+
+def _binding_note(claim: Claim, c: ScenarioComparison,
+                  lifts: dict[str, tuple[RunSummary, RunSummary]], window: int) -> str:
+    """What binds in the claim's run (non-adaptive for a claim about it, else adaptive): the
+    lift that lowers its norm most, by more than `BINDING_CHANGE`; with every lift's norms and
+    the adaptive stance fractions on the torque limit and on a cone bound."""
+    index = 0 if claim.statement.startswith("non-adaptive") else 1
+    default = (c.non_adaptive, c.adaptive)
+    gains = {lift: _lowering(pair[index], default[index]) for lift, pair in lifts.items()}
+    single = [lift for lift in LIFTS[:2] if gains.get(lift, 0.0) > BINDING_CHANGE]
+    both = [lift for lift in LIFTS[2:] if gains.get(lift, 0.0) > BINDING_CHANGE]
+    run = ("non-adaptive", "adaptive")[index]
+    found = max(single, key=lambda lift: gains[lift]) if single else (both or [""])[0]
+    binding = (f"{found} (the lift that lowers the {run} norm most, torque or friction alone "
+               f"first)" if found else f"no single constraint (no lift lowers the {run} norm)")
+    numbers = "; ".join(f"{LIFT_NAMES[lift]} {_lifted_norms(pair)}"
+                        for lift, pair in lifts.items())
+    tail = c.adaptive_run.records[-window:]
+    saturation, cone = (100.0 * float(np.mean([r.result.diagnostics.get(name, 0.0)
+                                               for r in tail]))
+                        for name in ("torque_saturation", "friction_bound"))
+    limit = c.scenario.slimpod_params().torque_limit
+    return (f"; binds: {binding}; norm non-adaptive -> adaptive over {c.scenario.strides} "
+            f"strides as run {_lifted_norms(default)}, with one constraint lifted: {numbers}; "
+            f"adaptive stance, last {window} strides: a hip torque at its {limit:g} N m limit "
+            f"{saturation:.0f} %, on a cone bound {cone:.0f} %")
+
+
+def _with_binding(claim: Claim, c: ScenarioComparison,
+                  lifts: dict[str, tuple[RunSummary, RunSummary]], window: int) -> Claim:
+    if claim.verdict == REPRODUCED or not lifts:
+        return claim
+    return replace(claim, evidence=claim.evidence + _binding_note(claim, c, lifts, window))
+
+
 def plant_claims(results: PlantResults, names: tuple[str, ...], window: int = 10) -> list[Claim]:
-    """Every checkable claim of the experiments computed for one plant, in report order."""
+    """Every checkable claim of the experiments computed for one plant, in report order; on
+    the Slimpod an unmet scenario claim names the constraint that binds (`_binding_note`)."""
     claims: list[Claim] = []
     for label, comparison in results.comparisons.items():
-        claims += _scenario_claims(label, comparison, window)
+        lifts = results.lifts.get(label, {})
+        claims += [_with_binding(claim, comparison, lifts, window)
+                   for claim in _scenario_claims(label, comparison, window)]
     if results.deviation:
         claims += _deviation_claims(results)
     if results.adaptive_deviation:
@@ -461,13 +547,17 @@ def plant_claims(results: PlantResults, names: tuple[str, ...], window: int = 10
     claims += _grid_claims(results, names)
     claims += _gain_claims(results)
     claims += _our_claims(results)
+    if results.plant == "slimpod":
+        claims = [claim if claim.verdict == REPRODUCED or BINDING_MARK in claim.evidence
+                  else replace(claim, evidence=claim.evidence + NOT_MEASURED)
+                  for claim in claims]
     order = list(EXPERIMENTS)
     return sorted(claims, key=lambda claim: order.index(claim.experiment))
 
 
 def _scenario_table(suite: SuiteResults) -> list[str]:
     lines = ["| experiment | plant | non-adaptive (e_z, e_y_dot) -> norm | adaptive | "
-             "settled at stride (non / ad) | fixed point (non / ad) | "
+             "settled at stride (non / ad) | fixed point reached (non / ad) | "
              f"fell within {suite.settings.endurance_strides} strides (non / ad) | "
              "\\|lambda\\|_max (non / ad) | k_hat / k at the end |",
              "|---|---|---|---|---|---|---|---|---|"]
@@ -479,8 +569,9 @@ def _scenario_table(suite: SuiteResults) -> list[str]:
             non, ad = c.non_adaptive, c.adaptive
             lines.append(
                 f"| {name} | {plant} | {_errors(non)} | {_errors(ad)} | "
-                f"{_settled(non)} / {_settled(ad)} | {_yes(non.fixed_point)} / "
-                f"{_yes(ad.fixed_point)} | {_fell(c.non_adaptive_endurance)} / "
+                f"{_settled(non)} / {_settled(ad)} | "
+                f"{_fixed_point(non, c.radius_non_adaptive)} / "
+                f"{_fixed_point(ad, c.radius_adaptive)} | {_fell(c.non_adaptive_endurance)} / "
                 f"{_fell(c.adaptive_endurance)} | "
                 f"{_radius(c.radius_non_adaptive)} / {_radius(c.radius_adaptive)} | "
                 f"{ad.final_stiffness / ad.true_stiffness:.3f} |")
@@ -493,10 +584,6 @@ def _settled(summary: RunSummary) -> str:
 
 def _fell(summary: RunSummary) -> str:
     return f"{summary.failure} at stride {summary.strides}" if summary.fell else "no"
-
-
-def _yes(flag: bool) -> str:
-    return "yes" if flag else "no"
 
 
 def _claims_table(claims: list[Claim]) -> list[str]:
@@ -594,7 +681,10 @@ def report_markdown(suite: SuiteResults, *, command: str = "") -> str:
               f"Steady state = mean of the last {s.window} apexes; errors relative to the "
               f"target X*; norm = hypot(e_z, e_y_dot). A run reaches a fixed point when the "
               f"peak-to-peak spread of z/z*, y_dot/y_dot* and pitch [rad] over its last "
-              f"{s.window} apexes is below {s.tolerance:g}; it has settled from the first "
+              f"{s.window} apexes is below {s.tolerance:g} ('not settled in N strides (one "
+              f"exists)': the spread is larger but the fixed-point search behind "
+              f"|lambda|_max finds one: a slowly converging or an unstable loop; 'none "
+              f"found': no fixed point); it has settled from the first "
               f"stride after which every apex stays within {100 * s.band:g} % of the steady "
               f"state. |lambda|_max: the numerically linearised closed-loop return map "
               f"(state z, y_dot, k_hat, plus pitch and pitch rate on the Slimpod) at its fixed "

@@ -16,6 +16,7 @@ from pronk_ros.core.experiments import (
     ExperimentSettings,
     FixedPointGrid,
     GainStiffnessGrid,
+    RunSummary,
     ScenarioComparison,
     StepResponse,
 )
@@ -43,7 +44,9 @@ EXPERIMENTS: dict[str, str] = {
 
 @dataclass(frozen=True)
 class PlantResults:
-    """Everything computed for one plant; absent experiments are empty or None."""
+    """Everything computed for one plant; absent experiments are empty or None. ``lifts``:
+    per seed scenario, its (non-adaptive, adaptive) runs with one constraint lifted
+    (`core.experiments.constraint_lifts`; Slimpod only)."""
 
     plant: str
     comparisons: dict[str, ScenarioComparison] = field(default_factory=dict)
@@ -56,6 +59,7 @@ class PlantResults:
     studies: dict[str, Path] = field(default_factory=dict)
     figures: dict[str, Path] = field(default_factory=dict)
     files: dict[str, Path] = field(default_factory=dict)
+    lifts: dict[str, dict[str, tuple[RunSummary, RunSummary]]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

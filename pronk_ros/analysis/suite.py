@@ -33,6 +33,7 @@ from pronk_ros.core.experiments import (
     ExperimentSettings,
     Mapper,
     ScenarioComparison,
+    constraint_lifts,
     deviation_sweeps,
     drift_tracking,
     fixed_point_grid,
@@ -137,6 +138,8 @@ def _plant_results(plant: str, names: tuple[str, ...], settings: ExperimentSetti
     labels = [name for name in names if name in SCENARIO_EXPERIMENTS]
     comparisons = {c.label: c for c in scenario_comparisons(
         labels, plant, settings=settings, mapper=mapper("scenarios"))}
+    lifts = constraint_lifts([c for label, c in comparisons.items() if label in PAPER_SCENARIOS],
+                             settings=settings, mapper=mapper("constraint lifts"))
     drift = drift_tracking(comparisons["drift"]) if "drift" in comparisons else None
     payload = step_response(comparisons["payload"]) if "payload" in comparisons else None
     deviation = (deviation_sweeps(base, adaptive=False, settings=settings, mapper=mapper("dev"))
@@ -154,7 +157,7 @@ def _plant_results(plant: str, names: tuple[str, ...], settings: ExperimentSetti
                for name in names
                if name in STUDIES and (plant == "slimpod" or name not in SLIMPOD_STUDIES)}
     return PlantResults(plant, comparisons, deviation, adaptive_deviation, grid, gains, drift,
-                        payload, studies)
+                        payload, studies, lifts=lifts)
 
 
 #: A figure to draw: a function of `figures`, its arguments and keyword arguments.

@@ -537,6 +537,34 @@ def lifted(scenario: Scenario, lift: str) -> Scenario | None:
     raise InvalidParameterError(f"unknown constraint {lift!r}; known: {LIFTS}")
 
 
+def _lift_task(task: tuple[Scenario, str, ExperimentSettings]
+               ) -> tuple[RunSummary, RunSummary] | None:
+    scenario, lift, settings = task
+    changed = lifted(scenario, lift)
+    if changed is None:
+        return None
+    non, ad = (run_summary(run_closed_loop(changed, adaptive=mode), window=settings.window,
+                           tolerance=settings.tolerance, band=settings.band)
+               for mode in (False, True))
+    return non, ad
+
+
+def constraint_lifts(comparisons: Sequence[ScenarioComparison], *,
+                     settings: ExperimentSettings = ExperimentSettings(),
+                     mapper: Mapper = map) -> dict[str, dict[str, tuple[RunSummary, RunSummary]]]:
+    """Per comparison label, the (non-adaptive, adaptive) summaries of its scenario's runs (the
+    scenario's strides) with each constraint of `LIFTS` lifted in turn; a lift the plant does
+    not have is left out (SLIP: every one)."""
+    tasks = [(c.scenario, lift, settings) for c in comparisons for lift in LIFTS]
+    pairs = iter(list(mapper(_lift_task, tasks)))
+    out: dict[str, dict[str, tuple[RunSummary, RunSummary]]] = {}
+    for c in comparisons:
+        runs = {lift: pair for lift in LIFTS if (pair := next(pairs)) is not None}
+        if runs:
+            out[c.label] = runs
+    return out
+
+
 def _adaptive_radius(scenario: Scenario | None) -> float:
     return math.nan if scenario is None else spectral_radius(scenario, adaptive=True)
 

@@ -11,11 +11,25 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from pronk_ros.analysis.report import NOT_REPRODUCED, REPRODUCED, binding_table, plant_claims
-from pronk_ros.analysis.results import EXPERIMENTS, SuiteResults, experiment_names
+from pronk_ros.analysis.report import (
+    NOT_MEASURED,
+    NOT_REPRODUCED,
+    REPRODUCED,
+    binding_table,
+    plant_claims,
+)
+from pronk_ros.analysis.results import EXPERIMENTS, PlantResults, SuiteResults, experiment_names
 from pronk_ros.analysis.suite import json_ready, run_suite
 from pronk_ros.core.errors import InvalidParameterError
-from pronk_ros.core.experiments import ExperimentSettings, FixedPointGrid
+from pronk_ros.core.experiments import (
+    LIFTS,
+    ExperimentSettings,
+    FixedPointGrid,
+    ScenarioComparison,
+    compare_scenario,
+    constraint_lifts,
+    paper_scenario,
+)
 from pronk_ros.core.studies import StudySettings
 from pronk_ros.sweep.studies import SLIMPOD_STUDIES, STUDIES
 
@@ -30,6 +44,15 @@ def suite(tmp_path_factory: pytest.TempPathFactory) -> SuiteResults:
     return run_suite(EXPERIMENTS, tmp_path_factory.mktemp("results"), plants=("slip",),
                      settings=settings, study=study, quick=True,
                      command="pronk experiments all --quick")
+
+
+#: A short s-2 on the default Slimpod: k_hat still moving after 15 strides, fixed points exist.
+SHORT = ExperimentSettings(endurance_strides=15)
+
+
+@pytest.fixture(scope="module")
+def short_s2() -> ScenarioComparison:
+    return compare_scenario(paper_scenario("s-2"), "s-2", strides=15, settings=SHORT)
 
 
 def test_every_experiment_writes_a_png_and_json_or_a_sweep_file(suite: SuiteResults) -> None:
@@ -154,3 +177,60 @@ def test_binding_table_names_the_lift_that_stabilises_each_target() -> None:
     assert rows[0].endswith("| none | 0.800 | 0.400 | 0.500 | torque or friction | 10 % | 90 % |")
     assert rows[2].endswith("| none | none | none | 1.200 | none | 10 % | 90 % |")
     assert binding_table(replace(grid, lifted_radius=np.full((3, 1, 4), nan)), 10) == []
+
+
+def test_a_run_that_has_not_settled_is_not_called_fixed_point_free(
+        short_s2: ScenarioComparison) -> None:
+    from pronk_ros.analysis.report import _fixed_point
+
+    c = short_s2
+    assert not c.adaptive.fixed_point and c.adaptive.spread > SHORT.tolerance
+    assert c.radius_adaptive < 1.0  # the search finds a stable fixed point: a slow loop
+    assert _fixed_point(c.adaptive, c.radius_adaptive) == "not settled in 15 strides (one exists)"
+    assert _fixed_point(c.adaptive, math.nan) == "none found"
+    claims = {claim.statement: claim for claim in plant_claims(
+        PlantResults("slimpod", {"s-2": c}), ("s-2",))}
+    turnover = claims["non-adaptive: unstable, the robot eventually turns over"]
+    assert "reached a fixed point: not settled in 15 strides (one exists)" in turnover.evidence
+    assert turnover.verdict == NOT_REPRODUCED  # slow, with |lambda|_max < 1: not unstable
+    assert turnover.evidence.endswith(NOT_MEASURED)  # no lifts computed here
+
+
+def test_an_unmet_slimpod_claim_names_the_constraint_that_binds(
+        short_s2: ScenarioComparison) -> None:
+    lifts = constraint_lifts([short_s2], settings=SHORT)
+    assert list(lifts) == ["s-2"] and list(lifts["s-2"]) == list(LIFTS)
+    opened = lifts["s-2"]["friction"][1]
+    assert opened.weighted_error < short_s2.adaptive.weighted_error / 10  # friction binds
+    claims = {claim.statement: claim for claim in plant_claims(
+        PlantResults("slimpod", {"s-2": short_s2}, lifts=lifts), ("s-2",))}
+    small = claims["adaptive: much smaller error (|e_z| < 2 %)"]
+    assert small.verdict == NOT_REPRODUCED
+    assert "; binds: friction (the lift that lowers the adaptive norm most" in small.evidence
+    assert "cones opened to mu = 100 (legs unilateral) " in small.evidence
+    assert "on a cone bound" in small.evidence and NOT_MEASURED not in small.evidence
+    met = claims["non-adaptive: large steady-state error (e_z > 10 %)"]
+    assert met.verdict == REPRODUCED and "binds" not in met.evidence
+
+
+def test_slip_has_no_constraint_to_lift(suite: SuiteResults) -> None:
+    assert suite.plants["slip"].lifts == {}
+    evidence = [c.evidence for c in plant_claims(suite.plants["slip"], suite.names)]
+    assert not any("binds:" in e or NOT_MEASURED in e for e in evidence)
+
+
+def test_fixed_point_claim_counts_the_binding_constraint_where_none_was_found() -> None:
+    from pronk_ros.analysis.report import _binding_counts
+
+    nan = math.nan
+    shape = np.ones((1, 3))
+    radius = np.array([[nan, nan, 1.3]])
+    lifted = np.array([[[nan, nan, nan]], [[0.4, nan, 0.9]], [[0.5, 0.7, 0.8]]])
+    grid = FixedPointGrid("slimpod", 0.5, np.array([0.2]), np.linspace(1.3, 1.9, 3),
+                          np.array([[nan, nan, 0.2]]), shape, shape, shape, radius,
+                          radius < 1.0, radius, radius < 1.0, np.array([0.5]), radius[None],
+                          0.1 * shape, 0.9 * shape, lifted)
+    assert _binding_counts(grid, only_missing=True) == (
+        "; binding constraint where none was found (the one whose lifting makes it stable): "
+        "friction at 1, friction+unilateral at 1")
+    assert _binding_counts(grid).endswith("friction at 2, friction+unilateral at 1")
