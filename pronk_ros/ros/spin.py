@@ -76,13 +76,22 @@ class SuiteNode(Node):
         socket buffer) can still be sent again; once this node is gone it is lost for good.
 
         In slices of ACK_SLICE: SIGTERM (`abandoned`) ends the wait within one, also when a
-        reader never acknowledges (it is stopped).
+        reader never acknowledges (it is stopped). A wait longer than a slice is announced
+        (a stop that pauses says why; a test knows the wait has begun).
         """
         deadline = time.monotonic() + timeout
-        late = []
+        late: list[str] = []
+        announced = False
         for publisher in self.publishers:
             if not publisher.get_subscription_count():
                 continue
+            if publisher.wait_for_all_acked(Duration(seconds=ACK_SLICE)):
+                continue
+            if not announced:
+                announced = True
+                print(f"{self.get_name()}: waiting (at most {timeout:g} s) for every reader to "
+                      f"acknowledge, first of {publisher.topic_name}", file=sys.stderr,
+                      flush=True)
             while not publisher.wait_for_all_acked(Duration(seconds=ACK_SLICE)):
                 if self.abandoned or time.monotonic() > deadline:
                     late.append(publisher.topic_name)

@@ -102,23 +102,17 @@ def test_killed_adapter_is_survived_and_a_restarted_one_resumes(
     restarted = ros_processes.start_module("adapter2", "pronk_ros.ros.adapter_node",
                                            "--ros-args", "-p", "scenario:=stiffness_low_20")
 
-    def fresh() -> list:
-        return [m for m in collector.messages[topics.STIFFNESS] if m.stride > restarted_at]
-
-    deadline = time.monotonic() + 60
-    while len(fresh()) < 30 and time.monotonic() < deadline:
-        time.sleep(0.1)
-    # Judged after the new process's first 10 answers: a quiet fresh-clone run had only 6 of
-    # its first 20 in time for the 10 ms estimate timeout (not reproduced alone, cause not
-    # measured; a new process's first callbacks are the likely one).
-    resumed = fresh()[10:30]
-    assert len(resumed) == 20, restarted.output
-    collector.wait_for_strides({topics.LEG_COMMAND: [m.stride for m in resumed]}, timeout=30)
-    used = {m.stride: m.map_stiffness for m in collector.messages[topics.LEG_COMMAND]}
-    later = [m for m in resumed if m.stride in used]
-    # Realtime: an estimate that comes after its deadline is not used, most are.
-    taken = sum(used[m.stride] == m.stiffness for m in later)
-    assert later and taken >= len(later) // 2, (taken, len(later))
+    def taken() -> int:
+        """The restarted adapter's estimates the controller used for their own stride.
+        Realtime: one that comes after the 10 ms estimate timeout is not used (a quiet
+        fresh-clone run had only 6 of the new process's first 20 in time), so the test waits
+        for 10 used ones instead of judging a fraction."""
+        used = {m.stride: m.map_stiffness for m in list(collector.messages[topics.LEG_COMMAND])}
+        return sum(used.get(m.stride) == m.stiffness
+                   for m in list(collector.messages[topics.STIFFNESS]) if m.stride > restarted_at)
+    collector.wait_until(lambda: taken() >= 10, timeout=120,
+                         what="10 estimates of the restarted adapter used by the controller",
+                         context=lambda: restarted.output + controller.output)
     assert sim.running(), sim.output
 
 

@@ -66,7 +66,12 @@ def test_ctrl_c_stops_every_node_and_leaves_no_orphans(ros_domain) -> None:
     assert len(re.findall(r"returncode 0 \(SIGINT\)", output)) == 3, output
 
 
-def test_a_respawned_adapter_comes_back(ros_domain) -> None:
+def test_a_respawned_adapter_comes_back(ros_domain, collector_factory) -> None:
+    from pronk_msgs.msg import StiffnessEstimate
+
+    from pronk_ros.ros import topics
+
+    collector = collector_factory({topics.STIFFNESS: StiffnessEstimate})
     launcher = start_launcher(ros_domain, "--mode", "realtime", "--rate-factor", "4",
                               "--strides", "300", "--respawn", "pronk_adapter",
                               "--respawn-delay", "0.2",
@@ -74,8 +79,7 @@ def test_a_respawned_adapter_comes_back(ros_domain) -> None:
                               "--miss-budget", "1")  # about the respawn, not the deadlines
     lines: list[str] = []
     started = read_until(launcher, r"pronk_adapter \(pid (\d+)\)", lines)
-    read_until(launcher, r"plant, scenario", lines)
-    time.sleep(1.0)
+    assert collector.wait_for(topics.STIFFNESS, 5, timeout=120), "".join(lines)  # it adapts
     os.kill(int(started.group(1)), signal.SIGKILL)
     respawned = read_until(launcher, r"respawned pronk_adapter \(pid (\d+)", lines)
     assert alive(int(respawned.group(1)))

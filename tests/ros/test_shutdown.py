@@ -165,7 +165,7 @@ def test_every_node_answers_sigterm_at_once(tmp_path: Path, ros_processes,
         seen = len(collector.messages[topics.APEX])
         assert collector.wait_for(topics.APEX, seen + 3, timeout=60), sim.output
         sim.send(signal.SIGINT)  # it stops the run, then waits ACK_TIMEOUT for the recorder
-        time.sleep(0.5)  # within that wait: it begins only after the SIGINT
+        assert sim.wait_for_output("to acknowledge", timeout=60), sim.output  # within it
         for node in (sim, controller, adapter):
             started = time.monotonic()
             node.send(signal.SIGTERM)
