@@ -24,7 +24,8 @@ What `ros2 bag record` does, on the project's own storage library (`pronk_ros.ba
   metadata.yaml), prints what it recorded per topic and exits with 0. With ``published_counts``
   (a launch: the file its publishers' final counts are written to once they stopped) it takes
   messages until it has each topic's last one instead (at most ``complete_timeout``), and
-  exits with 1 naming the topics whose end it never got.
+  exits with 1 naming the topics whose end it never got. A second SIGINT (or SIGTERM) during
+  that wait ends it at once: the bag is finalised with what it has.
 * Live view: with ``foxglove_port``, every recorded message also goes to Foxglove clients over
   a WebSocket server on 127.0.0.1 (`foxglove_live`), with the bag's channels and schemas.
 """
@@ -452,21 +453,23 @@ class RecorderNode(Node):
     def message_count(self) -> int:
         return sum(r.count for r in self.recordings.values())
 
-    def drain(self, executor: SingleThreadedExecutor) -> None:
+    def drain(self, executor: SingleThreadedExecutor, hurry: threading.Event) -> None:
         """Take what is still arriving: until the last message of every topic in
         ``published_counts`` is recorded (``complete_timeout`` at most; `unrecorded` keeps what
-        is not), without that file until QUIET passes without a message (MAX_DRAIN at most)."""
+        is not), without that file until QUIET passes without a message (MAX_DRAIN at most).
+        ``hurry`` (a second SIGINT or SIGTERM) ends it within a spin."""
         if published := self.read_published_counts():
             deadline = time.monotonic() + self.complete_timeout
-            while (unrecorded := self.missing_ends(published)) and time.monotonic() < deadline:
+            while ((unrecorded := self.missing_ends(published)) and not hurry.is_set()
+                   and time.monotonic() < deadline):
                 executor.spin_once(timeout_sec=0.05)
             self.unrecorded = unrecorded
             return
         deadline = time.monotonic() + MAX_DRAIN
         seen = self.message_count
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and not hurry.is_set():
             quiet_end = min(time.monotonic() + QUIET, deadline)
-            while (left := quiet_end - time.monotonic()) > 0:
+            while (left := quiet_end - time.monotonic()) > 0 and not hurry.is_set():
                 executor.spin_once(timeout_sec=left)
             if self.message_count == seen:
                 return
@@ -546,9 +549,9 @@ def main(args: list[str] | None = None) -> int:
     # replacement may have no file descriptor.
     faulthandler.register(signal.SIGUSR1, sys.__stderr__, all_threads=True)
     off_the_critical_path()
-    stop = threading.Event()
+    stop, hurry = threading.Event(), threading.Event()  # hurry: a second SIGINT or SIGTERM
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    previous = {sig: signal.signal(sig, lambda *_: stop.set())
+    previous = {sig: signal.signal(sig, lambda *_: (hurry if stop.is_set() else stop).set())
                 for sig in (signal.SIGINT, signal.SIGTERM)}
     executor = SingleThreadedExecutor()
     node: RecorderNode | None = None
@@ -562,7 +565,9 @@ def main(args: list[str] | None = None) -> int:
             executor.spin_once(timeout_sec=0.1)
             if node.message_count != recorded:
                 stop.wait(COALESCE)
-        node.drain(executor)
+        print(f"{NAME}: stopping: taking the messages still on their way (a second Ctrl-C: "
+              f"close the bag now)", file=sys.stderr, flush=True)
+        node.drain(executor, hurry)
         if node.unrecorded:
             print(f"{NAME}: error: the bag lacks the last messages of " + ", ".join(
                 f"{topic} (recorded up to {last} of {count})"

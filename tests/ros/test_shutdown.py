@@ -99,6 +99,35 @@ def test_the_recorder_waits_for_each_topics_last_message_and_names_those_it_neve
     assert "sequence gaps 0, DDS lost 0, missing at the end 1" in recorder.output
 
 
+@pytest.mark.parametrize("second", [signal.SIGINT, signal.SIGTERM])
+def test_a_second_signal_ends_the_recorders_wait_for_the_last_messages(
+        tmp_path: Path, ros_processes, collector_factory, second: signal.Signals) -> None:
+    """Ctrl-C twice: the recorder stops waiting for what is still on its way, now, and leaves a
+    readable bag. Before: it waited on for ``complete_timeout`` (here 300 s)."""
+    counts, bag = tmp_path / "published.json", tmp_path / "hurried"
+    recorder = ros_processes.start_module(
+        "recorder", "pronk_ros.ros.recorder_node", "--ros-args", "-p", f"output:={bag}",
+        "-p", f"topics:=['{topics.APEX}']", "-p", f"published_counts:={counts}",
+        "-p", "complete_timeout:=300.0")
+    publisher = collector_factory({}).node.create_publisher(ApexState, topics.APEX,
+                                                            topics.GAIT_QOS)
+    deadline = time.monotonic() + 60
+    while not publisher.get_subscription_count() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    for stride in range(3):
+        publisher.publish(ApexState(stride=stride, height=0.2, speed=1.6))
+    assert publisher.wait_for_all_acked(Duration(seconds=30)), recorder.output
+    counts.write_text(json.dumps({topics.APEX: 1000}))  # never all sent
+    ros_processes.allow_abnormal_exit("recorder")
+    recorder.send(signal.SIGINT)
+    assert recorder.wait_for_output("a second Ctrl-C", timeout=60), recorder.output
+    recorder.send(second)
+    assert recorder.wait(120) == 1, recorder.output
+    assert ("the bag lacks the last messages of /pronk/apex (recorded up to 3 of 1000)"
+            in recorder.output), recorder.output
+    assert [d.message.stride for d in read_run(bag).anyreader[topics.APEX]] == [0, 1, 2]
+
+
 def test_the_launch_passes_on_what_one_node_alone_published(tmp_path: Path) -> None:
     sim, controller = (ManagedProcess(name, [sys.executable, "-c", f"print({line!r})"], {})
                        for name, line in [
