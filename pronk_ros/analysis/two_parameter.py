@@ -6,10 +6,12 @@ counts the Table 2 targets whose adaptive loop is locally stable for each law. T
 docs/two_parameter_adaptation.md are its output::
 
     python -m pronk_ros.analysis.two_parameter [--input-set traction|torque|radial]
-        [--contact honest|bilateral] [--grid 7]
+        [--contact honest|bilateral] [--grid 7] [--bindings]
 
 (default: the scenarios' traction inputs, then the radial ablation, on the scenarios' honest
-contact).
+contact). ``--bindings`` also runs the Table 2 grid analysis of ``pronk experiments run eigval``
+(`core.experiments.fixed_point_grid`, seeded from an adaptive run) with each law and counts the
+constraint whose lifting stabilises each target it does not hold.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
@@ -26,7 +29,7 @@ from pronk_ros.core.closed_loop import run_closed_loop, weighted_error
 from pronk_ros.core.controllable_region import TABLE2_HEIGHTS, TABLE2_SPEEDS
 from pronk_ros.core.deadbeat import INPUT_SETS
 from pronk_ros.core.errors import PronkError
-from pronk_ros.core.experiments import PAPER_SCENARIOS
+from pronk_ros.core.experiments import PAPER_SCENARIOS, ExperimentSettings, fixed_point_grid
 from pronk_ros.core.scenario import Scenario, load_scenario
 from pronk_ros.core.slimpod import CONTACT_MODELS
 from pronk_ros.core.stability import ClosedLoopMap, closed_loop_stability
@@ -107,6 +110,22 @@ def stability_count(input_set: str, law: str, grid: int = 7, gain: float = 0.5,
     return sum(r < 1.0 for r in found), len(found), radii
 
 
+def binding_counts(input_set: str, law: str, grid: int = 7, contact: str | None = None
+                   ) -> tuple[int, int, Counter[str]]:
+    """(targets with |lambda|_max < 1, targets with a fixed point, how often each constraint
+    binds at the others) of the adaptive loop with ``law`` over the Table 2 grid, as
+    `fixed_point_grid` finds them (its default gain, 0.5)."""
+    base = with_loop(load_scenario("nominal").with_changes(input_set=input_set), law)
+    if contact is not None:
+        base = base.with_changes(contact=contact)
+    settings = ExperimentSettings(grid=(grid, grid), grid_gains=(ExperimentSettings.gain,))
+    found = fixed_point_grid(base, settings=settings)
+    stable = found.radius < 1.0
+    bindings = Counter(found.binding(i, j) for (i, j), held in np.ndenumerate(stable)
+                       if not held)
+    return int(stable.sum()), int(np.isfinite(found.radius).sum()), bindings
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m pronk_ros.analysis.two_parameter",
                                      description=__doc__.split("\n\n")[0])
@@ -117,6 +136,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--grid", type=int, default=7, help="Table 2 targets per axis")
     parser.add_argument("--no-scenarios", action="store_true")
     parser.add_argument("--no-stability", action="store_true")
+    parser.add_argument("--bindings", action="store_true",
+                        help="also count the binding constraints over the grid")
     args = parser.parse_args(argv)
     for input_set in args.input_set or [Scenario.input_set, "radial"]:  # default, ablation
         if not args.no_scenarios:
@@ -131,6 +152,12 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{input_set} {law}: {stable} of {len(radii)} targets stable at gamma 0.5 "
                       f"({found} with a fixed point; |lambda|max {min(finite):.3f}-"
                       f"{max(finite):.3f})", flush=True)
+                if args.bindings:
+                    held, found, bindings = binding_counts(input_set, law, args.grid,
+                                                           args.contact)
+                    counts = ", ".join(f"{name} at {n}" for name, n in sorted(bindings.items()))
+                    print(f"{input_set} {law}, seeded from a run: {held} stable, {found} with "
+                          f"a fixed point; binding elsewhere: {counts or 'none'}", flush=True)
     return 0
 
 

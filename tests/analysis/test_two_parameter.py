@@ -6,7 +6,13 @@ import math
 
 import pytest
 
-from pronk_ros.analysis.two_parameter import main, outcome, stability_count, with_loop
+from pronk_ros.analysis.two_parameter import (
+    binding_counts,
+    main,
+    outcome,
+    stability_count,
+    with_loop,
+)
 from pronk_ros.core.scenario import load_scenario
 
 BIAS = load_scenario("bias_minus_5")
@@ -28,6 +34,14 @@ def test_the_stability_count_covers_every_target() -> None:
 
 def test_the_command_prints_the_count(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["--input-set", "traction", "--contact", "honest", "--grid", "1",
-                 "--no-scenarios"]) == 0
+                 "--no-scenarios", "--bindings"]) == 0
     out = capsys.readouterr().out
     assert "traction mit: " in out and "traction mit2: " in out and "of 1 targets" in out
+    assert ("traction mit2, seeded from a run: 1 stable, 1 with a fixed point; binding "
+            "elsewhere: none") in out
+
+
+def test_the_binding_count_names_a_constraint_at_every_target_not_held() -> None:
+    held, found, bindings = binding_counts("traction", "mit2", grid=2)
+    assert held <= found <= 4 and held + sum(bindings.values()) == 4
+    assert held < 4 and "friction" in bindings  # the honest cones bind (docs page)
