@@ -29,7 +29,8 @@ class RobotView:
 
     def __init__(self, node: Node, scenario: Scenario) -> None:
         self.scenario = scenario
-        self.hip_offsets = leg_set(scenario.plant_params(0)).hip_offsets
+        self.legs = leg_set(scenario.plant_params(0))
+        self.hip_offsets = self.legs.hip_offsets
         friction = scenario.slimpod_options().friction if scenario.plant == "slimpod" else None
         self.friction = FRICTION if friction is None else friction
         self.leg_angle = np.zeros(len(self.hip_offsets))  # the last drawn, held in flight
@@ -68,7 +69,9 @@ class RobotView:
         if result is None or result.trajectory is None or command is None:
             loads = held_loads(self.leg_angle, samples.time)
         else:
-            legs = leg_set(self.scenario.plant_params(stride))
+            # The legs of the stride's plant: the same every stride without plant changes.
+            legs = (leg_set(self.scenario.plant_params(stride)) if self.scenario.plant_changes
+                    else self.legs)
             loads = leg_loads(result.trajectory, result.events, legs, command).at(
                 samples.time, samples.leg_in_contact)
         if not len(samples):
