@@ -26,6 +26,7 @@ lost workers, its dashboard and clusters beyond this machine.
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import signal
@@ -322,8 +323,16 @@ def local_worker_config(dashboard: bool) -> dict[str, Any]:
 
 
 def _ignore_interrupts() -> None:
-    """Run on each local worker (in its main thread): SIGINT ignored."""
+    """Run on each local worker (in its main thread): SIGINT ignored, and the error, with its
+    traceback, that a worker logs when the process it sends a result to goes away mid-transfer
+    not printed: after a Ctrl-C that is this process, which says so itself (seen under load:
+    "failed during get data" in an interrupted `pronk experiments run`)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    logging.getLogger("distributed.worker").addFilter(_not_a_reader_gone)
+
+
+def _not_a_reader_gone(record: logging.LogRecord) -> bool:
+    return not str(record.msg).startswith("failed during get data")
 
 
 def _serves_dashboard(dask_scheduler: Any) -> bool:

@@ -65,6 +65,38 @@ def test_the_local_cluster_listens_on_loopback_only(dashboard: bool,
             assert engine.dashboard.startswith("http://127.0.0.1:")
 
 
+#: A local cluster's client fetching one large result again and again until interrupted.
+_GATHERING = """
+import numpy as np
+from pronk_ros.sweep.engine import EngineOptions, open_engine
+with open_engine(EngineOptions("dask", 1)) as engine:
+    future = engine.client.submit(np.ones, 20_000_000)  # 160 MB
+    future.result()
+    print("gathering", flush=True)
+    while True:
+        future.result()
+"""
+
+
+def test_a_ctrl_c_while_a_worker_sends_a_result_prints_no_worker_traceback() -> None:
+    """Before: the worker logged "failed during get data" with a traceback when this process,
+    interrupted, closed the connection mid-transfer (an interrupted `pronk experiments run`
+    under load)."""
+    import signal
+    import subprocess
+    import sys
+
+    process = subprocess.Popen([sys.executable, "-c", _GATHERING], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, start_new_session=True)
+    assert process.stdout is not None
+    assert process.stdout.readline() == "gathering\n", process.communicate()
+    time.sleep(0.5)  # some transfers (each of the 160 MB takes a while): the SIGINT meets one
+    os.killpg(process.pid, signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert "KeyboardInterrupt" in err, err
+    assert "failed during get data" not in err and "distributed.worker - ERROR" not in err, err
+
+
 def test_progress_off_a_terminal_is_a_line_per_tenth_with_the_eta(
         capsys: pytest.CaptureFixture[str]) -> None:
     with open_engine(EngineOptions("serial", 1), progress=True) as engine:
