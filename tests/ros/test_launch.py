@@ -250,8 +250,11 @@ def test_missed_strides_beyond_the_budget_fail_the_launch(ros_domain: int,
     lines: list[str] = []
     pid = int(read_until(launcher, r"pronk_controller \(pid (\d+)\)", lines)[1])
     assert collector.wait_for(topics.APEX, 5, timeout=60), "".join(lines)
-    os.kill(pid, signal.SIGSTOP)  # 3 s of wall time: ~12 s of simulated strides
-    time.sleep(3.0)
+    os.kill(pid, signal.SIGSTOP)
+    # 8 apexes while it is stopped (was: 3 s of wall time): at least 7 strides missed, over
+    # the 5 % budget of 60 (3), however fast the simulator's wall clock runs here.
+    assert collector.wait_for(topics.APEX, len(collector.messages[topics.APEX]) + 8,
+                              timeout=120), "".join(lines)
     os.kill(pid, signal.SIGCONT)
     rest, _ = launcher.communicate(timeout=180)
     output = "".join(lines) + rest
