@@ -537,13 +537,9 @@ def lifted(scenario: Scenario, lift: str) -> Scenario | None:
     raise InvalidParameterError(f"unknown constraint {lift!r}; known: {LIFTS}")
 
 
-def _lift_task(task: tuple[Scenario, str, ExperimentSettings]
-               ) -> tuple[RunSummary, RunSummary] | None:
-    scenario, lift, settings = task
-    changed = lifted(scenario, lift)
-    if changed is None:
-        return None
-    non, ad = (run_summary(run_closed_loop(changed, adaptive=mode), window=settings.window,
+def _lift_task(task: tuple[Scenario, ExperimentSettings]) -> tuple[RunSummary, RunSummary]:
+    scenario, settings = task
+    non, ad = (run_summary(run_closed_loop(scenario, adaptive=mode), window=settings.window,
                            tolerance=settings.tolerance, band=settings.band)
                for mode in (False, True))
     return non, ad
@@ -554,14 +550,13 @@ def constraint_lifts(comparisons: Sequence[ScenarioComparison], *,
                      mapper: Mapper = map) -> dict[str, dict[str, tuple[RunSummary, RunSummary]]]:
     """Per comparison label, the (non-adaptive, adaptive) summaries of its scenario's runs (the
     scenario's strides) with each constraint of `LIFTS` lifted in turn; a lift the plant does
-    not have is left out (SLIP: every one)."""
-    tasks = [(c.scenario, lift, settings) for c in comparisons for lift in LIFTS]
-    pairs = iter(list(mapper(_lift_task, tasks)))
+    not have is left out (SLIP: every one, and nothing runs)."""
+    tasks = [(c.label, lift, changed) for c in comparisons for lift in LIFTS
+             if (changed := lifted(c.scenario, lift)) is not None]
+    pairs = list(mapper(_lift_task, [(changed, settings) for _, _, changed in tasks]))
     out: dict[str, dict[str, tuple[RunSummary, RunSummary]]] = {}
-    for c in comparisons:
-        runs = {lift: pair for lift in LIFTS if (pair := next(pairs)) is not None}
-        if runs:
-            out[c.label] = runs
+    for (label, lift, _), pair in zip(tasks, pairs, strict=True):
+        out.setdefault(label, {})[lift] = pair
     return out
 
 
