@@ -300,6 +300,21 @@ def _switch_margins(sc: npt.NDArray[np.float64], iw: npt.NDArray[np.int64],
         aux[_AUX_MARGIN + i] = margin
 
 
+@njit(inline="always", **_JIT)
+def _predict_switch(sc: npt.NDArray[np.float64], iw: npt.NDArray[np.int64], flips: int) -> None:
+    """The active set after the switch of the legs in flips (bits) as the exact solve's warm
+    start: a free torque at the bound it neared, a bound torque free. The solve's answer is the
+    unique minimiser whichever set it tries first; a right guess spares it the enumeration."""
+    for i in range(3):
+        if not flips & (1 << i):
+            continue
+        if iw[IW_STATUS, i] == 0:
+            x = sc[i, WS_X]
+            iw[IW_STATUS, i] = -1 if x - sc[i, _SC_LO] < sc[i, _SC_HI] - x else 1
+        else:
+            iw[IW_STATUS, i] = 0
+
+
 @njit(**_JIT)
 def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
          geo: npt.NDArray[np.float64], par: npt.NDArray[np.float64],
@@ -1027,6 +1042,7 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
         if status == _OK and flips and not select:
             # An active-set switch: at it both sets solve the problem, so the new set is the
             # exact solve's a little ahead; a cone closed if no torque keeps its toe in it there.
+            _predict_switch(sc, iw, flips)
             _rhs(ahead, legs, geo, par, k, _K_SCRATCH, tau, aux, sc, active, iw, True)
             out[_O_RHS] += 1.0
             switched = True
