@@ -7,7 +7,9 @@ configurations, each beside the in-process rate measured just before it:
 * stripped, composed: the same with the controller and the adapter as two nodes of one process
   on one executor (`pronk_ros.ros.composed`);
 * main job: `pronk launch` as users run it (recorder on, BodyState at its default rate with the
-  robot view, the launcher's monitor), read back from its bag.
+  robot view, the launcher's monitor), read back from its bag; with the CPU per stride of each
+  of its processes (their CPU times sampled every 0.1 s, between the first and the last sample
+  within its strides, over the strides published between: start-up and shutdown excluded).
 
 The answer latency of stride n is from the apex's publication to the publication of the command
 answering it (both DDS source timestamps, stored in the bag as publish times): the hops to the
@@ -31,7 +33,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from pronk_ros.core.closed_loop import run_closed_loop
@@ -80,6 +82,7 @@ class Run:
     published: dict[str, dict[int, int]]
     solve_times: list[float]  # s, each command's own solve_time
     lost: str = ""  # the main job's ``bag lost`` line
+    cpu: dict[str, float] = field(default_factory=dict)  # the main job's CPU per stride [s]
 
     def latency(self) -> list[float]:
         """Apex -> command publication per stride [s]."""
@@ -161,14 +164,19 @@ def main_job(scenario_name: str, plant: str, strides: int, domain: int) -> Run:
     solve_times: list[float] = []
     with tempfile.TemporaryDirectory(prefix="pronk-bench-ros-") as tmp:
         bag = Path(tmp) / "main_job"
-        done = subprocess.run(
-            [sys.executable, "-m", "pronk_ros.cli", "launch", "--scenario", scenario_name,
-             "--param", f"pronk_sim:plant:={plant}", "--strides", str(strides), "--no-colour",
-             "--bag", str(bag), "--domain-id", str(domain)],
-            env=ros_environment(domain_id=domain), capture_output=True, text=True, timeout=900)
-        lost = re.search(r"^bag lost: +(.*)$", done.stdout, re.MULTILINE)
-        if done.returncode not in (0, 1) or lost is None:
-            raise RuntimeError(f"pronk launch failed:\n{done.stdout[-3000:]}{done.stderr}")
+        with open(Path(tmp) / "out", "w+") as out, open(Path(tmp) / "err", "w+") as err:
+            launch = subprocess.Popen(
+                [sys.executable, "-m", "pronk_ros.cli", "launch", "--scenario", scenario_name,
+                 "--param", f"pronk_sim:plant:={plant}", "--strides", str(strides),
+                 "--no-colour", "--bag", str(bag), "--domain-id", str(domain)],
+                env=ros_environment(domain_id=domain), stdout=out, stderr=err, text=True)
+            cpu = process_cpu(launch, time.monotonic() + 900)
+            out.seek(0)
+            err.seek(0)
+            stdout, stderr = out.read(), err.read()
+        lost = re.search(r"^bag lost: +(.*)$", stdout, re.MULTILINE)
+        if launch.returncode not in (0, 1) or lost is None:
+            raise RuntimeError(f"pronk launch failed:\n{stdout[-3000:]}{stderr}")
         for record in read_messages(bag, list(keys)):
             message = deserialize_message(record.data, message_class(record.type_name))
             published[keys[record.topic]].setdefault(message.stride, record.publish_time_ns)
@@ -176,7 +184,54 @@ def main_job(scenario_name: str, plant: str, strides: int, domain: int) -> Run:
                 solve_times.append(message.solve_time)
     apex_at = published["apex"]
     last = max(apex_at)
-    return Run(last / ((apex_at[last] - apex_at[0]) * 1e-9), published, solve_times, lost[1])
+    return Run(last / ((apex_at[last] - apex_at[0]) * 1e-9), published, solve_times, lost[1],
+               cpu_per_stride(cpu, apex_at))
+
+
+#: A main job's process by its command line (the launcher: the rest).
+PROCESS_NAMES = (("sim_node", "simulator"), ("controller_node", "controller"),
+                 ("adapter_node", "adapter"), ("recorder_node", "recorder"))
+
+
+def process_cpu(launch: subprocess.Popen, deadline: float) -> list[tuple[int, dict[str, float]]]:
+    """Until ``launch`` ends: every 0.1 s the wall time [ns, system clock, as DDS stamps] and
+    the CPU time [s] of the launch and each of its node processes (by `PROCESS_NAMES`)."""
+    import psutil
+
+    samples: list[tuple[int, dict[str, float]]] = []
+    root = psutil.Process(launch.pid)
+    while launch.poll() is None:
+        if time.monotonic() > deadline:
+            launch.kill()
+            raise RuntimeError("pronk launch did not end within 900 s")
+        cpu: dict[str, float] = {}
+        try:
+            for process in [root, *root.children(recursive=True)]:
+                command = " ".join(process.cmdline())
+                name = next((n for key, n in PROCESS_NAMES if key in command), "launcher")
+                times = process.cpu_times()
+                cpu[name] = cpu.get(name, 0.0) + times.user + times.system
+        except psutil.Error:
+            pass  # a process ended meanwhile: take the next sample
+        else:
+            samples.append((time.time_ns(), cpu))
+        time.sleep(0.1)
+    return samples
+
+
+def cpu_per_stride(samples: list[tuple[int, dict[str, float]]],
+                   apex_at: dict[int, int]) -> dict[str, float]:
+    """CPU per stride [s] of each process between the first and the last sample that fall
+    within the strides (start-up and the end excluded), over the apexes published between."""
+    times = sorted(apex_at.values())
+    inside = [(t, cpu) for t, cpu in samples if times[0] <= t <= times[-1]]
+    if len(inside) < 2:
+        return {}
+    (start, first), (end, final) = inside[0], inside[-1]
+    strides = sum(start <= t <= end for t in times)
+    if strides < 2 or set(first) != set(final):
+        return {}
+    return {name: (final[name] - first[name]) / strides for name in final}
 
 
 def report(label: str, baseline: float, run: Run, figures: dict[str, float],
@@ -243,6 +298,12 @@ def main(argv: list[str], figures: dict[str, float] | None = None) -> int:
             report("main job (pronk launch: recorder, BodyState 100 Hz, robot view)",
                    job_baseline, job, figures, "main_job")
             print(f"  bag lost: {job.lost}")
+            if job.cpu:
+                print("  CPU per stride [ms]: " + ", ".join(
+                    f"{name} {seconds * 1e3:.2f}" for name, seconds in job.cpu.items())
+                      + f"; all {sum(job.cpu.values()) * 1e3:.2f}")
+                figures.update({f"main_job_cpu_{name}_ms": seconds * 1e3
+                                for name, seconds in job.cpu.items()})
             if gaps := re.search(r"sequence gaps (\d+), DDS lost (\d+)", job.lost):
                 figures["main_job_sequence_gaps"] = float(gaps[1])
                 figures["main_job_dds_lost"] = float(gaps[2])
