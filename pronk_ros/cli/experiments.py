@@ -13,12 +13,14 @@ and .json (the studies: .png and a NetCDF sweep file .nc), and DIR/report.md. Sw
 cores (a process pool; --engine dask for a local Dask cluster, --scheduler for an existing one);
 results do not depend on the engine or the number of workers. An interrupted run (Ctrl-C) keeps
 its finished chunks in DIR/.sweeps/: the same command resumes from them. Unknown names exit
-with code 2.
+with code 2. At the end it prints where the time went: each sweep's wall time and the CPU time of
+its tasks, and the CPU time of this process and of the workers.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
 import time
@@ -98,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
     progress = not args.no_progress
     sizes = ExperimentSettings.quick() if args.quick else ExperimentSettings()
     settings = replace(sizes, input_set=args.input_set, contact=args.contact)
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), os.times()
     try:
         with open_engine(options, progress=progress) as engine:
             suite = run_suite(names, args.out, plants=plants, settings=settings,
@@ -107,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"pronk experiments: interrupted; finished chunks are kept in "
               f"{args.out / CHECKPOINTS}: the same command resumes from them", file=sys.stderr)
         raise  # exit code 130, from cli.main
-    elapsed = time.perf_counter() - start
+    elapsed, cpu = time.perf_counter() - start, os.times()
     for plant, results in suite.plants.items():
         for name in names:
             if name in results.files:  # the Slimpod's studies do not run on SLIP
@@ -116,6 +118,14 @@ def run(args: argparse.Namespace) -> int:
     for summary in engine.summaries:
         if summary.resumed or summary.rerun_chunks:
             print(summary.line())
+    for summary in (s for s in engine.summaries if s.tasks):
+        print(f"time: {summary.description}: {summary.seconds:.1f} s wall, "
+              f"{summary.cpu_seconds:.1f} s CPU")
+    own = cpu.user + cpu.system - cpu_start.user - cpu_start.system
+    workers = (cpu.children_user + cpu.children_system
+               - cpu_start.children_user - cpu_start.children_system)
+    print(f"time: CPU {own:.1f} s in this process, {workers:.1f} s in the local workers, "
+          f"{sum(s.cpu_seconds for s in engine.summaries):.1f} s of it the sweeps' tasks")
     tasks = sum(s.tasks for s in engine.summaries)
     chunks = sum(s.chunks for s in engine.summaries)
     rerun = engine.rerun_chunks()

@@ -32,6 +32,7 @@ import os
 import signal
 import struct
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -53,6 +54,8 @@ SCHEDULER_VARIABLE = "DASK_SCHEDULER_ADDRESS"
 CHUNKS_PER_WORKER = 4
 #: At most this many tasks per chunk: bounds what a Ctrl-C or a lost worker throws away.
 MAX_CHUNK = 16
+#: How often a sweep waiting on the process pool checks whether the engine was stopped [s].
+STOP_POLL = 0.2
 
 
 @dataclass(frozen=True)
@@ -115,14 +118,20 @@ def identical(a: Any, b: Any) -> bool:
     return bool(a == b)
 
 
-def run_chunk(function: Callable[[Any], Any], tasks: Sequence[Any]) -> list[Any]:
-    """The task function over one chunk, in order (what a worker runs)."""
-    return [function(task) for task in tasks]
+def timed_chunk(function: Callable[[Any], Any], tasks: Sequence[Any]
+                ) -> tuple[list[Any], float]:
+    """The task function over one chunk, in order, and the CPU time that took in its process
+    [s] (what a worker runs)."""
+    start = time.process_time()
+    results = [function(task) for task in tasks]
+    return results, time.process_time() - start
 
 
 @dataclass(frozen=True)
 class SweepSummary:
-    """What one sweep did: tasks, chunking, what came from a checkpoint, what was re-run."""
+    """What one sweep did: tasks, chunking, what came from a checkpoint, what was re-run, its
+    wall time (start to end: with concurrent sweeps, also the time its chunks queued behind
+    theirs) and the CPU time of its computed chunks (in whichever process ran them)."""
 
     description: str
     engine: str
@@ -133,6 +142,7 @@ class SweepSummary:
     resumed: int
     rerun_chunks: int
     seconds: float
+    cpu_seconds: float
 
     def line(self) -> str:
         resumed = f", {self.resumed} resumed from the checkpoint" if self.resumed else ""
@@ -148,7 +158,9 @@ class SweepEngine:
     """An open engine: `map` runs sweeps on it, `summaries` records every sweep it ran.
 
     ``progress``: where each sweep's progress goes (None: nowhere); ``local``: the workers
-    share this machine's files (False on a cluster by address)."""
+    share this machine's files (False on a cluster by address). On the process pool, sweeps
+    may be started from several threads at once (`concurrent`): their chunks queue up
+    together, so a worker never waits for another sweep's last chunk; `stop` ends them."""
 
     engine: str
     workers: int
@@ -158,6 +170,18 @@ class SweepEngine:
     dashboard: str | None = None
     local: bool = True
     summaries: list[SweepSummary] = field(default_factory=list)
+    _stopping: threading.Event = field(default_factory=threading.Event, repr=False)
+
+    @property
+    def concurrent(self) -> bool:
+        """Whether sweeps started from several threads run at the same time (process pool)."""
+        return self.executor is not None
+
+    def stop(self) -> None:
+        """End every sweep running on the pool, in its own thread, with KeyboardInterrupt, as
+        a Ctrl-C ends one: their unstarted chunks are cancelled, finished ones stay in their
+        checkpoints (for good: the engine is about to close)."""
+        self._stopping.set()
 
     def map(self, function: Callable[[Any], Any], tasks: Sequence[Any], *,
             description: str = "sweep", checkpoint: Path | None = None) -> list[Any]:
@@ -190,10 +214,13 @@ class SweepEngine:
         chunks = [missing[i:i + size] for i in range(0, len(missing), size)]
         resumed = len(done)
         rerun = 0
+        cpu = 0.0
         bar = (None if self.progress is None
                else _bar(len(tasks), resumed, description, self.progress))
         try:
-            def finished(indices: list[int], results: list[Any]) -> None:
+            def finished(indices: list[int], results: list[Any], seconds: float) -> None:
+                nonlocal cpu
+                cpu += seconds
                 chunk = dict(zip(indices, results, strict=True))
                 if store is not None:
                     store.save(chunk)
@@ -205,10 +232,10 @@ class SweepEngine:
                 rerun = _dask_chunks(self.client, function, tasks, chunks, description,
                                      finished)
             elif self.executor is not None:
-                _pool_chunks(self.executor, function, tasks, chunks, finished)
+                _pool_chunks(self.executor, function, tasks, chunks, finished, self._stopping)
             else:
                 for indices in chunks:
-                    finished(indices, run_chunk(function, [tasks[i] for i in indices]))
+                    finished(indices, *timed_chunk(function, [tasks[i] for i in indices]))
         finally:
             if bar is not None:
                 bar.close()
@@ -216,7 +243,7 @@ class SweepEngine:
             store.clear()
         self.summaries.append(SweepSummary(description, self.engine, self.workers, len(tasks),
                                            size, len(chunks), resumed, rerun,
-                                           time.perf_counter() - start))
+                                           time.perf_counter() - start, cpu))
         return [done[i] for i in range(len(tasks))]
 
     def mapper(self, description: str, checkpoint: Path | None = None
@@ -248,6 +275,10 @@ def open_engine(options: EngineOptions, *, progress: bool = False,
         yield SweepEngine("serial", 1, shown)
     elif options.engine == "processes":
         with ProcessPoolExecutor(max_workers=options.workers) as executor:
+            # The pool forks all its workers at its first task: here, while this thread is
+            # the only one, not later from a sweep's thread while others hold locks that a
+            # fork would copy locked.
+            executor.submit(int).result()
             yield SweepEngine("processes", options.workers, shown, executor=executor)
     else:
         with _dask_client(options) as client:
@@ -391,19 +422,22 @@ def _bar(total: int, initial: int, description: str, stream: TextIO) -> Any:
                 file=stream, bar_format=BAR_FORMAT)
 
 
-Finished = Callable[[list[int], list[Any]], None]
+Finished = Callable[[list[int], list[Any], float], None]
 
 
 def _pool_chunks(executor: ProcessPoolExecutor, function: Callable[[Any], Any],
-                 tasks: list[Any], chunks: list[list[int]], finished: Finished) -> None:
-    pending: dict[Future[list[Any]], list[int]] = {
-        executor.submit(run_chunk, function, [tasks[i] for i in indices]): indices
+                 tasks: list[Any], chunks: list[list[int]], finished: Finished,
+                 stopping: threading.Event) -> None:
+    pending: dict[Future[tuple[list[Any], float]], list[int]] = {
+        executor.submit(timed_chunk, function, [tasks[i] for i in indices]): indices
         for indices in chunks}
     try:
         while pending:
-            complete, _ = wait(pending, return_when=FIRST_COMPLETED)
+            complete, _ = wait(pending, timeout=STOP_POLL, return_when=FIRST_COMPLETED)
+            if stopping.is_set():
+                raise KeyboardInterrupt
             for future in complete:
-                finished(pending.pop(future), future.result())
+                finished(pending.pop(future), *future.result())
     finally:
         for future in pending:
             future.cancel()
@@ -417,14 +451,14 @@ def _dask_chunks(client: Any, function: Callable[[Any], Any], tasks: list[Any],
     stamp = f"{os.getpid()}-{time.monotonic_ns()}"
     # One `map`: the whole sweep reaches the scheduler in one graph update, and each result
     # is fetched by the client's event loop as its chunk completes.
-    futures = client.map(run_chunk, [function] * len(chunks),
+    futures = client.map(timed_chunk, [function] * len(chunks),
                          [[tasks[i] for i in indices] for indices in chunks],
                          key=[f"pronk-{label}-{stamp}-{indices[0]}" for indices in chunks],
                          pure=False)
     indices_of = {future.key: indices for future, indices in zip(futures, chunks, strict=True)}
     try:
         for future, result in as_completed(futures, loop=client.loop, with_results=True):
-            finished(indices_of[future.key], result)
+            finished(indices_of[future.key], *result)
         counts = client.run_on_scheduler(_suspicious_counts, keys=list(indices_of))
         return sum(1 for count in counts.values() if count > 0)
     finally:
