@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -59,6 +60,14 @@ def test_run_writes_figures_results_and_report(tmp_path: Path,
     assert f"`{command}`" in report
     assert f"report: {tmp_path / 'report.md'}" in out
     assert "2 experiments on slip in" in out and "(1 worker)" in out
+    # Where the time went: every sweep that ran, with the CPU of its tasks, then the processes.
+    times = [line for line in out.splitlines() if line.startswith("time: ")]
+    assert [line.split(":")[1].strip() for line in times[:-1]] == [
+        "slip scenarios", "slip stiffness x gain", "figures"], times
+    assert all(re.fullmatch(r"time: .+: \d+\.\d s wall, \d+\.\d s CPU", line)
+               for line in times[:-1]), times
+    assert re.fullmatch(r"time: CPU \d+\.\d s in this process, \d+\.\d s in the local "
+                        r"workers, \d+\.\d s of it the sweeps' tasks", times[-1]), times
 
 
 def test_results_do_not_depend_on_the_number_of_workers(tmp_path: Path) -> None:
