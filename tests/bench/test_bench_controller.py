@@ -5,6 +5,8 @@ from __future__ import annotations
 import re
 import time
 
+import pytest
+
 from pronk_ros.bench import controller
 
 
@@ -29,8 +31,8 @@ def test_interleaved_rounds_keep_each_calls_fastest_round() -> None:
     costs = iter([3, 1, 2, 9, 9, 9] * 2)  # per call, one per round and side
     spent = [0.0]
 
-    def call() -> None:  # spends CPU time as the next cost says, in 0.1 ms units
-        end = time.thread_time() + 1e-4 * next(costs)
+    def call() -> None:  # spends CPU time as the next cost says, in 1 ms units
+        end = time.thread_time() + 1e-3 * next(costs)
         while time.thread_time() < end:
             pass
         spent[0] += 1.0
@@ -38,9 +40,11 @@ def test_interleaved_rounds_keep_each_calls_fastest_round() -> None:
     ours, theirs, ratios = controller.interleaved_cpu_times([call] * 3, [call] * 3, 2)
     assert spent[0] == 12.0 and len(ratios) == 2
     # Round 0: ours 3, 1, 2 then theirs 9, 9, 9; round 1 swaps the order: theirs 3, 1, 2.
-    assert [round(t * 1e4) for t in ours] == [3, 1, 2]
-    assert [round(t * 1e4) for t in theirs] == [3, 1, 2]
-    assert [round(r, 1) for r in ratios] == [4.5, 0.2]
+    # Interrupts served while a call runs are charged to its thread: ~0.05 ms on a loaded
+    # machine (the CI rehearsal measured 2 as 3 in 0.1 ms units), so the units are 1 ms.
+    assert [t * 1e3 for t in ours] == pytest.approx([3, 1, 2], abs=0.3)
+    assert [t * 1e3 for t in theirs] == pytest.approx([3, 1, 2], abs=0.3)
+    assert ratios == pytest.approx([27 / 6, 6 / 27], rel=0.05)
 
 
 def test_the_least_squares_baseline_solves_the_same_problem() -> None:

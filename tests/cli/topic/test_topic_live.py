@@ -40,15 +40,22 @@ def test_echo_once_prints_a_real_apex_from_the_sim(ros_processes, capfd) -> None
     assert sim.wait(60) == 0, sim.output
 
 
-def test_hz_reads_the_body_state_rate_within_2_percent(ros_processes, capfd) -> None:
+def test_hz_reads_the_body_state_rate_within_2_percent(ros_processes, collector_factory,
+                                                      capfd) -> None:
     rate = 200.0
+    apexes = collector_factory({topics.APEX: ApexState})
     ros_processes.start_module("controller", "pronk_ros.ros.controller_node", "--ros-args",
                                "-p", "wait_for_estimate:=false")
     sim = ros_processes.start_module(
-        "sim", SIM, "--ros-args", "-p", "plant:=slip", "-p", "strides:=30", "-p",
+        "sim", SIM, "--ros-args", "-p", "plant:=slip", "-p", "strides:=60", "-p",
         "subscribers:=1", "-p", "mode:=realtime", "-p", "rate_factor:=1.0", "-p",
-        f"body_state_rate:={rate}")  # 30 strides: about 7 s of wall time
-    code, out, err = run_cli(capfd, "hz", topics.BODY_STATE, "--duration", "4",
+        f"body_state_rate:={rate}")  # 60 strides: about 14 s of wall time
+    # The rate is the window's messages over the span of their arrivals: a first arrival held
+    # back by load shortens the span (a CI rehearsal at load 16 read 204.3 Hz over 4 s, 738
+    # messages). Over 10 s, 2 % is 0.2 s of such jitter. The 10 s start once the sim runs (its
+    # start-up can take seconds under load; it streams only while it has readers).
+    assert apexes.wait_for(topics.APEX, 1, timeout=120), sim.output
+    code, out, err = run_cli(capfd, "hz", topics.BODY_STATE, "--duration", "10",
                              "--spin-time", DEADLINE)
     assert code == 0, err
     final = out.strip().splitlines()[-2:]
