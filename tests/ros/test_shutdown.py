@@ -73,15 +73,14 @@ def test_ctrl_c_ends_the_bag_on_a_complete_stride(tmp_path: Path, ros_domain: in
           f"{len(estimates)} estimates in the bag")
 
 
-def test_the_recorder_waits_for_each_topics_last_message_and_names_those_it_never_got(
-        tmp_path: Path, ros_processes, collector_factory) -> None:
-    """A launch tells the stopping recorder what its publishers published: it takes messages
-    until it has each topic's last one; one it never gets is named and fails it (exit 1)."""
-    counts = tmp_path / "published.json"
+def recorder_with_three_apexes(ros_processes, collector_factory, bag: Path, counts: Path,
+                               complete_timeout: float):
+    """A recorder of /pronk/apex told of its publishers' counts by ``counts``, which has
+    acknowledged three apexes (strides 0-2) of a publisher in this process."""
     recorder = ros_processes.start_module(
-        "recorder", "pronk_ros.ros.recorder_node", "--ros-args", "-p",
-        f"output:={tmp_path / 'short'}", "-p", f"topics:=['{topics.APEX}']", "-p",
-        f"published_counts:={counts}", "-p", "complete_timeout:=1.0")
+        "recorder", "pronk_ros.ros.recorder_node", "--ros-args", "-p", f"output:={bag}",
+        "-p", f"topics:=['{topics.APEX}']", "-p", f"published_counts:={counts}",
+        "-p", f"complete_timeout:={complete_timeout}")
     publisher = collector_factory({}).node.create_publisher(ApexState, topics.APEX,
                                                             topics.GAIT_QOS)
     deadline = time.monotonic() + 60
@@ -90,6 +89,16 @@ def test_the_recorder_waits_for_each_topics_last_message_and_names_those_it_neve
     for stride in range(3):
         publisher.publish(ApexState(stride=stride, height=0.2, speed=1.6))
     assert publisher.wait_for_all_acked(Duration(seconds=30)), recorder.output
+    return recorder
+
+
+def test_the_recorder_waits_for_each_topics_last_message_and_names_those_it_never_got(
+        tmp_path: Path, ros_processes, collector_factory) -> None:
+    """A launch tells the stopping recorder what its publishers published: it takes messages
+    until it has each topic's last one; one it never gets is named and fails it (exit 1)."""
+    counts = tmp_path / "published.json"
+    recorder = recorder_with_three_apexes(ros_processes, collector_factory, tmp_path / "short",
+                                          counts, 1.0)
     counts.write_text(json.dumps({topics.APEX: 4, "/not/recorded": 9}))  # one never sent
     ros_processes.allow_abnormal_exit("recorder")
     recorder.send(signal.SIGINT)
@@ -105,18 +114,7 @@ def test_a_second_signal_ends_the_recorders_wait_for_the_last_messages(
     """Ctrl-C twice: the recorder stops waiting for what is still on its way, now, and leaves a
     readable bag. Before: it waited on for ``complete_timeout`` (here 300 s)."""
     counts, bag = tmp_path / "published.json", tmp_path / "hurried"
-    recorder = ros_processes.start_module(
-        "recorder", "pronk_ros.ros.recorder_node", "--ros-args", "-p", f"output:={bag}",
-        "-p", f"topics:=['{topics.APEX}']", "-p", f"published_counts:={counts}",
-        "-p", "complete_timeout:=300.0")
-    publisher = collector_factory({}).node.create_publisher(ApexState, topics.APEX,
-                                                            topics.GAIT_QOS)
-    deadline = time.monotonic() + 60
-    while not publisher.get_subscription_count() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    for stride in range(3):
-        publisher.publish(ApexState(stride=stride, height=0.2, speed=1.6))
-    assert publisher.wait_for_all_acked(Duration(seconds=30)), recorder.output
+    recorder = recorder_with_three_apexes(ros_processes, collector_factory, bag, counts, 300.0)
     counts.write_text(json.dumps({topics.APEX: 1000}))  # never all sent
     ros_processes.allow_abnormal_exit("recorder")
     recorder.send(signal.SIGINT)
