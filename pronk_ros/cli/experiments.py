@@ -121,9 +121,10 @@ def run(args: argparse.Namespace) -> int:
     for summary in (s for s in engine.summaries if s.tasks):
         print(f"time: {summary.description}: {summary.seconds:.1f} s wall, "
               f"{summary.cpu_seconds:.1f} s CPU")
-    own = cpu.user + cpu.system - cpu_start.user - cpu_start.system
-    workers = (cpu.children_user + cpu.children_system
-               - cpu_start.children_user - cpu_start.children_system)
+    # 0.0 first: a difference of two equal float sums can be -0.0 (max keeps its first of equals)
+    own = max(0.0, cpu.user + cpu.system - cpu_start.user - cpu_start.system)
+    workers = max(0.0, cpu.children_user + cpu.children_system
+                  - cpu_start.children_user - cpu_start.children_system)
     print(f"time: CPU {own:.1f} s in this process, {workers:.1f} s in the local workers, "
           f"{sum(s.cpu_seconds for s in engine.summaries):.1f} s of it the sweeps' tasks")
     tasks = sum(s.tasks for s in engine.summaries)
