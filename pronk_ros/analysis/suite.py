@@ -4,11 +4,8 @@ Output layout under ``out``: ``<plant>/<experiment>.png`` and ``<plant>/<experim
 for the seed's experiments and ours, ``<plant>/<study>.nc`` (a NetCDF sweep file, `sweep.datasets`)
 and its PNG for the studies, and ``report.md`` on top. Independent runs of a sweep are spread
 over an optional sweep engine (`sweep.engine`); results come back in task order, so the output
-does not depend on the engine or the number of workers. On the process pool every sweep of
-every plant is started at once, each from its own thread of this process: their chunks queue up
-together, so no worker idles through another sweep's last chunks or this process's own work
-(building tasks, writing files). Finished chunks of every sweep are kept under
-``<out>/.sweeps/`` until it completes: an interrupted suite resumes where it stopped.
+does not depend on the engine or the number of workers. Finished chunks of every sweep are kept
+under ``<out>/.sweeps/`` until it completes: an interrupted suite resumes where it stopped.
 """
 
 from __future__ import annotations
@@ -16,9 +13,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections.abc import Callable, Iterable, Iterator, Sequence
-from concurrent.futures import Future, ThreadPoolExecutor
-from contextlib import contextmanager
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -62,31 +57,6 @@ def engine_mapper(engine: SweepEngine | None, description: str,
     if engine is None:
         return lambda function, items: list(map(function, items))
     return engine.mapper(description, checkpoint)
-
-
-#: Runs a computation of no arguments and gives its future (at once, or in a thread).
-Submit = Callable[[Callable[[], Any]], "Future[Any]"]
-
-
-@contextmanager
-def _computations(engine: SweepEngine | None) -> Iterator[Submit]:
-    """Where the suite's computations run: each in its own thread when the engine runs sweeps
-    concurrently (they wait on its workers), else one after the other, here. An exception or a
-    Ctrl-C while waiting stops the engine's other sweeps before it propagates."""
-    if engine is None or not engine.concurrent:
-        def now(computation: Callable[[], Any]) -> Future[Any]:
-            future: Future[Any] = Future()
-            future.set_result(computation())
-            return future
-
-        yield now
-        return
-    with ThreadPoolExecutor(max_workers=64, thread_name_prefix="sweep") as threads:
-        try:
-            yield threads.submit
-        except BaseException:
-            engine.stop()
-            raise
 
 
 def run_suite(names: Iterable[str], out: str | Path, *, plants: Sequence[str] = PLANTS,
@@ -134,10 +104,8 @@ def run_suite(names: Iterable[str], out: str | Path, *, plants: Sequence[str] = 
     start = time.perf_counter()
     for plant in plants:
         (root / plant).mkdir(exist_ok=True)
-    with _computations(engine) as submit:
-        pending = [_plant_results(plant, selected, settings, study, engine, root, command, submit)
-                   for plant in plants]
-        results = {plant: collect() for plant, collect in zip(plants, pending, strict=True)}
+    results = {plant: _plant_results(plant, selected, settings, study, engine, root, command)
+               for plant in plants}
     jobs = [(plant, name, _figure_job(results[plant], name, root / plant / f"{name}.png"))
             for plant in plants for name in selected
             if name not in STUDIES or name in results[plant].studies]
@@ -160,49 +128,36 @@ def run_suite(names: Iterable[str], out: str | Path, *, plants: Sequence[str] = 
 
 def _plant_results(plant: str, names: tuple[str, ...], settings: ExperimentSettings,
                    study: StudySettings, engine: SweepEngine | None, root: Path,
-                   command: str, submit: Submit) -> Callable[[], PlantResults]:
-    """Start the plant's computations; the returned function waits for their results."""
+                   command: str) -> PlantResults:
     base = settings.on_plant(load_scenario("nominal"), plant)
     checkpoint = root / CHECKPOINTS
 
     def mapper(what: str) -> Mapper:
         return engine_mapper(engine, f"{plant} {what}", checkpoint)
 
-    def unless(wanted: bool, computation: Callable[[], Any], default: Any) -> Future[Any]:
-        return submit(computation if wanted else lambda: default)
-
     labels = [name for name in names if name in SCENARIO_EXPERIMENTS]
-    comparisons = submit(lambda: {c.label: c for c in scenario_comparisons(
-        labels, plant, settings=settings, mapper=mapper("scenarios"))})
-    lifts = submit(lambda: constraint_lifts(
-        [c for label, c in comparisons.result().items() if label in PAPER_SCENARIOS],
-        settings=settings, mapper=mapper("constraint lifts")))
-    drift = unless("drift" in labels,
-                   lambda: drift_tracking(comparisons.result()["drift"]), None)
-    payload = unless("payload" in labels,
-                     lambda: step_response(comparisons.result()["payload"]), None)
-    deviation = unless("dev" in names, lambda: deviation_sweeps(
-        base, adaptive=False, settings=settings, mapper=mapper("dev")), ())
-    adaptive_deviation = unless("Addev" in names, lambda: deviation_sweeps(
-        base, adaptive=True, settings=settings, mapper=mapper("Addev")), ())
-    grid = unless(bool({"fixed_pts", "eigval"} & set(names)), lambda: fixed_point_grid(
-        base, settings=settings, mapper=mapper("Table 2 grid")), None)
-    gains = unless("eigval_stiffness" in names, lambda: gain_stiffness_grid(
-        base, settings=settings, mapper=mapper("stiffness x gain")), None)
-    studies = {name: submit(lambda name=name: run_study(
-                   name, engine or SweepEngine("serial", 1), base, root / plant / f"{name}.nc",
-                   settings=settings, study=study, checkpoint=checkpoint, command=command))
+    comparisons = {c.label: c for c in scenario_comparisons(
+        labels, plant, settings=settings, mapper=mapper("scenarios"))}
+    lifts = constraint_lifts([c for label, c in comparisons.items() if label in PAPER_SCENARIOS],
+                             settings=settings, mapper=mapper("constraint lifts"))
+    drift = drift_tracking(comparisons["drift"]) if "drift" in comparisons else None
+    payload = step_response(comparisons["payload"]) if "payload" in comparisons else None
+    deviation = (deviation_sweeps(base, adaptive=False, settings=settings, mapper=mapper("dev"))
+                 if "dev" in names else ())
+    adaptive_deviation = (deviation_sweeps(base, adaptive=True, settings=settings,
+                                           mapper=mapper("Addev"))
+                          if "Addev" in names else ())
+    grid = (fixed_point_grid(base, settings=settings, mapper=mapper("Table 2 grid"))
+            if {"fixed_pts", "eigval"} & set(names) else None)
+    gains = (gain_stiffness_grid(base, settings=settings, mapper=mapper("stiffness x gain"))
+             if "eigval_stiffness" in names else None)
+    studies = {name: run_study(name, engine or SweepEngine("serial", 1), base,
+                               root / plant / f"{name}.nc", settings=settings, study=study,
+                               checkpoint=checkpoint, command=command)
                for name in names
                if name in STUDIES and (plant == "slimpod" or name not in SLIMPOD_STUDIES)}
-
-    def collect() -> PlantResults:
-        return PlantResults(plant, comparisons.result(), deviation.result(),
-                            adaptive_deviation.result(), grid.result(), gains.result(),
-                            drift.result(), payload.result(),
-                            {name: path.result() for name, path in studies.items()},
-                            lifts=lifts.result())
-
-    return collect
+    return PlantResults(plant, comparisons, deviation, adaptive_deviation, grid, gains, drift,
+                        payload, studies, lifts=lifts)
 
 
 #: A figure to draw: a function of `figures`, its arguments and keyword arguments.

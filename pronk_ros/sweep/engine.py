@@ -32,7 +32,6 @@ import os
 import signal
 import struct
 import sys
-import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -54,8 +53,6 @@ SCHEDULER_VARIABLE = "DASK_SCHEDULER_ADDRESS"
 CHUNKS_PER_WORKER = 4
 #: At most this many tasks per chunk: bounds what a Ctrl-C or a lost worker throws away.
 MAX_CHUNK = 16
-#: How often a sweep waiting on the process pool checks whether the engine was stopped [s].
-STOP_POLL = 0.2
 
 
 @dataclass(frozen=True)
@@ -130,8 +127,7 @@ def timed_chunk(function: Callable[[Any], Any], tasks: Sequence[Any]
 @dataclass(frozen=True)
 class SweepSummary:
     """What one sweep did: tasks, chunking, what came from a checkpoint, what was re-run, its
-    wall time (start to end: with concurrent sweeps, also the time its chunks queued behind
-    theirs) and the CPU time of its computed chunks (in whichever process ran them)."""
+    wall time and the CPU time of its computed chunks (in whichever process ran them)."""
 
     description: str
     engine: str
@@ -158,9 +154,7 @@ class SweepEngine:
     """An open engine: `map` runs sweeps on it, `summaries` records every sweep it ran.
 
     ``progress``: where each sweep's progress goes (None: nowhere); ``local``: the workers
-    share this machine's files (False on a cluster by address). On the process pool, sweeps
-    may be started from several threads at once (`concurrent`): their chunks queue up
-    together, so a worker never waits for another sweep's last chunk; `stop` ends them."""
+    share this machine's files (False on a cluster by address)."""
 
     engine: str
     workers: int
@@ -170,18 +164,6 @@ class SweepEngine:
     dashboard: str | None = None
     local: bool = True
     summaries: list[SweepSummary] = field(default_factory=list)
-    _stopping: threading.Event = field(default_factory=threading.Event, repr=False)
-
-    @property
-    def concurrent(self) -> bool:
-        """Whether sweeps started from several threads run at the same time (process pool)."""
-        return self.executor is not None
-
-    def stop(self) -> None:
-        """End every sweep running on the pool, in its own thread, with KeyboardInterrupt, as
-        a Ctrl-C ends one: their unstarted chunks are cancelled, finished ones stay in their
-        checkpoints (for good: the engine is about to close)."""
-        self._stopping.set()
 
     def map(self, function: Callable[[Any], Any], tasks: Sequence[Any], *,
             description: str = "sweep", checkpoint: Path | None = None) -> list[Any]:
@@ -232,7 +214,7 @@ class SweepEngine:
                 rerun = _dask_chunks(self.client, function, tasks, chunks, description,
                                      finished)
             elif self.executor is not None:
-                _pool_chunks(self.executor, function, tasks, chunks, finished, self._stopping)
+                _pool_chunks(self.executor, function, tasks, chunks, finished)
             else:
                 for indices in chunks:
                     finished(indices, *timed_chunk(function, [tasks[i] for i in indices]))
@@ -275,10 +257,6 @@ def open_engine(options: EngineOptions, *, progress: bool = False,
         yield SweepEngine("serial", 1, shown)
     elif options.engine == "processes":
         with ProcessPoolExecutor(max_workers=options.workers) as executor:
-            # The pool forks all its workers at its first task: here, while this thread is
-            # the only one, not later from a sweep's thread while others hold locks that a
-            # fork would copy locked.
-            executor.submit(int).result()
             yield SweepEngine("processes", options.workers, shown, executor=executor)
     else:
         with _dask_client(options) as client:
@@ -354,16 +332,22 @@ def local_worker_config(dashboard: bool) -> dict[str, Any]:
 
 
 def _ignore_interrupts() -> None:
-    """Run on each local worker (in its main thread): SIGINT ignored, and the error, with its
-    traceback, that a worker logs when the process it sends a result to goes away mid-transfer
-    not printed: after a Ctrl-C that is this process, which says so itself (seen under load:
-    "failed during get data" in an interrupted `pronk experiments run`)."""
+    """Run on each local worker (in its main thread): SIGINT ignored, and the errors, with
+    their tracebacks, that a worker logs when this process goes away not printed: after a
+    Ctrl-C this process says so itself (seen under load in an interrupted `pronk experiments
+    run`: "failed during get data" when the reader of a result left mid-transfer, "Failed to
+    communicate with scheduler during heartbeat" when the local scheduler, in this process,
+    was gone)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    logging.getLogger("distributed.worker").addFilter(_not_a_reader_gone)
+    logging.getLogger("distributed.worker").addFilter(_not_this_process_gone)
 
 
-def _not_a_reader_gone(record: logging.LogRecord) -> bool:
-    return not str(record.msg).startswith("failed during get data")
+#: How the worker's log messages start when this process (reader, local scheduler) is gone.
+_GONE = ("failed during get data", "Failed to communicate with scheduler during heartbeat")
+
+
+def _not_this_process_gone(record: logging.LogRecord) -> bool:
+    return not str(record.msg).startswith(_GONE)
 
 
 def _serves_dashboard(dask_scheduler: Any) -> bool:
@@ -426,16 +410,13 @@ Finished = Callable[[list[int], list[Any], float], None]
 
 
 def _pool_chunks(executor: ProcessPoolExecutor, function: Callable[[Any], Any],
-                 tasks: list[Any], chunks: list[list[int]], finished: Finished,
-                 stopping: threading.Event) -> None:
+                 tasks: list[Any], chunks: list[list[int]], finished: Finished) -> None:
     pending: dict[Future[tuple[list[Any], float]], list[int]] = {
         executor.submit(timed_chunk, function, [tasks[i] for i in indices]): indices
         for indices in chunks}
     try:
         while pending:
-            complete, _ = wait(pending, timeout=STOP_POLL, return_when=FIRST_COMPLETED)
-            if stopping.is_set():
-                raise KeyboardInterrupt
+            complete, _ = wait(pending, return_when=FIRST_COMPLETED)
             for future in complete:
                 finished(pending.pop(future), *future.result())
     finally:

@@ -61,10 +61,9 @@ def test_run_writes_figures_results_and_report(tmp_path: Path,
     assert f"report: {tmp_path / 'report.md'}" in out
     assert "2 experiments on slip in" in out and "(1 worker)" in out
     # Where the time went: every sweep that ran, with the CPU of its tasks, then the processes.
-    # The pool runs the plant's sweeps at once: their lines come in the order they finish.
     times = [line for line in out.splitlines() if line.startswith("time: ")]
-    assert sorted(line.split(":")[1].strip() for line in times[:-1]) == [
-        "figures", "slip scenarios", "slip stiffness x gain"], times
+    assert [line.split(":")[1].strip() for line in times[:-1]] == [
+        "slip scenarios", "slip stiffness x gain", "figures"], times
     assert all(re.fullmatch(r"time: .+: \d+\.\d s wall, \d+\.\d s CPU", line)
                for line in times[:-1]), times
     assert re.fullmatch(r"time: CPU \d+\.\d s in this process, \d+\.\d s in the local "

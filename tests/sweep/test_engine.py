@@ -6,7 +6,6 @@ import math
 import os
 import re
 import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +20,6 @@ from pronk_ros.sweep.engine import (
     MAX_CHUNK,
     SCHEDULER_VARIABLE,
     EngineOptions,
-    SweepEngine,
     chunk_size,
     identical,
     open_engine,
@@ -83,7 +81,8 @@ with open_engine(EngineOptions("dask", 1)) as engine:
 def test_a_ctrl_c_while_a_worker_sends_a_result_prints_no_worker_traceback() -> None:
     """Before: the worker logged "failed during get data" with a traceback when this process,
     interrupted, closed the connection mid-transfer (an interrupted `pronk experiments run`
-    under load)."""
+    under load), and "Failed to communicate with scheduler during heartbeat" when its
+    heartbeat found the scheduler (in this process) gone (this test under load, session 10)."""
     import signal
     import subprocess
     import sys
@@ -177,40 +176,6 @@ def test_a_changed_sweep_does_not_reuse_another_checkpoint(tmp_path: Path) -> No
         INTERRUPT_AT.clear()
         engine.map(interrupting_task, list(range(1, 41)), checkpoint=tmp_path)
     assert sorted(CALLS) == list(range(1, 41))
-
-
-def sleeping_task(task: int) -> int:
-    time.sleep(0.05)
-    return task * task
-
-
-def test_sweeps_from_several_threads_share_the_pool_and_stop_together(tmp_path: Path) -> None:
-    """Two sweeps started at once from two threads both come back in task order with the CPU
-    of their tasks counted; `stop` ends a running sweep with KeyboardInterrupt in its own
-    thread, keeps its finished chunks and cancels the rest (the pool is free at once)."""
-    with open_engine(EngineOptions("processes", 2)) as engine, \
-            ThreadPoolExecutor(2) as threads:
-        assert engine.concurrent
-        first = threads.submit(engine.map, miscalibration_task, TASKS, description="a")
-        second = threads.submit(engine.map, sleeping_task, list(range(8)), description="b")
-        assert identical(first.result(), [miscalibration_task(t) for t in TASKS])
-        assert second.result() == [t * t for t in range(8)]
-        cpu = {s.description: s.cpu_seconds for s in engine.summaries}
-        assert cpu["a"] > 0.0 and 0.0 <= cpu["b"] < 0.2, cpu
-        endless = threads.submit(engine.map, sleeping_task, list(range(800)),
-                                 checkpoint=tmp_path)
-        while not list(tmp_path.rglob("chunk-*.pkl")):
-            time.sleep(0.01)
-        start = time.perf_counter()
-        engine.stop()
-        with pytest.raises(KeyboardInterrupt):
-            endless.result(timeout=30)
-        # The remaining ~39 s of queued chunks were cancelled, not run.
-        assert engine.executor is not None
-        assert engine.executor.submit(sleeping_task, 3).result(timeout=30) == 9
-        assert time.perf_counter() - start < 10.0
-    assert 0 < len(list(tmp_path.rglob("chunk-*.pkl"))) < 800 // MAX_CHUNK
-    assert not SweepEngine("serial", 1).concurrent
 
 
 def test_options_from_the_command_line(monkeypatch: pytest.MonkeyPatch) -> None:
