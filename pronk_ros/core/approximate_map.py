@@ -393,7 +393,7 @@ def _stride(z_a: float, yd_a: float, theta: float, r_td: float, r_lo: float, tau
     return r_lo * c + zd_lo * zd_lo / (2.0 * g), rd_lo * s + r_psid * c, _OK, passes
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def map_kernel(height: float, speed: float, angle: float, r_td: float, r_lo: float,
                torque: float, model: npt.NDArray[np.float64],
                trace: npt.NDArray[np.float64]) -> tuple[float, float, int, int]:
@@ -406,7 +406,7 @@ def map_kernel(height: float, speed: float, angle: float, r_td: float, r_lo: flo
     return z + model[_M_BIAS_Z], yd + model[_M_BIAS_YD], code, passes
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def next_apex_kernel(height: float, speed: float, angle: float, r_td: float, r_lo: float,
                      torque: float, model: npt.NDArray[np.float64]) -> tuple[float, float, int]:
     """`map_kernel` without the trace: (height [m], speed [m/s], failure code)."""

@@ -277,22 +277,27 @@ class _Box:
             self._fixed[key] = fixed
         return fixed
 
-    def command(self, x: list[float]) -> Command:
-        """The command of scaled unknowns in the box (so valid: built without the checks, as
-        `states.unchecked` does, without its keyword call)."""
+    def command(self, x0: float, x1: float, x2: float) -> Command:
+        """The command of scaled unknowns in the box (x2 unused with two unknowns), so valid:
+        built without the checks, its fields written into the new object's dict (`_NEW`)."""
         command = _NEW(Command)
+        fields = command.__dict__
+        fields["angle"] = x0
         if self.torque:
-            _SET(command, "__dict__", {"angle": x[0], "r_td": self.l0, "r_lo": self.l0,
-                                       "torque": x[1] * self.torque_scale,
-                                       "torque_law": self.torque_law})
+            fields["r_td"] = fields["r_lo"] = self.l0
+            fields["torque"] = x1 * self.torque_scale
+            fields["torque_law"] = self.torque_law
         else:
-            _SET(command, "__dict__", {"angle": x[0], "r_td": x[1] * self.l0,
-                                       "r_lo": x[2] * self.l0 if self.three else self.l0,
-                                       "torque": 0.0, "torque_law": "constant"})
+            fields["r_td"] = x1 * self.l0
+            fields["r_lo"] = x2 * self.l0 if self.three else self.l0
+            fields["torque"] = 0.0
+            fields["torque_law"] = "constant"
         return command
 
 
-_NEW, _SET = object.__new__, object.__setattr__
+#: Builds a frozen dataclass without its __init__ (and checks): the hot path then writes the
+#: fields into the object's dict, as the dataclass's own __init__ would, in field order.
+_NEW = object.__new__
 
 
 _DEFAULT_BOUNDS = CommandBounds()
@@ -318,8 +323,12 @@ _O_TOL, _O_TOL2, _O_FEASIBLE, _O_MAX_ITERATIONS, _O_STEP = 0, 1, 2, 3, 4
 
 Vector = npt.NDArray[np.float64]
 
+# The small helpers of the iteration are inlined into it (``inline="always"``): a compiled call
+# passing arrays increments and decrements each array's reference count (atomically), and those
+# were ~13 % of a warm solve in perf.
 
-@njit(**_JIT)
+
+@njit(inline="always", **_JIT)
 def _predict(problem: Vector, model: Vector, angle: float, r_td: float, r_lo: float,
              torque: float) -> tuple[float, float, int]:
     if problem[_P_KIND] == _APPROXIMATE:
@@ -329,7 +338,7 @@ def _predict(problem: Vector, model: Vector, angle: float, r_td: float, r_lo: fl
                                  model)
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _residuals(x: Vector, problem: Vector, model: Vector, ref: Vector,
                counts: npt.NDArray[np.int64]) -> tuple[bool, Vector]:
     """Relative apex errors (then the regularisation terms); False for a failed stride, whose
@@ -355,7 +364,7 @@ def _residuals(x: Vector, problem: Vector, model: Vector, ref: Vector,
     return True, res
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _touches_down(x: Vector, problem: Vector) -> bool:
     """The analytic feasibility condition z_a > r_td cos(theta), with a small margin."""
     length = 1.0 if problem[_P_TORQUE] != 0.0 else x[1]
@@ -363,7 +372,7 @@ def _touches_down(x: Vector, problem: Vector) -> bool:
     return touches
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _projected(x: Vector, problem: Vector, lo: Vector, hi: Vector) -> Vector:
     """x clipped to the box, then r_td shortened (if the box allows) until it touches down;
     with the leg length pinned (torque inputs), the touchdown angle steepened instead. In
@@ -380,7 +389,7 @@ def _projected(x: Vector, problem: Vector, lo: Vector, hi: Vector) -> Vector:
     return out
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _sq(v: Vector) -> float:
     total = 0.0
     for a in v:
@@ -388,7 +397,7 @@ def _sq(v: Vector) -> float:
     return total
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _norm(res: Vector) -> float:
     """The dead-beat residual: the norm of the relative apex errors only."""
     return math.hypot(res[0], res[1])
@@ -751,13 +760,14 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
     options = options or _DEFAULT_OPTIONS
     if mode not in MODES:
         raise InvalidParameterError(f"mode must be one of {MODES}, got {mode!r}")
-    if mode == "regularised" and bounds.torque_inputs:
+    regularised = mode == "regularised"
+    if regularised and bounds.torque_inputs:
         raise InvalidParameterError("the torque input set solves (theta_td, tau) exactly; "
                                     "use mode 'pinned'")
     if target.speed <= 0.0:
         raise InfeasibleTargetError(f"target speed must be > 0 m/s (forward pronking), "
                                     f"got {target.speed!r}")
-    if target.height <= bounds.lowest_touchdown_height:
+    if target.height <= bounds._lowest_touchdown_height:
         raise InfeasibleTargetError(f"target height {target.height!r} m is at or below the "
                                     f"lowest touchdown height {bounds.lowest_touchdown_height:.4g}"
                                     f" m: no stride could start from it")
@@ -766,10 +776,10 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
         raise InvalidParameterError(f"the {bounds.input_set} input set has {bounds.torque_law} "
                                     f"torques, the predictor a {law} torque law")
     iterations = evaluations = 0
-    if mode == "regularised" and reference is None and initial is None:
+    if regularised and reference is None and initial is None:
         pinned = deadbeat_command(apex, target, return_map, bounds=bounds, options=options)
         initial, iterations, evaluations = pinned.command, pinned.iterations, pinned.evaluations
-    box = bounds._boxes[mode == "regularised"]
+    box = bounds._boxes[regularised]
     start = initial or _NO_COMMAND
     ref = reference or start
     found, x0, x1, x2, res0, res1, extra_iterations, extra_evaluations, code = _solve_from(
@@ -780,23 +790,27 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
     evaluations += extra_evaluations
     if not found:
         fallback = initial or box.command(
-            box.scaled(Command(bounds.angle_min, bounds.r_td_max, bounds.rest_length)))
+            *box.scaled(Command(bounds.angle_min, bounds.r_td_max, bounds.rest_length)), 0.0)
         return DeadbeatSolution(fallback, None, False, math.inf, iterations, evaluations,
                                 _KERNEL_FAILURES[kind][code])
     residual = math.hypot(res0, res1)
     height, speed = target.height * (1.0 + res0), target.speed * (1.0 + res1)  # finite
-    if height > 0.0:  # the objects built as `states.unchecked` does, without its keyword call
+    if height > 0.0:  # a valid apex: built without its checks
         predicted = _NEW(Apex)
-        _SET(predicted, "__dict__", {"height": height, "speed": speed, "pitch": 0.0,
-                                     "pitch_rate": 0.0, "position": 0.0, "time": 0.0})
+        fields = predicted.__dict__
+        fields["height"], fields["speed"] = height, speed
+        fields["pitch"] = fields["pitch_rate"] = fields["position"] = fields["time"] = 0.0
     else:
         predicted = Apex(height, speed)
     solution = _NEW(DeadbeatSolution)
-    _SET(solution, "__dict__", {"command": box.command([x0, x1, x2]),
-                                "predicted_apex": predicted,
-                                "feasible": residual <= options.feasible_residual,
-                                "residual": residual, "iterations": iterations,
-                                "evaluations": evaluations, "failure": None})
+    fields = solution.__dict__
+    fields["command"] = box.command(x0, x1, x2)
+    fields["predicted_apex"] = predicted
+    fields["feasible"] = residual <= options.feasible_residual
+    fields["residual"] = residual
+    fields["iterations"] = iterations
+    fields["evaluations"] = evaluations
+    fields["failure"] = None
     return solution
 
 
