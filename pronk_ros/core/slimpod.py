@@ -72,6 +72,7 @@ from pronk_ros.core.parameters import SlimpodParams
 from pronk_ros.core.slip import MIN_LEG_FRACTION
 from pronk_ros.core.states import (
     Apex,
+    BuiltOnAccess,
     Command,
     ContactExtremes,
     FailureKind,
@@ -1078,16 +1079,6 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
     return _OK
 
 
-def _parameters(command: Command, params: SlimpodParams, embedding: EmbeddingSettings,
-                options: SlimpodOptions) -> npt.NDArray[np.float64]:
-    """The kernel's parameter vector (layout _M ... _LAW)."""
-    par = _plant_parameters(params, embedding, options).copy()
-    par[_THETA], par[_R_TD], par[_R_LO], par[_TAU_CMD] = (command.angle, command.r_td,
-                                                           command.r_lo, command.torque)
-    par[_LAW] = 1.0 if command.torque_law == "proportional" else 0.0
-    return par
-
-
 @functools.lru_cache(maxsize=64)
 def _plant_parameters(params: SlimpodParams, embedding: EmbeddingSettings,
                       options: SlimpodOptions) -> npt.NDArray[np.float64]:
@@ -1130,6 +1121,36 @@ def _plant_parameters(params: SlimpodParams, embedding: EmbeddingSettings,
 
 
 _NO_RECORDS = np.empty((0, _N_COLS))
+# The one output vector of _stride_outputs: the status, the kernel's out, its events (rows of
+# kind, time, leg).
+_R_STATUS, _R_OUT, _R_EVENTS = 0, 1, 1 + _N_OUT
+_N_RESULT = _R_EVENTS + 3 * _MAX_EVENTS
+
+
+@njit(**_JIT)
+def _stride_outputs(z_a: float, yd_a: float, al_a: float, ald_a: float, theta: float,
+                    r_td: float, r_lo: float, torque: float, proportional: bool,
+                    plant: npt.NDArray[np.float64], record: bool,
+                    rec: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """`_stride_kernel` from the apex's and the command's scalars and the plant's parameter
+    vector (_plant_parameters): the one output vector (_R_*), a non-finite output an
+    integration failure. Called from Python with few arguments and one result, it costs less
+    than filling the parameters, out and events there."""
+    par = plant.copy()
+    par[_THETA], par[_R_TD], par[_R_LO], par[_TAU_CMD] = theta, r_td, r_lo, torque
+    par[_LAW] = 1.0 if proportional else 0.0
+    out = np.empty(_N_OUT)
+    events = np.empty((_MAX_EVENTS, 3))
+    status = _stride_kernel(z_a, yd_a, al_a, ald_a, par, out, events, rec, record)
+    if status == _OK and not _finite(out):
+        status = _INTEGRATION
+    result = np.empty(_N_RESULT)
+    result[_R_STATUS] = status
+    result[_R_OUT:_R_EVENTS] = out
+    for n in range(_MAX_EVENTS):
+        for j in range(3):
+            result[_R_EVENTS + 3 * n + j] = events[n, j]
+    return result
 
 
 def simulate_stride(apex: Apex, command: Command, params: SlimpodParams, *,
@@ -1186,44 +1207,69 @@ def simulate_stride(apex: Apex, command: Command, params: SlimpodParams, *,
     "Dynamics of Slimpod Model"; physics.md D.2 (body and leg forces), D.3 (flight
     controller), D.4 (stance embedding), B.3 (events and guards).
     """
-    par = _parameters(command, params, embedding, options)
-    out = np.empty(_N_OUT)
-    events = np.empty((_MAX_EVENTS, 3))
     if trajectory:
         rows = 2 * (_FLIGHT_SAMPLES + 1) + _MAX_STANCE_STEPS + 2 * _MAX_EVENTS + 8
         rec = np.empty((rows, _N_COLS))
     else:
         rec = _NO_RECORDS
-    status = _stride_kernel(apex.height, apex.speed, apex.pitch, apex.pitch_rate, par, out,
-                            events, rec, trajectory)
-    if status == _OK and not np.all(np.isfinite(out)):
-        status = _INTEGRATION
+    values = _stride_outputs(apex.height, apex.speed, apex.pitch, apex.pitch_rate,
+                             float(command.angle), float(command.r_td), float(command.r_lo),
+                             float(command.torque), command.torque_law == "proportional",
+                             _plant_parameters(params, embedding, options), trajectory,
+                             rec).tolist()
+    out = values[_R_OUT:_R_EVENTS]
+    status = int(values[_R_STATUS])
     failure = _FAILURES[status]
-    t0, y0 = apex.time, apex.position
-    values = out.tolist()
-    gait_events = [unchecked(GaitEvent, kind=_EVENT_NAMES[int(kind)], time=t0 + time,
-                             leg=None if leg < 0 else int(leg))
-                   for kind, time, leg in events[: int(values[_O_EVENTS])].tolist()]
     next_apex = None
     if failure is None:
-        next_apex = Apex.from_kernel(values[_O_Z], values[_O_YD], values[_O_AL],
-                                     values[_O_ALD], y0 + values[_O_Y], t0 + values[_O_T])
-    else:
-        gait_events.append(unchecked(GaitEvent, kind="fall", time=t0 + values[_O_T_FAIL],
-                                     leg=None))
+        next_apex = Apex.from_kernel(out[_O_Z], out[_O_YD], out[_O_AL], out[_O_ALD],
+                                     apex.position + out[_O_Y], apex.time + out[_O_T])
     traj = None
-    if trajectory and values[_O_RECORDS] > 0:
-        traj = _trajectory(rec[: int(values[_O_RECORDS])], t0, y0)
-    contact: tuple[ContactExtremes, ...] = ()
-    if embedding.mode != EmbeddingMode.IDEAL:
-        contact = tuple(unchecked(ContactExtremes, touched=values[_O_TOUCHED + i] != 0.0,
-                                  min_normal_force=values[_O_FN_MIN + i],
-                                  max_friction_ratio=values[_O_RATIO + i],
-                                  peak_hip_torque=values[_O_TAU_PEAK + i])
-                        for i in range(3))
-    return unchecked(StrideResult, next_apex=next_apex, failure=failure,
-                     events=tuple(gait_events), trajectory=traj,
-                     diagnostics=_diagnostics(values), contact=contact)
+    if trajectory and out[_O_RECORDS] > 0:
+        traj = _trajectory(rec[: int(out[_O_RECORDS])], apex.time, apex.position)
+    return unchecked(SlimpodStrideResult, next_apex=next_apex, failure=failure,
+                     trajectory=traj,
+                     _kernel=(values, apex, embedding.mode == EmbeddingMode.IDEAL))
+
+
+class SlimpodStrideResult(StrideResult):
+    """The `StrideResult` of `simulate_stride`: its `events`, `diagnostics` and `contact` are
+    built from the kernel's output vector on first access (most callers read only the next
+    apex), the same objects as built eagerly; everything else is a `StrideResult`'s."""
+
+    #: The kernel's output vector (_R_*), the stride's apex, whether the embedding is ideal.
+    _kernel: tuple[list[float], Apex, bool]
+
+    @BuiltOnAccess
+    def events(self) -> tuple[GaitEvent, ...]:
+        values, apex, _ = self._kernel
+        out = values[_R_OUT:_R_EVENTS]
+        t0 = apex.time
+        n = int(out[_O_EVENTS])
+        rows = values[_R_EVENTS:_R_EVENTS + 3 * n]
+        events = [unchecked(GaitEvent, kind=_EVENT_NAMES[int(kind)], time=t0 + time,
+                            leg=None if leg < 0 else int(leg))
+                  for kind, time, leg in zip(rows[0::3], rows[1::3], rows[2::3], strict=True)]
+        if int(values[_R_STATUS]) != _OK:
+            events.append(unchecked(GaitEvent, kind="fall", time=t0 + out[_O_T_FAIL],
+                                    leg=None))
+        return tuple(events)
+
+    @BuiltOnAccess
+    def diagnostics(self) -> dict[str, float]:
+        return _diagnostics(self._kernel[0][_R_OUT:_R_EVENTS])
+
+    @BuiltOnAccess
+    def contact(self) -> tuple[ContactExtremes, ...]:
+        values, _, ideal = self._kernel
+        if ideal:
+            return ()
+        out = values[_R_OUT:_R_EVENTS]
+        return tuple(unchecked(ContactExtremes, touched=out[_O_TOUCHED + i] != 0.0,
+                               min_normal_force=out[_O_FN_MIN + i],
+                               max_friction_ratio=out[_O_RATIO + i],
+                               peak_hip_torque=out[_O_TAU_PEAK + i])
+                     for i in range(3))
 
 
 def _diagnostics(out: list[float]) -> dict[str, float]:

@@ -12,8 +12,7 @@ integration itself (~1e-12 relative), without a separate interpolant.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
-from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -24,6 +23,7 @@ from pronk_ros.core.jit import JIT as _JIT
 from pronk_ros.core.parameters import SlipParams
 from pronk_ros.core.states import (
     Apex,
+    BuiltOnAccess,
     Command,
     FailureKind,
     GaitEvent,
@@ -448,21 +448,6 @@ def model_vector(params: SlipParams,
 _NO_RECORDS = np.empty((0, _N_REC_COLS))
 
 
-class _FromKernel:
-    """A field of `SlipStrideResult` built from the kernel's output on first access and then
-    kept as an ordinary attribute (a non-data descriptor: the instance's value shadows it)."""
-
-    def __init__(self, build: Callable[[SlipStrideResult], object]) -> None:
-        self.build = build
-        self.name = build.__name__
-
-    def __get__(self, result: SlipStrideResult | None, owner: type | None = None) -> Any:
-        if result is None:
-            return self
-        value = result.__dict__[self.name] = self.build(result)
-        return value
-
-
 class SlipStrideResult(StrideResult):
     """The `StrideResult` of `simulate_stride`: its `events` and `diagnostics` are built from
     the kernel's output vector on first access (most callers read only the next apex), the same
@@ -471,7 +456,7 @@ class SlipStrideResult(StrideResult):
     #: The kernel's output (layout _T_TD ... _RECORDS), status, the stride's apex and inputs.
     _kernel: tuple[Sequence[float], int, Apex, Command, SlipParams]
 
-    @_FromKernel
+    @BuiltOnAccess
     def events(self) -> tuple[GaitEvent, ...]:
         out, status, apex, _, _ = self._kernel
         t_td, t_b, t_lo, t_apex, t_fail = out[:5]  # (_T_TD ... _T_FAIL)
@@ -485,7 +470,7 @@ class SlipStrideResult(StrideResult):
                       else _event("fall", t0 + t_fail))
         return tuple(events)
 
-    @_FromKernel
+    @BuiltOnAccess
     def diagnostics(self) -> dict[str, float]:
         out, _, apex, command, params = self._kernel
         return _diagnostics(apex, command, params, out)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal, TypeVar
 
@@ -259,3 +260,19 @@ class StrideResult:
     @property
     def ok(self) -> bool:
         return self.failure is None
+
+
+class BuiltOnAccess:
+    """A field of a plant's `StrideResult` subclass built from its kernel's output on first
+    access and then kept as an ordinary attribute (a non-data descriptor: the instance's value
+    shadows it), so that a caller that reads only the next apex does not pay for the rest."""
+
+    def __init__(self, build: Callable[[Any], object]) -> None:
+        self.build = build
+        self.name = build.__name__
+
+    def __get__(self, result: StrideResult | None, owner: type | None = None) -> Any:
+        if result is None:
+            return self
+        value = result.__dict__[self.name] = self.build(result)
+        return value

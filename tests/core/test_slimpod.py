@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
+import pickle
 from collections.abc import Callable
 
 import numpy as np
@@ -312,6 +314,29 @@ def test_trajectory_agrees_with_events_and_contact_geometry() -> None:
         toe_z = hip_z - traj.leg_length[:, leg] * np.cos(traj.leg_angle[:, leg])
         assert np.ptp(toe_y[inside]) < 1e-12 and np.max(np.abs(toe_z[inside])) < 1e-12
         assert np.all(traj.hip_torque[~inside & (traj.time < down), leg] == 0.0)
+
+
+def test_the_lazily_built_fields_are_those_of_an_ordinary_stride_result() -> None:
+    """events, diagnostics and contact are built on first access, once; pickled, copied and
+    replaced results carry them (also a failed stride's "fall")."""
+    for apex, command in ((Apex(0.195, 1.6, position=2.0, time=3.0), U_TORQUE),
+                          (Apex(0.195, 1.6), Command(1.2, L0, L0))):
+        result = simulate_stride(apex, command, PARAMS)
+        assert isinstance(result, StrideResult) and result.trajectory is None
+        copied = pickle.loads(pickle.dumps(result))  # before its lazy fields were built
+        deep = copy.deepcopy(result)
+        events, diagnostics, contact = result.events, result.diagnostics, result.contact
+        assert result.events is events and result.diagnostics is diagnostics
+        assert result.contact is contact and len(contact) == 3
+        assert events[-1].kind == ("apex" if result.ok else "fall")
+        assert copied == result == deep and copied.events == events == deep.events
+        assert copied.contact == contact and copied.diagnostics == diagnostics
+        replaced = dataclasses.replace(result, next_apex=None)
+        assert replaced.events == events and replaced.contact == contact
+        plain = StrideResult(**{f.name: getattr(result, f.name)
+                                for f in dataclasses.fields(result)})
+        assert plain.diagnostics == diagnostics and plain.events == events
+    assert simulate_stride(X_STAR, U_SWITCH, PARAMS, embedding=IDEAL).contact == ()
 
 
 def test_no_trajectory_unless_asked() -> None:
