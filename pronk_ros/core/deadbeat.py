@@ -789,8 +789,8 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
     iterations += extra_iterations
     evaluations += extra_evaluations
     if not found:
-        fallback = initial or box.command(
-            *box.scaled(Command(bounds.angle_min, bounds.r_td_max, bounds.rest_length)), 0.0)
+        x = box.scaled(Command(bounds.angle_min, bounds.r_td_max, bounds.rest_length)) + [0.0]
+        fallback = initial or box.command(x[0], x[1], x[2])
         return DeadbeatSolution(fallback, None, False, math.inf, iterations, evaluations,
                                 _KERNEL_FAILURES[kind][code])
     residual = math.hypot(res0, res1)

@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 
 from pronk_ros.core.approximate_map import ApproximateMap
 from pronk_ros.core.deadbeat import (
+    MODES,
     CommandBounds,
     DeadbeatController,
     SolverOptions,
@@ -180,10 +181,13 @@ def test_unreachable_target_returns_a_flagged_best_effort(target: Apex) -> None:
             assert moved >= solution.residual * (1.0 - 1e-9)
 
 
-def test_state_from_which_no_stride_completes_reports_the_failure() -> None:
-    solution = deadbeat_command(Apex(0.08, 1.6), X_STAR, ApproximateMap(P6))
+@pytest.mark.parametrize("mode", MODES)
+def test_state_from_which_no_stride_completes_reports_the_failure(mode: str) -> None:
+    solution = deadbeat_command(Apex(0.08, 1.6), X_STAR, ApproximateMap(P6), mode=mode)
     assert not solution.feasible and solution.predicted_apex is None
     assert solution.failure is FailureKind.NO_TOUCHDOWN and solution.residual == math.inf
+    # The fallback: the shallowest, longest leg of the box.
+    assert solution.command == Command(math.radians(2.0), L0, L0)
 
 
 def test_nan_and_negative_inputs_raise_typed_errors() -> None:
