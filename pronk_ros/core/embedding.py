@@ -82,6 +82,12 @@ class EmbeddingSettings:
         then give the nose-down moment that the template's forward push (nose-up about the
         COM) would otherwise take opposing hip torques to cancel. 0: every toe lands at the
         template touchdown.
+    traction_split_weight : float
+        w_s: weight of the friction-aware allocation term w_s^2 sum_i (F_y,i - rho F_z,i)^2
+        (forces in m g; rho = G*_y / G*_z, the template force's traction ratio, within +-mu)
+        added to the least squares (`traction_split_penalty`): it asks every toe for the same
+        ratio of tangential to normal force, the cone-optimal split of the traction, against
+        the internal tangential force of opposed hip torques. 0: off.
     """
 
     mode: EmbeddingMode = EmbeddingMode.LEAST_SQUARES
@@ -91,12 +97,14 @@ class EmbeddingSettings:
     regularisation: float = 3e-3
     toe_ahead: tuple[bool, bool, bool] = (True, True, True)
     placement_pitch_bias: float = 0.0
+    traction_split_weight: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.mode, EmbeddingMode):
             raise InvalidParameterError(f"EmbeddingSettings.mode must be an EmbeddingMode, "
                                         f"got {self.mode!r}")
-        for name in ("pitch_frequency_ratio", "pitch_damping_ratio", "regularisation"):
+        for name in ("pitch_frequency_ratio", "pitch_damping_ratio", "regularisation",
+                     "traction_split_weight"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise InvalidParameterError(f"EmbeddingSettings.{name} must be finite and >= 0, "
@@ -236,7 +244,9 @@ WS_CHOL = 7  # Cholesky factor of H's free block (3 columns)
 WS_G = 10  # g = A^T W^2 b
 WS_RHS = 11  # right-hand side of the free block
 WS_X = 12  # the solution
-WS_COLUMNS = 13
+WS_PENALTY = 13  # a further quadratic term of H (3 columns; a penalty's curvature, 0 for none)
+WS_SHIFT = 16  # a further term of g (that penalty's pull)
+WS_COLUMNS = 17
 # Integer workspace (3, 3): row IW_FREE the free unknowns' indices, IW_STATUS the active set
 # (per unknown 0 free, +1 at the upper bound, -1 at the lower; the warm start), row 2 the
 # caller's.
@@ -326,22 +336,56 @@ def _solve_on(table: npt.NDArray[np.int64], row: int, ws: npt.NDArray[np.float64
 @njit(inline="always", **_JIT)
 def normal_equations(ws: npt.NDArray[np.float64], weights: npt.NDArray[np.float64],
                      first_weight: int, regularisation: float) -> None:
-    """H = A^T W^2 A + lambda I and g = A^T W^2 b into ws (its layout; W's diagonal is
-    weights[first_weight:first_weight + 3])."""
+    """H = A^T W^2 A + lambda I + P and g = A^T W^2 b + s into ws (its layout: P and s are its
+    WS_PENALTY and WS_SHIFT; W's diagonal is weights[first_weight:first_weight + 3])."""
     for i in range(3):
         for j in range(i, 3):
             acc = 0.0
             for r in range(3):
                 w = weights[first_weight + r]
                 acc += ws[r, WS_A + i] * w * w * ws[r, WS_A + j]
+            acc += ws[i, WS_PENALTY + j]
             ws[i, WS_H + j] = acc
             ws[j, WS_H + i] = acc
         ws[i, WS_H + i] += regularisation
-        acc = 0.0
+        acc = ws[i, WS_SHIFT]
         for r in range(3):
             w = weights[first_weight + r]
             acc += ws[r, WS_A + i] * w * w * ws[r, WS_TARGET]
         ws[i, WS_G] = acc
+
+
+@njit(inline="always", **_JIT)
+def traction_split_penalty(ws: npt.NDArray[np.float64], active: npt.NDArray[np.bool_],
+                           weight: float, ratio: float) -> None:
+    """The friction-aware allocation term w^2 |e - mean(e)|^2 into ws's WS_PENALTY and
+    WS_SHIFT (its layout), e_i = F_y,i - rho F_z,i over the legs in contact (forces in m g).
+
+    On entry ws's WS_SHIFT holds each leg's passive e_i (torque 0); a torque x_i adds
+    x_i (A[0, i] - rho A[1, i]) (A's force rows). rho is the traction ratio F_y / F_z of the
+    wrench asked of all legs together. Every toe at one common ratio is the split of the
+    tangential force in proportion to the normal forces, the one that keeps every toe furthest
+    inside its cone; the term penalises each leg's departure from the legs' mean, which is
+    internal tangential force (opposed legs), and leaves the total to the wrench fit. With one
+    leg in contact it is zero.
+    """
+    n = 0
+    mean_p = 0.0
+    for i in range(3):
+        if active[i]:
+            n += 1
+            mean_p += ws[i, WS_SHIFT]
+    mean_p = mean_p / n if n > 0 else 0.0
+    w2 = weight * weight
+    for i in range(3):
+        c_i = ws[0, WS_A + i] - ratio * ws[1, WS_A + i] if active[i] else 0.0
+        p_i = ws[i, WS_SHIFT] - mean_p if active[i] else 0.0
+        for j in range(3):
+            c_j = ws[0, WS_A + j] - ratio * ws[1, WS_A + j] if active[j] else 0.0
+            # (I - J / n) restricted to the legs in contact.
+            centring = (1.0 if i == j else 0.0) - 1.0 / n if active[i] and active[j] else 0.0
+            ws[i, WS_PENALTY + j] = w2 * c_i * centring * c_j
+        ws[i, WS_SHIFT] = -w2 * c_i * p_i
 
 
 @njit(inline="always", **_JIT)
@@ -357,7 +401,8 @@ def solve_on_active_set(iw: npt.NDArray[np.int64], ws: npt.NDArray[np.float64], 
 def _box_least_squares(ws: npt.NDArray[np.float64], weights: npt.NDArray[np.float64],
                        first_weight: int, regularisation: float, lower: int, upper: int,
                        active: npt.NDArray[np.bool_], iw: npt.NDArray[np.int64]) -> bool:
-    """Exact minimiser of |W (A x - b)|^2 + lambda |x|^2 over lower_i <= x_i <= upper_i.
+    """Exact minimiser of |W (A x - b)|^2 + lambda |x|^2 + x^T P x - 2 s^T x over
+    lower_i <= x_i <= upper_i (P, s: ws's WS_PENALTY and WS_SHIFT, P symmetric >= 0).
 
     ws (3, >= WS_COLUMNS) holds A and b and receives x (its layout); the bounds are its
     columns lower and upper (lower_i <= upper_i; equal bounds fix x_i); W's diagonal is
@@ -406,7 +451,8 @@ def box_least_squares(matrix: npt.ArrayLike, target: npt.ArrayLike, weights: npt
                       regularisation: float, limit: float,
                       active: npt.ArrayLike | None = None, *,
                       bounds: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
-                      warm_start: tuple[int, int, int] | None = None
+                      warm_start: tuple[int, int, int] | None = None,
+                      penalty: tuple[npt.ArrayLike, npt.ArrayLike] | None = None
                       ) -> npt.NDArray[np.float64]:
     """Box-constrained weighted damped least squares for three unknowns.
 
@@ -431,11 +477,14 @@ def box_least_squares(matrix: npt.ArrayLike, target: npt.ArrayLike, weights: npt
     warm_start : (int, int, int), optional
         Active set to try first (per unknown 0 free, +1 at the upper bound, -1 at the lower),
         as the stance kernel passes the previous step's; it changes the cost, not the answer.
+    penalty : (curvature, pull) of array_like, shapes (3, 3) and (3,), optional
+        A further quadratic x^T P x - 2 s^T x, P symmetric positive semi-definite (as
+        `traction_split_penalty` writes it).
 
     Returns
     -------
     ndarray, shape (3,)
-        argmin over the box of |W (A x - b)|^2 + lambda |x|^2.
+        argmin over the box of |W (A x - b)|^2 + lambda |x|^2 (+ the penalty).
 
     References
     ----------
@@ -456,6 +505,9 @@ def box_least_squares(matrix: npt.ArrayLike, target: npt.ArrayLike, weights: npt
     ws[:, WS_A:WS_A + 3] = a
     ws[:, WS_TARGET] = np.asarray(target, dtype=np.float64)
     ws[:, WS_COLUMNS], ws[:, WS_COLUMNS + 1] = lower, upper
+    if penalty is not None:
+        ws[:, WS_PENALTY:WS_PENALTY + 3] = np.asarray(penalty[0], dtype=np.float64)
+        ws[:, WS_SHIFT] = np.asarray(penalty[1], dtype=np.float64)
     iw = np.zeros((3, 3), dtype=np.int64)
     iw[IW_STATUS] = NO_WARM_START
     if warm_start is not None:

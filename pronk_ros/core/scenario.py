@@ -93,7 +93,9 @@ class Scenario:
     "bilateral" (the earlier sessions' legs, which may pull on the ground and never slip; the
     ablation, see docs/model.md). ``placement_pitch_bias`` [rad] is the Slimpod flight
     controller's `EmbeddingSettings.placement_pitch_bias` (0: every toe lands at the template
-    touchdown; < 0 lands the front toe late, docs/results.md), ``stance_legs`` the Slimpod's
+    touchdown; < 0 lands the front toe late, docs/results.md), ``traction_split_weight`` its
+    stance controller's friction-aware allocation `EmbeddingSettings.traction_split_weight`
+    (0, off, by default: measured worse, docs/results.md), ``stance_legs`` the Slimpod's
     `SlimpodParams.stance_legs` (default all three; the template stays the three legs' sum).
     """
 
@@ -117,6 +119,7 @@ class Scenario:
     adapter: AdapterSettings = field(default_factory=AdapterSettings)
     plant_changes: tuple[PlantChange, ...] = ()
     placement_pitch_bias: float = 0.0
+    traction_split_weight: float = 0.0
     stance_legs: tuple[bool, bool, bool] = (True, True, True)
 
     def __post_init__(self) -> None:
@@ -146,7 +149,7 @@ class Scenario:
         if not (math.isfinite(self.map_output_bias) and abs(self.map_output_bias) < 0.5):
             raise InvalidParameterError(f"Scenario.map_output_bias must lie in (-0.5, 0.5), "
                                         f"got {self.map_output_bias!r}")
-        self.embedding_settings()  # validates the placement bias
+        self.embedding_settings()  # validates the placement bias and the split weight
         self._nominal_slimpod  # noqa: B018  (validates the stance legs)
         self.target  # noqa: B018  (validates the target apex)
         self.initial  # noqa: B018
@@ -179,8 +182,9 @@ class Scenario:
 
     def embedding_settings(self) -> EmbeddingSettings:
         """The Slimpod's flight and stance controllers (the default but for the placement
-        bias)."""
-        return EmbeddingSettings(placement_pitch_bias=self.placement_pitch_bias)
+        bias and the traction split weight)."""
+        return EmbeddingSettings(placement_pitch_bias=self.placement_pitch_bias,
+                                 traction_split_weight=self.traction_split_weight)
 
     def plant_params(self, stride: int = 0) -> SlimpodParams | SlipParams:
         """The plant's true parameters during stride ``stride``."""

@@ -56,6 +56,8 @@ from pronk_ros.core.embedding import (
     WS_COLUMNS,
     WS_G,
     WS_H,
+    WS_PENALTY,
+    WS_SHIFT,
     WS_TARGET,
     WS_X,
     EmbeddingMode,
@@ -65,6 +67,7 @@ from pronk_ros.core.embedding import (
     normal_equations,
     placed_leg_angle,
     solve_on_active_set,
+    traction_split_penalty,
 )
 from pronk_ros.core.errors import InvalidParameterError
 from pronk_ros.core.jit import JIT as _JIT
@@ -187,7 +190,8 @@ _LAW = 37  # SLIP-T torque law: 0 constant, 1 proportional to the template's rad
 _RTOL = 38  # relative tolerance of the step-size control
 _BIAS = 39  # EmbeddingSettings.placement_pitch_bias [rad]
 _STANCE_LEG = 40  # three entries: SlimpodParams.stance_legs
-_N_PAR = 43
+_SPLIT = 43  # EmbeddingSettings.traction_split_weight
+_N_PAR = 44
 
 # Mode of the hybrid system: per-leg contact state, then the template phase (a Phase code).
 _WAITING, _CONTACT, _RETIRED = 0, 1, 2
@@ -366,6 +370,11 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
     mg = m * g
     mgl = mg * l0
     mu = par[_MU]
+    # The traction ratio every toe is asked for (EmbeddingSettings.traction_split_weight).
+    split = par[_SPLIT] if tphase != _FLIGHT and gz > 0.0 else 0.0
+    ratio = gy / gz if split != 0.0 else 0.0
+    if mu >= 0.0:
+        ratio = min(mu, max(-mu, ratio))
     constrained = par[_UNILATERAL] != 0.0 or mu >= 0.0
     torque_free = mode == _LEAST_SQUARES and (tphase != _FLIGHT or constrained)
     limit = par[_TAU_MAX] / mgl if torque_free else 0.0
@@ -376,6 +385,8 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
         aux[_AUX_MARGIN + i] = 1.0
         tau[i] = 0.0
         aux[_AUX_FN + i] = aux[_AUX_FT + i] = 0.0
+        sc[i, WS_PENALTY] = sc[i, WS_PENALTY + 1] = sc[i, WS_PENALTY + 2] = 0.0
+        sc[i, WS_SHIFT] = 0.0
         d = par[_D + i]
         ey, ez = d * ca, d * sa  # hip relative to the COM
         hy, hz = y + ey, z + ez
@@ -410,6 +421,7 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
         sc[i, _SC_RATE] = (ty * hyd + tz * hzd) / r - ald  # leg rotation minus body's
         aux[_AUX_FN + i] = f * nz
         aux[_AUX_FT + i] = f * ny
+        sc[i, WS_SHIFT] = f * (ny - ratio * nz) / mg  # traction_split_penalty's passive e_i
         lower, upper = -limit, limit
         sc[i, _SC_CONE_LO], sc[i, _SC_CONE_HI] = -math.inf, math.inf
         if constrained:
@@ -433,6 +445,10 @@ def _rhs(s: npt.NDArray[np.float64], legs: npt.NDArray[np.int64],
                 sc[i, _SC_FROZEN_LO] = sc[i, _SC_CONE_LO] if cone else -limit
                 sc[i, _SC_FROZEN_HI] = sc[i, _SC_CONE_HI] if cone else limit
         if tphase != _FLIGHT:
+            if split != 0.0:
+                traction_split_penalty(sc, active, split, ratio)
+            else:
+                sc[0, WS_SHIFT] = sc[1, WS_SHIFT] = sc[2, WS_SHIFT] = 0.0
             sc[0, WS_TARGET] = (gy - fy) / mg
             sc[1, WS_TARGET] = (gz - fz) / mg
             sc[2, WS_TARGET] = (moment_star - mm) / mgl
@@ -1116,6 +1132,7 @@ def _plant_parameters(params: SlimpodParams, embedding: EmbeddingSettings,
     par[_MU] = -1.0 if options.friction is None else options.friction
     par[_BIAS] = embedding.placement_pitch_bias
     par[_STANCE_LEG:_STANCE_LEG + 3] = params.stance_legs
+    par[_SPLIT] = embedding.traction_split_weight
     par.flags.writeable = False
     return par
 

@@ -12,12 +12,17 @@ from pronk_ros.core import slimpod
 from pronk_ros.core.closed_loop import run_closed_loop
 from pronk_ros.core.embedding import (
     MAX_PLACEMENT_PITCH_BIAS,
+    WS_A,
+    WS_COLUMNS,
+    WS_PENALTY,
+    WS_SHIFT,
     EmbeddingMode,
     EmbeddingSettings,
     box_least_squares,
     cone_torque_interval,
     placed_leg_angle,
     touchdown_leg_angle,
+    traction_split_penalty,
 )
 from pronk_ros.core.errors import InvalidParameterError
 from pronk_ros.core.experiments import paper_scenario
@@ -76,6 +81,61 @@ def test_box_least_squares_saturates_at_the_bound() -> None:
     np.testing.assert_allclose(x, [1.0, -1.0, 0.5], rtol=1e-12)
 
 
+def _split_penalty(a: np.ndarray, passive: np.ndarray, active: np.ndarray, weight: float,
+                   ratio: float) -> tuple[np.ndarray, np.ndarray]:
+    """traction_split_penalty's (P, s) for wrench matrix a and the legs' passive e_i."""
+    ws = np.zeros((3, WS_COLUMNS))
+    ws[:, WS_A:WS_A + 3] = a
+    ws[:, WS_SHIFT] = passive
+    traction_split_penalty(ws, active, weight, ratio)
+    return ws[:, WS_PENALTY:WS_PENALTY + 3].copy(), ws[:, WS_SHIFT].copy()
+
+
+def test_traction_split_penalty_is_each_legs_departure_from_the_common_ratio() -> None:
+    """x^T P x - 2 s^T x is w^2 |e - mean(e)|^2 over the legs in contact (up to a constant),
+    e_i = F_y,i - rho F_z,i: zero when every toe has one ratio, and with one leg in contact."""
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        a, passive = rng.normal(size=(3, 3)), rng.normal(size=3)
+        active = rng.random(3) < 0.8
+        weight, ratio = rng.uniform(0.1, 3.0), rng.uniform(-0.8, 0.8)
+        p, s = _split_penalty(a, passive, active, weight, ratio)
+        np.testing.assert_allclose(p, p.T, atol=1e-15)
+        assert np.linalg.eigvalsh(p).min() >= -1e-12
+
+        c = a[0] - ratio * a[1]
+        for x in rng.normal(size=(4, 3)):
+            x = np.where(active, x, 0.0)
+            departure = [(passive + y * c)[active] for y in (x, 0.0 * x)]
+            cost = [weight**2 * np.sum((e - e.mean()) ** 2) if e.size else 0.0
+                    for e in departure]
+            assert x @ p @ x - 2.0 * s @ x == pytest.approx(cost[0] - cost[1], abs=1e-10)
+    one = np.array([False, True, False])
+    p, s = _split_penalty(rng.normal(size=(3, 3)), rng.normal(size=3), one, 2.0, 0.3)
+    assert not p.any() and not s.any()
+
+
+def test_box_least_squares_with_a_penalty_matches_scipy_bounded_solver() -> None:
+    """The split penalty enters the solve as the further rows w (I - J/n) (C x + e_passive)."""
+    rng = np.random.default_rng(11)
+    for _ in range(100):
+        a, b, w, lam, limit, active = random_problem(rng)
+        cols = np.flatnonzero(active)
+        if not cols.size:
+            continue
+        passive, weight, ratio = rng.normal(size=3), rng.uniform(0.1, 3.0), rng.uniform(-0.8, 0.8)
+        x = box_least_squares(a, b, w, lam, limit, active,
+                              penalty=_split_penalty(a, passive, active, weight, ratio))
+        centring = np.eye(cols.size) - 1.0 / cols.size
+        c = np.diag((a[0] - ratio * a[1])[cols])
+        stacked = np.vstack([w[:, None] * a[:, cols], math.sqrt(lam) * np.eye(cols.size),
+                             weight * centring @ c])
+        rhs = np.concatenate([w * b, np.zeros(cols.size),
+                              -weight * centring @ passive[cols]])
+        ref = lsq_linear(stacked, rhs, bounds=(-limit, limit), method="bvls", tol=1e-14).x
+        np.testing.assert_allclose(x[cols], ref, atol=1e-6)
+
+
 def test_box_least_squares_rejects_wrong_shape() -> None:
     with pytest.raises(ValueError, match="shape"):
         box_least_squares(np.eye(2), [0.0, 0.0], [1.0, 1.0], 1e-3, 1.0)
@@ -112,6 +172,7 @@ def test_pitch_gains_follow_the_template_stance_frequency() -> None:
     {"regularisation": math.nan}, {"toe_ahead": (True, True)}, {"mode": 3},
     {"weights": (1.0, 0.0, 1.0), "regularisation": 0.0},
     {"placement_pitch_bias": math.nan}, {"placement_pitch_bias": -1.01 * MAX_PLACEMENT_PITCH_BIAS},
+    {"traction_split_weight": -0.5}, {"traction_split_weight": math.inf},
 ])
 def test_settings_reject_invalid_values(changes: dict[str, object]) -> None:
     with pytest.raises(InvalidParameterError):
@@ -123,6 +184,7 @@ def test_default_settings_are_the_least_squares_embedding_with_all_toes_ahead() 
     assert settings.mode is EmbeddingMode.LEAST_SQUARES
     assert settings.toe_ahead == (True, True, True)
     assert settings.placement_pitch_bias == 0.0
+    assert settings.traction_split_weight == 0.0
 
 
 @pytest.mark.parametrize("bias", [-0.05, -0.01, 0.01, 0.05])

@@ -120,6 +120,30 @@ def test_placement_pitch_bias_is_a_scenario_choice_that_reaches_the_plant(tmp_pa
         biased.with_changes(placement_pitch_bias=0.5)
 
 
+def test_traction_split_weight_is_a_scenario_choice_that_takes_the_stance_off_the_cone(
+        tmp_path) -> None:
+    """The scenario's friction-aware allocation reaches the stance controller: at X*'s command
+    the default holds a torque on a cone bound the whole stance, weight 3 for a small part of
+    it (docs/results.md). Off by default."""
+    from pronk_ros.core.closed_loop import plant_stride
+    from pronk_ros.core.states import Command
+
+    assert {load_scenario(name).traction_split_weight for name in PAPER} == {0.0}
+    path = tmp_path / "split.yaml"
+    path.write_text("traction_split_weight: 3.0\n")
+    split = load_scenario(path)
+    assert split.embedding_settings().traction_split_weight == 3.0
+    command = Command(0.44, 0.175, 0.175, 3.27, "proportional")
+
+    def on_cone(scenario) -> float:
+        return plant_stride(scenario, scenario.target, command, 0).diagnostics["friction_bound"]
+
+    assert on_cone(split.with_changes(traction_split_weight=0.0)) > 0.9
+    assert on_cone(split) < 0.3
+    with pytest.raises(InvalidParameterError, match="traction_split_weight"):
+        split.with_changes(traction_split_weight=-1.0)
+
+
 def test_stance_legs_hold_a_leg_clear_and_the_template_stays_the_robots(tmp_path) -> None:
     """With the middle leg held up the robot pronks on the front and rear legs, which the
     embedding asks for the robot's three-leg template (3 k_i, as the map plans), and the
