@@ -79,8 +79,9 @@ build_interfaces() {  # NAME SOURCE_DIR PYTHON_CHECK
 build_interfaces pronk_msgs "$ROOT/msgs_schema" \
   "from pronk_msgs.msg import ApexState, BodyState, GaitEvent, LegCommand, StiffnessEstimate"
 build_interfaces tf2_msgs "$ROOT/interfaces/tf2_msgs" "from tf2_msgs.msg import TFMessage"
-# Compile the numba kernels of the plants, the approximate map and the dead-beat solve once
-# (cached next to the sources), so that no node process pays the compilation on its first use.
+# Compile the numba kernels of the plants, the approximate map, the dead-beat solve and the
+# robot view once (cached next to the sources), so that no node process pays the compilation
+# on its first use.
 # numba keys a cached kernel on the stamp of its own file only, not on the kernels it calls in
 # other files (the dead-beat solve calls the map's and the plant's), so when any file with
 # kernels changed since the last warm-up every cached kernel is dropped: none can be stale.
@@ -97,10 +98,15 @@ from pronk_ros.core.deadbeat import deadbeat_command, plant_return_map
 from pronk_ros.core.parameters import nominal_slimpod
 from pronk_ros.core.states import Apex, Command
 from pronk_ros.core import slimpod, slip
+from pronk_ros.core.robot_geometry import leg_loads, leg_set
 apex, command = Apex(0.195, 1.6), Command(0.3459, 0.1613, 0.175)
 template = nominal_slimpod().template()
 assert slip.simulate_stride(apex, command, template).ok
 assert slimpod.simulate_stride(apex, command, nominal_slimpod()).ok
+stride = slimpod.simulate_stride(apex, command, nominal_slimpod(), trajectory=True)
+assert stride.ok and stride.trajectory is not None
+loads = leg_loads(stride.trajectory, stride.events, leg_set(nominal_slimpod()), command)
+loads.at(loads.time, loads.contact)  # the robot view's kernels
 fmap = ApproximateMap(template)
 assert fmap.predict(apex, command).ok and stiffness_sensitivity(fmap, apex, command).speed < 0
 for predictor in (fmap, plant_return_map(template)):

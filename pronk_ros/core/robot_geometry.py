@@ -23,7 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from numba import njit
 
+from pronk_ros.core.jit import JIT
 from pronk_ros.core.parameters import SlimpodParams, SlipParams
 from pronk_ros.core.sampling import BodySamples, contact_at
 from pronk_ros.core.states import Command, GaitEvent, Phase, Trajectory
@@ -36,6 +38,9 @@ BODY, LEGS, TOES, GROUND, FORCES = "body", "legs", "toes", "ground", "ground_for
 FRICTION = 0.8
 #: Relative tolerance of the cone test: a force on the cone's edge to rounding is inside.
 CONE_TOLERANCE = 1e-9
+_Floats = npt.NDArray[np.float64]
+_Bools = npt.NDArray[np.bool_]
+_Indices = npt.NDArray[np.intp]
 
 
 class ToeState(enum.IntEnum):
@@ -95,21 +100,9 @@ class LegLoads:
         legs), leg by leg between instants of the same contact only (held beyond them): a leg
         swings to its next placement at lift-off, and its force jumps at touchdown."""
         times = np.asarray(times, dtype=float)
-        angle = np.zeros((len(times), self.contact.shape[1]))
-        force = np.zeros((*angle.shape, 2))
-        for leg in range(angle.shape[1]):
-            for state in (False, True):
-                rows, wanted = self.contact[:, leg] == state, contact[:, leg] == state
-                if not wanted.any():
-                    continue
-                if not rows.any():
-                    rows = np.ones(len(self.time), dtype=bool)
-                t = self.time[rows]
-                angle[wanted, leg] = np.interp(times[wanted], t, self.leg_angle[rows, leg])
-                for axis in range(2):
-                    force[wanted, leg, axis] = np.interp(times[wanted], t,
-                                                         self.ground_force[rows, leg, axis])
-        return LegLoads(times, angle, force, np.asarray(contact, dtype=bool))
+        contact = np.asarray(contact, dtype=bool)
+        values = np.concatenate([self.leg_angle[:, :, None], self.ground_force], axis=2)
+        return _interpolated(self.time, self.contact, values, times, contact)
 
 
 def held_loads(leg_angle: npt.NDArray[np.float64], times: npt.NDArray[np.float64]) -> LegLoads:
@@ -163,31 +156,148 @@ def leg_loads(trajectory: Trajectory, events: tuple[GaitEvent, ...], legs: LegSe
     LegLoads
         At the trajectory's times; forces [N] in the world frame, zero off the ground.
     """
+    contact = contact_at(events, legs.count, trajectory.time)
+    values = _row_loads(trajectory, events, legs, command, contact,
+                        np.ones(len(trajectory.time), dtype=bool))
+    return LegLoads(trajectory.time.copy(), values[:, :, 0], values[:, :, 1:], contact)
+
+
+def leg_loads_at(trajectory: Trajectory, events: tuple[GaitEvent, ...], legs: LegSet,
+                 command: Command, times: npt.NDArray[np.float64],
+                 contact: npt.NDArray[np.bool_]) -> LegLoads:
+    """``leg_loads(...).at(times, contact)``, with the loads computed only at the trajectory
+    rows the interpolation reads (a robot view's ~25 instants of a ~275-row stride)."""
+    times = np.asarray(times, dtype=float)
+    contact = np.asarray(contact, dtype=bool)
     t = trajectory.time
-    n = len(t)
+    row_contact = contact_at(events, legs.count, t)
+    low, high, between = _brackets(t, row_contact, times, contact)
+    needed = np.zeros(len(t), dtype=bool)
+    needed[low] = needed[high] = True
+    values = _row_loads(trajectory, events, legs, command, row_contact, needed)
+    return _interpolate(t, values, times, contact, low, high, between)
+
+
+def _row_loads(trajectory: Trajectory, events: tuple[GaitEvent, ...], legs: LegSet,
+               command: Command, contact: _Bools, needed: _Bools) -> _Floats:
+    """(phi, G_y, G_z) per trajectory row and leg, shape (rows, legs, 3), at the ``needed``
+    rows (zero elsewhere); ``contact``: the toes' at the rows."""
+    n = len(trajectory.time)
     if trajectory.leg_angle is not None:
         phi = np.asarray(trajectory.leg_angle, dtype=float).reshape(n, legs.count)
     else:
         phi = virtual_leg_angle(trajectory, events, command)
-    r = np.asarray(trajectory.leg_length, dtype=float).reshape(n, legs.count)
-    tau = legs.torque_sign * np.asarray(trajectory.hip_torque, dtype=float).reshape(n, legs.count)
     if legs.rest_length is None:
         rest = np.where(trajectory.phase == Phase.DECOMPRESSION, command.r_lo, command.r_td)
-        rest = rest[:, None]
     else:
-        rest = np.full((n, 1), legs.rest_length)
-    alpha, alpha_dot = trajectory.pitch[:, None], trajectory.pitch_rate[:, None]
-    d = legs.hip_offsets[None, :]
-    hip_y_dot = trajectory.y_dot[:, None] - d * np.sin(alpha) * alpha_dot
-    hip_z_dot = trajectory.z_dot[:, None] + d * np.cos(alpha) * alpha_dot
-    n_y, n_z = -np.sin(phi), np.cos(phi)  # unit vector from the toe to the hip
-    r_dot = n_y * hip_y_dot + n_z * hip_z_dot
-    radial = legs.stiffness * (rest - r) - legs.damping * r_dot
-    tangential = tau / r
-    force = np.stack([radial * n_y - tangential * n_z, radial * n_z + tangential * n_y], axis=2)
-    contact = contact_at(events, legs.count, t)
-    force *= contact[:, :, None]
-    return LegLoads(t.copy(), phi, force, contact)
+        rest = np.full(n, legs.rest_length)
+    r = np.asarray(trajectory.leg_length, dtype=float).reshape(n, legs.count)
+    tau = legs.torque_sign * np.asarray(trajectory.hip_torque, dtype=float).reshape(n, legs.count)
+    values = np.zeros((n, legs.count, 3))
+    _row_loads_kernel(needed, phi, r, tau, rest.astype(float), trajectory.pitch,
+                      trajectory.pitch_rate, trajectory.y_dot, trajectory.z_dot, contact,
+                      legs.hip_offsets, legs.stiffness, legs.damping, values)
+    return values
+
+
+@njit(**JIT)
+def _row_loads_kernel(needed: _Bools, phi: _Floats, r: _Floats, tau: _Floats, rest: _Floats,
+                      alpha: _Floats, alpha_dot: _Floats, y_dot: _Floats, z_dot: _Floats,
+                      contact: _Bools, d: _Floats, stiffness: _Floats, damping: _Floats,
+                      out: _Floats) -> None:
+    """The ground force at each needed row: G = [k (rho - r) - b r_dot] n + (tau / r) t."""
+    for row in range(len(needed)):
+        if not needed[row]:
+            continue
+        sin_a, cos_a = math.sin(alpha[row]), math.cos(alpha[row])
+        for leg in range(len(d)):
+            hip_y_dot = y_dot[row] - d[leg] * sin_a * alpha_dot[row]
+            hip_z_dot = z_dot[row] + d[leg] * cos_a * alpha_dot[row]
+            n_y, n_z = -math.sin(phi[row, leg]), math.cos(phi[row, leg])  # toe to hip
+            r_dot = n_y * hip_y_dot + n_z * hip_z_dot
+            radial = (stiffness[leg] * (rest[row] - r[row, leg])
+                      - damping[leg] * r_dot)
+            tangential = tau[row, leg] / r[row, leg]
+            on = 1.0 if contact[row, leg] else 0.0
+            out[row, leg, 0] = phi[row, leg]
+            out[row, leg, 1] = (radial * n_y - tangential * n_z) * on
+            out[row, leg, 2] = (radial * n_z + tangential * n_y) * on
+
+
+def _interpolated(time: _Floats, row_contact: _Bools, values: _Floats, times: _Floats,
+                  contact: _Bools) -> LegLoads:
+    """`LegLoads.at` of ``values`` (rows x legs x (phi, G_y, G_z))."""
+    low, high, between = _brackets(time, row_contact, times, contact)
+    return _interpolate(time, values, times, contact, low, high, between)
+
+
+def _brackets(time: _Floats, row_contact: _Bools, times: _Floats,
+              contact: _Bools) -> tuple[_Indices, _Indices, _Bools]:
+    """Per instant and leg the rows `LegLoads.at` interpolates between, as ``np.interp`` over
+    the rows of that leg's contact at the instant (all rows if there are none) picks them:
+    (low, high, between); without ``between`` (before the first row, from the last on, at a
+    row's own time) the value is low's."""
+    shape = contact.shape
+    low, high = np.zeros(shape, dtype=np.intp), np.zeros(shape, dtype=np.intp)
+    between = np.zeros(shape, dtype=bool)
+    _brackets_kernel(time, row_contact, times, contact, low, high, between)
+    return low, high, between
+
+
+@njit(**JIT)
+def _brackets_kernel(time: _Floats, row_contact: _Bools, times: _Floats, contact: _Bools,
+                     low: _Indices, high: _Indices, between: _Bools) -> None:
+    rows = np.empty(len(time), dtype=np.intp)
+    for leg in range(row_contact.shape[1]):
+        for state in (False, True):
+            count = 0
+            for row in range(len(time)):
+                if row_contact[row, leg] == state:
+                    rows[count] = row
+                    count += 1
+            if count == 0:
+                rows[:] = np.arange(len(time))
+                count = len(time)
+            for i in range(len(times)):
+                if contact[i, leg] != state:
+                    continue
+                start, stop = 0, count  # the first of rows[:count] after times[i]
+                while start < stop:
+                    middle = (start + stop) // 2
+                    if time[rows[middle]] <= times[i]:
+                        start = middle + 1
+                    else:
+                        stop = middle
+                j = start - 1
+                if j < 0:
+                    low[i, leg] = high[i, leg] = rows[0]
+                elif j >= count - 1:
+                    low[i, leg] = high[i, leg] = rows[count - 1]
+                else:
+                    low[i, leg], high[i, leg] = rows[j], rows[j + 1]
+                    between[i, leg] = time[rows[j]] != times[i]
+
+
+def _interpolate(time: _Floats, values: _Floats, times: _Floats, contact: _Bools,
+                 low: _Indices, high: _Indices, between: _Bools) -> LegLoads:
+    out = np.empty((*contact.shape, values.shape[2]))
+    _interpolate_kernel(time, values, times, low, high, between, out)
+    return LegLoads(times, out[:, :, 0], out[:, :, 1:], contact)
+
+
+@njit(**JIT)
+def _interpolate_kernel(time: _Floats, values: _Floats, times: _Floats, low: _Indices,
+                        high: _Indices, between: _Bools, out: _Floats) -> None:
+    """np.interp's formula between the bracketing rows, its value of low elsewhere."""
+    for i in range(low.shape[0]):
+        for leg in range(low.shape[1]):
+            lo, hi = low[i, leg], high[i, leg]
+            for k in range(values.shape[2]):
+                if between[i, leg]:
+                    slope = (values[hi, leg, k] - values[lo, leg, k]) / (time[hi] - time[lo])
+                    out[i, leg, k] = slope * (times[i] - time[lo]) + values[lo, leg, k]
+                else:
+                    out[i, leg, k] = values[lo, leg, k]
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ from pronk_ros.core.robot_geometry import (
     FRICTION,
     RobotPoses,
     held_loads,
-    leg_loads,
+    leg_loads_at,
     leg_set,
     robot_poses,
 )
@@ -72,8 +72,8 @@ class RobotView:
             # The legs of the stride's plant: the same every stride without plant changes.
             legs = (leg_set(self.scenario.plant_params(stride)) if self.scenario.plant_changes
                     else self.legs)
-            loads = leg_loads(result.trajectory, result.events, legs, command).at(
-                samples.time, samples.leg_in_contact)
+            loads = leg_loads_at(result.trajectory, result.events, legs, command,
+                                 samples.time, samples.leg_in_contact)
         if not len(samples):
             return None
         self.leg_angle = loads.leg_angle[-1]

@@ -11,6 +11,7 @@ from pronk_ros.core.robot_geometry import (
     ToeState,
     held_loads,
     leg_loads,
+    leg_loads_at,
     leg_set,
     robot_poses,
     toe_states,
@@ -99,3 +100,45 @@ def test_loads_interpolate_within_one_contact_state_and_vanish_off_the_ground() 
     held = held_loads(np.array([0.1, -0.2]), np.array([0.0, 0.5]))
     assert held.leg_angle.tolist() == [[0.1, -0.2], [0.1, -0.2]]
     assert not held.ground_force.any() and not held.contact.any()
+
+
+def interpolated_by_numpy(loads: LegLoads, times: np.ndarray, contact: np.ndarray) -> np.ndarray:
+    """(phi, G_y, G_z) by np.interp leg by leg over the rows of the wanted contact (all rows
+    if there are none): what `LegLoads.at` computes."""
+    out = np.zeros((len(times), loads.contact.shape[1], 3))
+    values = np.concatenate([loads.leg_angle[:, :, None], loads.ground_force], axis=2)
+    for leg in range(loads.contact.shape[1]):
+        for state in (False, True):
+            rows, wanted = loads.contact[:, leg] == state, contact[:, leg] == state
+            rows = rows if rows.any() else np.ones(len(loads.time), dtype=bool)
+            for k in range(3):
+                out[wanted, leg, k] = np.interp(times[wanted], loads.time[rows],
+                                                values[rows, leg, k])
+    return out
+
+
+@pytest.mark.parametrize("plant", ["slimpod", "slip"])
+def test_loads_at_instants_are_np_interp_within_one_contact_and_need_only_those_rows(
+        plant: str) -> None:
+    """Instants before, inside and after the stride, at rows' own times (event rows repeat an
+    instant), any contact (also one a leg never has): np.interp's values, and `leg_loads_at`,
+    which computes the loads only at the rows read, gives the same bits."""
+    scenario, command, result = stride(plant)
+    legs = leg_set(scenario.plant_params(0))
+    trajectory = result.trajectory
+    loads = leg_loads(trajectory, result.events, legs, command)
+    rng = np.random.default_rng(3)
+    t = trajectory.time
+    times = np.sort(np.concatenate([rng.uniform(t[0] - 0.01, t[-1] + 0.01, 200),
+                                    t[rng.integers(0, len(t), 40)], t[:1], t[-1:]]))
+    for contact in (rng.random((len(times), legs.count)) < 0.5,
+                    resample(trajectory, result.events, times).leg_in_contact):
+        at = loads.at(times, contact)
+        expected = interpolated_by_numpy(loads, times, contact)
+        np.testing.assert_allclose(at.leg_angle, expected[:, :, 0], rtol=1e-14, atol=1e-14)
+        np.testing.assert_allclose(at.ground_force, expected[:, :, 1:], rtol=1e-12,
+                                   atol=1e-9)
+        direct = leg_loads_at(trajectory, result.events, legs, command, times, contact)
+        np.testing.assert_array_equal(direct.leg_angle, at.leg_angle)
+        np.testing.assert_array_equal(direct.ground_force, at.ground_force)
+        np.testing.assert_array_equal(direct.contact, contact)
