@@ -45,6 +45,15 @@ DPI = 110
 def _save(fig: Any, path: str | Path) -> Path:
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
+    # Laid out once at the saved resolution, then drawn once: savefig with a layout engine
+    # draws the figure twice (once only to lay it out) and runs the layout at each draw.
+    fig.set_dpi(DPI)
+    engine = fig.get_layout_engine()
+    if engine is not None:
+        engine.execute(fig)
+        with matplotlib.rc_context({"figure.autolayout": False,
+                                    "figure.constrained_layout.use": False}):
+            fig.set_layout_engine(None)  # none at all (savefig draws twice for "none")
     fig.savefig(out, dpi=DPI)
     plt.close(fig)
     return out

@@ -410,8 +410,8 @@ def map_kernel(height: float, speed: float, angle: float, r_td: float, r_lo: flo
 def next_apex_kernel(height: float, speed: float, angle: float, r_td: float, r_lo: float,
                      torque: float, model: npt.NDArray[np.float64]) -> tuple[float, float, int]:
     """`map_kernel` without the trace: (height [m], speed [m/s], failure code)."""
-    z, yd, code, _ = map_kernel(height, speed, angle, r_td, r_lo, torque, model,
-                                np.empty((0, _TRACE_WIDTH)))
+    no_trace = model[:0].reshape((0, _TRACE_WIDTH))  # an empty view: nothing allocated
+    z, yd, code, _ = map_kernel(height, speed, angle, r_td, r_lo, torque, model, no_trace)
     return z, yd, code
 
 

@@ -251,6 +251,9 @@ class _Box:
         pad = [0.0] * (3 - len(lo))
         self.box_values = lo + pad + hi + pad
         self._fixed: dict[tuple[int, SolverOptions], Vector] = {}
+        #: The last problem vector handed out, with its kind and options (a solve asks for the
+        #: same one again and again: taken without hashing the options).
+        self._last: tuple[int, SolverOptions | None, Vector] = (-1, None, np.empty(0))
 
     def scaled(self, command: Command) -> list[float]:
         if self.torque:
@@ -267,6 +270,9 @@ class _Box:
     def fixed(self, kind: int, options: SolverOptions) -> Vector:
         """The problem vector of `_solve` (_P_* entries) without the apex, the target, the start
         and the reference (zeros), which `_solve_from` fills in; built once per options."""
+        last_kind, last_options, fixed = self._last
+        if options is last_options and kind == last_kind:
+            return fixed
         key = (kind, options)
         fixed = self._fixed.get(key)
         if fixed is None:
@@ -275,6 +281,7 @@ class _Box:
                                           self.torque, kind] + [0.0] * 8 + self.box_values
                              + options._values)
             self._fixed[key] = fixed
+        self._last = (kind, options, fixed)
         return fixed
 
     def command(self, x0: float, x1: float, x2: float) -> Command:
