@@ -270,9 +270,9 @@ class _Box:
     def fixed(self, kind: int, options: SolverOptions) -> Vector:
         """The problem vector of `_solve` (_P_* entries) without the apex, the target, the start
         and the reference (zeros), which `_solve_from` fills in; built once per options."""
-        last_kind, last_options, fixed = self._last
+        last_kind, last_options, last = self._last
         if options is last_options and kind == last_kind:
-            return fixed
+            return last
         key = (kind, options)
         fixed = self._fixed.get(key)
         if fixed is None:
