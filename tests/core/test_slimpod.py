@@ -439,8 +439,8 @@ def test_ideal_embedding_reports_only_virtual_leg_events() -> None:
 
 # --- Honest contact: unilateral legs, friction cones, torque limits -------------------------
 
-def _table2_strides(sides: int, input_set: str,
-                    options: SlimpodOptions) -> list[tuple[Apex, StrideResult]]:
+def _table2_strides(sides: int, input_set: str, options: SlimpodOptions,
+                    params: SlimpodParams = PARAMS) -> list[tuple[Apex, StrideResult]]:
     """One stride from each Table 2 target under the template map's dead-beat command."""
     from pronk_ros.core.controllable_region import TABLE2_HEIGHTS, TABLE2_SPEEDS
     from pronk_ros.core.deadbeat import DeadbeatController
@@ -454,25 +454,36 @@ def _table2_strides(sides: int, input_set: str,
             target = Apex(float(height), float(speed))
             controller = DeadbeatController(scenario.approximate_map(), target, bounds=bounds)
             command = controller.command(target).command
-            out.append((target, simulate_stride(target, command, PARAMS, options=options)))
+            out.append((target, simulate_stride(target, command, params, options=options)))
     return out
 
 
-def _assert_honest_contact(strides: list[tuple[Apex, StrideResult]], mu: float) -> None:
+def _assert_honest_contact(strides: list[tuple[Apex, StrideResult]], mu: float,
+                           limit: float = LIMIT, cone_slack: float = CONE_SLACK) -> None:
     for target, result in strides:
         assert len(result.contact) == 3
         for leg in result.contact:
             assert leg.touched, target
             assert leg.min_normal_force >= 0.0, target
-            assert leg.peak_hip_torque <= LIMIT, target
+            assert leg.peak_hip_torque <= limit, target
             if result.failure is not FailureKind.SLIP:
-                assert leg.max_friction_ratio <= mu * (1.0 + CONE_SLACK), target
+                assert leg.max_friction_ratio <= mu * (1.0 + cone_slack), target
 
 
 @pytest.mark.parametrize("input_set", ["torque", "radial", "traction"])
 def test_honest_contact_extremes_over_the_table2_grid(input_set: str) -> None:
     """All 49 targets (a few seconds, so in the default suite)."""
     _assert_honest_contact(_table2_strides(7, input_set, SlimpodOptions()), 0.8)
+
+
+def test_honest_contact_extremes_over_the_table2_grid_at_half_the_torque_limit() -> None:
+    """Issue 12 asks for results at 15 N m per planar leg too: the motors then bind (peak
+    15.00 N m), the contact stays honest. The located cone switches overshoot a little more
+    than at 30 N m: 1.03e-4 of mu at most (at 0.230 m, 1.855 m/s), hence 2e-4."""
+    params = PARAMS.with_changes(torque_limit=15.0)
+    strides = _table2_strides(7, "traction", SlimpodOptions(), params)
+    _assert_honest_contact(strides, 0.8, 15.0 * (1.0 + 1e-6), 2e-4)
+    assert max(leg.peak_hip_torque for _, r in strides for leg in r.contact) > 14.99
 
 
 def test_the_ideal_embedding_of_a_traction_command_is_the_proportional_torque_template() -> None:
