@@ -210,12 +210,14 @@ class LaunchSummary:
 
 
 class Monitor:
-    """An in-process node that watches apexes, estimates, falls and diagnostics."""
+    """An in-process node that watches apexes, estimates and diagnostics (the simulator's
+    count falls: no gait event reader, whose ten nested events a stride were most of what the
+    monitor decoded)."""
 
     def __init__(self, summary: LaunchSummary, target: Apex) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from pronk_msgs.msg import ApexState, GaitEvent, GaitEventBatch, StiffnessEstimate
+        from pronk_msgs.msg import ApexState, StiffnessEstimate
         from rclpy.experimental import EventsExecutor
 
         from pronk_ros.ros import topics
@@ -237,14 +239,8 @@ class Monitor:
             self.node, StiffnessEstimate, topics.STIFFNESS, self.on_estimate, topics.GAIT_QOS,
             lambda m: self.run.answer_problem(m.run_id, m.stride, m.stamp),
             lambda _: self.count("monitor.rejected_estimate"))
-        self.node.create_subscription(GaitEvent, topics.GAIT_EVENT, self.on_event,
-                                      topics.GAIT_QOS)
-        self.node.create_subscription(GaitEventBatch, topics.GAIT_EVENT_BATCH,
-                                      lambda batch: [self.on_event(e) for e in batch.events],
-                                      topics.GAIT_QOS)
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self.on_diagnostics,
                                       topics.DIAGNOSTICS_QOS)
-        self._fall_kind = GaitEvent.FALL
         self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self.spin, name="monitor", daemon=True)
@@ -285,16 +281,14 @@ class Monitor:
             return
         self.summary.final_stiffness = message.stiffness
 
-    def on_event(self, message) -> None:
-        if message.kind == self._fall_kind:
-            self.summary.falls += 1
-
     def on_diagnostics(self, message) -> None:
         for status in message.status:
             node = status.name.rsplit("/", 1)[-1]
             for item in status.values:
                 if item.key.startswith("missed") or item.key.startswith("rejected"):
                     self.summary.misses[f"{node}.{item.key}"] = int(item.value)
+                elif node == SIM and item.key == "falls":
+                    self.summary.falls = int(float(item.value))
 
     def close(self) -> None:
         """Leave the graph at once (a later launch must not count this subscriber)."""
@@ -453,7 +447,7 @@ def final_counts(output: str, name: str) -> dict[str, int]:
 def account_final_counts(summary: LaunchSummary, processes: Mapping[str, ManagedProcess],
                          budget: float) -> None:
     """The nodes' own final counts (the monitor's diagnostics lag by up to a second), the
-    strides run on a fallback command, and what the recorder lost."""
+    simulator's falls, the strides run on a fallback command, and what the recorder lost."""
     summary.miss_budget = budget
     for name, process in processes.items():
         output = process.output
@@ -463,6 +457,8 @@ def account_final_counts(summary: LaunchSummary, processes: Mapping[str, Managed
         if name == "pronk_sim":
             summary.missed_strides = (counts.get("missed_deadline", 0)
                                       + counts.get("missed_command", 0))
+            if falls := re.search(rf"^{name}: \d+ strides, (\d+) falls", output, re.MULTILINE):
+                summary.falls = int(falls[1])
         if loss := re.search(r"sequence gaps (\d+), DDS lost (\d+)"
                              r"(?:, missing at the end (\d+))?", output):
             summary.bag_loss = (int(loss[1]), int(loss[2]))

@@ -426,6 +426,7 @@ class SimNode(SuiteNode):
 
     def after_fall(self, result: StrideResult) -> None:
         self.falls += 1
+        self.diagnostics.values["falls"] = self.falls  # the launcher's count (no event reader)
         assert result.failure is not None
         self.get_logger().error(f"fall in stride {self.stride}: {result.failure.value}")
         if self.settings.on_fall == "stop" or self.stopping:
