@@ -347,9 +347,10 @@ def _predict(problem: Vector, model: Vector, angle: float, r_td: float, r_lo: fl
 
 @njit(inline="always", **_JIT)
 def _residuals(x: Vector, problem: Vector, model: Vector, ref: Vector,
-               counts: npt.NDArray[np.int64]) -> tuple[bool, Vector]:
-    """Relative apex errors (then the regularisation terms); False for a failed stride, whose
-    failure code is kept in counts[1] (counts[0] counts the evaluations)."""
+               counts: npt.NDArray[np.int64], res: Vector) -> tuple[bool, Vector]:
+    """Relative apex errors (then the regularisation terms), written to ``res`` (2, or 2 + n
+    entries when regularised) and returned; False for a failed stride, whose failure code is
+    kept in counts[1] (counts[0] counts the evaluations)."""
     counts[0] += 1
     l0 = problem[_P_L0]
     three = problem[_P_THREE] != 0.0
@@ -358,7 +359,6 @@ def _residuals(x: Vector, problem: Vector, model: Vector, ref: Vector,
     else:
         r_lo = x[2] * l0 if three else l0
         z, yd, code = _predict(problem, model, x[0], x[1] * l0, r_lo, 0.0)
-    res = np.empty(2 + len(x) if three else 2)
     if code != 0:
         counts[1] = code
         return False, res
@@ -445,19 +445,21 @@ def _jacobian(x: Vector, res: Vector, step: float, problem: Vector, model: Vecto
               hi: Vector, ref: Vector, counts: npt.NDArray[np.int64]) -> npt.NDArray[np.float64]:
     """Forward-difference rows d res_k / d x (m x n), stepping away from the nearer bound."""
     jac = np.zeros((len(res), len(x)))
+    xp = x.copy()
+    rp = np.empty(len(res))
     for i in range(len(x)):
-        xp = x.copy()
         xp[i] += step
         h = step if xp[i] <= hi[i] and _touches_down(xp, problem) else -step
         xp[i] = x[i] + h
-        ok, rp = _residuals(xp, problem, model, ref, counts)
+        ok, rp = _residuals(xp, problem, model, ref, counts, rp)
         if not ok:
             h = -h
             xp[i] = x[i] + h
-            ok, rp = _residuals(xp, problem, model, ref, counts)
+            ok, rp = _residuals(xp, problem, model, ref, counts, rp)
         if ok:
             for k in range(len(res)):
                 jac[k, i] = (rp[k] - res[k]) / h
+        xp[i] = x[i]
     return jac
 
 
@@ -492,6 +494,10 @@ def _levenberg_marquardt(x: Vector, res: Vector, problem: Vector, model: Vector,
     factor_work = np.empty((n, n))
     solution_work = np.empty(n)
     moved_by = np.empty(n)
+    # The trial point and its residuals are written to these; an accepted trial swaps them
+    # with the current ones (which the caller no longer reads).
+    spare_x = np.empty(n)
+    spare_res = np.empty(len(res))
     while iterations < max_iterations:
         if not three and cost <= tol2:
             break
@@ -526,7 +532,8 @@ def _levenberg_marquardt(x: Vector, res: Vector, problem: Vector, model: Vector,
                     a[k, k] += damping * (normal[i, i] + 1e-12)
                 solved, delta = _cholesky_solve(a, rhs, factor_work, solution)
                 if solved:
-                    trial = x.copy()
+                    trial = spare_x
+                    trial[:] = x
                     for k in range(n_free):
                         trial[free[k]] += delta[k]
                     trial = _projected(trial, problem, lo, hi)
@@ -535,7 +542,8 @@ def _levenberg_marquardt(x: Vector, res: Vector, problem: Vector, model: Vector,
                         moved = moved or trial[i] != x[i]
                     ok = False
                     if moved:
-                        ok, trial_res = _residuals(trial, problem, model, ref, counts)
+                        ok, trial_res = _residuals(trial, problem, model, ref, counts,
+                                                   spare_res)
                     if ok and _sq(trial_res) < cost:
                         damping = max(0.1 * damping, 1e-15)
                         found = True
@@ -564,7 +572,9 @@ def _levenberg_marquardt(x: Vector, res: Vector, problem: Vector, model: Vector,
         # which the minimum-norm polish finishes.
         stalled = cost - trial_cost <= (1e-10 if three else 1e-6) * cost
         was_fresh, fresh = fresh, False
-        x, res, cost = trial, trial_res, trial_cost
+        x, spare_x = trial, x
+        res, spare_res = trial_res, res
+        cost = trial_cost
         if stalled:
             if was_fresh or three:
                 break
@@ -607,7 +617,7 @@ def _polished(x: Vector, res: Vector, jac: npt.NDArray[np.float64], problem: Vec
         for k in range(len(x)):
             trial[k] = x[k] + y[0] * jac[0, k] + y[1] * jac[1, k]
         trial = _projected(trial, problem, lo, hi)
-        ok, trial_res = _residuals(trial, problem, model, ref, counts)
+        ok, trial_res = _residuals(trial, problem, model, ref, counts, np.empty(len(res)))
         if not ok or _norm(trial_res) >= _norm(res):
             break
         x, res = trial, trial_res
@@ -637,7 +647,7 @@ def _solve(problem: Vector,
     best_x, best_res = start, np.empty(0)
     iterations = 0
     if problem[_P_START] != 0.0:
-        ok, res = _residuals(start, problem, model, ref, counts)
+        ok, res = _residuals(start, problem, model, ref, counts, np.empty(2 + n if three else 2))
         if ok:
             best_x, best_res, iterations = _levenberg_marquardt(start, res, problem, model, lo,
                                                                 hi, ref, counts, options)
@@ -653,7 +663,8 @@ def _solve(problem: Vector,
                 x = np.ones(n)
                 x[0] = lo[0] + (hi[0] - lo[0]) * (i + 0.5) / _GRID_ANGLES
                 x[1] = lo[1] + (hi[1] - lo[1]) * (j + 0.5) / _GRID_LENGTHS
-                ok, res = _residuals(x, problem, model, ref, counts)
+                ok, res = _residuals(x, problem, model, ref, counts,
+                                     np.empty(2 + n if three else 2))
                 if ok:
                     starts[count], residuals[count], costs[count] = x, res, _sq(res)
                     count += 1
