@@ -3,12 +3,14 @@
 ApexState, LegCommand and StiffnessEstimate all begin with ``std_msgs/Header header, uint32
 stride, uint32 run_id``. A node subscribes to them raw and reads this envelope first (a few
 microseconds), so a message of another run is rejected before rclpy builds it; only a message
-that may be the node's next one is decoded (`screened_subscription`). That is what keeps a
-flood of hostile messages from starving the loop.
+that may be the node's next one is decoded (`screened_subscription`), straight from its CDR
+into the message's fields (`messages.cdr.decoder`: a third to a half of rclpy's cost). That is
+what keeps a flood of hostile messages from starving the loop.
 """
 
 from __future__ import annotations
 
+import functools
 import struct
 from collections.abc import Callable
 from typing import NamedTuple
@@ -22,6 +24,7 @@ from rclpy.subscription import Subscription
 
 from pronk_ros.core.errors import PronkError
 from pronk_ros.core.exchange import ApexSample
+from pronk_ros.messages.cdr import decoder
 from pronk_ros.messages.conversions import apex_from_msg
 from pronk_ros.ros import topics
 from pronk_ros.ros.diagnostics import NodeDiagnostics
@@ -67,13 +70,15 @@ def screened_subscription(node: Node, message_type: type, topic: str, callback: 
     passes is decoded and given to ``callback``; ``reject`` gets the others' one-line reason
     (a node counts it in its diagnostics, which rate-limit the warning)."""
     name = message_type.__name__
+    decode = decoder(message_type) or functools.partial(deserialize_message,
+                                                        message_type=message_type)
 
     def take(raw: bytes) -> None:
         head = envelope(raw)
         problem = f"not a serialized {name}" if head is None else screen(head)
         if problem is None:
             try:
-                message = deserialize_message(raw, message_type)
+                message = decode(raw)
             except Exception as exc:  # noqa: BLE001  (rclpy's RCLError and TypeError alike)
                 problem = f"not a {name}: {exc}"
         if problem is not None:
