@@ -6,7 +6,11 @@ model (no ZeroDivisionError checks inside the kernels), and the GIL released.
 
 from __future__ import annotations
 
-from typing import Literal, TypedDict
+from typing import Any, Literal, TypedDict
+
+from numba import njit, types
+from numba.extending import intrinsic
+from numba.np.numpy_support import carray
 
 
 class JitOptions(TypedDict):
@@ -18,3 +22,29 @@ class JitOptions(TypedDict):
 
 
 JIT: JitOptions = {"cache": True, "error_model": "numpy", "nogil": True}
+
+
+def _element_pointer_typer(typingctx: Any, array: Any, offset: Any) -> Any:
+    """A pointer to array's element offset (flat, C order)."""
+    if not isinstance(array, types.Array):
+        return None
+    pointer: Any = types.CPointer
+    sig = pointer(array.dtype)(array, types.intp)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        data = context.make_array(signature.args[0])(context, builder, args[0]).data
+        return builder.gep(data, [args[1]])
+
+    return sig, codegen
+
+
+_element_pointer: Any = intrinsic(_element_pointer_typer)
+
+
+@njit(inline="always", **JIT)
+def unmanaged_view(base: Any, offset: int, shape: Any) -> Any:
+    """A C-order view of base's elements from offset on, with no reference count: passing it to
+    a compiled function costs no atomic reference-count update (an array that owns or views
+    memory costs two per array argument per call). The caller must keep base alive for as long
+    as the view is used (e.g. base is an argument of the function that uses the view)."""
+    return carray(_element_pointer(base, offset), shape)

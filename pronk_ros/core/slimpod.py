@@ -71,6 +71,7 @@ from pronk_ros.core.embedding import (
 )
 from pronk_ros.core.errors import InvalidParameterError
 from pronk_ros.core.jit import JIT as _JIT
+from pronk_ros.core.jit import unmanaged_view
 from pronk_ros.core.parameters import SlimpodParams
 from pronk_ros.core.slip import MIN_LEG_FRACTION
 from pronk_ros.core.states import (
@@ -265,6 +266,16 @@ _MARGIN_ROUNDING = 1e-9
 _SWITCHED_ROUNDING = 1e-6
 _MAX_REDOS = 3  # redone steps per step, each with the length its predecessor's error asks
 _ADAPTIVE_MAX_STEP = 0.2  # largest adaptive step over the fastest natural frequency
+# The kernel's float work array: offsets of its arrays (states, stages, guards, scratch).
+_W_S, _W_GEO, _W_K = 0, _N_STATE, _N_STATE + 8
+_W_TMP = _W_K + _K_ROWS * _N_STATE
+_W_S_NEW, _W_S_TRY, _W_S_HI, _W_AHEAD, _W_SCALE = (_W_TMP + i * _N_STATE for i in range(1, 6))
+_W_TAU = _W_SCALE + _N_STATE
+_W_AUX = _W_TAU + 3
+_W_SC = _W_AUX + _N_AUX
+_W_G_OLD, _W_G_FULL, _W_G_TRY, _W_G_HI = (_W_SC + 3 * _N_SC + i * _N_GUARDS for i in range(4))
+_N_WORK = _W_G_HI + _N_GUARDS
+_N_INT_WORK = 4 + 9  # the legs' modes, the least squares' integer scratch
 
 
 @njit(inline="always", **_JIT)
@@ -754,8 +765,16 @@ def _leg_touchdown(i: int, s: npt.NDArray[np.float64], legs: npt.NDArray[np.int6
 def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
                    par: npt.NDArray[np.float64], out: npt.NDArray[np.float64],
                    events: npt.NDArray[np.float64], rec: npt.NDArray[np.float64],
-                   record: bool) -> int:
-    """One stride from an apex at y = 0, t = 0; fills out, events, rec; returns a status."""
+                   record: bool, work: npt.NDArray[np.float64],
+                   int_work: npt.NDArray[np.int64], flags: npt.NDArray[np.bool_]) -> int:
+    """One stride from an apex at y = 0, t = 0; fills out, events, rec; returns a status.
+
+    work, int_work and flags (zeros, at least _N_WORK, _N_INT_WORK, 3 entries) hold every array
+    of the stride, taken as unmanaged views (jit.unmanaged_view), as are par and out: the
+    kernel's calls pass ~10 arrays each ~10^3 times a stride.
+    """
+    par = unmanaged_view(par, 0, _N_PAR)
+    out = unmanaged_view(out, 0, _N_OUT)
     out[:] = 0.0
     g, l0 = par[_G], par[_L0]
     theta, r_td = par[_THETA], par[_R_TD]
@@ -766,10 +785,10 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
         return _NO_TOUCHDOWN
     # Flight to the template touchdown.
     t = math.sqrt(2.0 * (z_a - z_td) / g)
-    s = np.zeros(_N_STATE)
+    s = unmanaged_view(work, _W_S, _N_STATE)
     s[0], s[1], s[2], s[3], s[4], s[5] = yd_a * t, z_td, al_a + ald_a * t, yd_a, -g * t, ald_a
-    geo = np.zeros(8)
-    legs = np.zeros(4, dtype=np.int64)
+    geo = unmanaged_view(work, _W_GEO, 8)
+    legs = unmanaged_view(int_work, 0, 4)
     for i in range(3):
         geo[_PHI + i] = placed_leg_angle(z_td, s[2], par[_D + i], l0,
                                          par[_AHEAD + i] != 0.0, par[_BIAS])
@@ -799,22 +818,22 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
             if not _leg_touchdown(i, s, legs, geo, par):
                 _add_event(events, out, _EV_LIFTOFF, t, i)
     # Stance.
-    k = np.empty((_K_ROWS, _N_STATE))
-    tmp = np.empty(_N_STATE)
-    s_new = np.empty(_N_STATE)
-    s_try = np.empty(_N_STATE)
-    tau = np.zeros(3)
-    aux = np.zeros(_N_AUX)
-    sc = np.zeros((3, _N_SC))
-    active = np.zeros(3, dtype=np.bool_)
-    iw = np.zeros((3, 3), dtype=np.int64)  # least-squares scratch, its active set, sources
+    k = unmanaged_view(work, _W_K, (_K_ROWS, _N_STATE))
+    tmp = unmanaged_view(work, _W_TMP, _N_STATE)
+    s_new = unmanaged_view(work, _W_S_NEW, _N_STATE)
+    s_try = unmanaged_view(work, _W_S_TRY, _N_STATE)
+    tau = unmanaged_view(work, _W_TAU, 3)
+    aux = unmanaged_view(work, _W_AUX, _N_AUX)
+    sc = unmanaged_view(work, _W_SC, (3, _N_SC))
+    active = unmanaged_view(flags, 0, 3)
+    iw = unmanaged_view(int_work, 4, (3, 3))  # least-squares scratch, active set, sources
     iw[IW_STATUS, 0] = NO_WARM_START
-    g_old = np.empty(_N_GUARDS)
-    g_full = np.empty(_N_GUARDS)
-    g_try = np.empty(_N_GUARDS)
-    s_hi = np.empty(_N_STATE)
-    ahead = np.empty(_N_STATE)
-    g_hi_all = np.empty(_N_GUARDS)
+    g_old = unmanaged_view(work, _W_G_OLD, _N_GUARDS)
+    g_full = unmanaged_view(work, _W_G_FULL, _N_GUARDS)
+    g_try = unmanaged_view(work, _W_G_TRY, _N_GUARDS)
+    s_hi = unmanaged_view(work, _W_S_HI, _N_STATE)
+    ahead = unmanaged_view(work, _W_AHEAD, _N_STATE)
+    g_hi_all = unmanaged_view(work, _W_G_HI, _N_GUARDS)
     t_stance0 = t
     t_end = t + par[_T_LIMIT]
     # Step size: error-controlled, at most par[_STEP]; error scales per state component.
@@ -822,7 +841,9 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
     adaptive = par[_RTOL] > 0.0
     h_min = 1e-10 * h_max
     v, e = math.sqrt(g * l0), par[_M] * g * l0
-    scale = np.array([l0, l0, 1.0, v, v, v / l0, e, e])
+    scale = unmanaged_view(work, _W_SCALE, _N_STATE)
+    scale[0], scale[1], scale[2], scale[3] = l0, l0, 1.0, v
+    scale[4], scale[5], scale[6], scale[7] = v, v / l0, e, e
     r_min = MIN_LEG_FRACTION * l0
     fresh = False  # whether k[0], tau and aux hold f(s) in the current mode
     # Adaptive: the active set is chosen at the stance's start and after each contact or
@@ -1158,7 +1179,9 @@ def _stride_outputs(z_a: float, yd_a: float, al_a: float, ald_a: float, theta: f
     par[_LAW] = 1.0 if proportional else 0.0
     out = np.empty(_N_OUT)
     events = np.empty((_MAX_EVENTS, 3))
-    status = _stride_kernel(z_a, yd_a, al_a, ald_a, par, out, events, rec, record)
+    status = _stride_kernel(z_a, yd_a, al_a, ald_a, par, out, events, rec, record,
+                            np.zeros(_N_WORK), np.zeros(_N_INT_WORK, dtype=np.int64),
+                            np.zeros(3, dtype=np.bool_))
     if status == _OK and not _finite(out):
         status = _INTEGRATION
     result = np.empty(_N_RESULT)
