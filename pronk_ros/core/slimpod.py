@@ -966,7 +966,12 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
                 if not g_hi < 0.0:
                     continue
             side = 0
-            n_iterations = _SWITCH_ITERATIONS if j >= _G_SWITCH else 60
+            switch = j >= _G_SWITCH
+            n_iterations = _SWITCH_ITERATIONS if switch else 60
+            # The margins at a point are the right-hand side's: a switch's iterations need them,
+            # another event's only at the point it ends the step (filled in after its loop).
+            margins = switching and switch
+            moved = False
             for iteration in range(n_iterations):
                 if hi - lo <= 1e-13 * h_max:
                     break
@@ -975,21 +980,21 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
                     mid = 0.5 * (lo + hi)
                 if adaptive:
                     _dense(s, s_new, k[0], k[_TABLEAU.shape[0] - 1], h, mid, s_try)
-                    if switching:  # the margins need the right-hand side (into tmp, unused)
+                    if margins:  # the right-hand side into k's scratch row (unused)
                         _rhs(s_try, legs, geo, par, k, _K_SCRATCH, tau, aux, sc, active, iw,
                              False)
                         out[_O_RHS] += 1.0
                 else:
                     _rk4(s, mid, k, legs, geo, par, s_try, tmp, tau, aux, sc, active, iw, out)
                 _guards(s_try, legs, geo, par, g_try)
-                if switching:
+                if margins:
                     g_try[_G_SWITCH:] = aux[_AUX_MARGIN:_AUX_MARGIN + 3]
                 gm = g_try[j]
                 if gm < 0.0:
                     hi, g_hi = mid, gm
                     s_hi[:] = s_try
                     g_hi_all[:] = g_try
-                    have_hi = True
+                    have_hi = moved = True
                     if side == -1:
                         g_lo *= 0.5  # Illinois: keep the secant from stalling on one side
                     side = -1
@@ -1005,6 +1010,10 @@ def _stride_kernel(z_a: float, yd_a: float, al_a: float, ald_a: float,
                         s_hi[:] = s_try
                         g_hi_all[:] = g_try
                         have_hi = True
+            if moved and switching and not switch:
+                _rhs(s_hi, legs, geo, par, k, _K_SCRATCH, tau, aux, sc, active, iw, False)
+                out[_O_RHS] += 1.0
+                g_hi_all[_G_SWITCH:] = aux[_AUX_MARGIN:_AUX_MARGIN + 3]
             step = hi
             first = j
             # The secant's next estimate of the zero, where a switch's new set is chosen.
