@@ -305,6 +305,10 @@ class _Box:
 #: Builds a frozen dataclass without its __init__ (and checks): the hot path then writes the
 #: fields into the object's dict, as the dataclass's own __init__ would, in field order.
 _NEW = object.__new__
+#: No start command (a NaN angle) in the scalar arguments of the compiled solve.
+_NO_COMMAND = _NEW(Command)
+_NO_COMMAND.__dict__.update(angle=math.nan, r_td=math.nan, r_lo=math.nan, torque=math.nan,
+                            torque_law="constant")
 
 
 _DEFAULT_BOUNDS = CommandBounds()
@@ -706,25 +710,32 @@ def _scaled_into(problem: Vector, at: int, angle: float, r_td: float, r_lo: floa
 
 @njit(**_JIT)
 def _solve_from(fixed: Vector, model: Vector, height: float, speed: float,
-                target_height: float, target_speed: float, has_start: bool, angle: float,
-                r_td: float, r_lo: float, torque: float, has_reference: bool,
-                ref_angle: float, ref_r_td: float, ref_r_lo: float, ref_torque: float,
-                ) -> tuple[bool, float, float, float, float, float, int, int, int]:
+                target_height: float, target_speed: float, angle: float, r_td: float,
+                r_lo: float, torque: float, ref_angle: float, ref_r_td: float, ref_r_lo: float,
+                ref_torque: float) -> tuple[bool, float, float, float, float, float, int, int,
+                                            int]:
     """`_solve` of the problem `fixed` (`_Box.fixed`) completed with the measured apex, the
-    target, and the start and reference commands (if given; SI), all from plain floats: the
-    problem vector is built here, not in Python."""
+    target, and the start and reference commands (SI; a NaN angle: none given), all from
+    plain floats: the problem vector is built here, not in Python."""
     problem = fixed.copy()
     problem[_P_Z], problem[_P_YD] = height, speed
     problem[_P_ZT], problem[_P_YDT] = target_height, target_speed
-    if has_start:
+    if angle == angle:
         _scaled_into(problem, _P_START, angle, r_td, r_lo, torque)
-    if has_reference:
+    if ref_angle == ref_angle:
         _scaled_into(problem, _P_REF, ref_angle, ref_r_td, ref_r_lo, ref_torque)
     return _solve(problem, model)
 
 
-#: Stands for "no command" in the scalar arguments of `_solve_from` (never used as one).
-_NO_COMMAND = Command(0.0, 1.0, 1.0)
+@njit(**_JIT)
+def _solve_from_start(fixed: Vector, model: Vector, height: float, speed: float,
+                      target_height: float, target_speed: float, angle: float, r_td: float,
+                      r_lo: float, torque: float
+                      ) -> tuple[bool, float, float, float, float, float, int, int, int]:
+    """`_solve_from` with the start as the reference, the controller's case: fewer arguments
+    to pass from Python (each costs ~40 ns of the call)."""
+    return _solve_from(fixed, model, height, speed, target_height, target_speed, angle, r_td,
+                       r_lo, torque, angle, r_td, r_lo, torque)
 
 
 def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
@@ -798,12 +809,17 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
         pinned = deadbeat_command(apex, target, return_map, bounds=bounds, options=options)
         initial, iterations, evaluations = pinned.command, pinned.iterations, pinned.evaluations
     box = bounds._boxes[regularised]
+    fixed = box.fixed(kind, options)
     start = initial or _NO_COMMAND
-    ref = reference or start
-    found, x0, x1, x2, res0, res1, extra_iterations, extra_evaluations, code = _solve_from(
-        box.fixed(kind, options), model, apex.height, apex.speed, target.height, target.speed,
-        start is not _NO_COMMAND, start.angle, start.r_td, start.r_lo, start.torque,
-        ref is not _NO_COMMAND, ref.angle, ref.r_td, ref.r_lo, ref.torque)
+    if reference is None or reference is initial:  # the reference is the start (if any)
+        found, x0, x1, x2, res0, res1, extra_iterations, extra_evaluations, code = \
+            _solve_from_start(fixed, model, apex.height, apex.speed, target.height,
+                              target.speed, start.angle, start.r_td, start.r_lo, start.torque)
+    else:
+        found, x0, x1, x2, res0, res1, extra_iterations, extra_evaluations, code = _solve_from(
+            fixed, model, apex.height, apex.speed, target.height, target.speed, start.angle,
+            start.r_td, start.r_lo, start.torque, reference.angle, reference.r_td,
+            reference.r_lo, reference.torque)
     iterations += extra_iterations
     evaluations += extra_evaluations
     if not found:
