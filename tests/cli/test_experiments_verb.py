@@ -90,20 +90,33 @@ def test_torque_input_set_runs_every_stride_on_slip_t_commands(tmp_path: Path) -
     assert f"--plant=slip --input-set torque --out {tmp_path} --quick`" in report
 
 
+def monte_carlo_command(out: Path, engine: str) -> list[str]:
+    return [sys.executable, "-m", "pronk_ros.cli", "experiments", "run", "monte_carlo",
+            "--plant", "slimpod", "--quick", "--engine", engine, "--no-progress",
+            "--out", str(out)]
+
+
+@pytest.fixture(scope="module")
+def uninterrupted_monte_carlo(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The quick Slimpod Monte Carlo study of an uninterrupted serial run (read it, never change
+    it: both engines' resumed runs are compared with it)."""
+    out = tmp_path_factory.mktemp("uninterrupted")
+    fresh = subprocess.run(monte_carlo_command(out, "serial"), capture_output=True, text=True,
+                           timeout=300)
+    assert fresh.returncode == 0, fresh.stderr
+    return out / "slimpod" / "monte_carlo.nc"
+
+
 @pytest.mark.parametrize("engine", ["serial", "dask"])
-def test_an_interrupted_study_resumes_from_what_it_wrote(tmp_path: Path, engine: str) -> None:
+def test_an_interrupted_study_resumes_from_what_it_wrote(
+        tmp_path: Path, engine: str, uninterrupted_monte_carlo: Path) -> None:
     """A real Ctrl-C (SIGINT to the process group, as a terminal sends it: a local Dask
     cluster's workers get it too) to `pronk experiments run` after its first chunk, then the
     same command again: it computes only the rest and writes the same file as an uninterrupted
     serial run."""
-    def command(out: Path, engine: str = engine) -> list[str]:
-        return [sys.executable, "-m", "pronk_ros.cli", "experiments", "run", "monte_carlo",
-                "--plant", "slimpod", "--quick", "--engine", engine, "--no-progress",
-                "--out", str(out)]
-
     out = tmp_path / "interrupted"
-    process = subprocess.Popen(command(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True, start_new_session=True)
+    process = subprocess.Popen(monte_carlo_command(out, engine), stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, start_new_session=True)
     deadline = time.monotonic() + 120.0
     while not list((out / ".sweeps").rglob("chunk-*.pkl")):
         assert process.poll() is None and time.monotonic() < deadline, process.communicate()
@@ -114,15 +127,13 @@ def test_an_interrupted_study_resumes_from_what_it_wrote(tmp_path: Path, engine:
     assert "interrupted; finished chunks are kept in" in err
     assert "Traceback" not in err, err
     assert not (out / "slimpod" / "monte_carlo.nc").exists()
-    resumed = subprocess.run(command(out), capture_output=True, text=True, timeout=300)
+    resumed = subprocess.run(monte_carlo_command(out, engine), capture_output=True, text=True,
+                             timeout=300)
     assert resumed.returncode == 0, resumed.stderr
     assert "resumed from the checkpoint" in resumed.stdout
     assert not (out / ".sweeps").exists()
-    fresh = subprocess.run(command(tmp_path / "fresh", "serial"), capture_output=True,
-                           text=True, timeout=300)
-    assert fresh.returncode == 0, fresh.stderr
     with xr.open_dataset(out / "slimpod" / "monte_carlo.nc") as a, \
-            xr.open_dataset(tmp_path / "fresh" / "slimpod" / "monte_carlo.nc") as b:
+            xr.open_dataset(uninterrupted_monte_carlo) as b:
         assert all(a[v].values.tobytes() == b[v].values.tobytes() for v in a.variables)
 
 
