@@ -252,7 +252,7 @@ class _Box:
         self.box_values = lo + pad + hi + pad
         self._fixed: dict[tuple[int, SolverOptions], Vector] = {}
         #: The last problem vector handed out, with its kind and options (a solve asks for the
-        #: same one again and again: taken without hashing the options).
+        #: same one again and again: `deadbeat_command` takes it without hashing the options).
         self._last: tuple[int, SolverOptions | None, Vector] = (-1, None, np.empty(0))
 
     def scaled(self, command: Command) -> list[float]:
@@ -269,10 +269,8 @@ class _Box:
 
     def fixed(self, kind: int, options: SolverOptions) -> Vector:
         """The problem vector of `_solve` (_P_* entries) without the apex, the target, the start
-        and the reference (zeros), which `_solve_from` fills in; built once per options."""
-        last_kind, last_options, last = self._last
-        if options is last_options and kind == last_kind:
-            return last
+        and the reference (zeros), which `_solve_from` fills in; built once per options, and
+        kept as `_last` (which a solve takes first)."""
         key = (kind, options)
         fixed = self._fixed.get(key)
         if fixed is None:
@@ -801,15 +799,17 @@ def deadbeat_command(apex: Apex, target: Apex, return_map: ReturnMap, *,
                                     f"lowest touchdown height {bounds.lowest_touchdown_height:.4g}"
                                     f" m: no stride could start from it")
     kind, model, law = _compiled(return_map)
-    if bounds.torque_inputs and law != bounds.torque_law:
+    box = bounds._boxes[regularised]
+    if box.torque and law != box.torque_law:  # the box's plain attributes: no property calls
         raise InvalidParameterError(f"the {bounds.input_set} input set has {bounds.torque_law} "
                                     f"torques, the predictor a {law} torque law")
     iterations = evaluations = 0
     if regularised and reference is None and initial is None:
         pinned = deadbeat_command(apex, target, return_map, bounds=bounds, options=options)
         initial, iterations, evaluations = pinned.command, pinned.iterations, pinned.evaluations
-    box = bounds._boxes[regularised]
-    fixed = box.fixed(kind, options)
+    last_kind, last_options, fixed = box._last
+    if options is not last_options or kind != last_kind:
+        fixed = box.fixed(kind, options)
     start = initial or _NO_COMMAND
     if reference is None or reference is initial:  # the reference is the start (if any)
         found, x0, x1, x2, res0, res1, extra_iterations, extra_evaluations, code = \
