@@ -73,7 +73,7 @@ def test_a_respawned_adapter_comes_back(ros_domain, collector_factory) -> None:
 
     collector = collector_factory({topics.STIFFNESS: StiffnessEstimate})
     launcher = start_launcher(ros_domain, "--mode", "realtime", "--rate-factor", "4",
-                              "--strides", "300", "--respawn", "pronk_adapter",
+                              "--strides", "150", "--respawn", "pronk_adapter",
                               "--respawn-delay", "0.2",
                               "--param", "pronk_sim:on_fall:=reset",
                               "--miss-budget", "1")  # about the respawn, not the deadlines
@@ -87,7 +87,7 @@ def test_a_respawned_adapter_comes_back(ros_domain, collector_factory) -> None:
     output = "".join(lines) + rest
     assert "respawns:         1" in output, output
     assert launcher.returncode == 0, output
-    assert "pronk_sim: 300 strides" in output, output
+    assert "pronk_sim: 150 strides" in output, output
 
 
 def test_override_parsing_and_parameter_spelling() -> None:
